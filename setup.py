@@ -1,0 +1,31 @@
+"""drivesim: multi-sensor driving RL on SAPIEN / ManiSkill3 with procedural towns."""
+from setuptools import find_packages, setup
+
+setup(
+    name="drivesim",
+    version="0.1.0",
+    description="Multi-sensor (RGB, depth, LiDAR) driving RL environments and fusion policies",
+    python_requires=">=3.10",
+    packages=find_packages(include=["drivesim*", "scenes*", "policies*", "tools*"]),
+    package_data={"scenes": ["presets/*.yaml"], "tools": ["configs/*.yaml"]},
+    install_requires=[
+        "torch==2.13.0",
+        "mani-skill==3.0.1",
+        "sapien==3.0.3",
+        "gymnasium==1.1.1",
+        "open3d==0.20.0",
+        "rsl-rl-lib==5.5.1",
+        "opencv-python-headless==4.11.0.86",
+        "numpy<2.3",
+        "pyyaml",
+        "matplotlib",
+        "tensorboard",
+    ],
+    entry_points={
+        "console_scripts": [
+            "drivesim-render=tools.render:main",
+            "drivesim-bench=tools.bench:main",
+            "drivesim-pretrain=tools.pretrain:main",
+        ]
+    },
+)
