@@ -1,0 +1,1 @@
+"""drivesim: multi-sensor driving environments on SAPIEN / ManiSkill3."""

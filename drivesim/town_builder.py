@@ -1,0 +1,75 @@
+"""Build a `scenes.Town` into a SAPIEN scene (plain `sapien.Scene` or ManiSkill's `ManiSkillScene`).
+
+Static scenery becomes one visual-only static actor per material (the town's meshes are
+already merged per material), so a town costs a handful of draw calls. Collisions with
+scenery are tested geometrically against `town.obstacles` by the environment, not by PhysX.
+Meshes go through small OBJ files in a cache folder keyed by the town's digest, because
+that is the loader path both SAPIEN's and ManiSkill's actor builders share (ManiSkill
+builds one copy per parallel sub-scene from the same record).
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import sapien
+
+from scenes import Town
+
+SKY_TOP = np.array([0.38, 0.58, 0.86], dtype=np.float32)
+SKY_HORIZON = np.array([0.78, 0.86, 0.95], dtype=np.float32)
+
+
+def mesh_cache_dir() -> Path:
+    return Path(os.environ.get("DRIVESIM_CACHE", Path.home() / ".cache" / "drivesim")) / "meshes"
+
+
+def write_town_meshes(town: Town, cache_dir: Path | None = None) -> dict[str, Path]:
+    """OBJ file per material, written once per town digest (atomic: temp file + rename)."""
+    folder = (cache_dir or mesh_cache_dir()) / town.digest()[:20]
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = {}
+    for name, mesh in town.meshes.items():
+        path = folder / f"{name}.obj"
+        if not path.exists():
+            fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+            with os.fdopen(fd, "w") as f:
+                f.write(mesh.to_obj())
+            os.replace(tmp, path)
+        paths[name] = path
+    return paths
+
+
+def build_town(scene: Any, town: Town, cache_dir: Path | None = None, name_prefix: str = "town") -> list[Any]:
+    """Add the town's static scenery to ``scene``; returns the built actors."""
+    actors = []
+    for name, path in write_town_meshes(town, cache_dir).items():
+        rgba = town.materials[name]
+        material = sapien.render.RenderMaterial(base_color=list(rgba), roughness=0.85, metallic=0.0)
+        builder = scene.create_actor_builder()
+        builder.add_visual_from_file(str(path), material=material)
+        builder.set_initial_pose(sapien.Pose())
+        actors.append(builder.build_static(name=f"{name_prefix}_{name}"))
+    return actors
+
+
+def setup_lighting(scene: Any, shadows: bool = False) -> None:
+    """Daylight: ambient plus one sun. Shadows are off by default: they double the cost of a frame
+    on the CPU renderer."""
+    scene.set_ambient_light([0.42, 0.42, 0.45])
+    scene.add_directional_light([0.35, 0.25, -1.0], [1.6, 1.55, 1.45], shadow=shadows)
+
+
+def composite_sky(rgb: np.ndarray, hit: np.ndarray) -> np.ndarray:
+    """Fill pixels where no surface was hit with a vertical sky gradient.
+
+    ``rgb`` is (..., H, W, 3) uint8, ``hit`` (..., H, W) bool. The renderer's background is
+    not a sky (SAPIEN's rasteriser ignores cubemaps), so the sky is composited afterwards."""
+    h = rgb.shape[-3]
+    t = np.linspace(0.0, 1.0, h, dtype=np.float32)[:, None, None]
+    sky = ((1 - t) * SKY_TOP + t * SKY_HORIZON) * 255.0
+    sky = np.broadcast_to(sky.astype(np.uint8), rgb.shape)
+    return np.where(hit[..., None], rgb, sky)
