@@ -23,7 +23,7 @@ BUILDING_COLOURS = [(0.72, 0.66, 0.58), (0.55, 0.36, 0.30), (0.80, 0.78, 0.74), 
 CAR_COLOURS = [(0.70, 0.10, 0.10), (0.15, 0.25, 0.55), (0.85, 0.85, 0.85), (0.12, 0.12, 0.12)]
 MATERIALS: dict[str, tuple[float, float, float, float]] = {
     "ground": (0.36, 0.42, 0.30, 1.0),
-    "road": (0.20, 0.20, 0.22, 1.0),
+    "road": (0.11, 0.11, 0.12, 1.0),
     "sidewalk": (0.62, 0.60, 0.57, 1.0),
     "curb": (0.50, 0.49, 0.47, 1.0),
     "marking_white": (0.95, 0.95, 0.95, 1.0),
@@ -203,13 +203,17 @@ def _convex_hull(pts: np.ndarray) -> np.ndarray:
     def half(points):
         out: list[np.ndarray] = []
         for p in points:
-            while len(out) >= 2 and np.cross(out[-1] - out[-2], p - out[-2]) <= 0:
+            while len(out) >= 2 and _cross2(out[-1] - out[-2], p - out[-2]) <= 0:
                 out.pop()
             out.append(p)
         return out
 
     lower, upper = half(pts), half(pts[::-1])
     return np.array(lower[:-1] + upper[:-1])
+
+
+def _cross2(a: np.ndarray, b: np.ndarray) -> float:
+    return float(a[0] * b[1] - a[1] * b[0])
 
 
 def _rect(center_xy: np.ndarray, half_xy: np.ndarray, yaw: float) -> np.ndarray:

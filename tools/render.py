@@ -91,14 +91,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[render] map -> {written[-1]}")
     starts = range(1, 5) if args.start == "all" else [args.start]
     renderer = OfflineRenderer(town, args.width, args.height, args.fov)
-    for k in starts:
+    for i, k in enumerate(starts, 1):
         start = town.start(k)
         frame = renderer.render(start.position, start.yaw, height=args.camera_height)
         tag = f"start{k}"
         imageio.imwrite(out / f"{tag}_rgb.png", frame.rgb)
         save_depth_png(frame.depth, out / f"{tag}_depth.png", args.max_depth, f"{town.name} {start.name}")
         written += [out / f"{tag}_rgb.png", out / f"{tag}_depth.png"]
-        print(f"[render] {start.name} ({k}/{len(starts)}): {written[-2]}, {written[-1]}")
+        print(f"[render] {start.name} ({i}/{len(starts)}): {written[-2]}, {written[-1]}")
     print(f"[render] done in {time.time() - t0:.1f} s; pictures in {os.path.abspath(out)}")
     return 0
 

@@ -1,0 +1,25 @@
+"""drivesim-bench: benchmarks (kept out of the timed tests).
+
+    drivesim-bench render   # town frame cost vs a near-empty scene
+    drivesim-bench env      # env steps/s, split into rendering and the rest
+    drivesim-bench model    # encoder / fusion model parameters and milliseconds
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+
+TARGETS = {"render": "tools.bench_render", "env": "tools.bench_env", "model": "tools.bench_model"}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help") or argv[0] not in TARGETS:
+        print(__doc__)
+        return 0 if argv and argv[0] in ("-h", "--help") else 2
+    module = importlib.import_module(TARGETS[argv[0]])
+    return int(module.main(argv[1:]) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
