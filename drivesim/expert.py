@@ -1,0 +1,67 @@
+"""Scripted expert: pure pursuit on the route plus speed control that keeps a safe gap.
+
+It reads privileged state from the env (`DriveSimTaskEnv.privileged_state()`: ego pose and
+speed, route, the nearest vehicle ahead on the route) and returns actions for all envs at
+once. It is the baseline every evaluation compares with, and proof the tasks are drivable.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+
+@dataclass
+class ExpertConfig:
+    lookahead_min: float = 4.0
+    lookahead_gain: float = 0.6  # s: look-ahead distance grows with speed
+    lookahead_max: float = 14.0
+    lateral_accel: float = 2.0  # m/s^2 allowed in curves
+    curve_horizon: float = 25.0
+    time_headway: float = 1.8  # s to the vehicle ahead (Follow's safe band is around this)
+    min_gap: float = 4.0  # m standstill gap
+    speed_gain: float = 0.6  # pedal per m/s of speed error
+    comfortable_brake: float = 3.0
+
+
+class ScriptedExpert:
+    """Batched expert for a DriveSim task env (the unwrapped ManiSkill env)."""
+
+    def __init__(self, env, cfg: ExpertConfig | None = None):
+        self.env = env.unwrapped if hasattr(env, "unwrapped") else env
+        self.cfg = cfg or ExpertConfig()
+
+    def act(self) -> torch.Tensor:
+        cfg, st = self.cfg, self.env.privileged_state()
+        veh = self.env.vehicle_cfg
+        routes = st["routes"]
+        x, y, yaw, v = st["rear_xy"][:, 0], st["rear_xy"][:, 1], st["yaw"], st["speed"]
+        progress = st["progress"]
+
+        # --- steering: pure pursuit towards a point on the route ahead of the rear axle
+        ld = (cfg.lookahead_min + cfg.lookahead_gain * v).clamp(max=cfg.lookahead_max)
+        target = routes.point_at((progress + ld)[:, None])[:, 0]
+        dx, dy = target[:, 0] - x, target[:, 1] - y
+        alpha = torch.atan2(dy, dx) - yaw
+        alpha = torch.atan2(torch.sin(alpha), torch.cos(alpha))
+        dist = torch.sqrt(dx * dx + dy * dy).clamp_min(1e-3)
+        delta = torch.atan2(2.0 * veh.wheelbase * torch.sin(alpha), dist)
+        steer = (delta / veh.max_steer).clamp(-1.0, 1.0)
+
+        # --- speed: the lowest of the limit, the curve ahead, the route end and the gap ahead
+        v_target = st["speed_limit"].clone()
+        kappa = routes.max_curvature(progress, cfg.curve_horizon)
+        v_target = torch.minimum(v_target, torch.sqrt(cfg.lateral_accel / kappa.clamp_min(1e-4)))
+        to_end = (routes.length - progress).clamp_min(0.0)
+        v_target = torch.minimum(v_target, torch.sqrt(2 * cfg.comfortable_brake * (to_end - 1.0).clamp_min(0.0)) + 0.3)
+        gap, v_lead = st["lead_gap"], st["lead_speed"]
+        # speed that keeps a time headway and can still stop behind a braking leader
+        safe = (gap - cfg.min_gap).clamp_min(0.0)
+        v_gap = torch.minimum(safe / cfg.time_headway,
+                              torch.sqrt(2 * cfg.comfortable_brake * safe + v_lead.clamp_min(0) ** 2))
+        v_target = torch.minimum(v_target, v_gap)
+        err = v_target - v
+        pedal = cfg.speed_gain * err
+        # a leader far closer than the standstill gap: brake fully
+        pedal = torch.where(gap < cfg.min_gap * 0.75, torch.full_like(pedal, -1.0), pedal)
+        return torch.stack([steer, pedal.clamp(-1.0, 1.0)], dim=-1)

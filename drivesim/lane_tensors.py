@@ -1,0 +1,62 @@
+"""The lane graph as padded torch tensors, for batched pose look-ups along lanes (traffic, routes)."""
+from __future__ import annotations
+
+import torch
+
+from scenes import LaneGraph
+from scenes.polyline import arc_length
+
+
+class LaneTensors:
+    """Lane polylines padded to a common length P (the last point repeated), with arc lengths.
+
+    ``points`` (L, P, 2), ``cum`` (L, P), ``length`` (L,), ``succ`` (L, S) successor ids padded with −1,
+    ``n_succ`` (L,), ``node`` (L,) junction of a connector (−1 for road lanes), ``pred`` (L,) the single
+    predecessor of a connector (−1 for road lanes), ``speed_limit`` (L,), ``is_junction`` (L,)."""
+
+    def __init__(self, graph: LaneGraph, device: torch.device | str = "cpu"):
+        lanes = graph.lanes
+        p_max = max(len(l.points) for l in lanes)
+        s_max = max(1, max(len(l.successors) for l in lanes))
+        L = len(lanes)
+        pts = torch.zeros(L, p_max, 2, dtype=torch.float64)
+        cum = torch.zeros(L, p_max, dtype=torch.float64)
+        succ = torch.full((L, s_max), -1, dtype=torch.long)
+        for l in lanes:
+            n = len(l.points)
+            c = arc_length(l.points)
+            pts[l.index, :n] = torch.from_numpy(l.points)
+            pts[l.index, n:] = torch.from_numpy(l.points[-1])
+            cum[l.index, :n] = torch.from_numpy(c)
+            # padded tail: strictly increasing beyond the end so searchsorted stays in range
+            cum[l.index, n:] = float(c[-1]) + torch.arange(1, p_max - n + 1, dtype=torch.float64)
+            succ[l.index, : len(l.successors)] = torch.tensor(l.successors, dtype=torch.long)
+        self.device = torch.device(device)
+        self.points = pts.float().to(self.device)
+        self.cum = cum.float().to(self.device)
+        self.length = torch.tensor([l.length for l in lanes], dtype=torch.float32, device=self.device)
+        self.n_points = torch.tensor([len(l.points) for l in lanes], dtype=torch.long, device=self.device)
+        self.succ = succ.to(self.device)
+        self.n_succ = (succ >= 0).sum(1).to(self.device)
+        self.node = torch.tensor([l.node for l in lanes], dtype=torch.long, device=self.device)
+        self.pred = torch.tensor([l.predecessors[0] if l.is_junction else -1 for l in lanes], dtype=torch.long,
+                                 device=self.device)
+        self.speed_limit = torch.tensor([l.speed_limit for l in lanes], dtype=torch.float32, device=self.device)
+        self.is_junction = torch.tensor([l.is_junction for l in lanes], dtype=torch.bool, device=self.device)
+
+    def pose(self, lane: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """xy (..., 2) and yaw (...) at arc length ``s`` along ``lane`` (any matching shapes)."""
+        shape = lane.shape
+        lane_f, s_f = lane.reshape(-1), s.reshape(-1).float()
+        cum = self.cum[lane_f]  # (N, P)
+        s_f = torch.minimum(s_f.clamp_min(0.0), self.length[lane_f])
+        k = torch.searchsorted(cum, s_f[:, None], right=True).squeeze(1) - 1
+        k = torch.minimum(k.clamp_min(0), self.n_points[lane_f] - 2)
+        rows = torch.arange(len(lane_f), device=lane.device)
+        p0, p1 = self.points[lane_f, k], self.points[lane_f, k + 1]
+        seg = p1 - p0
+        seg_len = seg.norm(dim=-1).clamp_min(1e-9)
+        t = ((s_f - cum[rows, k]) / seg_len).clamp(0.0, 1.0)
+        xy = p0 + t[:, None] * seg
+        yaw = torch.atan2(seg[:, 1], seg[:, 0])
+        return xy.reshape(*shape, 2), yaw.reshape(shape)

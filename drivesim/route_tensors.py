@@ -1,0 +1,79 @@
+"""Per-env routes as padded torch polylines: projection (progress, lateral), look-ahead points, curvature."""
+from __future__ import annotations
+
+import torch
+
+from scenes import Route
+
+
+class RouteTensors:
+    """Routes of B envs padded to a common length R (last point repeated).
+
+    ``points`` (B, R, 2), ``cum`` (B, R) arc length, ``length`` (B,)."""
+
+    def __init__(self, num_envs: int, max_points: int, device: torch.device | str = "cpu"):
+        self.device = torch.device(device)
+        self.points = torch.zeros(num_envs, max_points, 2, device=self.device)
+        self.cum = torch.zeros(num_envs, max_points, device=self.device)
+        self.length = torch.ones(num_envs, device=self.device)
+        self.count = torch.full((num_envs,), 2, dtype=torch.long, device=self.device)
+
+    def set(self, env: int, route: Route) -> None:
+        pts = torch.as_tensor(route.points, dtype=torch.float32)
+        n = len(pts)
+        if n > self.points.shape[1]:
+            raise ValueError(f"route has {n} points; RouteTensors holds at most {self.points.shape[1]}")
+        cum = torch.as_tensor(route.s, dtype=torch.float32)
+        self.points[env, :n] = pts.to(self.device)
+        self.points[env, n:] = pts[-1].to(self.device)
+        self.cum[env, :n] = cum.to(self.device)
+        self.cum[env, n:] = cum[-1].to(self.device) + torch.arange(1, self.points.shape[1] - n + 1, device=self.device) * 1e-3
+        self.length[env] = float(route.length)
+        self.count[env] = n
+
+    def project(self, xy: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Progress s and signed lateral offset (+ left) of points ``xy`` (B, K, 2) on each env's route."""
+        a, b = self.points[:, None, :-1], self.points[:, None, 1:]  # (B, 1, R-1, 2)
+        d = b - a
+        seg_len = d.norm(dim=-1).clamp_min(1e-6)
+        u = d / seg_len[..., None]
+        rel = xy[:, :, None, :] - a  # (B, K, R-1, 2)
+        t = (rel * u).sum(-1).clamp(min=torch.zeros_like(seg_len), max=seg_len)
+        foot = a + t[..., None] * u
+        dist = (xy[:, :, None, :] - foot).norm(dim=-1)
+        best = dist.argmin(-1)  # (B, K)
+        g = lambda x: torch.gather(x.expand(xy.shape[0], xy.shape[1], -1), 2, best[..., None]).squeeze(-1)  # noqa: E731
+        s = g(self.cum[:, None, :-1]) + g(t)
+        ux, uy = g(u[..., 0]), g(u[..., 1])
+        rx, ry = g(rel[..., 0]), g(rel[..., 1])
+        return s, ux * ry - uy * rx
+
+    def point_at(self, s: torch.Tensor) -> torch.Tensor:
+        """Points at arc lengths ``s`` (B, K) along each route (clamped to the ends)."""
+        s = torch.minimum(s.clamp_min(0.0), self.length[:, None])
+        k = torch.searchsorted(self.cum.contiguous(), s.contiguous(), right=True) - 1
+        k = torch.minimum(k.clamp_min(0), (self.count - 2)[:, None])
+        idx = k[..., None].expand(-1, -1, 2)
+        p0 = torch.gather(self.points, 1, idx)
+        p1 = torch.gather(self.points, 1, idx + 1)
+        c0 = torch.gather(self.cum, 1, k)
+        c1 = torch.gather(self.cum, 1, k + 1)
+        t = ((s - c0) / (c1 - c0).clamp_min(1e-6)).clamp(0, 1)
+        return p0 + t[..., None] * (p1 - p0)
+
+    def heading_at(self, s: torch.Tensor, ds: float = 1.0) -> torch.Tensor:
+        p0, p1 = self.point_at(s - ds), self.point_at(s + ds)
+        d = p1 - p0
+        return torch.atan2(d[..., 1], d[..., 0])
+
+    def max_curvature(self, s: torch.Tensor, horizon: float, samples: int = 8) -> torch.Tensor:
+        """Largest |curvature| (1/m) on [s, s + horizon] of each route, from heading changes."""
+        offs = torch.linspace(0.0, horizon, samples + 1, device=self.device)
+        h = self.heading_at(s[:, None] + offs[None], ds=2.0)
+        dh = torch.atan2(torch.sin(h[:, 1:] - h[:, :-1]), torch.cos(h[:, 1:] - h[:, :-1]))
+        return (dh.abs() / (horizon / samples)).max(-1).values
+
+
+def pad_length(routes: list[Route]) -> int:
+    return int(max(len(r.points) for r in routes)) + 1
+

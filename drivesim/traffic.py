@@ -1,0 +1,230 @@
+"""NPC traffic: vehicles that follow lanes through junctions with IDM car-following (batched torch).
+
+Each env holds up to ``max_vehicles`` NPCs; a vehicle's state is (lane, s along the lane,
+speed) plus the next two lanes it has chosen. Per step, for every NPC:
+
+1. the leader is the nearest vehicle (NPC or ego) ahead on its lane or its next two lanes;
+2. junction right-of-way: a vehicle may enter a junction only when no vehicle from another
+   approach is inside it, and of several arriving in one step only the lowest-numbered one
+   goes (the others stop at the line); the ego always counts as an occupant;
+3. the Intelligent Driver Model (Treiber et al. 2000) gives the acceleration;
+4. speed and arc length are integrated and vehicles move onto their next lane.
+
+"Routed" NPCs (the Follow task's lead car) take their next lanes from a route instead of at
+random, and can be given a commanded speed that IDM may only lower.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from drivesim.configtools import require
+from drivesim.lane_tensors import LaneTensors
+
+INF = 1e9
+
+
+@dataclass
+class TrafficConfig:
+    """IDM parameters (SI units) and spawning. ``density`` is NPC vehicles per km of road lane."""
+
+    density: float = 4.0
+    max_vehicles: int = 16
+    accel: float = 1.5
+    decel: float = 3.0
+    time_headway: float = 1.2
+    min_gap: float = 2.5
+    delta: float = 4.0
+    speed_factor: tuple[float, float] = (0.7, 1.0)
+    car_length: float = 4.5
+    spawn_spacing: float = 12.0
+    ego_clearance: float = 25.0
+
+    def validate(self, prefix: str) -> None:
+        require(self.density >= 0, f"{prefix}.density", f"must be >= 0, got {self.density}")
+        require(0 <= self.max_vehicles <= 256, f"{prefix}.max_vehicles", f"must be in [0, 256], got {self.max_vehicles}")
+        for key in ("accel", "decel", "time_headway", "min_gap", "delta", "car_length", "spawn_spacing"):
+            require(getattr(self, key) > 0, f"{prefix}.{key}", f"must be > 0, got {getattr(self, key)}")
+        lo, hi = self.speed_factor
+        require(0 < lo <= hi <= 1.5, f"{prefix}.speed_factor", f"must satisfy 0 < min <= max <= 1.5, got {self.speed_factor}")
+
+
+class Traffic:
+    """Batched NPC vehicles for ``num_envs`` envs on one town's lanes."""
+
+    def __init__(self, lanes: LaneTensors, num_envs: int, cfg: TrafficConfig, device: torch.device | str = "cpu"):
+        self.lanes, self.cfg, self.device = lanes, cfg, torch.device(device)
+        B, M = num_envs, cfg.max_vehicles
+        z = lambda dtype=torch.float32: torch.zeros(B, M, dtype=dtype, device=self.device)  # noqa: E731
+        self.lane, self.s, self.v, self.v0 = z(torch.long), z(), z(), z()
+        self.path = torch.zeros(B, M, 2, dtype=torch.long, device=self.device)  # next two lanes
+        self.active = z(torch.bool)
+        self.routed = z(torch.bool)
+        self.speed_cmd = torch.full((B, M), -1.0, device=self.device)  # < 0: no command
+        self.route_next = torch.full((B, len(lanes.length)), -1, dtype=torch.long, device=self.device)
+        self.gen = torch.Generator(device=self.device)
+        self.gen.manual_seed(0)
+        self._road_lanes = np.flatnonzero(~lanes.is_junction.cpu().numpy())
+        self._road_len = lanes.length.cpu().numpy()[self._road_lanes]
+
+    @property
+    def num_vehicles(self) -> int:
+        return self.cfg.max_vehicles
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, env_idx: torch.Tensor, rng: np.random.Generator, ego_xy: np.ndarray,
+              avoid_lanes: list[list[int]] | None = None, seed: int | None = None) -> None:
+        """Respawn the NPCs of envs ``env_idx`` at random on road lanes, clear of the ego.
+
+        ``ego_xy`` (len(env_idx), 2); ``avoid_lanes`` per env: lanes kept free (e.g. the first lanes of
+        the ego's route, so nobody spawns right in front of it)."""
+        if seed is not None:
+            self.gen.manual_seed(int(seed))
+        env_idx = env_idx.to(self.device)
+        total_km = float(self._road_len.sum()) / 1000.0
+        count = min(self.cfg.max_vehicles, int(round(self.cfg.density * total_km)))
+        M = self.cfg.max_vehicles
+        lane = np.zeros((len(env_idx), M), dtype=np.int64)
+        s = np.zeros((len(env_idx), M), dtype=np.float32)
+        active = np.zeros((len(env_idx), M), dtype=bool)
+        v0 = np.zeros((len(env_idx), M), dtype=np.float32)
+        lanes_np = self.lanes.points.cpu().numpy()
+        cum_np = self.lanes.cum.cpu().numpy()
+        limit_np = self.lanes.speed_limit.cpu().numpy()
+        p = self._road_len / self._road_len.sum()
+        for row in range(len(env_idx)):
+            taken: list[np.ndarray] = [np.asarray(ego_xy[row], dtype=np.float64)]
+            clearance = [self.cfg.ego_clearance]
+            avoid = set(avoid_lanes[row]) if avoid_lanes else set()
+            k = 0
+            for _ in range(count * 20):
+                if k >= count:
+                    break
+                li = int(rng.choice(self._road_lanes, p=p))
+                si = float(rng.uniform(2.0, max(2.5, self.lanes.length[li].item() - 2.0)))
+                if li in avoid:
+                    continue
+                xy = np.array([np.interp(si, cum_np[li], lanes_np[li, :, 0]), np.interp(si, cum_np[li], lanes_np[li, :, 1])])
+                if any(np.linalg.norm(xy - t) < c for t, c in zip(taken, clearance)):
+                    continue
+                taken.append(xy)
+                clearance.append(self.cfg.spawn_spacing)
+                lane[row, k], s[row, k], active[row, k] = li, si, True
+                v0[row, k] = limit_np[li] * rng.uniform(*self.cfg.speed_factor)
+                k += 1
+        t = lambda a: torch.as_tensor(a, device=self.device)  # noqa: E731
+        self.lane[env_idx], self.s[env_idx], self.active[env_idx] = t(lane), t(s), t(active)
+        self.v0[env_idx] = t(v0)
+        self.v[env_idx] = 0.5 * self.v0[env_idx]
+        self.routed[env_idx] = False
+        self.speed_cmd[env_idx] = -1.0
+        self.route_next[env_idx] = -1
+        n1 = self._choose_next(self.lane[env_idx], env_idx)
+        self.path[env_idx, :, 0] = n1
+        self.path[env_idx, :, 1] = self._choose_next(n1, env_idx)
+
+    def place_routed(self, env_idx: torch.Tensor, slot: int, route_lanes: list[list[int]], lane: torch.Tensor,
+                     s: torch.Tensor, speed: torch.Tensor) -> None:
+        """Put NPC ``slot`` of each env in ``env_idx`` on the ego's route (Follow's lead car)."""
+        env_idx = env_idx.to(self.device)
+        for row, e in enumerate(env_idx.tolist()):
+            nxt = self.route_next[e]
+            nxt[:] = -1
+            seq = route_lanes[row]
+            nxt[torch.tensor(seq[:-1], dtype=torch.long, device=self.device)] = torch.tensor(seq[1:], device=self.device)
+        self.lane[env_idx, slot] = lane.to(self.device)
+        self.s[env_idx, slot] = s.to(self.device).float()
+        self.v[env_idx, slot] = speed.to(self.device).float()
+        self.v0[env_idx, slot] = self.lanes.speed_limit[self.lane[env_idx, slot]]
+        self.active[env_idx, slot] = True
+        self.routed[env_idx, slot] = True
+        n1 = self._choose_next(self.lane[env_idx], env_idx)
+        self.path[env_idx, :, 0] = n1
+        self.path[env_idx, :, 1] = self._choose_next(n1, env_idx)
+
+    # ------------------------------------------------------------------ step
+    def step(self, dt: float, ego_lane: torch.Tensor, ego_s: torch.Tensor, ego_v: torch.Tensor) -> None:
+        """Advance all NPCs by ``dt``; the ego (per env: lane, s, speed) is a leader and a junction occupant."""
+        cfg, L = self.cfg, self.lanes
+        B, M = self.lane.shape
+        if M == 0:
+            return
+        lane, s, v = self.lane, self.s, self.v
+        n1, n2 = self.path[..., 0], self.path[..., 1]
+        length = L.length[lane]
+        rem = length - s
+        # all vehicles j: NPCs then the ego
+        lane_j = torch.cat([lane, ego_lane[:, None]], 1)  # (B, V)
+        s_j = torch.cat([s, ego_s[:, None].float()], 1)
+        v_j = torch.cat([v, ego_v[:, None].float()], 1)
+        act_j = torch.cat([self.active, torch.ones(B, 1, dtype=torch.bool, device=self.device)], 1)
+
+        li, lj = lane[:, :, None], lane_j[:, None, :]
+        si, sj = s[:, :, None], s_j[:, None, :]
+        d = torch.full((B, M, M + 1), INF, device=self.device)
+        d = torch.where((lj == li) & (sj > si), sj - si, d)
+        d = torch.where(lj == n1[:, :, None], rem[:, :, None] + sj, d)
+        d = torch.where(lj == n2[:, :, None], rem[:, :, None] + L.length[n1][:, :, None] + sj, d)
+        eye = torch.eye(M, M + 1, dtype=torch.bool, device=self.device)[None]
+        d = torch.where(eye | ~act_j[:, None, :], torch.full_like(d, INF), d)
+        dist, lead = d.min(-1)
+        gap = dist - cfg.car_length
+        v_lead = torch.gather(v_j, 1, lead)
+
+        # junction right-of-way: stop at the end of the lane while another approach occupies the junction
+        approaching = ~L.is_junction[lane] & L.is_junction[n1]
+        node_in = L.node[n1]
+        occ_node = torch.where(L.is_junction[lane_j] & act_j, L.node[lane_j], torch.full_like(lane_j, -2))
+        occ_pred = L.pred[lane_j]
+        blocked = ((occ_node[:, None, :] == node_in[:, :, None]) & (occ_pred[:, None, :] != lane[:, :, None])).any(-1)
+        blocked &= approaching
+        stop_gap = rem - 1.0
+        use_stop = blocked & (stop_gap < gap)
+        gap = torch.where(use_stop, stop_gap, gap)
+        v_lead = torch.where(use_stop, torch.zeros_like(v_lead), v_lead)
+
+        # IDM
+        v0 = torch.where(self.speed_cmd >= 0, torch.minimum(self.speed_cmd, self.v0), self.v0)
+        v0 = torch.minimum(v0, L.speed_limit[lane] * 1.2).clamp_min(0.0)
+        s_star = cfg.min_gap + torch.clamp(v * cfg.time_headway + v * (v - v_lead) / (2 * (cfg.accel * cfg.decel) ** 0.5), min=0.0)
+        free = 1 - (v / v0.clamp_min(0.1)) ** cfg.delta
+        free = torch.where(v0 < 0.1, -torch.ones_like(free), free)
+        a = cfg.accel * (free - (s_star / gap.clamp_min(0.1)) ** 2)
+        a = a.clamp(-3 * cfg.decel, cfg.accel)
+        v_new = (v + a * dt).clamp_min(0.0)
+        s_new = s + 0.5 * (v + v_new) * dt
+
+        # at most one new entrant per junction per step (lowest index wins); others wait at the line
+        entering = approaching & (s_new >= length) & self.active
+        same_node = (node_in[:, :, None] == node_in[:, None, :]) & entering[:, None, :] & entering[:, :, None]
+        earlier = torch.tril(torch.ones(M, M, dtype=torch.bool, device=self.device), diagonal=-1)[None]
+        other_approach = lane[:, :, None] != lane[:, None, :]
+        lose = (same_node & earlier & other_approach).any(-1) | (entering & blocked)
+        s_new = torch.where(lose, length - 0.05, s_new)
+        v_new = torch.where(lose, torch.zeros_like(v_new), v_new)
+
+        # move onto the next lane (one hop suffices: a step covers < 2 m, every lane is longer)
+        over = (s_new >= length) & self.active
+        s_new = torch.where(over, s_new - length, s_new)
+        lane_new = torch.where(over, n1, lane)
+        fresh = self._choose_next(n2, torch.arange(B, device=self.device))
+        self.path[..., 0] = torch.where(over, n2, n1)
+        self.path[..., 1] = torch.where(over, fresh, n2)
+        self.lane, self.s, self.v = lane_new, torch.where(self.active, s_new, s), torch.where(self.active, v_new, v)
+
+    # ------------------------------------------------------------------ queries
+    def poses(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Centre xy (B, M, 2) and yaw (B, M) of every NPC (inactive ones too: park them yourself)."""
+        return self.lanes.pose(self.lane, self.s)
+
+    def _choose_next(self, lane: torch.Tensor, env_idx: torch.Tensor) -> torch.Tensor:
+        """A successor of each lane: the route's for routed NPCs, else uniformly at random."""
+        n = self.lanes.n_succ[lane].clamp_min(1)
+        u = torch.rand(lane.shape, generator=self.gen, device=self.device)
+        pick = torch.minimum((u * n).long(), n - 1)
+        rnd = torch.gather(self.lanes.succ[lane], -1, pick[..., None]).squeeze(-1)
+        routed = self.routed[env_idx]
+        along = torch.gather(self.route_next[env_idx], 1, lane)
+        return torch.where(routed & (along >= 0), along, rnd)

@@ -1,0 +1,112 @@
+"""Traffic (IDM + junction right-of-way), lane/route tensors and box overlap, without rendering."""
+import numpy as np
+import pytest
+import torch
+
+from drivesim.geometry import obb_overlap
+from drivesim.lane_tensors import LaneTensors
+from drivesim.route_tensors import RouteTensors
+from drivesim.traffic import Traffic, TrafficConfig
+from scenes import load_town
+
+HALF = torch.tensor([2.25, 0.95])
+
+
+@pytest.fixture(scope="module")
+def town():
+    return load_town("Town01")
+
+
+def test_lane_tensor_poses_match_the_lane_graph(town):
+    lt = LaneTensors(town.lanes)
+    rng = np.random.default_rng(0)
+    lanes = rng.integers(0, len(town.lanes), 50)
+    s = rng.uniform(0, 1, 50) * lt.length.numpy()[lanes]
+    xy, yaw = lt.pose(torch.as_tensor(lanes), torch.as_tensor(s))
+    for k in range(50):
+        p, h = town.lanes.pose_at(int(lanes[k]), float(s[k]))
+        np.testing.assert_allclose(xy[k].numpy(), p, atol=2e-3)
+        assert abs(np.angle(np.exp(1j * (yaw[k].item() - h)))) < 1e-3
+
+
+def test_route_tensor_projection(town):
+    start = town.start(2)
+    rt = RouteTensors(2, len(start.route.points) + 1)
+    rt.set(0, start.route)
+    rt.set(1, town.start(2).route)
+    s = torch.tensor([[10.0, 120.0, 250.0]] * 2)
+    pts = rt.point_at(s)
+    heading = rt.heading_at(s)
+    normal = torch.stack([-torch.sin(heading), torch.cos(heading)], -1)
+    prog, lat = rt.project(pts + 0.7 * normal)
+    np.testing.assert_allclose(prog.numpy(), s.numpy(), atol=0.05)
+    np.testing.assert_allclose(lat.numpy(), 0.7, atol=0.05)
+    ref_s, ref_lat = start.route.project((pts + 0.7 * normal)[0].numpy())
+    np.testing.assert_allclose(prog[0].numpy(), ref_s, atol=1e-3)
+
+
+def test_box_overlap():
+    c = torch.tensor([[0.0, 0.0]])
+    assert obb_overlap(c, torch.zeros(1), HALF, torch.tensor([[4.4, 0.0]]), torch.zeros(1), HALF).item()
+    assert not obb_overlap(c, torch.zeros(1), HALF, torch.tensor([[4.6, 0.0]]), torch.zeros(1), HALF).item()
+    # rotated 90 degrees: the long side now points along y
+    assert not obb_overlap(c, torch.zeros(1), HALF, torch.tensor([[3.3, 0.0]]), torch.tensor([np.pi / 2]), HALF).item()
+    assert obb_overlap(c, torch.zeros(1), HALF, torch.tensor([[3.1, 0.0]]), torch.tensor([np.pi / 2]), HALF).item()
+    # diagonal: corner-to-corner gap
+    yaw = torch.tensor([np.pi / 4])
+    assert not obb_overlap(c, yaw, HALF, torch.tensor([[0.0, 3.0]]), yaw, HALF).item()
+
+
+def _run(town, steps, ego_s, density=8.0, seed=0):
+    lt = LaneTensors(town.lanes)
+    tr = Traffic(lt, 1, TrafficConfig(density=density, max_vehicles=24))
+    tr.reset(torch.arange(1), np.random.default_rng(seed), np.array([town.start(1).position]), seed=seed)
+    ego_lane = torch.tensor([town.start(1).lane])
+    collisions, max_stop = 0, 0
+    stopped = torch.zeros(1, 24)
+    prev_lane = tr.lane.clone()
+    for _ in range(steps):
+        tr.step(0.05, ego_lane, torch.tensor([ego_s]), torch.zeros(1))
+        # every lane change follows a legal link
+        moved = tr.lane != prev_lane
+        for k in torch.nonzero(moved[0]).flatten().tolist():
+            assert tr.lane[0, k].item() in town.lanes.lanes[prev_lane[0, k].item()].successors
+        prev_lane = tr.lane.clone()
+        xy, yaw = tr.poses()
+        ov = obb_overlap(xy[:, :, None], yaw[:, :, None], HALF, xy[:, None], yaw[:, None], HALF)
+        ov &= ~torch.eye(24, dtype=torch.bool)[None] & tr.active[:, :, None] & tr.active[:, None]
+        collisions += int(ov.any())
+        stopped = torch.where(tr.v < 0.1, stopped + 1, torch.zeros_like(stopped))
+        max_stop = max(max_stop, int(stopped.max()))
+    return tr, collisions, max_stop
+
+
+def test_traffic_flows_without_collisions_or_gridlock(town):
+    tr, collisions, max_stop = _run(town, 1200, ego_s=1e6)
+    assert int(tr.active.sum()) == min(24, round(8.0 * tr._road_len.sum() / 1000))
+    assert collisions == 0
+    assert max_stop < 400  # nobody waits more than 20 s at a junction
+    assert 2.0 < tr.v[tr.active].mean().item() < 1.2 * town.spec.speed_limit
+
+
+def test_traffic_is_deterministic_per_seed(town):
+    a = _run(town, 200, ego_s=1e6, seed=3)[0]
+    b = _run(town, 200, ego_s=1e6, seed=3)[0]
+    c = _run(town, 200, ego_s=1e6, seed=4)[0]
+    assert torch.equal(a.lane, b.lane) and torch.equal(a.s, b.s)
+    assert not torch.equal(a.lane, c.lane)
+
+
+def test_npcs_stop_behind_a_standing_ego(town):
+    """An NPC placed behind the stopped ego on its lane stops at IDM's standstill gap."""
+    lt = LaneTensors(town.lanes)
+    cfg = TrafficConfig(density=0.0, max_vehicles=1)
+    tr = Traffic(lt, 1, cfg)
+    lane = max((l for l in town.lanes.lanes if not l.is_junction), key=lambda l: l.length)
+    tr.place_routed(torch.arange(1), 0, [[lane.index] + lane.successors], torch.tensor([lane.index]),
+                    torch.tensor([2.0]), torch.tensor([8.0]))
+    for _ in range(600):
+        tr.step(0.05, torch.tensor([lane.index]), torch.tensor([50.0]), torch.zeros(1))
+    gap = 50.0 - tr.s[0, 0].item() - cfg.car_length
+    assert tr.v[0, 0].item() < 0.05
+    assert cfg.min_gap - 0.3 < gap < cfg.min_gap + 1.0
