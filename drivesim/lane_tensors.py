@@ -60,3 +60,34 @@ class LaneTensors:
         xy = p0 + t[:, None] * seg
         yaw = torch.atan2(seg[:, 1], seg[:, 0])
         return xy.reshape(*shape, 2), yaw.reshape(shape)
+
+
+class LaneLocator:
+    """Batched nearest-lane queries in torch (the per-step counterpart of `LaneGraph.locate`)."""
+
+    def __init__(self, graph: LaneGraph, device: torch.device | str = "cpu", heading_weight: float = 4.0):
+        f = lambda a: torch.as_tensor(a, dtype=torch.float32, device=device)  # noqa: E731
+        self.seg_start, self.seg_dir, self.seg_len = f(graph.seg_start), f(graph.seg_dir), f(graph.seg_len)
+        self.seg_heading, self.seg_s0 = f(graph.seg_heading), f(graph.seg_s0)
+        self.seg_lane = torch.as_tensor(graph.seg_lane, dtype=torch.long, device=device)
+        self.heading_weight = heading_weight
+
+    def locate(self, xy: torch.Tensor, yaw: torch.Tensor) -> dict[str, torch.Tensor]:
+        """For B poses: ``lane``/``s``/``lateral`` (+ left)/``heading_error`` of the best lane by
+        distance + heading mismatch, and ``distance`` to the nearest lane of any direction."""
+        rel = xy[:, None, :] - self.seg_start[None]  # (B, S, 2)
+        t = torch.minimum((rel * self.seg_dir[None]).sum(-1).clamp_min(0.0), self.seg_len[None])
+        foot = self.seg_start[None] + t[..., None] * self.seg_dir[None]
+        dist = (xy[:, None, :] - foot).norm(dim=-1)
+        dyaw = torch.remainder(yaw[:, None] - self.seg_heading[None] + torch.pi, 2 * torch.pi) - torch.pi
+        best = (dist + self.heading_weight * dyaw.abs()).argmin(1)
+        rows = torch.arange(len(xy), device=xy.device)
+        d = self.seg_dir[best]
+        r = rel[rows, best]
+        return {
+            "lane": self.seg_lane[best],
+            "s": self.seg_s0[best] + t[rows, best],
+            "lateral": d[:, 0] * r[:, 1] - d[:, 1] * r[:, 0],
+            "heading_error": dyaw[rows, best],
+            "distance": dist.min(1).values,
+        }

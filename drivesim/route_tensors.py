@@ -69,7 +69,9 @@ class RouteTensors:
     def max_curvature(self, s: torch.Tensor, horizon: float, samples: int = 8) -> torch.Tensor:
         """Largest |curvature| (1/m) on [s, s + horizon] of each route, from heading changes."""
         offs = torch.linspace(0.0, horizon, samples + 1, device=self.device)
-        h = self.heading_at(s[:, None] + offs[None], ds=2.0)
+        # samples past the route's end would see a zero-length segment (a fake sharp turn): clamp them
+        at = torch.minimum(s[:, None] + offs[None], (self.length - 2.5)[:, None])
+        h = self.heading_at(at, ds=2.0)
         dh = torch.atan2(torch.sin(h[:, 1:] - h[:, :-1]), torch.cos(h[:, 1:] - h[:, :-1]))
         return (dh.abs() / (horizon / samples)).max(-1).values
 

@@ -75,16 +75,17 @@ class Traffic:
 
     # ------------------------------------------------------------------ reset
     def reset(self, env_idx: torch.Tensor, rng: np.random.Generator, ego_xy: np.ndarray,
-              avoid_lanes: list[list[int]] | None = None, seed: int | None = None) -> None:
+              avoid_lanes: list[list[int]] | None = None, reserve: int = 0, seed: int | None = None) -> None:
         """Respawn the NPCs of envs ``env_idx`` at random on road lanes, clear of the ego.
 
         ``ego_xy`` (len(env_idx), 2); ``avoid_lanes`` per env: lanes kept free (e.g. the first lanes of
-        the ego's route, so nobody spawns right in front of it)."""
+        the ego's route, so nobody spawns right in front of it); ``reserve`` slots at the end stay empty
+        for the task (e.g. a lead car placed with `place_routed`)."""
         if seed is not None:
             self.gen.manual_seed(int(seed))
         env_idx = env_idx.to(self.device)
         total_km = float(self._road_len.sum()) / 1000.0
-        count = min(self.cfg.max_vehicles, int(round(self.cfg.density * total_km)))
+        count = max(0, min(self.cfg.max_vehicles - reserve, int(round(self.cfg.density * total_km))))
         M = self.cfg.max_vehicles
         lane = np.zeros((len(env_idx), M), dtype=np.int64)
         s = np.zeros((len(env_idx), M), dtype=np.float32)

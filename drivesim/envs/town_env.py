@@ -1,0 +1,330 @@
+"""DriveSimTownEnv: the base env placed in a procedural town, with traffic and driving metrics.
+
+Tasks (LaneKeep, Follow) subclass it and define the reward terms and task-specific resets.
+Everything per step is batched torch over ``num_envs``.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+import sapien
+import torch
+from mani_skill.sensors.camera import CameraConfig
+from mani_skill.utils.structs import Pose
+
+from drivesim.configtools import config_error, from_dict
+from drivesim.envs.base import DriveSimBaseEnv, yaw_to_quat
+from drivesim.geometry import obb_overlap
+from drivesim.lane_tensors import LaneLocator, LaneTensors
+from drivesim.route_tensors import RouteTensors
+from drivesim.sensors.shader_packs import rgbd_shader_config
+from drivesim.town_builder import SKY_HORIZON, SKY_TOP, build_town, setup_lighting
+from drivesim.traffic import Traffic, TrafficConfig
+from drivesim.vehicle import SPEED, STEER
+from scenes import Town, load_town, resolve_spec
+from scenes.scenery import CAR_COLOURS, CAR_HALF
+
+# CARLA leaderboard infraction coefficients (driving score = route completion x product).
+PENALTY_VEHICLE = 0.60
+PENALTY_STATIC = 0.65
+HIDDEN_Z = -50.0  # inactive NPCs are parked under the ground, out of every camera's view
+
+
+class DriveSimTownEnv(DriveSimBaseEnv):
+    """Shared base of the town tasks (see their docstrings for description / reward terms).
+
+    Extra kwargs: ``town`` (preset, "random:SEED", YAML path), ``start`` (1-4 or "random"),
+    ``traffic_density`` (NPC vehicles per km of road lane; overrides ``traffic.density``),
+    ``traffic`` (dict of `TrafficConfig` fields), ``rewards`` (dict of reward weights).
+
+    Info keys every step (tensors of shape (B,)): ``route_completion`` [0, 1], ``progress_m``,
+    ``collision_vehicle`` / ``collision_static`` (this step), ``num_collisions_vehicle`` /
+    ``num_collisions_static`` / ``num_lane_invasions`` (this episode), ``lane_invasion`` (this step),
+    ``off_road``, ``lateral_error`` (m, to the route), ``heading_error`` (rad, to the lane),
+    ``speed``, ``driving_score``, ``success``, ``fail``, and ``reward_<term>`` for each reward term.
+    """
+
+    DEFAULT_REWARDS: dict[str, float] = {}
+    DEFAULT_TRAFFIC_DENSITY = 2.0
+
+    def __init__(self, *args: Any, town: Any = "Town01", start: Any = 1, traffic_density: float | None = None,
+                 traffic: Mapping[str, Any] | None = None, rewards: Mapping[str, float] | None = None, **kwargs: Any):
+        try:
+            spec = resolve_spec(town)
+        except (ValueError, OSError) as exc:
+            raise config_error("town", str(exc)) from None
+        if not (start == "random" or (isinstance(start, int) and not isinstance(start, bool) and 1 <= start <= 4)):
+            raise config_error("start", f"must be 1, 2, 3, 4 or 'random', got {start!r}")
+        traffic = dict(traffic or {})
+        traffic.setdefault("density", self.DEFAULT_TRAFFIC_DENSITY)
+        if traffic_density is not None:
+            if isinstance(traffic_density, bool) or not isinstance(traffic_density, (int, float)) or traffic_density < 0:
+                raise config_error("traffic_density", f"must be a number >= 0, got {traffic_density!r}")
+            traffic["density"] = float(traffic_density)
+        self.traffic_cfg = from_dict(TrafficConfig, traffic, "traffic")
+        self.reward_weights = dict(self.DEFAULT_REWARDS)
+        for key, value in (rewards or {}).items():
+            if key not in self.DEFAULT_REWARDS:
+                raise config_error(f"rewards.{key}", f"unknown reward term (terms: {', '.join(self.DEFAULT_REWARDS)})")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise config_error(f"rewards.{key}", f"expected a finite number, got {value!r}")
+            self.reward_weights[key] = float(value)
+        self.start_choice = start
+        self.town: Town = load_town(spec)
+        super().__init__(*args, **kwargs)
+
+    # ------------------------------------------------------------------ scene
+    def _load_lighting(self, options: dict) -> None:
+        setup_lighting(self.scene)
+
+    def _build_world(self) -> None:
+        build_town(self.scene, self.town)
+        self.npcs = []
+        for k in range(self.traffic_cfg.max_vehicles):
+            colour = CAR_COLOURS[k % len(CAR_COLOURS)]
+            b = self.scene.create_actor_builder()
+            mat = sapien.render.RenderMaterial(base_color=[*colour, 1.0], roughness=0.5)
+            b.add_box_visual(pose=sapien.Pose([0, 0, 0.65]), half_size=[CAR_HALF[0], CAR_HALF[1], 0.4], material=mat)
+            b.add_box_visual(pose=sapien.Pose([-0.3, 0, 1.37]), half_size=[1.2, 0.85, 0.32], material=mat)
+            b.initial_pose = sapien.Pose([0, 0, HIDDEN_Z])
+            self.npcs.append(b.build_kinematic(name=f"npc_{k}"))
+
+    def _load_scene(self, options: dict) -> None:
+        super()._load_scene(options)
+        dev = self.device
+        self.lane_tensors = LaneTensors(self.town.lanes, dev)
+        self.locator = LaneLocator(self.town.lanes, dev)
+        self.traffic = Traffic(self.lane_tensors, self.num_envs, self.traffic_cfg, dev)
+        self.routes = RouteTensors(self.num_envs, max(len(s.route.points) for s in self.town.starts) + 1, dev)
+        obs = self.town.obstacles
+        self._obst_c = torch.as_tensor(obs.center[:, :2], dtype=torch.float32, device=dev)
+        self._obst_h = torch.as_tensor(obs.half[:, :2], dtype=torch.float32, device=dev)
+        self._obst_yaw = torch.as_tensor(obs.yaw, dtype=torch.float32, device=dev)
+        self._offroad_limit = float(self.town.spec.lane_width / 2 + self.town.spec.shoulder_width)
+        z = lambda dtype=torch.float32: torch.zeros(self.num_envs, dtype=dtype, device=dev)  # noqa: E731
+        self._start_idx = z(torch.long)
+        self.m = {k: z() for k in ("progress_m", "lateral_error", "heading_error", "speed_limit")}
+        self.m.update({k: z(torch.int32) for k in ("num_collisions_vehicle", "num_collisions_static",
+                                                    "num_lane_invasions")})
+        self.m.update({k: z(torch.bool) for k in ("collision_vehicle", "collision_static", "off_road",
+                                                   "lane_invasion", "_over_line")})
+        self._prev_progress = z()
+        self._prev_steer = z()
+        self._ego_lane = z(torch.long)
+        self._ego_s = z()
+
+    # ------------------------------------------------------------------ episodes
+    def _sample_start_poses(self, env_idx: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        if self.start_choice == "random":
+            picks = torch.as_tensor(self._batched_episode_rng[env_idx.cpu().numpy()].randint(0, 4), dtype=torch.long)
+        else:
+            picks = torch.full((len(env_idx),), self.start_choice - 1, dtype=torch.long)
+        self._start_idx[env_idx] = picks.to(self.device)
+        xy = torch.tensor(np.stack([self.town.starts[k].position for k in picks.tolist()]), dtype=torch.float32)
+        yaw = torch.tensor([self.town.starts[k].yaw for k in picks.tolist()], dtype=torch.float32)
+        return xy.to(self.device), yaw.to(self.device)
+
+    def _sample_routes(self, env_idx: torch.Tensor, start_xy: torch.Tensor, start_yaw: torch.Tensor) -> list[np.ndarray]:
+        routes = []
+        for row, e in enumerate(env_idx.tolist()):
+            route = self.town.starts[int(self._start_idx[e])].route
+            self.routes.set(e, route)
+            routes.append(route.points)
+        return routes
+
+    def _initialize_episode(self, env_idx: torch.Tensor, options: dict) -> None:
+        super()._initialize_episode(env_idx, options)
+        for v in self.m.values():
+            v[env_idx] = 0
+        self._prev_progress[env_idx] = 0.0
+        self._prev_steer[env_idx] = 0.0
+        starts = [self.town.starts[int(self._start_idx[e])] for e in env_idx.tolist()]
+        # one generator per reset, seeded from the reset envs' episode seeds: reproducible from reset(seed)
+        rng = np.random.default_rng([int(x) for x in np.atleast_1d(self._episode_seed)[env_idx.cpu().numpy()]])
+        self.traffic.reset(env_idx, rng, np.stack([s.position for s in starts]),
+                           avoid_lanes=[s.route.lanes[:2] for s in starts], reserve=self._reserved_npcs(),
+                           seed=int(rng.integers(2**31)))
+        self._reset_task(env_idx, starts, rng)
+        self._locate_ego()
+        self._update_metrics(first=env_idx)
+        self._apply_npc_poses()
+
+    def _reserved_npcs(self) -> int:
+        """NPC slots (at the end) kept free of random traffic for the task (Follow's lead car)."""
+        return 0
+
+    def _reset_task(self, env_idx: torch.Tensor, starts: list, rng: np.random.Generator) -> None:
+        """Task-specific reset after the ego, route and traffic are placed."""
+
+    # ------------------------------------------------------------------ stepping
+    def _step_action(self, action: torch.Tensor) -> torch.Tensor:
+        # Traffic reacts to the ego's pose at the start of the step (one-step reaction time).
+        self._before_traffic_step()
+        self.traffic.step(self.vehicle_cfg.dt, self._ego_lane, self._ego_s, self.vehicle.state[:, SPEED])
+        self._apply_npc_poses()
+        out = super()._step_action(action)
+        self._locate_ego()
+        self._update_metrics()
+        self._prev_steer = self.vehicle.state[:, STEER].clone()
+        return out
+
+    def _before_traffic_step(self) -> None:
+        """Hook for tasks (Follow sets the lead car's commanded speed here)."""
+
+    def _apply_npc_poses(self) -> None:
+        if not self.npcs:
+            return
+        xy, yaw = self.traffic.poses()
+        for k, actor in enumerate(self.npcs):
+            p = torch.zeros(self.num_envs, 3, device=self.device)
+            p[:, :2] = xy[:, k]
+            p[:, 2] = torch.where(self.traffic.active[:, k], torch.zeros_like(p[:, 2]), torch.full_like(p[:, 2], HIDDEN_Z))
+            actor.set_pose(Pose.create_from_pq(p=p, q=yaw_to_quat(yaw[:, k])))
+
+    def ego_box(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Ego footprint: centre (B, 2), yaw (B,), half extents (2,)."""
+        v, s = self.vehicle_cfg, self.vehicle.state
+        yaw = s[:, 2]
+        off = v.length / 2 - v.rear_overhang
+        centre = s[:, :2] + off * torch.stack([torch.cos(yaw), torch.sin(yaw)], -1)
+        return centre, yaw, torch.tensor([v.length / 2, v.width / 2], device=self.device)
+
+    def _locate_ego(self) -> None:
+        centre, yaw, _ = self.ego_box()
+        q = self.locator.locate(centre, yaw)
+        self._ego_loc = q
+        self._ego_lane, self._ego_s = q["lane"], q["s"]
+
+    def _update_metrics(self, first: torch.Tensor | None = None) -> None:
+        m = self.m
+        centre, yaw, half = self.ego_box()
+        q = self._ego_loc
+        progress, lateral = self.routes.project(centre[:, None])
+        progress, lateral = progress[:, 0], lateral[:, 0]
+        m["progress_m"] = torch.maximum(m["progress_m"], progress) if first is None else progress.clone()
+        m["lateral_error"] = lateral
+        m["heading_error"] = q["heading_error"]
+        m["speed_limit"] = self.lane_tensors.speed_limit[q["lane"]]
+        # collisions: ego footprint vs NPC footprints and static obstacles
+        nxy, nyaw = self.traffic.poses()
+        car_half = torch.tensor(CAR_HALF[:2], dtype=torch.float32, device=self.device)
+        hit_v = obb_overlap(centre[:, None], yaw[:, None], half, nxy, nyaw, car_half) & self.traffic.active
+        near = (self._obst_c[None] - centre[:, None]).norm(dim=-1) < 15.0
+        hit_s = obb_overlap(centre[:, None], yaw[:, None], half, self._obst_c[None], self._obst_yaw[None],
+                            self._obst_h[None]) & near
+        m["collision_vehicle"], m["collision_static"] = hit_v.any(1), hit_s.any(1)
+        m["off_road"] = q["distance"] > self._offroad_limit
+        # lane invasion: part of the car over a lane marking (road lanes only; junctions have none)
+        lane_w = self.town.spec.lane_width
+        over = (q["lateral"].abs() > lane_w / 2 - half[1] + 0.2) & ~self.lane_tensors.is_junction[q["lane"]]
+        m["lane_invasion"] = over & ~m["_over_line"]
+        m["_over_line"] = over
+        if first is not None:  # the start pose counts no infractions
+            for k in ("collision_vehicle", "collision_static", "off_road", "lane_invasion"):
+                m[k][first] = False
+            return
+        m["num_collisions_vehicle"] += m["collision_vehicle"].to(torch.int32)
+        m["num_collisions_static"] += m["collision_static"].to(torch.int32)
+        m["num_lane_invasions"] += m["lane_invasion"].to(torch.int32)
+
+    # ------------------------------------------------------------------ info / metrics
+    def route_completion(self) -> torch.Tensor:
+        return (self.m["progress_m"] / self.routes.length).clamp(0.0, 1.0)
+
+    def driving_score(self) -> torch.Tensor:
+        penalty = PENALTY_VEHICLE ** self.m["num_collisions_vehicle"].float() * \
+            PENALTY_STATIC ** self.m["num_collisions_static"].float()
+        return self.route_completion() * penalty
+
+    def evaluate(self) -> dict:
+        info = super().evaluate()
+        m = self.m
+        info.update({k: v.clone() for k, v in m.items() if not k.startswith("_")})
+        info["route_completion"] = self.route_completion()
+        info["driving_score"] = self.driving_score()
+        info["start"] = self._start_idx + 1
+        collided = m["collision_vehicle"] | m["collision_static"]
+        info["success"] = (self.routes.length - m["progress_m"] < 2.0) & ~collided & ~m["off_road"]
+        info["fail"] = collided | m["off_road"]
+        info.update(self._task_info())
+        return info
+
+    def _task_info(self) -> dict:
+        return {}
+
+    def compute_dense_reward(self, obs: Any, action: torch.Tensor, info: dict) -> torch.Tensor:
+        terms = self.reward_terms(info)
+        total = torch.zeros(self.num_envs, device=self.device)
+        for name, value in terms.items():
+            info[f"reward_{name}"] = value
+            total = total + value
+        self._prev_progress = self.m["progress_m"].clone()
+        return total
+
+    def reward_terms(self, info: dict) -> dict[str, torch.Tensor]:
+        """Named, weighted reward terms (B,) — summed into the reward and reported in info.
+        The town base has none (reward 0); tasks define theirs."""
+        return {}
+
+    # ------------------------------------------------------------------ expert / observations
+    def privileged_state(self) -> dict:
+        """Ground truth for the scripted expert: ego pose, route, and the nearest vehicle ahead."""
+        s = self.vehicle.state
+        centre, _, _ = self.ego_box()
+        progress = self.routes.project(s[:, None, :2])[0][:, 0]
+        gap, v_lead = self.vehicle_ahead_on_route()
+        return {"rear_xy": s[:, :2], "yaw": s[:, 2], "speed": s[:, SPEED], "routes": self.routes,
+                "progress": progress, "speed_limit": self.target_speeds(), "lead_gap": gap, "lead_speed": v_lead}
+
+    def target_speeds(self) -> torch.Tensor:
+        """Speed the task asks for (B,): the lane's limit unless a task sets a target."""
+        return self.m["speed_limit"]
+
+    def vehicle_ahead_on_route(self, corridor: float = 2.6) -> tuple[torch.Tensor, torch.Tensor]:
+        """Bumper-to-bumper gap (m) and speed of the nearest active NPC ahead within ``corridor`` m of
+        the ego's route (1e3 m and 0 when none), plus junctions held by crossing traffic."""
+        centre, _, _ = self.ego_box()
+        ego_s = self.routes.project(centre[:, None])[0][:, 0]
+        nxy, _ = self.traffic.poses()
+        if nxy.shape[1] == 0:
+            return torch.full_like(ego_s, 1e3), torch.zeros_like(ego_s)
+        ns, nlat = self.routes.project(nxy)
+        ahead = self.traffic.active & (nlat.abs() < corridor) & (ns > ego_s[:, None]) & (ns - ego_s[:, None] < 80.0)
+        gap = torch.where(ahead, ns - ego_s[:, None] - self.vehicle_cfg.length / 2 - float(CAR_HALF[0]),
+                          torch.full_like(ns, 1e3))
+        gap, k = gap.min(1)
+        return gap, torch.gather(self.traffic.v, 1, k[:, None])[:, 0]
+
+    def _render_sensors(self) -> dict[str, dict[str, torch.Tensor]]:
+        pics = super()._render_sensors()
+        front = pics.get("front")
+        if front is not None and "Color" in front and "Position" in front:
+            front["Color"] = _composite_sky(front["Color"][..., :3], front["Position"][..., 3] < 0.5)
+        return pics
+
+    @property
+    def _default_human_render_camera_configs(self) -> CameraConfig:
+        # The chase camera renders with the RGB+position pack too, so its sky can be composited.
+        c = super()._default_human_render_camera_configs
+        return CameraConfig(c.uid, c.pose, c.width, c.height, fov=c.fov, near=c.near, far=c.far, mount=c.mount,
+                            shader_config=rgbd_shader_config())
+
+    def render_rgb_array(self, camera_name: str | None = None):
+        img = super().render_rgb_array(camera_name)
+        cam = self.scene.human_render_cameras.get("render_camera")
+        if img is None or cam is None or camera_name not in (None, "render_camera"):
+            return img
+        pos = cam.camera.get_picture(["Position"])[0]
+        return _composite_sky(img[..., :3], pos[..., 3].to(img.device) < 0.5)
+
+
+def _composite_sky(rgb: torch.Tensor, sky: torch.Tensor) -> torch.Tensor:
+    """Fill background pixels (``sky`` (B, H, W) bool) of uint8 ``rgb`` (B, H, W, 3) with a sky gradient:
+    the rasteriser leaves them black."""
+    h = rgb.shape[1]
+    t = torch.linspace(0.0, 1.0, h, device=rgb.device)[:, None, None]
+    grad = ((1 - t) * torch.as_tensor(SKY_TOP, device=rgb.device) + t * torch.as_tensor(SKY_HORIZON, device=rgb.device))
+    grad = (grad * 255).to(torch.uint8).expand(h, rgb.shape[2], 3)
+    return torch.where(sky[..., None], grad[None], rgb.to(torch.uint8))
