@@ -1,4 +1,4 @@
-"""Scripted expert: pure pursuit on the route plus speed control that keeps a safe gap.
+"""Scripted expert: Stanley steering on the route plus speed control that keeps a safe gap.
 
 It reads privileged state from the env (`DriveSimTaskEnv.privileged_state()`: ego pose and
 speed, route, the nearest vehicle ahead on the route) and returns actions for all envs at
@@ -13,9 +13,8 @@ import torch
 
 @dataclass
 class ExpertConfig:
-    lookahead_min: float = 4.0
-    lookahead_gain: float = 0.6  # s: look-ahead distance grows with speed
-    lookahead_max: float = 14.0
+    stanley_gain: float = 1.5  # cross-track gain (1/s)
+    stanley_soft: float = 1.0  # m/s added to the speed so the gain stays finite at standstill
     lateral_accel: float = 2.0  # m/s^2 allowed in curves
     curve_horizon: float = 25.0
     time_headway: float = 1.8  # s to the vehicle ahead (Follow's safe band is around this)
@@ -38,14 +37,13 @@ class ScriptedExpert:
         x, y, yaw, v = st["rear_xy"][:, 0], st["rear_xy"][:, 1], st["yaw"], st["speed"]
         progress = st["progress"]
 
-        # --- steering: pure pursuit towards a point on the route ahead of the rear axle
-        ld = (cfg.lookahead_min + cfg.lookahead_gain * v).clamp(max=cfg.lookahead_max)
-        target = routes.point_at((progress + ld)[:, None])[:, 0]
-        dx, dy = target[:, 0] - x, target[:, 1] - y
-        alpha = torch.atan2(dy, dx) - yaw
-        alpha = torch.atan2(torch.sin(alpha), torch.cos(alpha))
-        dist = torch.sqrt(dx * dx + dy * dy).clamp_min(1e-3)
-        delta = torch.atan2(2.0 * veh.wheelbase * torch.sin(alpha), dist)
+        # --- steering: Stanley on the front axle (heading error to the path + cross-track term),
+        # which holds the car body inside its lane through tight junction turns
+        front = torch.stack([x + veh.wheelbase * torch.cos(yaw), y + veh.wheelbase * torch.sin(yaw)], -1)
+        s_front, lat_front = routes.project(front[:, None])
+        path_yaw = routes.heading_at(s_front + 1.0)[:, 0]
+        heading_err = torch.atan2(torch.sin(path_yaw - yaw), torch.cos(path_yaw - yaw))
+        delta = heading_err + torch.atan2(-cfg.stanley_gain * lat_front[:, 0], v + cfg.stanley_soft)
         steer = (delta / veh.max_steer).clamp(-1.0, 1.0)
 
         # --- speed: the lowest of the limit, the curve ahead, the route end and the gap ahead

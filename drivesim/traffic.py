@@ -6,7 +6,8 @@ speed) plus the next two lanes it has chosen. Per step, for every NPC:
 1. the leader is the nearest vehicle (NPC or ego) ahead on its lane or its next two lanes;
 2. junction right-of-way: a vehicle may enter a junction only when no vehicle from another
    approach is inside it, and of several arriving in one step only the lowest-numbered one
-   goes (the others stop at the line); the ego always counts as an occupant;
+   goes (the others stop at the line); the ego counts as an occupant from
+   ``ego_commit_distance`` before the junction on;
 3. the Intelligent Driver Model (Treiber et al. 2000) gives the acceleration;
 4. speed and arc length are integrated and vehicles move onto their next lane.
 
@@ -41,6 +42,7 @@ class TrafficConfig:
     car_length: float = 4.5
     spawn_spacing: float = 12.0
     ego_clearance: float = 25.0
+    ego_commit_distance: float = 15.0  # m before a junction from which the ego holds it
 
     def validate(self, prefix: str) -> None:
         require(self.density >= 0, f"{prefix}.density", f"must be >= 0, got {self.density}")
@@ -179,6 +181,11 @@ class Traffic:
         node_in = L.node[n1]
         occ_node = torch.where(L.is_junction[lane_j] & act_j, L.node[lane_j], torch.full_like(lane_j, -2))
         occ_pred = L.pred[lane_j]
+        # an ego about to enter a junction already holds it (NPCs yield; the ego cannot be relied on to)
+        ego_next_node = L.node[L.succ[ego_lane, 0].clamp_min(0)]
+        ego_commits = ~L.is_junction[ego_lane] & (L.length[ego_lane] - ego_s < cfg.ego_commit_distance)
+        occ_node[:, -1] = torch.where(ego_commits, ego_next_node, occ_node[:, -1])
+        occ_pred[:, -1] = torch.where(ego_commits, ego_lane, occ_pred[:, -1])
         blocked = ((occ_node[:, None, :] == node_in[:, :, None]) & (occ_pred[:, None, :] != lane[:, :, None])).any(-1)
         blocked &= approaching
         stop_gap = rem - 1.0

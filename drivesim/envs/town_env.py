@@ -284,7 +284,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
 
     def vehicle_ahead_on_route(self, corridor: float = 2.6) -> tuple[torch.Tensor, torch.Tensor]:
         """Bumper-to-bumper gap (m) and speed of the nearest active NPC ahead within ``corridor`` m of
-        the ego's route (1e3 m and 0 when none), plus junctions held by crossing traffic."""
+        the ego's route (1e3 m and 0 when none); a junction ahead held by crossing traffic counts
+        as a standing vehicle at the stop line."""
         centre, _, _ = self.ego_box()
         ego_s = self.routes.project(centre[:, None])[0][:, 0]
         nxy, _ = self.traffic.poses()
@@ -295,7 +296,17 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         gap = torch.where(ahead, ns - ego_s[:, None] - self.vehicle_cfg.length / 2 - float(CAR_HALF[0]),
                           torch.full_like(ns, 1e3))
         gap, k = gap.min(1)
-        return gap, torch.gather(self.traffic.v, 1, k[:, None])[:, 0]
+        v_lead = torch.gather(self.traffic.v, 1, k[:, None])[:, 0]
+        # a junction ahead held by crossing traffic: a standing obstacle at the stop line
+        L, lane = self.lane_tensors, self._ego_lane
+        node_ahead = L.node[L.succ[lane, 0].clamp_min(0)]
+        npc_lane = self.traffic.lane
+        crossing = self.traffic.active & L.is_junction[npc_lane] & (L.node[npc_lane] == node_ahead[:, None]) \
+            & (L.pred[npc_lane] != lane[:, None])
+        held = ~L.is_junction[lane] & crossing.any(1)
+        stop_gap = L.length[lane] - self._ego_s - self.vehicle_cfg.length / 2 - 0.5
+        use = held & (stop_gap < gap) & (stop_gap > -1.0)
+        return torch.where(use, stop_gap, gap), torch.where(use, torch.zeros_like(v_lead), v_lead)
 
     def _render_sensors(self) -> dict[str, dict[str, torch.Tensor]]:
         pics = super()._render_sensors()
