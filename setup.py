@@ -7,7 +7,12 @@ setup(
     description="Multi-sensor (RGB, depth, LiDAR) driving RL environments and fusion policies",
     python_requires=">=3.10",
     packages=find_packages(include=["drivesim*", "scenes*", "policies*", "tools*"]),
-    package_data={"scenes": ["presets/*.yaml"], "tools": ["configs/*.yaml"]},
+    package_data={
+        "scenes": ["presets/*.yaml"],
+        "tools": ["configs/*.yaml"],
+        "drivesim": ["sensors/shaders/*/*.vert", "sensors/shaders/*/*.frag", "sensors/shaders/*/*.glsl",
+                     "sensors/shaders/*/*"],
+    },
     install_requires=[
         "torch==2.13.0",
         "mani-skill==3.0.1",

@@ -3,5 +3,4 @@
 Importing it registers the environments with ManiSkill and gymnasium:
 ``gymnasium.make("DriveSim-LaneKeep-v0")`` / ``"DriveSim-Follow-v0"`` / ``"DriveSim-Empty-v0"``.
 """
-from drivesim import envs  # noqa: F401  (registers DriveSim-Empty-v0)
-from drivesim.envs import follow, lane_keep  # noqa: F401  (register the town tasks)
+from drivesim import envs  # noqa: F401  (registers the environments)

@@ -15,10 +15,10 @@ import torch
 class ExpertConfig:
     stanley_gain: float = 1.5  # cross-track gain (1/s)
     stanley_soft: float = 1.0  # m/s added to the speed so the gain stays finite at standstill
-    lateral_accel: float = 2.0  # m/s^2 allowed in curves
-    curve_horizon: float = 25.0
-    time_headway: float = 1.8  # s to the vehicle ahead (Follow's safe band is around this)
-    min_gap: float = 4.0  # m standstill gap
+    lateral_accel: float = 3.0  # m/s^2 allowed in curves
+    curve_horizon: float = 30.0
+    time_headway: float = 1.5  # s to the vehicle ahead (inside Follow's 1-3 s safe band)
+    min_gap: float = 3.0  # m standstill gap
     speed_gain: float = 0.6  # pedal per m/s of speed error
     comfortable_brake: float = 3.0
 
@@ -48,8 +48,11 @@ class ScriptedExpert:
 
         # --- speed: the lowest of the limit, the curve ahead, the route end and the gap ahead
         v_target = st["speed_limit"].clone()
-        kappa = routes.max_curvature(progress, cfg.curve_horizon)
-        v_target = torch.minimum(v_target, torch.sqrt(cfg.lateral_accel / kappa.clamp_min(1e-4)))
+        # curves ahead: the curve's speed, reached by comfortable braking over the distance to it
+        dist_ahead, kappa = routes.curvature_profile(progress, cfg.curve_horizon)
+        v_curve = torch.sqrt(cfg.lateral_accel / kappa.clamp_min(1e-4))
+        v_curve = torch.sqrt(v_curve ** 2 + 2 * cfg.comfortable_brake * dist_ahead[None]).min(-1).values
+        v_target = torch.minimum(v_target, v_curve)
         to_end = (routes.length - progress).clamp_min(0.0)
         v_target = torch.minimum(v_target, torch.sqrt(2 * cfg.comfortable_brake * (to_end - 1.0).clamp_min(0.0)) + 0.3)
         gap, v_lead = st["lead_gap"], st["lead_speed"]

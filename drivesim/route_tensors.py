@@ -66,16 +66,12 @@ class RouteTensors:
         d = p1 - p0
         return torch.atan2(d[..., 1], d[..., 0])
 
-    def max_curvature(self, s: torch.Tensor, horizon: float, samples: int = 8) -> torch.Tensor:
-        """Largest |curvature| (1/m) on [s, s + horizon] of each route, from heading changes."""
+    def curvature_profile(self, s: torch.Tensor, horizon: float, samples: int = 10) -> tuple[torch.Tensor, torch.Tensor]:
+        """|curvature| (1/m) of each route on ``samples`` intervals of [s, s + horizon]: (distances ahead
+        (samples,), curvature (B, samples)), from heading changes between samples."""
         offs = torch.linspace(0.0, horizon, samples + 1, device=self.device)
         # samples past the route's end would see a zero-length segment (a fake sharp turn): clamp them
         at = torch.minimum(s[:, None] + offs[None], (self.length - 2.5)[:, None])
         h = self.heading_at(at, ds=2.0)
         dh = torch.atan2(torch.sin(h[:, 1:] - h[:, :-1]), torch.cos(h[:, 1:] - h[:, :-1]))
-        return (dh.abs() / (horizon / samples)).max(-1).values
-
-
-def pad_length(routes: list[Route]) -> int:
-    return int(max(len(r.points) for r in routes)) + 1
-
+        return offs[:-1], dh.abs() / (horizon / samples)

@@ -148,12 +148,18 @@ class Traffic:
         self.path[env_idx, :, 1] = self._choose_next(n1, env_idx)
 
     # ------------------------------------------------------------------ step
-    def step(self, dt: float, ego_lane: torch.Tensor, ego_s: torch.Tensor, ego_v: torch.Tensor) -> None:
-        """Advance all NPCs by ``dt``; the ego (per env: lane, s, speed) is a leader and a junction occupant."""
+    def step(self, dt: float, ego_lane: torch.Tensor | None, ego_s: torch.Tensor | None,
+             ego_v: torch.Tensor | None) -> None:
+        """Advance all NPCs by ``dt``; the ego (per env: lane, s, speed) is a leader and a junction
+        occupant. ``ego_lane=None``: traffic without an ego."""
         cfg, L = self.cfg, self.lanes
         B, M = self.lane.shape
         if M == 0:
             return
+        has_ego = ego_lane is not None
+        if not has_ego:
+            ego_lane = torch.zeros(B, dtype=torch.long, device=self.device)
+            ego_s = ego_v = torch.zeros(B, device=self.device)
         lane, s, v = self.lane, self.s, self.v
         n1, n2 = self.path[..., 0], self.path[..., 1]
         length = L.length[lane]
@@ -162,7 +168,7 @@ class Traffic:
         lane_j = torch.cat([lane, ego_lane[:, None]], 1)  # (B, V)
         s_j = torch.cat([s, ego_s[:, None].float()], 1)
         v_j = torch.cat([v, ego_v[:, None].float()], 1)
-        act_j = torch.cat([self.active, torch.ones(B, 1, dtype=torch.bool, device=self.device)], 1)
+        act_j = torch.cat([self.active, torch.full((B, 1), has_ego, dtype=torch.bool, device=self.device)], 1)
 
         li, lj = lane[:, :, None], lane_j[:, None, :]
         si, sj = s[:, :, None], s_j[:, None, :]
@@ -183,7 +189,7 @@ class Traffic:
         occ_pred = L.pred[lane_j]
         # an ego about to enter a junction already holds it (NPCs yield; the ego cannot be relied on to)
         ego_next_node = L.node[L.succ[ego_lane, 0].clamp_min(0)]
-        ego_commits = ~L.is_junction[ego_lane] & (L.length[ego_lane] - ego_s < cfg.ego_commit_distance)
+        ego_commits = ~L.is_junction[ego_lane] & (L.length[ego_lane] - ego_s < cfg.ego_commit_distance) & has_ego
         occ_node[:, -1] = torch.where(ego_commits, ego_next_node, occ_node[:, -1])
         occ_pred[:, -1] = torch.where(ego_commits, ego_lane, occ_pred[:, -1])
         blocked = ((occ_node[:, None, :] == node_in[:, :, None]) & (occ_pred[:, None, :] != lane[:, :, None])).any(-1)
@@ -195,7 +201,10 @@ class Traffic:
 
         # IDM
         v0 = torch.where(self.speed_cmd >= 0, torch.minimum(self.speed_cmd, self.v0), self.v0)
-        v0 = torch.minimum(v0, L.speed_limit[lane] * 1.2).clamp_min(0.0)
+        # the lane's limit, and the next lane's in time to brake for it comfortably (junction turns)
+        v_next = L.speed_limit[n1]
+        v_allowed = torch.maximum(v_next, torch.sqrt(v_next ** 2 + 2.0 * cfg.decel * rem.clamp_min(0.0)))
+        v0 = torch.minimum(v0, torch.minimum(L.speed_limit[lane], v_allowed)).clamp_min(0.0)
         s_star = cfg.min_gap + torch.clamp(v * cfg.time_headway + v * (v - v_lead) / (2 * (cfg.accel * cfg.decel) ** 0.5), min=0.0)
         free = 1 - (v / v0.clamp_min(0.1)) ** cfg.delta
         free = torch.where(v0 < 0.1, -torch.ones_like(free), free)

@@ -108,7 +108,7 @@ class FollowEnv(DriveSimTownEnv):
             ends.append(np.cumsum(du))
         dev = self.device
         self.traffic.place_routed(env_idx, self.lead_slot, seqs, torch.tensor(lanes, device=dev),
-                                  torch.tensor(s, device=dev), torch.full((len(starts),), 3.0, device=dev))
+                                  torch.tensor(s, device=dev), torch.zeros(len(starts), device=dev))
         self._profile_speed[env_idx] = torch.tensor(np.array(speed), dtype=torch.float32, device=dev)
         self._profile_end[env_idx] = torch.tensor(np.array(ends), dtype=torch.float32, device=dev)
         self._band_steps[env_idx] = 0.0

@@ -57,16 +57,15 @@ def test_box_overlap():
     assert not obb_overlap(c, yaw, HALF, torch.tensor([[0.0, 3.0]]), yaw, HALF).item()
 
 
-def _run(town, steps, ego_s, density=8.0, seed=0):
+def _run(town, steps, density=8.0, seed=0):
     lt = LaneTensors(town.lanes)
     tr = Traffic(lt, 1, TrafficConfig(density=density, max_vehicles=24))
     tr.reset(torch.arange(1), np.random.default_rng(seed), np.array([town.start(1).position]), seed=seed)
-    ego_lane = torch.tensor([town.start(1).lane])
     collisions, max_stop = 0, 0
     stopped = torch.zeros(1, 24)
     prev_lane = tr.lane.clone()
     for _ in range(steps):
-        tr.step(0.05, ego_lane, torch.tensor([ego_s]), torch.zeros(1))
+        tr.step(0.05, None, None, None)
         # every lane change follows a legal link
         moved = tr.lane != prev_lane
         for k in torch.nonzero(moved[0]).flatten().tolist():
@@ -82,7 +81,7 @@ def _run(town, steps, ego_s, density=8.0, seed=0):
 
 
 def test_traffic_flows_without_collisions_or_gridlock(town):
-    tr, collisions, max_stop = _run(town, 1200, ego_s=1e6)
+    tr, collisions, max_stop = _run(town, 1200)
     assert int(tr.active.sum()) == min(24, round(8.0 * tr._road_len.sum() / 1000))
     assert collisions == 0
     assert max_stop < 400  # nobody waits more than 20 s at a junction
@@ -90,11 +89,32 @@ def test_traffic_flows_without_collisions_or_gridlock(town):
 
 
 def test_traffic_is_deterministic_per_seed(town):
-    a = _run(town, 200, ego_s=1e6, seed=3)[0]
-    b = _run(town, 200, ego_s=1e6, seed=3)[0]
-    c = _run(town, 200, ego_s=1e6, seed=4)[0]
+    a = _run(town, 200, seed=3)[0]
+    b = _run(town, 200, seed=3)[0]
+    c = _run(town, 200, seed=4)[0]
     assert torch.equal(a.lane, b.lane) and torch.equal(a.s, b.s)
     assert not torch.equal(a.lane, c.lane)
+
+
+def test_npcs_yield_to_an_ego_committed_to_a_junction(town):
+    """An NPC heading for the junction the ego is about to enter waits at the line."""
+    lt = LaneTensors(town.lanes)
+    tr = Traffic(lt, 1, TrafficConfig(density=0.0, max_vehicles=1))
+    node = next(n for n in range(len(town.network.nodes)) if town.network.degree(n) == 4)
+    incoming = [l for l in town.lanes.lanes if not l.is_junction and l.successors
+                and town.lanes.lanes[l.successors[0]].node == node]
+    ego, npc = incoming[0], incoming[1]
+    tr.place_routed(torch.arange(1), 0, [[npc.index, npc.successors[0]]], torch.tensor([npc.index]),
+                    torch.tensor([npc.length - 30.0]), torch.tensor([8.0]))
+    ego_s = torch.tensor([ego.length - 5.0])
+    for _ in range(200):
+        tr.step(0.05, torch.tensor([ego.index]), ego_s, torch.zeros(1))
+    assert tr.lane[0, 0].item() == npc.index and tr.v[0, 0].item() < 0.05
+    assert npc.length - tr.s[0, 0].item() < 5.0  # waiting at the stop line (IDM standstill gap to it)
+    for _ in range(200):  # the ego has gone: the NPC proceeds into the junction
+        beyond = town.lanes.lanes[ego.successors[0]].successors[0]
+        tr.step(0.05, torch.tensor([beyond]), torch.tensor([5.0]), torch.zeros(1))
+    assert tr.lane[0, 0].item() != npc.index
 
 
 def test_npcs_stop_behind_a_standing_ego(town):

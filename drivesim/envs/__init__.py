@@ -1,0 +1,22 @@
+"""drivesim environments, registered with ManiSkill (and thereby gymnasium) on import."""
+from mani_skill.utils.registration import register_env
+
+from drivesim.envs.base import DriveSimBaseEnv
+
+
+@register_env("DriveSim-Empty-v0", max_episode_steps=1000)
+class DriveSimEmptyEnv(DriveSimBaseEnv):
+    """Flat empty ground (plus optional ``world.boxes``): the sensor/dynamics test bed.
+
+    **Description**: the ego drives on an unbounded flat plane; nothing to reach.
+    **Randomizations**: none (start at the origin heading +x, straight route).
+    **Success / termination**: none; truncated after 1000 steps (50 s).
+    **Reward**: zero.
+    """
+
+
+# The town tasks register themselves on import (after the base classes above exist).
+from drivesim.envs.follow import FollowEnv  # noqa: E402
+from drivesim.envs.lane_keep import LaneKeepEnv  # noqa: E402
+
+__all__ = ["DriveSimBaseEnv", "DriveSimEmptyEnv", "LaneKeepEnv", "FollowEnv"]

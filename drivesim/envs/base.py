@@ -1,0 +1,534 @@
+"""DriveSimBaseEnv: a robot-less ManiSkill3 env with a kinematic ego car and its sensors."""
+from __future__ import annotations
+
+import copy
+import inspect
+import math
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any, Mapping, Sequence
+
+import gymnasium as gym
+import numpy as np
+import sapien
+import torch
+from gymnasium.vector.utils import batch_space
+from mani_skill.envs.sapien_env import BaseEnv
+from mani_skill.sensors.camera import CameraConfig
+from mani_skill.utils.structs import Actor, Pose
+from mani_skill.utils.structs.types import SimConfig
+
+from drivesim.configtools import config_error, from_dict, require
+from drivesim.sensors.config import SensorSuiteConfig
+from drivesim.sensors.lidar import LidarSampler
+from drivesim.sensors.shader_packs import camera_setup_scope, depth_shader_config, rgbd_shader_config
+from drivesim.vehicle import SPEED, STATE_DIM, STEER, ACCEL, VehicleConfig, VehicleModel
+
+CONTROL_FREQ = 20  # Hz, dt = 0.05 s as the CARLA leaderboard
+# kwargs DriveSimBaseEnv accepts: its own plus ManiSkill's (robot_uids is fixed to "none")
+_ENV_KWARGS = frozenset(set(inspect.signature(BaseEnv.__init__).parameters) - {"self", "robot_uids"}
+                        | {"sensors", "vehicle", "world", "chase_camera", "torch_threads"})
+
+
+@dataclass
+class BoxSpec:
+    """A static box: centre and half sizes in metres (world frame), yaw in degrees, RGB(A) colour."""
+
+    center: tuple[float, float, float]
+    half_size: tuple[float, float, float]
+    yaw_deg: float = 0.0
+    color: tuple[float, ...] = (0.6, 0.6, 0.6)
+
+    def validate(self, prefix: str) -> None:
+        require(all(h > 0 for h in self.half_size), f"{prefix}.half_size",
+                f"must be > 0, got {self.half_size}")
+        require(len(self.color) in (3, 4), f"{prefix}.color", "must have 3 or 4 values")
+
+
+@dataclass
+class WorldConfig:
+    """The default world: a flat ground square (12 triangles) plus optional boxes."""
+
+    ground: bool = True
+    ground_half_extent: float = 250.0
+    ground_color: tuple[float, float, float] = (0.35, 0.35, 0.35)
+    boxes: tuple[dict, ...] = ()
+    box_specs: tuple[BoxSpec, ...] = field(default=(), init=False)
+
+    def validate(self, prefix: str) -> None:
+        require(self.ground_half_extent > 0, f"{prefix}.ground_half_extent",
+                f"must be > 0, got {self.ground_half_extent}")
+        specs = []
+        for i, box in enumerate(self.boxes):
+            if not isinstance(box, Mapping):
+                raise config_error(f"{prefix}.boxes[{i}]", f"expected a dict, got {box!r}")
+            for key in ("center", "half_size"):
+                if key not in box:
+                    raise config_error(f"{prefix}.boxes[{i}].{key}", "missing")
+            specs.append(from_dict(BoxSpec, box, f"{prefix}.boxes[{i}]"))
+        self.box_specs = tuple(specs)
+
+
+def yaw_to_quat(yaw: torch.Tensor) -> torch.Tensor:
+    """(B,) yaw → (B, 4) wxyz quaternion about +z."""
+    half = 0.5 * yaw
+    zero = torch.zeros_like(half)
+    return torch.stack([torch.cos(half), zero, zero, torch.sin(half)], dim=-1)
+
+
+def _mount_pose(xyz: Sequence[float], rpy_deg: Sequence[float] = (0.0, 0.0, 0.0)) -> sapien.Pose:
+    pose = sapien.Pose(p=list(xyz))
+    pose.set_rpy([math.radians(a) for a in rpy_deg])
+    return pose
+
+
+def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
+    """Points every ``spacing`` metres of arc length along a (M, 2) polyline."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(pts) < 2:
+        return pts.copy()
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    targets = np.arange(0.0, s[-1] + 1e-9, spacing)
+    return np.stack([np.interp(targets, s, pts[:, 0]), np.interp(targets, s, pts[:, 1])], axis=1)
+
+
+class DriveSimBaseEnv(BaseEnv):
+    """Drive an ego car with RGB / depth / LiDAR / state sensors (the base of all tasks).
+
+    **Description**: a kinematic bicycle-model car (``vehicle`` config) in a static world
+    built by :meth:`_build_world` (default: flat ground plus ``world.boxes``). Action
+    ``[steer, pedal]`` in [-1, 1]²; out-of-range actions are clipped and counted, NaN/inf
+    raise ``ValueError``. Control at 20 Hz.
+
+    **Randomizations**: none in the base — start poses (:meth:`_sample_start_poses`,
+    default the origin heading +x) and routes (:meth:`_sample_routes`, default a straight
+    line ahead) are hooks for tasks; LiDAR noise/drop-off draw from a generator reseeded by
+    ``reset(seed=...)``.
+
+    **Success / termination**: never in the base (``evaluate`` reports no success/fail);
+    truncation comes from ``max_episode_steps`` at registration.
+
+    **Reward**: zero (no terms) in the base; tasks override :meth:`compute_dense_reward`.
+
+    Observations (dict of torch tensors, batch first): ``rgb`` uint8 (B, H, W, 3),
+    ``depth`` float32 (B, H, W) metres, ``lidar`` float32 (B, N, 3) ego frame, ``state``
+    float32 (B, 3 + 2K) — only the enabled sensors. Info: ``elapsed_steps``,
+    ``action_clipped`` (B,) bool, ``num_clipped_actions`` (B,) int32 this episode,
+    ``speed``, ``steer``, ``accel`` (B,) float32.
+    """
+
+    SUPPORTED_ROBOTS = ["none"]
+    SUPPORTED_OBS_MODES = ("sensor_data",)
+    SUPPORTED_REWARD_MODES = ("dense", "normalized_dense", "none")
+    # ManiSkill's "sensors"/"all" modes assume its own texture layouts; drivesim offers the
+    # chase camera, and the sensor images are in the observations.
+    SUPPORTED_RENDER_MODES = ("rgb_array",)
+    metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_FREQ}
+
+    ego: Actor
+    """kinematic mount of the sensors (one per sub-scene; its pose is the vehicle state)"""
+    ego_body: Actor
+    """the visible car body, hidden while the sensors capture"""
+
+    def __init__(
+        self,
+        *args: Any,
+        sensors: Mapping[str, Any] | SensorSuiteConfig | None = None,
+        vehicle: Mapping[str, Any] | VehicleConfig | None = None,
+        world: Mapping[str, Any] | None = None,
+        chase_camera: Mapping[str, Any] | None = None,
+        torch_threads: int | None = 1,
+        robot_uids: str = "none",
+        **kwargs: Any,
+    ):
+        # All config validation happens here, before ManiSkill builds any scene.
+        self.sensor_cfg = SensorSuiteConfig.from_dict(sensors)
+        self.vehicle_cfg = VehicleConfig.from_dict(vehicle)
+        self.world_cfg = from_dict(WorldConfig, world, "world")
+        self.chase_cfg = from_dict(ChaseCameraConfig, chase_camera, "chase_camera")
+        for key in kwargs:
+            if key not in _ENV_KWARGS:
+                raise ValueError(f"{key}: unknown env kwarg (valid: {', '.join(sorted(_ENV_KWARGS))})")
+        control_freq = dict(kwargs.get("sim_config") or {}).get("control_freq", CONTROL_FREQ)
+        if control_freq != CONTROL_FREQ:
+            raise ValueError(f"sim_config.control_freq: drivesim controls at {CONTROL_FREQ} Hz, got {control_freq}")
+        render_mode = kwargs.get("render_mode")
+        if render_mode is not None and render_mode not in self.SUPPORTED_RENDER_MODES:
+            raise ValueError(f"render_mode: must be one of {self.SUPPORTED_RENDER_MODES} or None, "
+                             f"got {render_mode!r}")
+        if robot_uids != "none":
+            raise ValueError(f"robot_uids: drivesim envs have no robot, got {robot_uids!r}")
+        if abs(self.vehicle_cfg.dt - 1.0 / CONTROL_FREQ) > 1e-9:
+            raise ValueError(f"vehicle.dt: must be {1.0 / CONTROL_FREQ} (control runs at {CONTROL_FREQ} Hz)")
+        if torch_threads is not None:
+            # Two cores: torch's intra-op threads fight the renderer (DESIGN.md §2: 47 ms vs 56–156 ms).
+            torch.set_num_threads(torch_threads)
+        self.timing = {"render_s": 0.0, "sense_s": 0.0, "num_obs": 0}
+        self._noise_gen: torch.Generator | None = None
+        self._reset_seeded = False
+        self._route: torch.Tensor | None = None
+        self._route_idx: torch.Tensor | None = None
+        self._lidar: LidarSampler | None = None
+        kwargs.setdefault("obs_mode", "sensor_data")
+        super().__init__(*args, robot_uids="none", **kwargs)
+        self.single_action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self._orig_single_action_space = copy.deepcopy(self.single_action_space)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+
+    # ------------------------------------------------------------------ ManiSkill plumbing
+    @property
+    def _default_sim_config(self) -> SimConfig:
+        # Everything moves kinematically, so one PhysX step per control step is enough;
+        # sub-scenes (GPU sim) sit 1 km apart because towns span hundreds of metres.
+        return SimConfig(sim_freq=CONTROL_FREQ, control_freq=CONTROL_FREQ, spacing=1000.0)
+
+    @property
+    def control_mode(self) -> None:
+        return None
+
+    def _load_agent(self, options: dict, *args: Any, **kwargs: Any) -> None:
+        self.agent = None
+
+    def _get_obs_agent(self) -> dict:
+        return {}
+
+    def get_state_dict(self) -> dict:
+        state = self.scene.get_sim_state()
+        state["vehicle"] = self.vehicle.state.clone()
+        return state
+
+    def set_state_dict(self, state: dict, env_idx: torch.Tensor | None = None) -> None:
+        state = dict(state)
+        vehicle = state.pop("vehicle", None)
+        super().set_state_dict(state, env_idx)
+        if vehicle is not None:
+            vehicle = torch.as_tensor(vehicle, device=self.device, dtype=torch.float32).reshape(-1, STATE_DIM)
+            if env_idx is None:
+                self.vehicle.state[:] = vehicle
+            else:  # ManiSkill passes one row per reset env; accept full-batch rows too
+                self.vehicle.state[env_idx] = vehicle if len(vehicle) == len(env_idx) else vehicle[env_idx]
+
+    def set_state(self, state: torch.Tensor, env_idx: torch.Tensor | None = None) -> None:
+        """Inverse of ``get_state``: 13 values per actor ([pos, quat, lin_vel, ang_vel], the
+        order of ``get_state_dict``) then the vehicle state. ManiSkill's own version expects
+        articulations, which a robot-less scene has none of."""
+        state = torch.as_tensor(state, device=self.device)
+        actors, start = {}, 0
+        for actor_id in self._init_raw_state["actors"]:
+            actors[actor_id] = state[:, start:start + 13]
+            start += 13
+        self.set_state_dict({"actors": actors, "vehicle": state[:, start:start + STATE_DIM]}, env_idx)
+
+    # ------------------------------------------------------------------ scene building
+    def _load_scene(self, options: dict) -> None:
+        self._build_world()
+        self._build_ego()
+        self.vehicle = VehicleModel(self.vehicle_cfg, self.num_envs, self.device)
+        if self.sensor_cfg.lidar.enabled:
+            self._lidar = LidarSampler(self.sensor_cfg.lidar, self.device)
+
+    def _build_world(self) -> None:
+        """Build the static world into ``self.scene``. Override to load a town. The default
+        is a flat ground (a 12-triangle box top at z = 0) plus ``world.boxes``."""
+        cfg = self.world_cfg
+        if cfg.ground:
+            b = self.scene.create_actor_builder()
+            e = cfg.ground_half_extent
+            b.add_box_visual(half_size=[e, e, 0.05], material=sapien.render.RenderMaterial(
+                base_color=[*cfg.ground_color, 1.0], roughness=0.9))
+            b.initial_pose = sapien.Pose(p=[0, 0, -0.05])
+            b.build_static(name="ground")
+        for i, box in enumerate(cfg.box_specs):
+            b = self.scene.create_actor_builder()
+            color = list(box.color) + [1.0] * (4 - len(box.color))
+            b.add_box_visual(half_size=list(box.half_size),
+                             material=sapien.render.RenderMaterial(base_color=color))
+            b.add_box_collision(half_size=list(box.half_size))
+            pose = sapien.Pose(p=list(box.center))
+            pose.set_rpy([0.0, 0.0, math.radians(box.yaw_deg)])
+            b.initial_pose = pose
+            b.build_static(name=f"box_{i}")
+
+    def _build_ego(self) -> None:
+        v = self.vehicle_cfg
+        centre = [v.length / 2 - v.rear_overhang, 0.0, v.height / 2]
+        half = [v.length / 2, v.width / 2, v.height / 2]
+        # Sensor mount: kinematic, collision box for contact queries, no visual.
+        b = self.scene.create_actor_builder()
+        b.add_box_collision(pose=sapien.Pose(p=centre), half_size=half)
+        b.initial_pose = sapien.Pose()
+        self.ego = b.build_kinematic(name="ego")
+        # Visible body: a separate visual-only actor so it can be hidden from the sensors
+        # (ManiSkill only hides actors without collision shapes; on the GPU hiding moves
+        # the actor away, which must not move the mounted cameras).
+        b = self.scene.create_actor_builder()
+        lower = (0.2 * v.height, 0.65 * v.height)  # wheels' clearance up to the belt line
+        b.add_box_visual(pose=sapien.Pose(p=[centre[0], 0.0, sum(lower) / 2]),
+                         half_size=[v.length / 2, v.width / 2, (lower[1] - lower[0]) / 2],
+                         material=sapien.render.RenderMaterial(base_color=[0.1, 0.3, 0.8, 1.0]))
+        b.add_box_visual(pose=sapien.Pose(p=[centre[0] - 0.1 * v.length, 0.0, (lower[1] + v.height) / 2]),
+                         half_size=[v.length * 0.25, v.width * 0.45, (v.height - lower[1]) / 2],
+                         material=sapien.render.RenderMaterial(base_color=[0.15, 0.15, 0.2, 1.0]))
+        b.initial_pose = sapien.Pose()
+        self.ego_body = b.build_kinematic(name="ego_body")
+        self._hidden_objects.append(self.ego_body)
+
+    @property
+    def _default_sensor_configs(self) -> list[CameraConfig]:
+        s = self.sensor_cfg
+        cams: list[CameraConfig] = []
+        if s.rgb.enabled:
+            r = s.rgb
+            cams.append(CameraConfig("front", _mount_pose(r.mount_xyz, r.mount_rpy_deg), r.width, r.height,
+                                     fov=math.radians(r.fov_deg), near=r.near, far=r.far, mount=self.ego,
+                                     shader_config=rgbd_shader_config()))
+        if s.depth.enabled and not s.depth_shares_rgb_camera:
+            d = s.depth
+            cams.append(CameraConfig("front_depth", _mount_pose(d.mount_xyz, d.mount_rpy_deg), d.width,
+                                     d.height, fov=math.radians(d.fov_deg), near=d.near, far=d.far,
+                                     mount=self.ego, shader_config=depth_shader_config()))
+        if s.lidar.enabled:
+            g = self._lidar.geometry
+            intrinsic = g.intrinsic().numpy()
+            for k, yaw in enumerate(g.yaws):
+                cams.append(CameraConfig(f"lidar_{k}", _mount_pose(s.lidar.mount_xyz, (0, 0, math.degrees(yaw))),
+                                         g.width, g.height, intrinsic=intrinsic, near=0.05,
+                                         far=s.lidar.range_m * 1.5, mount=self.ego,
+                                         shader_config=depth_shader_config()))
+        return cams
+
+    @property
+    def _default_human_render_camera_configs(self) -> CameraConfig:
+        c = self.chase_cfg
+        return CameraConfig("render_camera", _mount_pose(c.mount_xyz, c.mount_rpy_deg), c.width, c.height,
+                            fov=math.radians(c.fov_deg), near=0.1, far=500.0, mount=self.ego,
+                            shader_pack="minimal")
+
+    def _setup_sensors(self, options: dict) -> None:
+        with camera_setup_scope():
+            super()._setup_sensors(options)
+
+    # ------------------------------------------------------------------ episode hooks
+    def _sample_start_poses(self, env_idx: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Start (xy (b, 2), yaw (b,)) of the ego in envs ``env_idx``. Override for towns."""
+        b = len(env_idx)
+        return torch.zeros((b, 2), device=self.device), torch.zeros(b, device=self.device)
+
+    def _sample_routes(self, env_idx: torch.Tensor, start_xy: torch.Tensor,
+                       start_yaw: torch.Tensor) -> Sequence[np.ndarray] | torch.Tensor:
+        """Route polylines (world xy) for envs ``env_idx``: a list of (M_i, 2) arrays or a
+        (b, M, 2) tensor, any vertex spacing (resampled to ``state.waypoint_spacing_m``).
+        Default: 500 m straight ahead."""
+        heading = torch.stack([torch.cos(start_yaw), torch.sin(start_yaw)], -1)
+        ends = start_xy + 500.0 * heading
+        return torch.stack([start_xy, ends], dim=1)
+
+    def reset(self, seed: Any = None, options: dict | None = None):
+        self._reset_seeded = seed is not None
+        return super().reset(seed=seed, options=options)
+
+    def _initialize_episode(self, env_idx: torch.Tensor, options: dict) -> None:
+        xy, yaw = self._sample_start_poses(env_idx)
+        self.vehicle.reset(env_idx, xy, yaw)
+        self._set_routes(env_idx, self._sample_routes(env_idx, xy, yaw))
+        if not hasattr(self, "_num_clipped") or self._num_clipped.shape[0] != self.num_envs:
+            self._num_clipped = torch.zeros(self.num_envs, dtype=torch.int32, device=self.device)
+            self._last_clipped = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+        self._num_clipped[env_idx] = 0
+        self._last_clipped[env_idx] = False
+        if self._noise_gen is None or (self._reset_seeded and len(env_idx) == self.num_envs):
+            # Sensor noise is reproducible from reset(seed); partial resets continue the stream.
+            self._noise_gen = torch.Generator(device=self.device)
+            self._noise_gen.manual_seed(int(self._episode_seed[0]) if self._episode_seed is not None else 0)
+        self._apply_vehicle_pose()
+
+    def _set_routes(self, env_idx: torch.Tensor, routes: Sequence[np.ndarray] | torch.Tensor) -> None:
+        spacing = self.sensor_cfg.state.waypoint_spacing_m
+        if isinstance(routes, torch.Tensor):
+            routes = routes.detach().cpu().numpy()
+        dense = [resample_polyline(r, spacing) for r in routes]
+        if len(dense) != len(env_idx) or any(len(d) == 0 for d in dense):
+            raise ValueError(f"_sample_routes must return {len(env_idx)} non-empty routes")
+        m = max(len(d) for d in dense)
+        if self._route is None:
+            self._route = torch.zeros((self.num_envs, m, 2), dtype=torch.float32, device=self.device)
+        elif m > self._route.shape[1]:  # grow the buffer, padding old routes with their end
+            pad = self._route[:, -1:].expand(-1, m - self._route.shape[1], -1)
+            self._route = torch.cat([self._route, pad], dim=1)
+        m = self._route.shape[1]
+        padded = np.stack([np.concatenate([d, np.repeat(d[-1:], m - len(d), 0)]) for d in dense])
+        self._route[env_idx] = torch.as_tensor(padded, dtype=torch.float32, device=self.device)
+        if self._route_idx is None:
+            self._route_idx = torch.zeros(self.num_envs, dtype=torch.long, device=self.device)
+        self._route_idx[env_idx] = 0
+
+    def _apply_vehicle_pose(self) -> None:
+        s = self.vehicle.state
+        p = torch.zeros((self.num_envs, 3), device=self.device)
+        p[:, :2] = s[:, :2]
+        pose = Pose.create_from_pq(p=p, q=yaw_to_quat(s[:, 2]))
+        self.ego.set_pose(pose)
+        if not (self.gpu_sim_enabled and self.ego_body.hidden):
+            self.ego_body.set_pose(pose)
+        else:  # hidden on GPU = parked far away; show_visual restores this pose
+            self.ego_body.before_hide_pose = pose.raw_pose.clone()
+
+    # ------------------------------------------------------------------ stepping
+    def _prepare_action(self, action: Any) -> torch.Tensor:
+        """Validate (finite, shape) and clip an action to [-1, 1]; records clipping."""
+        if action is None:
+            raise ValueError("action: None is not a valid drivesim action")
+        try:
+            a = torch.as_tensor(np.asarray(action, dtype=np.float32) if not isinstance(action, torch.Tensor)
+                                else action, dtype=torch.float32).to(self.device)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"action: not a numeric array ({exc})") from None
+        if a.shape == (2,):
+            a = a.unsqueeze(0).expand(self.num_envs, 2) if self.num_envs == 1 else a
+        if a.shape != (self.num_envs, 2):
+            raise ValueError(f"action: expected shape ({self.num_envs}, 2) or (2,), got {tuple(a.shape)}")
+        if not torch.isfinite(a).all():
+            raise ValueError(f"action: contains NaN or inf: {a.tolist()}")
+        clipped = (a.abs() > 1.0).any(dim=1)
+        self._last_clipped = clipped
+        self._num_clipped += clipped.to(torch.int32)
+        return a.clamp(-1.0, 1.0)
+
+    def step(self, action: Any):
+        return super().step(self._prepare_action(action))
+
+    def _step_action(self, action: torch.Tensor) -> torch.Tensor:
+        self._before_control_step()
+        self.vehicle.step(action)
+        self._apply_vehicle_pose()
+        if self.gpu_sim_enabled:
+            self.scene._gpu_apply_all()
+        for _ in range(self._sim_steps_per_control):
+            self._before_simulation_step()
+            self.scene.step()
+            self._after_simulation_step()
+        self._after_control_step()
+        if self.gpu_sim_enabled:
+            self.scene._gpu_fetch_all()
+        return action
+
+    def evaluate(self) -> dict:
+        s = self.vehicle.state
+        return {
+            "action_clipped": self._last_clipped.clone(),
+            "num_clipped_actions": self._num_clipped.clone(),
+            "speed": s[:, SPEED].clone(),
+            "steer": s[:, STEER].clone(),
+            "accel": s[:, ACCEL].clone(),
+        }
+
+    def compute_dense_reward(self, obs: Any, action: torch.Tensor, info: dict) -> torch.Tensor:
+        return torch.zeros(self.num_envs, device=self.device)
+
+    def compute_normalized_dense_reward(self, obs: Any, action: torch.Tensor, info: dict) -> torch.Tensor:
+        return self.compute_dense_reward(obs, action, info)
+
+    # ------------------------------------------------------------------ observations
+    def _flatten_raw_obs(self, obs: Any) -> Any:
+        return obs
+
+    def get_obs(self, info: dict | None = None, unflattened: bool = False) -> dict[str, torch.Tensor]:
+        """Capture the enabled sensors: {'rgb', 'depth', 'lidar', 'state'} batched tensors."""
+        s = self.sensor_cfg
+        t0 = time.perf_counter()
+        pics = self._render_sensors()
+        t1 = time.perf_counter()
+        obs: dict[str, torch.Tensor] = {}
+        if s.rgb.enabled:
+            obs["rgb"] = pics["front"]["Color"][..., :3].to(self.device)
+        if s.depth.enabled:
+            name = "front" if s.depth_shares_rgb_camera else "front_depth"
+            pos = pics[name]["Position"].to(self.device)
+            obs["depth"] = torch.where(pos[..., 3] > 0.5, -pos[..., 2],
+                                       torch.full_like(pos[..., 2], s.depth.far))
+        if s.lidar.enabled:
+            ring = torch.stack([pics[f"lidar_{k}"]["Position"] for k in range(s.lidar.ring_cameras)], 1)
+            obs["lidar"] = self._lidar(ring.to(self.device), self._noise_gen).points
+        if s.state.enabled:
+            obs["state"] = self._state_vector()
+        t2 = time.perf_counter()
+        self.timing["render_s"] += t1 - t0
+        self.timing["sense_s"] += t2 - t0
+        self.timing["num_obs"] += 1
+        return obs
+
+    def _render_sensors(self) -> dict[str, dict[str, torch.Tensor]]:
+        """Render every sensor camera once; raw pictures by camera and texture name."""
+        if not self._sensors:
+            return {}
+        for obj in self._hidden_objects:
+            obj.hide_visual()
+        self.scene.update_render(update_sensors=True, update_human_render_cameras=False)
+        for cam in self._sensors.values():
+            cam.capture()
+        out = {}
+        for name, cam in self._sensors.items():
+            names = list(cam.config.shader_config.texture_names)
+            out[name] = dict(zip(names, cam.camera.get_picture(names)))
+        return out
+
+    def _state_vector(self) -> torch.Tensor:
+        s = self.vehicle.state
+        k = self.sensor_cfg.state.num_waypoints
+        parts = [s[:, SPEED:SPEED + 1], s[:, STEER:STEER + 1], s[:, ACCEL:ACCEL + 1]]
+        if k > 0:
+            parts.append(self._next_waypoints_ego(k).reshape(self.num_envs, 2 * k))
+        return torch.cat(parts, dim=1)
+
+    def _next_waypoints_ego(self, k: int, window: int = 32) -> torch.Tensor:
+        """The ``k`` route points after the ego's progress point, (B, k, 2) in the ego frame.
+        Progress only moves forward, searched in a ``window`` of points ahead, so a route
+        that loops back near itself is not short-cut."""
+        route = self._route
+        m = route.shape[1]
+        xy = self.vehicle.state[:, :2]
+        ahead = (self._route_idx.unsqueeze(1) + torch.arange(window, device=self.device)).clamp(max=m - 1)
+        cand = route.gather(1, ahead.unsqueeze(-1).expand(-1, -1, 2))
+        nearest = (cand - xy.unsqueeze(1)).norm(dim=-1).argmin(dim=1)
+        self._route_idx = ahead.gather(1, nearest.unsqueeze(1)).squeeze(1)
+        idx = (self._route_idx.unsqueeze(1) + 1 + torch.arange(k, device=self.device)).clamp(max=m - 1)
+        pts = route.gather(1, idx.unsqueeze(-1).expand(-1, -1, 2)) - xy.unsqueeze(1)
+        yaw = self.vehicle.state[:, 2:3]
+        c, sn = torch.cos(yaw), torch.sin(yaw)
+        return torch.stack([c * pts[..., 0] + sn * pts[..., 1], -sn * pts[..., 0] + c * pts[..., 1]], -1)
+
+    @cached_property
+    def single_observation_space(self) -> gym.spaces.Dict:
+        s = self.sensor_cfg
+        spaces: dict[str, gym.Space] = {}
+        if s.rgb.enabled:
+            spaces["rgb"] = gym.spaces.Box(0, 255, (s.rgb.height, s.rgb.width, 3), np.uint8)
+        if s.depth.enabled:
+            spaces["depth"] = gym.spaces.Box(0.0, np.inf, (s.depth.height, s.depth.width), np.float32)
+        if s.lidar.enabled:
+            spaces["lidar"] = gym.spaces.Box(-np.inf, np.inf, (s.lidar.num_points, 3), np.float32)
+        if s.state.enabled:
+            spaces["state"] = gym.spaces.Box(-np.inf, np.inf, (s.state.dim,), np.float32)
+        return gym.spaces.Dict(spaces)
+
+    @cached_property
+    def observation_space(self) -> gym.spaces.Dict:
+        return batch_space(self.single_observation_space, n=self.num_envs)
+
+
+@dataclass
+class ChaseCameraConfig:
+    """The ``render_mode="rgb_array"`` camera behind the car (ego frame mount)."""
+
+    width: int = 512
+    height: int = 384
+    fov_deg: float = 60.0
+    mount_xyz: tuple[float, float, float] = (-6.0, 0.0, 3.0)
+    mount_rpy_deg: tuple[float, float, float] = (0.0, 12.0, 0.0)
+
+    def validate(self, prefix: str) -> None:
+        require(self.width > 0, f"{prefix}.width", f"must be > 0, got {self.width}")
+        require(self.height > 0, f"{prefix}.height", f"must be > 0, got {self.height}")
+        require(0.0 < self.fov_deg < 180.0, f"{prefix}.fov_deg", f"must be in (0, 180), got {self.fov_deg}")

@@ -1,0 +1,1 @@
+"""Sensor configs and emulation (RGB, depth, LiDAR, ego state)."""

@@ -1,0 +1,213 @@
+"""The sensor-suite config: one validated dataclass tree, built from ``sensors={...}``.
+
+Frames: the ego frame is x forward, y left, z up, origin at the rear-axle centre on the
+ground (the bicycle model's reference point). Mount poses are given in that frame;
+``mount_rpy_deg`` is (roll, pitch, yaw) in degrees, positive pitch tilts the sensor down
+(a right-handed rotation about +y), positive yaw turns it left.
+
+A sensor is turned off with ``{"rgb": False}``, ``{"rgb": None}`` or
+``{"rgb": {"enabled": False}}``; a disabled sensor creates no camera.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from drivesim.configtools import config_error, from_dict, require
+
+Vec3 = tuple[float, float, float]
+
+
+def _check_camera(prefix: str, width: int, height: int, fov_deg: float, near: float, far: float) -> None:
+    require(width > 0, f"{prefix}.width", f"must be > 0, got {width}")
+    require(height > 0, f"{prefix}.height", f"must be > 0, got {height}")
+    require(0.0 < fov_deg < 180.0, f"{prefix}.fov_deg", f"must be in (0, 180), got {fov_deg}")
+    require(near > 0.0, f"{prefix}.near", f"must be > 0, got {near}")
+    require(near < far, f"{prefix}.near", f"must be < far ({far}), got {near}")
+
+
+@dataclass
+class RGBConfig:
+    """Forward colour camera, uint8 (H, W, 3). ``fov_deg`` is the vertical field of view."""
+
+    enabled: bool = True
+    width: int = 320
+    height: int = 320
+    fov_deg: float = 90.0
+    near: float = 0.1
+    far: float = 300.0
+    mount_xyz: Vec3 = (2.0, 0.0, 1.6)
+    mount_rpy_deg: Vec3 = (0.0, 0.0, 0.0)
+
+    def validate(self, prefix: str) -> None:
+        _check_camera(prefix, self.width, self.height, self.fov_deg, self.near, self.far)
+
+
+@dataclass
+class DepthConfig:
+    """Forward depth image, float32 metres along the optical axis (H, W).
+
+    Pixels without a surface closer than ``far`` read ``far``. When the geometry
+    (resolution, fov, near/far, mount) equals the RGB camera's and both are enabled, one
+    camera renders both, so depth costs no extra rendering.
+    """
+
+    enabled: bool = True
+    width: int = 320
+    height: int = 320
+    fov_deg: float = 90.0
+    near: float = 0.1
+    far: float = 300.0
+    mount_xyz: Vec3 = (2.0, 0.0, 1.6)
+    mount_rpy_deg: Vec3 = (0.0, 0.0, 0.0)
+
+    def validate(self, prefix: str) -> None:
+        _check_camera(prefix, self.width, self.height, self.fov_deg, self.near, self.far)
+
+
+@dataclass
+class LidarConfig:
+    """Spinning LiDAR emulated from a ring of depth cameras.
+
+    Beams: ``channels`` elevations evenly spaced from ``upper_fov_deg`` down to
+    ``lower_fov_deg`` × azimuths every ``horizontal_resolution_deg`` over 360°. Each beam
+    returns the first surface within ``[min_range_m, range_m]``; Gaussian range noise
+    (``noise_std_m``) and random drop-off (``dropoff_prob``) are applied, then the returns
+    are randomly subsampled (or repeated) to exactly ``num_points`` xyz in the ego frame.
+    The ring has ``ring_cameras`` cameras of ``ring_width`` × ``ring_height`` pixels;
+    rendering cost scales with their pixel count.
+
+    Defaults: 1° azimuth steps give 32 × 360 = 11,520 beams (about 8k ground/wall returns
+    in a street, comfortably above N = 4096), and 4 × 128 × 40 ring pixels put roughly one
+    pixel per beam in each direction, the least that keeps the bilinear read exact on
+    planes. Finer azimuth or bigger rings cost CPU time per step (DESIGN.md §2).
+    """
+
+    enabled: bool = True
+    channels: int = 32
+    upper_fov_deg: float = 10.0
+    lower_fov_deg: float = -30.0
+    horizontal_resolution_deg: float = 1.0
+    range_m: float = 50.0
+    min_range_m: float = 0.5
+    noise_std_m: float = 0.0
+    dropoff_prob: float = 0.0
+    num_points: int = 4096
+    mount_xyz: Vec3 = (1.35, 0.0, 1.9)
+    ring_cameras: int = 4
+    ring_width: int = 128
+    ring_height: int = 40
+
+    @property
+    def azimuth_steps(self) -> int:
+        return int(round(360.0 / self.horizontal_resolution_deg))
+
+    @property
+    def num_beams(self) -> int:
+        return self.channels * self.azimuth_steps
+
+    def validate(self, prefix: str) -> None:
+        require(self.channels > 0, f"{prefix}.channels", f"must be > 0, got {self.channels}")
+        require(-90.0 < self.upper_fov_deg < 90.0, f"{prefix}.upper_fov_deg",
+                f"must be in (-90, 90), got {self.upper_fov_deg}")
+        require(-90.0 < self.lower_fov_deg < 90.0, f"{prefix}.lower_fov_deg",
+                f"must be in (-90, 90), got {self.lower_fov_deg}")
+        fov = self.upper_fov_deg - self.lower_fov_deg
+        require(fov > 0.0 or (fov == 0.0 and self.channels == 1), f"{prefix}.upper_fov_deg",
+                f"vertical FOV must be > 0 (upper {self.upper_fov_deg} <= lower {self.lower_fov_deg})")
+        require(0.0 < self.horizontal_resolution_deg <= 90.0, f"{prefix}.horizontal_resolution_deg",
+                f"must be in (0, 90], got {self.horizontal_resolution_deg}")
+        require(self.range_m > 0.0, f"{prefix}.range_m", f"must be > 0, got {self.range_m}")
+        require(self.min_range_m > 0.0, f"{prefix}.min_range_m", f"must be > 0, got {self.min_range_m}")
+        require(self.min_range_m < self.range_m, f"{prefix}.min_range_m",
+                f"must be < range_m ({self.range_m}), got {self.min_range_m}")
+        require(self.noise_std_m >= 0.0, f"{prefix}.noise_std_m", f"must be >= 0, got {self.noise_std_m}")
+        require(0.0 <= self.dropoff_prob < 1.0, f"{prefix}.dropoff_prob",
+                f"must be in [0, 1), got {self.dropoff_prob}")
+        require(self.num_points > 0, f"{prefix}.num_points", f"must be > 0, got {self.num_points}")
+        require(self.ring_cameras >= 3, f"{prefix}.ring_cameras",
+                f"must be >= 3 (a camera cannot see 180 degrees), got {self.ring_cameras}")
+        require(self.ring_width > 0, f"{prefix}.ring_width", f"must be > 0, got {self.ring_width}")
+        require(self.ring_height > 0, f"{prefix}.ring_height", f"must be > 0, got {self.ring_height}")
+        # Each ring camera covers its sector at the worst-case (sector edge) elevation;
+        # beyond ~80 degrees the pinhole projection degenerates.
+        from drivesim.sensors.lidar import ring_vertical_tangents  # local: avoids a cycle
+
+        top, bottom = ring_vertical_tangents(self.upper_fov_deg, self.lower_fov_deg, self.ring_cameras)
+        require(top + bottom < 12.0, f"{prefix}.lower_fov_deg",
+                "vertical FOV too wide for the ring cameras; add ring_cameras or narrow the FOV")
+
+
+@dataclass
+class StateConfig:
+    """Ego state vector: [speed m/s, steering rad, acceleration m/s², then the next
+    ``num_waypoints`` route waypoints (x, y) in the ego frame, ``waypoint_spacing_m`` apart]."""
+
+    enabled: bool = True
+    num_waypoints: int = 10
+    waypoint_spacing_m: float = 2.0
+
+    @property
+    def dim(self) -> int:
+        return 3 + 2 * self.num_waypoints
+
+    def validate(self, prefix: str) -> None:
+        require(self.num_waypoints >= 0, f"{prefix}.num_waypoints", f"must be >= 0, got {self.num_waypoints}")
+        require(self.waypoint_spacing_m > 0.0, f"{prefix}.waypoint_spacing_m",
+                f"must be > 0, got {self.waypoint_spacing_m}")
+
+
+_SENSOR_TYPES: dict[str, type] = {
+    "rgb": RGBConfig,
+    "depth": DepthConfig,
+    "lidar": LidarConfig,
+    "state": StateConfig,
+}
+
+
+@dataclass
+class SensorSuiteConfig:
+    """All sensors of the ego. Build with :meth:`from_dict`."""
+
+    rgb: RGBConfig = field(default_factory=RGBConfig)
+    depth: DepthConfig = field(default_factory=DepthConfig)
+    lidar: LidarConfig = field(default_factory=LidarConfig)
+    state: StateConfig = field(default_factory=StateConfig)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any] | "SensorSuiteConfig" | None, prefix: str = "sensors") -> "SensorSuiteConfig":
+        """``{"rgb": {...} | bool | None, "depth": ..., "lidar": ..., "state": ...}``;
+        missing sensors take their defaults (enabled)."""
+        if isinstance(data, SensorSuiteConfig):
+            data = dataclasses.asdict(data)
+        if data is None:
+            data = {}
+        if not isinstance(data, Mapping):
+            raise config_error(prefix, f"expected a dict, got {type(data).__name__} {data!r}")
+        unknown = sorted(set(data) - set(_SENSOR_TYPES))
+        if unknown:
+            raise config_error(f"{prefix}.{unknown[0]}",
+                               f"unknown sensor (valid: {', '.join(_SENSOR_TYPES)})")
+        built = {}
+        for name, sensor_cls in _SENSOR_TYPES.items():
+            value = data.get(name, {})
+            if value is None or value is False:
+                value = {"enabled": False}
+            elif value is True:
+                value = {}
+            built[name] = from_dict(sensor_cls, value, f"{prefix}.{name}")
+        return cls(**built)
+
+    @property
+    def enabled(self) -> tuple[str, ...]:
+        """Names of the enabled sensors, in observation order."""
+        return tuple(n for n in _SENSOR_TYPES if getattr(self, n).enabled)
+
+    @property
+    def depth_shares_rgb_camera(self) -> bool:
+        """Whether one camera renders both RGB and depth."""
+        r, d = self.rgb, self.depth
+        return r.enabled and d.enabled and (r.width, r.height, r.fov_deg, r.near, r.far, r.mount_xyz,
+                                            r.mount_rpy_deg) == (d.width, d.height, d.fov_deg, d.near,
+                                                                 d.far, d.mount_xyz, d.mount_rpy_deg)

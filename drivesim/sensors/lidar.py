@@ -1,0 +1,284 @@
+"""Spinning LiDAR emulated from a ring of depth cameras (pure torch, no SAPIEN import).
+
+The ring: ``K`` pinhole cameras at the LiDAR origin, camera ``k`` yawed by ``k·360°/K``,
+each with an off-centre principal point so its frustum covers exactly the elevations the
+beams need in its sector (plus a 2-pixel margin). Every beam (channel elevation × azimuth
+step) is assigned once, at construction, to one camera and a sub-pixel image location.
+
+Reading a beam's range (per step, batched, gathers only — no loop over beams):
+
+* **Bilinear on inverse depth** over the 4 neighbouring pixel centres. For a planar
+  surface 1/z is affine in image coordinates, so this is exact on walls and roads at any
+  angle (a nearest-pixel read would tilt ground returns by up to half a pixel, ~0.5°).
+  The range along the beam is then ``z / cos(angle to the optical axis)``.
+* **Nearest pixel** where the cell is not certainly planar: one of its 4 pixels is empty,
+  or a second difference of 1/z along a row or column of the surrounding 4×4 pixels is
+  not ≈ 0 (occlusion edges, creases). The point is then that pixel's own surface point,
+  so silhouettes never produce "flying" points between foreground and background. (A 2×2
+  test cannot tell a step edge from a steep plane; the 4×4 stencil can.)
+
+Then: range limit, Gaussian range noise, random drop-off, and a fixed count of ``N``
+points (random subsample of the returns; repeat them when fewer; zeros when none).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+
+from drivesim.sensors.config import LidarConfig
+
+# Pixels kept between the outermost beam and the image border, so that every beam has
+# its whole 4x4 planarity stencil inside the image.
+_MARGIN_PX = 2.0
+# Relative tolerance of the planarity test (second differences of inverse depth).
+_PLANAR_RTOL = 2e-3
+
+
+def channel_elevations_deg(cfg: LidarConfig) -> torch.Tensor:
+    """Channel elevations in degrees, from ``upper_fov_deg`` down to ``lower_fov_deg``."""
+    if cfg.channels == 1:
+        return torch.tensor([cfg.upper_fov_deg], dtype=torch.float64)
+    return torch.linspace(cfg.upper_fov_deg, cfg.lower_fov_deg, cfg.channels, dtype=torch.float64)
+
+
+def ring_vertical_tangents(upper_deg: float, lower_deg: float, num_cameras: int) -> tuple[float, float]:
+    """(top, bottom) tangents a ring camera must cover: a beam at elevation e and azimuth a
+    off the optical axis projects to tan(e)/cos(a), largest at the sector edge for e > 0
+    and at the centre for e < 0 (and mirrored below)."""
+    half = math.pi / num_cameras
+    tu, tl = math.tan(math.radians(upper_deg)), math.tan(math.radians(lower_deg))
+    top = tu / math.cos(half) if tu > 0 else tu
+    bottom = -tl / math.cos(half) if tl < 0 else -tl
+    return top, bottom
+
+
+@dataclass(frozen=True)
+class RingCameraGeometry:
+    """Intrinsics shared by all ring cameras and each camera's yaw (radians)."""
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    yaws: tuple[float, ...]
+
+    def intrinsic(self) -> torch.Tensor:
+        """3x3 OpenCV intrinsic matrix (pixel centres at +0.5, as SAPIEN)."""
+        return torch.tensor([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]],
+                            dtype=torch.float64)
+
+
+def ring_geometry(cfg: LidarConfig) -> RingCameraGeometry:
+    """Ring camera intrinsics that cover the beams of ``cfg`` with a small pixel margin."""
+    k = cfg.ring_cameras
+    w, h = cfg.ring_width, cfg.ring_height
+    top, bottom = ring_vertical_tangents(cfg.upper_fov_deg, cfg.lower_fov_deg, k)
+    half_t = math.tan(math.pi / k)
+    fx = (w / 2.0 - _MARGIN_PX) / half_t
+    span = top + bottom
+    # A single flat channel (span 0) still needs a finite focal length: give it +-1 deg.
+    fy = (h - 2 * _MARGIN_PX) / span if span > 1e-6 else (h / 2.0 - _MARGIN_PX) / math.tan(math.radians(1.0))
+    cy = _MARGIN_PX + top * fy if span > 1e-6 else h / 2.0 + top * fy
+    yaws = tuple(2.0 * math.pi * i / k for i in range(k))
+    return RingCameraGeometry(width=w, height=h, fx=fx, fy=fy, cx=w / 2.0, cy=cy, yaws=yaws)
+
+
+@dataclass
+class LidarOutput:
+    """Batched LiDAR result: ``points`` (B, N, 3) ego frame; ``num_returns`` (B,) how many
+    beams returned before resampling to N."""
+
+    points: torch.Tensor
+    num_returns: torch.Tensor
+
+
+class LidarSampler:
+    """Precomputed beam→pixel map of a LiDAR ring; call it on the ring's position images.
+
+    ``positions``: (B, K, H, W, 4) float32 camera-frame positions in the OpenGL convention
+    (x right, y up, z backward; w = 1 where a surface was hit, 0 where not), camera ``k``
+    yawed by ``geometry.yaws[k]`` about the ego z axis at ``cfg.mount_xyz``.
+    """
+
+    def __init__(self, cfg: LidarConfig, device: torch.device | str = "cpu"):
+        self.cfg = cfg
+        self.device = torch.device(device)
+        self.geometry = g = ring_geometry(cfg)
+        k, h, w = cfg.ring_cameras, g.height, g.width
+
+        elev = torch.deg2rad(channel_elevations_deg(cfg))  # (C,)
+        az = torch.arange(cfg.azimuth_steps, dtype=torch.float64) * (2 * math.pi / cfg.azimuth_steps)
+        e, a = torch.meshgrid(elev, az, indexing="ij")  # channel-major beam order
+        e, a = e.reshape(-1), a.reshape(-1)
+        self.beam_elevation = e.float().to(self.device)
+        self.beam_azimuth = a.float().to(self.device)
+        dirs = torch.stack([torch.cos(e) * torch.cos(a), torch.cos(e) * torch.sin(a), torch.sin(e)], -1)
+
+        sector = 2 * math.pi / k
+        cam = torch.round(a / sector).long() % k
+        local_az = torch.remainder(a - cam * sector + math.pi, 2 * math.pi) - math.pi
+        fwd = torch.cos(e) * torch.cos(local_az)
+        left = torch.cos(e) * torch.sin(local_az)
+        up = torch.sin(e)
+        u = g.cx - g.fx * left / fwd  # continuous image coords, pixel centres at i + 0.5
+        v = g.cy - g.fy * up / fwd
+        col, row = u - 0.5, v - 0.5
+        c0 = torch.floor(col).clamp(1, w - 3)
+        r0 = torch.floor(row).clamp(1, h - 3)
+        fc, fr = (col - c0).clamp(0, 1), (row - r0).clamp(0, 1)
+        c0, r0 = c0.long(), r0.long()
+        base = cam * (h * w)
+        # bilinear cell: top-left (r0, c0); its planarity comes from the 4x4 stencil around it
+        idx4 = torch.stack([base + r0 * w + c0, base + r0 * w + c0 + 1,
+                            base + (r0 + 1) * w + c0, base + (r0 + 1) * w + c0 + 1], -1)
+        w4 = torch.stack([(1 - fr) * (1 - fc), (1 - fr) * fc, fr * (1 - fc), fr * fc], -1)
+        rn = torch.round(row).clamp(0, h - 1).long()
+        cn = torch.round(col).clamp(0, w - 1).long()
+
+        self.num_beams = dirs.shape[0]
+        self._dirs = dirs.float().to(self.device)
+        self._fwd = fwd.float().to(self.device)
+        self._idx4 = idx4.reshape(-1).to(self.device)
+        self._idx_cell = idx4[:, 0].contiguous().to(self.device)
+        self._w4 = w4.float().to(self.device)
+        self._idx_nearest = (base + rn * w + cn).to(self.device)
+        yaws = torch.tensor(g.yaws, dtype=torch.float64)[cam]
+        cos_y, sin_y = torch.cos(yaws), torch.sin(yaws)
+        # per-beam camera->ego rotation, applied to camera-local (fwd, left, up)
+        self._rot_cos = cos_y.float().to(self.device)
+        self._rot_sin = sin_y.float().to(self.device)
+        self._origin = torch.tensor(cfg.mount_xyz, dtype=torch.float32, device=self.device)
+
+    def _beam_ranges(self, positions: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """Per beam: (planar (B, M), range (B, M), valid (B, M), nearest pixel (B, M, 4))."""
+        g = self.geometry
+        b = positions.shape[0]
+        expect = (self.cfg.ring_cameras, g.height, g.width, 4)
+        if tuple(positions.shape[1:]) != expect:
+            raise ValueError(f"ring positions must be (B, {expect}), got {tuple(positions.shape)}")
+        flat = positions.reshape(b, -1, 4)
+        depth = -flat[..., 2]
+        inv_img = torch.where((flat[..., 3] > 0.5) & (depth > 0), 1.0 / depth.clamp_min(1e-6),
+                              torch.zeros_like(depth))
+        # Planarity once per pixel cell (image ops), then one gather per beam: cheaper than
+        # gathering a 4x4 stencil per beam when beams outnumber pixels.
+        planar_img = planar_cells(inv_img.view(-1, g.height, g.width), _PLANAR_RTOL)
+        planar = planar_img.view(b, -1)[:, self._idx_cell]
+        inv = (inv_img[:, self._idx4].view(b, self.num_beams, 4) * self._w4).sum(-1)
+        near = flat[:, self._idx_nearest]
+        # ring cameras sit at the LiDAR origin, so a pixel's camera-frame norm is its range
+        rng = torch.where(planar, 1.0 / (inv * self._fwd).clamp_min(1e-9), near[..., :3].norm(dim=-1))
+        valid = (planar | (near[..., 3] > 0.5)) & (rng >= self.cfg.min_range_m) & (rng <= self.cfg.range_m)
+        return planar, rng, valid, near
+
+    def _points(self, pick: torch.Tensor, planar: torch.Tensor, rng: torch.Tensor,
+                near: torch.Tensor) -> torch.Tensor:
+        """Ego-frame points of beams ``pick`` (B, n): along the beam at ``rng`` where the cell
+        is planar, else in the direction of the nearest pixel's surface point."""
+        b, n = pick.shape
+        cam_pt = near.gather(1, pick.unsqueeze(-1).expand(b, n, 4))
+        cos_y, sin_y = self._rot_cos[pick], self._rot_sin[pick]
+        lf, ll, lu = -cam_pt[..., 2], -cam_pt[..., 0], cam_pt[..., 1]
+        d_near = torch.stack([cos_y * lf - sin_y * ll, sin_y * lf + cos_y * ll, lu], -1)
+        d_near = d_near / d_near.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+        d = torch.where(planar.gather(1, pick).unsqueeze(-1), self._dirs[pick], d_near)
+        return self._origin + d * rng.gather(1, pick).unsqueeze(-1)
+
+    def exact_returns(self, positions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Noise-free returns of every beam: (points (B, M, 3) ego frame, valid (B, M))."""
+        planar, rng, valid, near = self._beam_ranges(positions)
+        all_beams = torch.arange(self.num_beams, device=rng.device).expand(rng.shape[0], -1)
+        return self._points(all_beams, planar, rng, near), valid
+
+    def __call__(self, positions: torch.Tensor, generator: torch.Generator | None = None) -> LidarOutput:
+        """Sample the LiDAR: exactly ``cfg.num_points`` points per batch element."""
+        cfg = self.cfg
+        planar, rng, valid, near = self._beam_ranges(positions)
+        b, m = valid.shape
+        if cfg.dropoff_prob > 0.0:
+            valid = valid & (torch.rand((b, m), generator=generator, device=rng.device) >= cfg.dropoff_prob)
+        if cfg.noise_std_m > 0.0:  # per beam, so a repeated return repeats exactly
+            rng = rng + torch.randn((b, m), generator=generator, device=rng.device) * cfg.noise_std_m
+        pick, count = resample_indices(valid, cfg.num_points, generator)
+        points = self._points(pick, planar, rng, near)
+        points = torch.where((count > 0).view(b, 1, 1), points, torch.zeros_like(points))
+        return LidarOutput(points, count)
+
+
+def _window(x: torch.Tensor, kh: int, kw: int, op) -> torch.Tensor:
+    """Reduce ``x`` (N, H, W) over every kh x kw window ("valid" size) with a binary ``op``
+    (shifted slices: much cheaper than max_pool2d for these tiny kernels)."""
+    h, w = x.shape[-2] - kh + 1, x.shape[-1] - kw + 1
+    cols = x[..., :, :w]
+    for j in range(1, kw):
+        cols = op(cols, x[..., :, j:j + w])
+    out = cols[..., :h, :]
+    for i in range(1, kh):
+        out = op(out, cols[..., i:i + h, :])
+    return out
+
+
+def planar_cells(inv: torch.Tensor, rtol: float) -> torch.Tensor:
+    """Per 2x2 pixel cell (indexed by its top-left pixel), whether it lies on one plane,
+    from inverse-depth images ``inv`` (N, H, W) with 0 = no hit.
+
+    A cell is planar when its 4 pixels hit, every fully-hit row/column triplet of the
+    surrounding 4x4 pixels has a relative second difference <= ``rtol``, and each of the
+    cell's rows and columns has at least one such triplet straddling the cell (so a step
+    inside the cell cannot go unseen). Triplets touching empty pixels are skipped, so cells
+    next to the horizon still count as planar. Border cells (no full stencil) are False.
+    """
+    n, h, w = inv.shape
+    out = torch.zeros_like(inv, dtype=torch.bool)
+    if h < 4 or w < 4:
+        return out
+    hit = inv > 0
+    h_ok = hit[:, :, :-2] & hit[:, :, 1:-1] & hit[:, :, 2:]  # triplet centre (r, c+1)
+    v_ok = hit[:, :-2, :] & hit[:, 1:-1, :] & hit[:, 2:, :]  # triplet centre (r+1, c)
+    d2h = (inv[:, :, :-2] - 2 * inv[:, :, 1:-1] + inv[:, :, 2:]).abs() / inv[:, :, 1:-1].clamp_min(1e-9)
+    d2v = (inv[:, :-2, :] - 2 * inv[:, 1:-1, :] + inv[:, 2:, :]).abs() / inv[:, 1:-1, :].clamp_min(1e-9)
+    flat_h = (d2h <= rtol) | ~h_ok  # triplets that do not contradict a plane
+    flat_v = (d2v <= rtol) | ~v_ok
+    ok_h = _window(flat_h, 4, 2, torch.logical_and)   # at (r0-1, c0-1)
+    ok_v = _window(flat_v, 2, 4, torch.logical_and)   # at (r0-1, c0-1)
+    cov_h = _window(_window(h_ok, 1, 2, torch.logical_or), 2, 1, torch.logical_and)  # at (r0, c0-1)
+    cov_v = _window(_window(v_ok, 2, 1, torch.logical_or), 1, 2, torch.logical_and)  # at (r0-1, c0)
+    inner = _window(hit, 2, 2, torch.logical_and)                                     # at (r0, c0)
+    ok = (ok_h[:, : h - 3, : w - 3] & ok_v[:, : h - 3, : w - 3] & cov_h[:, 1: h - 2, : w - 3]
+          & cov_v[:, : h - 3, 1: w - 2] & inner[:, 1: h - 2, 1: w - 2])
+    out[:, 1: h - 2, 1: w - 2] = ok
+    return out
+
+
+def resample_indices(valid: torch.Tensor, n: int,
+                     generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Exactly ``n`` indices of valid entries per row of ``valid`` (B, M): a uniform random
+    subset when there are more, all of them (random order) repeated cyclically when fewer,
+    arbitrary (caller zeroes them) when none. Returns (indices (B, n), valid count (B,))."""
+    b, m = valid.shape
+    keys = torch.rand((b, m), generator=generator, device=valid.device)
+    keys = torch.where(valid, keys, torch.full_like(keys, -1.0))  # valid first, random order
+    count = valid.sum(1)
+    # topk (unsorted) picks a uniform random subset of the valid beams far cheaper than a
+    # full argsort; only when some row has fewer than n returns are the picks ordered so
+    # that the valid ones come first and can be repeated.
+    top_keys, top_idx = torch.topk(keys, min(n, m), dim=1, sorted=False)
+    if m >= n and bool((count >= n).all()):
+        return top_idx, count
+    order = top_idx.gather(1, torch.argsort(top_keys, dim=1, descending=True))
+    j = torch.arange(n, device=valid.device).unsqueeze(0)
+    return order.gather(1, j % count.clamp(1, order.shape[1]).unsqueeze(1)), count
+
+
+def resample_fixed(points: torch.Tensor, valid: torch.Tensor, n: int,
+                   generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Exactly ``n`` of the valid ``points`` (B, M, 3) per row (see :func:`resample_indices`),
+    zeros for rows without any. Returns (points (B, n, 3), number of valid points (B,))."""
+    b = valid.shape[0]
+    pick, count = resample_indices(valid, n, generator)
+    out = points.gather(1, pick.unsqueeze(-1).expand(b, n, 3))
+    return torch.where((count > 0).view(b, 1, 1), out, torch.zeros_like(out)), count

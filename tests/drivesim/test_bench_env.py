@@ -1,0 +1,20 @@
+"""tools/bench_env: runs an env config and splits the step time."""
+import json
+
+from tools.bench_env import main
+
+
+def test_bench_reports_a_consistent_split(capsys):
+    kwargs = {"sensors": {"rgb": {"width": 32, "height": 32}, "depth": False, "lidar": False}}
+    assert main(["--steps", "5", "--warmup", "1", "--json", "--kwargs", json.dumps(kwargs)]) == 0
+    r = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert r["steps"] == 5 and r["torch_threads"] == 1
+    assert r["render_ms"] > 0 and r["rest_ms"] > 0
+    assert abs(r["render_ms"] + r["rest_ms"] - r["ms_per_step"]) < 1e-6
+    assert abs(r["steps_per_s"] * r["ms_per_step"] - 1000) < 1e-6
+
+
+def test_bench_rejects_bad_kwargs(capsys):
+    assert main(["--kwargs", "[1, 2]"]) == 2
+    assert main(["--kwargs", "{not json"]) == 2
+    assert "--kwargs" in capsys.readouterr().err

@@ -1,0 +1,96 @@
+"""Benchmark env steps/s, split into sensor rendering and everything else.
+
+    python -m tools.bench_env --env-id DriveSim-Empty-v0 --steps 200 \\
+        --kwargs '{"sensors": {"lidar": {"ring_width": 192}}}'
+
+"render" is the time inside the env spent updating the render scene, rasterising every
+sensor camera and reading the pictures back (``env.timing["render_s"]``); "rest" is the
+remainder of ``env.step`` (dynamics, LiDAR sampling, state vector, ManiSkill overhead).
+Render-only "chase camera" frames are not part of a step and not measured.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from typing import Sequence
+
+import gymnasium as gym
+import torch
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--env-id", default="DriveSim-Empty-v0", help="registered env id")
+    p.add_argument("--kwargs", default="{}", help="JSON dict of gym.make kwargs (e.g. sensors)")
+    p.add_argument("--num-envs", type=int, default=1)
+    p.add_argument("--steps", type=int, default=200, help="timed steps")
+    p.add_argument("--warmup", type=int, default=10, help="untimed steps first (shader compile, caches)")
+    p.add_argument("--json", action="store_true", help="print one JSON line instead of a table")
+    return p.parse_args(argv)
+
+
+def bench(env_id: str, kwargs: dict, num_envs: int, steps: int, warmup: int) -> dict:
+    """Step a fresh env with a fixed mild action; return timing figures."""
+    import drivesim.envs  # noqa: F401  registers the ids
+
+    env = gym.make(env_id, num_envs=num_envs, **kwargs)
+    base = env.unwrapped
+    env.reset(seed=0)
+    action = torch.tensor([[0.1, 0.3]]).expand(num_envs, 2)
+    for _ in range(warmup):
+        env.step(action)
+    totals, renders = [], []
+    for _ in range(steps):
+        r0 = base.timing["render_s"]
+        t0 = time.perf_counter()
+        env.step(action)
+        totals.append(time.perf_counter() - t0)
+        renders.append(base.timing["render_s"] - r0)
+    env.close()
+    total, render = sum(totals), sum(renders)
+    rests = sorted(t - r for t, r in zip(totals, renders))
+    med = lambda xs: sorted(xs)[len(xs) // 2]  # noqa: E731  robust to other load on the machine
+    return {
+        "env_id": env_id,
+        "num_envs": num_envs,
+        "steps": steps,
+        "steps_per_s": steps / total,
+        "env_steps_per_s": steps * num_envs / total,
+        "ms_per_step": 1000 * total / steps,
+        "render_ms": 1000 * render / steps,
+        "rest_ms": 1000 * (total - render) / steps,
+        "rest_fraction": (total - render) / total,
+        "median_ms_per_step": 1000 * med(totals),
+        "median_render_ms": 1000 * med(renders),
+        "median_rest_ms": 1000 * rests[len(rests) // 2],
+        "torch_threads": torch.get_num_threads(),
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        kwargs = json.loads(args.kwargs)
+    except json.JSONDecodeError as err:
+        print(f"--kwargs: not valid JSON ({err})", file=sys.stderr)
+        return 2
+    if not isinstance(kwargs, dict):
+        print("--kwargs: must be a JSON object", file=sys.stderr)
+        return 2
+    r = bench(args.env_id, kwargs, args.num_envs, args.steps, args.warmup)
+    if args.json:
+        print(json.dumps(r))
+    else:
+        print(f"{r['env_id']}  num_envs={r['num_envs']}  steps={r['steps']}  torch_threads={r['torch_threads']}")
+        print(f"  {r['steps_per_s']:.1f} steps/s  ({r['ms_per_step']:.2f} ms/step)")
+        print(f"  render {r['render_ms']:.2f} ms  rest {r['rest_ms']:.2f} ms  "
+              f"(rest = {100 * r['rest_fraction']:.1f} % of a step)")
+        print(f"  median step {r['median_ms_per_step']:.2f} ms: render {r['median_render_ms']:.2f} ms, "
+              f"rest {r['median_rest_ms']:.2f} ms")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
