@@ -12,7 +12,7 @@ from scenes.spec import TownSpec
 
 LANE_SPACING = 2.0  # m between lane polyline vertices (queries are exact on each segment)
 STRAIGHT_LIMIT = np.deg2rad(35.0)  # |turn angle| below this is "straight"
-TURN_SPEED_LIMIT = 25.0 / 3.6  # m/s on turning connectors
+TURN_SPEED_LIMIT = 18.0 / 3.6  # m/s on turning connectors (about 3 m/s^2 lateral on a junction turn)
 
 
 @dataclass
