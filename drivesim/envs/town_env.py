@@ -90,6 +90,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
             b.add_box_visual(pose=sapien.Pose([-0.3, 0, 1.37]), half_size=[1.2, 0.85, 0.32], material=mat)
             b.initial_pose = sapien.Pose([0, 0, HIDDEN_Z])
             self.npcs.append(b.build_kinematic(name=f"npc_{k}"))
+        self._npc_shown = [True] * len(self.npcs)  # all start hidden by their pose; first update moves them
 
     def _load_scene(self, options: dict) -> None:
         super()._load_scene(options)
@@ -102,6 +103,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         self._obst_c = torch.as_tensor(obs.center[:, :2], dtype=torch.float32, device=dev)
         self._obst_h = torch.as_tensor(obs.half[:, :2], dtype=torch.float32, device=dev)
         self._obst_yaw = torch.as_tensor(obs.yaw, dtype=torch.float32, device=dev)
+        self._car_half = torch.tensor(CAR_HALF[:2], dtype=torch.float32, device=dev)
+        self._ego_half = torch.tensor([self.vehicle_cfg.length / 2, self.vehicle_cfg.width / 2], device=dev)
         self._offroad_limit = float(self.town.spec.lane_width / 2 + self.town.spec.shoulder_width)
         z = lambda dtype=torch.float32: torch.zeros(self.num_envs, dtype=dtype, device=dev)  # noqa: E731
         self._start_idx = z(torch.long)
@@ -177,6 +180,20 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         if not self.npcs:
             return
         xy, yaw = self.traffic.poses()
+        if not self.gpu_sim_enabled:
+            # CPU sim holds one env: set the SAPIEN entities directly (ManiSkill's batched setter costs
+            # ~0.1 ms per actor), and only the cars that are on the road or just left it.
+            xy_np, yaw_np = xy[0].cpu().numpy(), yaw[0].cpu().numpy()
+            active = self.traffic.active[0].cpu().numpy()
+            for k, actor in enumerate(self.npcs):
+                if active[k]:
+                    h = 0.5 * float(yaw_np[k])
+                    actor._objs[0].pose = sapien.Pose([float(xy_np[k, 0]), float(xy_np[k, 1]), 0.0],
+                                                      [math.cos(h), 0.0, 0.0, math.sin(h)])
+                elif self._npc_shown[k]:
+                    actor._objs[0].pose = sapien.Pose([0.0, 0.0, HIDDEN_Z])
+                self._npc_shown[k] = bool(active[k])
+            return
         for k, actor in enumerate(self.npcs):
             p = torch.zeros(self.num_envs, 3, device=self.device)
             p[:, :2] = xy[:, k]
@@ -189,7 +206,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         yaw = s[:, 2]
         off = v.length / 2 - v.rear_overhang
         centre = s[:, :2] + off * torch.stack([torch.cos(yaw), torch.sin(yaw)], -1)
-        return centre, yaw, torch.tensor([v.length / 2, v.width / 2], device=self.device)
+        return centre, yaw, self._ego_half
 
     def _locate_ego(self) -> None:
         centre, yaw, _ = self.ego_box()
@@ -208,13 +225,16 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         m["heading_error"] = q["heading_error"]
         m["speed_limit"] = self.lane_tensors.speed_limit[q["lane"]]
         # collisions: ego footprint vs NPC footprints and static obstacles
+        # collisions: one overlap test of the ego footprint against NPC cars and static obstacles together
         nxy, nyaw = self.traffic.poses()
-        car_half = torch.tensor(CAR_HALF[:2], dtype=torch.float32, device=self.device)
-        hit_v = obb_overlap(centre[:, None], yaw[:, None], half, nxy, nyaw, car_half) & self.traffic.active
-        near = (self._obst_c[None] - centre[:, None]).norm(dim=-1) < 15.0
-        hit_s = obb_overlap(centre[:, None], yaw[:, None], half, self._obst_c[None], self._obst_yaw[None],
-                            self._obst_h[None]) & near
-        m["collision_vehicle"], m["collision_static"] = hit_v.any(1), hit_s.any(1)
+        M = nxy.shape[1]
+        B = self.num_envs
+        boxes_c = torch.cat([nxy, self._obst_c[None].expand(B, -1, -1)], 1)
+        boxes_yaw = torch.cat([nyaw, self._obst_yaw[None].expand(B, -1)], 1)
+        boxes_h = torch.cat([self._car_half[None].expand(B, M, 2), self._obst_h[None].expand(B, -1, -1)], 1)
+        hit = obb_overlap(centre[:, None], yaw[:, None], half, boxes_c, boxes_yaw, boxes_h)
+        m["collision_vehicle"] = (hit[:, :M] & self.traffic.active).any(1)
+        m["collision_static"] = hit[:, M:].any(1)
         m["off_road"] = q["distance"] > self._offroad_limit
         # lane invasion: part of the car over a lane marking (road lanes only; junctions have none)
         lane_w = self.town.spec.lane_width
@@ -331,11 +351,17 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         return _composite_sky(img[..., :3], pos[..., 3].to(img.device) < 0.5)
 
 
+_SKY_CACHE: dict[tuple, torch.Tensor] = {}
+
+
 def _composite_sky(rgb: torch.Tensor, sky: torch.Tensor) -> torch.Tensor:
     """Fill background pixels (``sky`` (B, H, W) bool) of uint8 ``rgb`` (B, H, W, 3) with a sky gradient:
     the rasteriser leaves them black."""
-    h = rgb.shape[1]
-    t = torch.linspace(0.0, 1.0, h, device=rgb.device)[:, None, None]
-    grad = ((1 - t) * torch.as_tensor(SKY_TOP, device=rgb.device) + t * torch.as_tensor(SKY_HORIZON, device=rgb.device))
-    grad = (grad * 255).to(torch.uint8).expand(h, rgb.shape[2], 3)
-    return torch.where(sky[..., None], grad[None], rgb.to(torch.uint8))
+    h, w = rgb.shape[1], rgb.shape[2]
+    key = (h, w, str(rgb.device))
+    grad = _SKY_CACHE.get(key)
+    if grad is None:
+        t = torch.linspace(0.0, 1.0, h, device=rgb.device)[:, None, None]
+        top, horizon = (torch.as_tensor(c, device=rgb.device) for c in (SKY_TOP, SKY_HORIZON))
+        grad = _SKY_CACHE[key] = (((1 - t) * top + t * horizon) * 255).to(torch.uint8).expand(h, w, 3)[None]
+    return torch.where(sky[..., None], grad, rgb.to(torch.uint8))

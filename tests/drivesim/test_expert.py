@@ -1,0 +1,45 @@
+"""The scripted expert drives every preset route without infractions and follows the lead safely;
+a random policy scores far lower (both printed as one table, `pytest -s`)."""
+import numpy as np
+import pytest
+
+from drivesim.evaluation import NO_SENSORS, evaluate_grid, expert_policy, make_random_policy, summary_table
+from scenes import PRESETS
+
+STARTS = [1, 2, 3, 4]
+
+
+@pytest.fixture(scope="module")
+def lanekeep():
+    expert = evaluate_grid("DriveSim-LaneKeep-v0", list(PRESETS), STARTS, expert_policy,
+                           env_kwargs={"sensors": NO_SENSORS})
+    rand = evaluate_grid("DriveSim-LaneKeep-v0", list(PRESETS), [1], make_random_policy(0),
+                         env_kwargs={"sensors": NO_SENSORS})
+    print("\nLaneKeep\n" + summary_table({"expert": expert, "random": rand}))
+    return expert, rand
+
+
+def test_expert_completes_every_lanekeep_route_without_infraction(lanekeep):
+    expert, _ = lanekeep
+    assert len(expert) == 16
+    for r in expert:
+        assert r.success and r.infraction_free, r
+        assert r.route_completion > 0.99 and r.driving_score > 0.99
+
+
+def test_random_policy_scores_far_lower(lanekeep):
+    expert, rand = lanekeep
+    assert np.mean([r.driving_score for r in rand]) < 0.2 * np.mean([r.driving_score for r in expert])
+    assert np.mean([r.episode_return for r in rand]) < 0.2 * np.mean([r.episode_return for r in expert])
+
+
+def test_expert_follows_the_lead_without_collision_inside_the_safe_band():
+    expert = evaluate_grid("DriveSim-Follow-v0", list(PRESETS), STARTS, expert_policy,
+                           env_kwargs={"sensors": NO_SENSORS})
+    rand = evaluate_grid("DriveSim-Follow-v0", ["Town01"], [1], make_random_policy(1),
+                         env_kwargs={"sensors": NO_SENSORS})
+    print("\nFollow\n" + summary_table({"expert": expert, "random": rand}))
+    for r in expert:
+        assert r.collision_free and not r.off_road, r
+        assert r.extra["safe_band_fraction"] >= 0.9, r
+    assert np.mean([r.extra["safe_band_fraction"] for r in rand]) < 0.5
