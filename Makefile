@@ -3,7 +3,8 @@
 #   make test   set up and run the test suite
 VENV ?= .venv
 PY := $(VENV)/bin/python
-export OMP_NUM_THREADS ?= 1
+# Spinning OpenMP workers waste the two shared cores (measured: 2-thread matmuls 3-5x slower).
+export OMP_WAIT_POLICY ?= PASSIVE
 
 .PHONY: setup run test bench render
 setup:

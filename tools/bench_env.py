@@ -3,10 +3,14 @@
     python -m tools.bench_env --env-id DriveSim-Empty-v0 --steps 200 \\
         --kwargs '{"sensors": {"lidar": {"ring_width": 192}}}'
 
-"render" is the time inside the env spent updating the render scene, rasterising every
-sensor camera and reading the pictures back (``env.timing["render_s"]``); "rest" is the
-remainder of ``env.step`` (dynamics, LiDAR sampling, state vector, ManiSkill overhead).
-Render-only "chase camera" frames are not part of a step and not measured.
+"render" is the time inside the env spent waiting for the sensor pictures
+(``env.timing["render_s"]``); "rest" is the remainder of ``env.step`` (dynamics, traffic,
+metrics, LiDAR sampling, state vector, ManiSkill overhead). Sensor frames are submitted
+as soon as a step's poses are set and the env does its bookkeeping while they render, so
+part of the rest overlaps rendering. Therefore a render-only frame of the same cameras
+(update + rasterise + read back, nothing else) is timed too, interleaved with the steps,
+and "beyond render" = step − render-only frame is the step's cost over pure rendering.
+Chase-camera frames are not part of a step and not measured.
 """
 from __future__ import annotations
 
@@ -41,14 +45,20 @@ def bench(env_id: str, kwargs: dict, num_envs: int, steps: int, warmup: int) -> 
     action = torch.tensor([[0.1, 0.3]]).expand(num_envs, 2)
     for _ in range(warmup):
         env.step(action)
-    totals, renders = [], []
+    totals, renders, frames = [], [], []
+    has_sensors = bool(base._sensors)
     for _ in range(steps):
         r0 = base.timing["render_s"]
         t0 = time.perf_counter()
         env.step(action)
         totals.append(time.perf_counter() - t0)
         renders.append(base.timing["render_s"] - r0)
+        if has_sensors:
+            t0 = time.perf_counter()
+            base._render_sensors()
+            frames.append(time.perf_counter() - t0)
     env.close()
+    frame = sum(frames) / max(1, len(frames))
     total, render = sum(totals), sum(renders)
     rests = sorted(t - r for t, r in zip(totals, renders))
     med = lambda xs: sorted(xs)[len(xs) // 2]  # noqa: E731  robust to other load on the machine
@@ -65,6 +75,10 @@ def bench(env_id: str, kwargs: dict, num_envs: int, steps: int, warmup: int) -> 
         "median_ms_per_step": 1000 * med(totals),
         "median_render_ms": 1000 * med(renders),
         "median_rest_ms": 1000 * rests[len(rests) // 2],
+        "render_only_ms": 1000 * frame,
+        "beyond_render_ms": 1000 * (total / steps - frame),
+        "beyond_render_fraction": (total / steps - frame) / (total / steps),
+        "median_render_only_ms": 1000 * med(frames) if frames else 0.0,
         "torch_threads": torch.get_num_threads(),
     }
 
@@ -89,6 +103,8 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"(rest = {100 * r['rest_fraction']:.1f} % of a step)")
         print(f"  median step {r['median_ms_per_step']:.2f} ms: render {r['median_render_ms']:.2f} ms, "
               f"rest {r['median_rest_ms']:.2f} ms")
+        print(f"  render-only frame {r['render_only_ms']:.2f} ms (median {r['median_render_only_ms']:.2f}); "
+              f"step beyond rendering {r['beyond_render_ms']:.2f} ms = {100 * r['beyond_render_fraction']:.1f} % of a step")
     return 0
 
 

@@ -171,6 +171,7 @@ class DriveSimBaseEnv(BaseEnv):
         self._route: torch.Tensor | None = None
         self._route_idx: torch.Tensor | None = None
         self._lidar: LidarSampler | None = None
+        self._capture_pending = False
         kwargs.setdefault("obs_mode", "sensor_data")
         super().__init__(*args, robot_uids="none", **kwargs)
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -459,15 +460,25 @@ class DriveSimBaseEnv(BaseEnv):
         self.timing["num_obs"] += 1
         return obs
 
-    def _render_sensors(self) -> dict[str, dict[str, torch.Tensor]]:
-        """Render every sensor camera once; raw pictures by camera and texture name."""
-        if not self._sensors:
-            return {}
+    def _start_sensor_capture(self) -> None:
+        """Submit every sensor camera's frame. SAPIEN renders asynchronously (lavapipe on the CPU
+        cores), so work done between this and `_render_sensors` overlaps with rendering."""
+        if not self._sensors or self._capture_pending:
+            return
         for obj in self._hidden_objects:
             obj.hide_visual()
         self.scene.update_render(update_sensors=True, update_human_render_cameras=False)
         for cam in self._sensors.values():
             cam.capture()
+        self._capture_pending = True
+
+    def _render_sensors(self) -> dict[str, dict[str, torch.Tensor]]:
+        """Render every sensor camera once (or collect the frame already submitted by
+        `_start_sensor_capture`); raw pictures by camera and texture name."""
+        if not self._sensors:
+            return {}
+        self._start_sensor_capture()
+        self._capture_pending = False
         out = {}
         for name, cam in self._sensors.items():
             names = list(cam.config.shader_config.texture_names)

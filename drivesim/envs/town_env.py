@@ -168,6 +168,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         self.traffic.step(self.vehicle_cfg.dt, self._ego_lane, self._ego_s, self.vehicle.state[:, SPEED])
         self._apply_npc_poses()
         out = super()._step_action(action)
+        # every pose of this step is set: start rendering, and compute metrics while it runs
+        self._start_sensor_capture()
         self._locate_ego()
         self._update_metrics()
         self._prev_steer = self.vehicle.state[:, STEER].clone()

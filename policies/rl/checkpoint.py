@@ -1,0 +1,146 @@
+"""Crash-safe checkpoints: atomic writes, the last few kept, refusal of bad files, fallback.
+
+A checkpoint is one ``torch.save`` file ``model_<iteration>.pt`` in the run's checkpoint
+directory. It is written to a temp file in the same directory, fsynced, renamed over the final
+name and the directory fsynced, so a crash (even SIGKILL mid-write) leaves either the old set
+of checkpoints or the new one, never a half file under a final name. On load, a file that does
+not unpickle, lacks fields, or was made for other observation/action spaces is refused with a
+:class:`CheckpointError` naming it; :func:`load_latest_good` then falls back to the previous one.
+"""
+from __future__ import annotations
+
+import os
+import re
+import warnings
+from pathlib import Path
+from typing import Any, Mapping
+
+import torch
+
+FORMAT = "drivesim-sac/1"
+REQUIRED = ("format", "algorithm", "iteration", "total_env_steps", "config", "obs_spec", "num_actions", "rng")
+_NAME = re.compile(r"^model_(\d+)\.pt$")
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint file that cannot be used (corrupt, truncated or mismatched)."""
+
+
+def spec_to_plain(spec: Mapping[str, tuple[tuple[int, ...], torch.dtype]]) -> dict[str, list]:
+    return {k: [list(shape), str(dtype).replace("torch.", "")] for k, (shape, dtype) in sorted(spec.items())}
+
+
+def save_atomic(payload: Mapping[str, Any], path: str | os.PathLike) -> Path:
+    """``torch.save`` to a temp file, fsync, rename to ``path``, fsync the directory."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        with open(tmp, "wb") as f:
+            torch.save(dict(payload), f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    return path
+
+
+def list_checkpoints(directory: str | os.PathLike) -> list[Path]:
+    """Final-named checkpoints in ``directory``, oldest first (temp files are ignored)."""
+    d = Path(directory)
+    if not d.is_dir():
+        return []
+    found = [(int(m.group(1)), p) for p in d.iterdir() if (m := _NAME.match(p.name))]
+    return [p for _, p in sorted(found)]
+
+
+def checkpoint_path(directory: str | os.PathLike, iteration: int) -> Path:
+    return Path(directory) / f"model_{iteration:08d}.pt"
+
+
+def prune(directory: str | os.PathLike, keep: int) -> None:
+    """Delete all but the newest ``keep`` checkpoints, and temp files left by a crash."""
+    ckpts = list_checkpoints(directory)
+    for p in ckpts[:-keep] if keep > 0 else []:
+        p.unlink(missing_ok=True)
+    for p in Path(directory).glob(".model_*.pt.tmp*"):
+        if not _pid_alive(p):
+            p.unlink(missing_ok=True)
+
+
+def _pid_alive(tmp: Path) -> bool:
+    try:
+        pid = int(tmp.name.rsplit("tmp", 1)[1])
+    except (IndexError, ValueError):
+        return False
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except OSError:
+        return False
+    return True
+
+
+def load(path: str | os.PathLike, obs_spec: Mapping[str, Any] | None = None, num_actions: int | None = None,
+         map_location: str | torch.device = "cpu") -> dict[str, Any]:
+    """Read and check one checkpoint; :class:`CheckpointError` (naming the file) if unusable."""
+    path = Path(path)
+    try:
+        payload = torch.load(path, map_location=map_location, weights_only=False)
+    except Exception as e:  # truncated zip, garbage bytes, missing file ...
+        raise CheckpointError(f"{path}: cannot be read as a checkpoint ({type(e).__name__}: {e})") from e
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise CheckpointError(f"{path}: not a {FORMAT} checkpoint")
+    missing = [k for k in REQUIRED if k not in payload]
+    if missing:
+        raise CheckpointError(f"{path}: checkpoint lacks {missing}")
+    if obs_spec is not None:
+        want = spec_to_plain(obs_spec)
+        if payload["obs_spec"] != want:
+            raise CheckpointError(f"{path}: made for observations {payload['obs_spec']}, but this env gives {want}")
+    if num_actions is not None and payload["num_actions"] != num_actions:
+        raise CheckpointError(f"{path}: made for {payload['num_actions']} actions, but this env has {num_actions}")
+    return payload
+
+
+def load_latest_good(directory: str | os.PathLike, obs_spec: Mapping[str, Any] | None = None,
+                     num_actions: int | None = None, map_location: str | torch.device = "cpu"
+                     ) -> tuple[Path, dict[str, Any]] | None:
+    """The newest checkpoint that loads and matches; each refused one is reported as a warning."""
+    for path in reversed(list_checkpoints(directory)):
+        try:
+            return path, load(path, obs_spec, num_actions, map_location)
+        except CheckpointError as e:
+            warnings.warn(f"skipping checkpoint: {e}", RuntimeWarning, stacklevel=2)
+    return None
+
+
+def rng_state() -> dict[str, Any]:
+    import random
+
+    import numpy as np
+
+    state = {"python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state()}
+    if torch.cuda.is_available() and torch.cuda.is_initialized():
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    return state
+
+
+def set_rng_state(state: Mapping[str, Any]) -> None:
+    import random
+
+    import numpy as np
+
+    random.setstate(state["python"])
+    np.random.set_state(state["numpy"])
+    torch.set_rng_state(state["torch"].cpu())
+    if "cuda" in state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all([s.cpu() for s in state["cuda"]])

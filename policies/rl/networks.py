@@ -1,0 +1,172 @@
+"""Networks of the SAC agent: observation encoder (fusion model + state), actor, twin critics.
+
+The encoder turns an observation mapping into one vector: the fusion model's feature ``F``
+(projected to ``latent_dim`` with LayerNorm + tanh, which keeps image-SAC critics stable) joined
+with the ego state vector. With ``fusion=None`` it is the state-only path (e.g. Pendulum-v1).
+"""
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any, Mapping
+
+import torch
+import torch.nn as nn
+from rsl_rl.utils import resolve_nn_activation
+
+from policies.rl.config import require
+
+#: observation spec: group name -> (per-env shape, dtype)
+ObsSpec = dict[str, tuple[tuple[int, ...], torch.dtype]]
+SENSOR_KEYS = ("rgb", "depth", "lidar")
+
+
+def obs_spec(obs: Mapping[str, torch.Tensor]) -> ObsSpec:
+    """Per-env shapes and dtypes of a batched observation."""
+    return {k: (tuple(int(s) for s in v.shape[1:]), v.dtype) for k, v in obs.items()}
+
+
+def mlp(in_dim: int, hidden: list[int], out_dim: int, activation: str) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for h in hidden:
+        layers += [nn.Linear(in_dim, h), resolve_nn_activation(activation)]
+        in_dim = h
+    layers.append(nn.Linear(in_dim, out_dim))
+    return nn.Sequential(*layers)
+
+
+class ObservationEncoder(nn.Module):
+    """Observation mapping -> (B, out_dim): [proj(F), state] or just the state."""
+
+    def __init__(self, spec: ObsSpec, fusion: Any, fusion_overrides: Mapping[str, Any] | None,
+                 latent_dim: int, state_key: str | None) -> None:
+        super().__init__()
+        self.state_key = state_key if state_key and state_key in spec else None
+        state_dim = int(math.prod(spec[self.state_key][0])) if self.state_key else 0
+        self.fusion = None
+        self.proj = None
+        fused = 0
+        if fusion is not None:
+            from policies.fusion.model import FusionModel
+            from policies.configs import config_from_dict, get_config
+
+            cfg = get_config(fusion, fusion_overrides) if isinstance(fusion, str) else config_from_dict(fusion)
+            missing = [m for m in cfg.modalities if m not in spec]
+            require(not missing, "policy.fusion", f"fusion modalities {missing} are not in the observation "
+                    f"(groups: {sorted(spec)}); enable those sensors or change fusion.modalities")
+            self.fusion = FusionModel(cfg)
+            fused = self.fusion.feature_dim
+            if latent_dim > 0:
+                self.proj = nn.Sequential(nn.Linear(fused, latent_dim), nn.LayerNorm(latent_dim), nn.Tanh())
+                fused = latent_dim
+        require(fused + state_dim > 0, "policy.fusion", "no input: set a fusion config or provide a state group")
+        self.out_dim = fused + state_dim
+
+    @property
+    def modalities(self) -> tuple[str, ...]:
+        return self.fusion.modalities if self.fusion is not None else ()
+
+    def forward(self, obs: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        parts = []
+        if self.fusion is not None:
+            f = self.fusion({m: obs[m] for m in self.fusion.modalities})
+            parts.append(self.proj(f) if self.proj is not None else f)
+        if self.state_key is not None:
+            s = obs[self.state_key]
+            parts.append(s.reshape(s.shape[0], -1).float())
+        return torch.cat(parts, dim=-1) if len(parts) > 1 else parts[0]
+
+
+class Actor(nn.Module):
+    """Tanh-squashed diagonal Gaussian over actions in [-1, 1]."""
+
+    def __init__(self, in_dim: int, action_dim: int, hidden: list[int], activation: str,
+                 log_std_min: float, log_std_max: float) -> None:
+        super().__init__()
+        self.net = mlp(in_dim, hidden, 2 * action_dim, activation)
+        self.log_std_min, self.log_std_max = log_std_min, log_std_max
+
+    def forward(self, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        mu, log_std = self.net(h).chunk(2, dim=-1)
+        # smooth bound of log_std (as in SAC-AE/DrQ) instead of a hard clamp: keeps gradients
+        log_std = self.log_std_min + 0.5 * (self.log_std_max - self.log_std_min) * (torch.tanh(log_std) + 1)
+        return mu, log_std
+
+    def sample(self, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Reparameterised action and its log-probability (with the tanh Jacobian), (B, A), (B, 1)."""
+        mu, log_std = self(h)
+        std = log_std.exp()
+        u = mu + std * torch.randn_like(mu)
+        a = torch.tanh(u)
+        logp = (-0.5 * ((u - mu) / std) ** 2 - log_std - 0.5 * math.log(2 * math.pi)).sum(-1, keepdim=True)
+        # log(1 - tanh(u)^2) written stably: 2 (log 2 - u - softplus(-2u))
+        logp = logp - (2 * (math.log(2.0) - u - nn.functional.softplus(-2 * u))).sum(-1, keepdim=True)
+        return a, logp
+
+    def deterministic(self, h: torch.Tensor) -> torch.Tensor:
+        return torch.tanh(self(h)[0])
+
+
+class TwinQ(nn.Module):
+    """Two independent Q heads on (features, action)."""
+
+    def __init__(self, in_dim: int, action_dim: int, hidden: list[int], activation: str) -> None:
+        super().__init__()
+        self.q1 = mlp(in_dim + action_dim, hidden, 1, activation)
+        self.q2 = mlp(in_dim + action_dim, hidden, 1, activation)
+
+    def forward(self, h: torch.Tensor, a: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        x = torch.cat([h, a], dim=-1)
+        return self.q1(x), self.q2(x)
+
+
+class SACActorCritic(nn.Module):
+    """Encoder + actor + twin critics, and Polyak targets of the encoder and critics.
+
+    The encoder belongs to the critic: it is trained by the critic loss only; the actor reads its
+    output detached (image-RL practice, SAC-AE / DrQ).
+    """
+
+    def __init__(self, obs_spec: ObsSpec, num_actions: int, fusion: Any = "cpu",
+                 fusion_overrides: Mapping[str, Any] | None = None, latent_dim: int = 64,
+                 actor_hidden_dims: list[int] | None = None, critic_hidden_dims: list[int] | None = None,
+                 activation: str = "relu", log_std_min: float = -5.0, log_std_max: float = 2.0,
+                 state_key: str | None = "state") -> None:
+        super().__init__()
+        require(latent_dim >= 0, "policy.latent_dim", f"must be >= 0, got {latent_dim}")
+        require(log_std_min < log_std_max, "policy.log_std_min", f"must be < log_std_max ({log_std_max})")
+        actor_hidden_dims = list(actor_hidden_dims or [256, 256])
+        critic_hidden_dims = list(critic_hidden_dims or [256, 256])
+        for key, dims in (("actor_hidden_dims", actor_hidden_dims), ("critic_hidden_dims", critic_hidden_dims)):
+            require(all(isinstance(d, int) and d > 0 for d in dims), f"policy.{key}",
+                    f"need positive integers, got {dims}")
+        self.num_actions = num_actions
+        self.encoder = ObservationEncoder(obs_spec, fusion, fusion_overrides, latent_dim, state_key)
+        d = self.encoder.out_dim
+        self.actor = Actor(d, num_actions, actor_hidden_dims, activation, log_std_min, log_std_max)
+        self.critic = TwinQ(d, num_actions, critic_hidden_dims, activation)
+        self.encoder_target = copy.deepcopy(self.encoder)
+        self.critic_target = copy.deepcopy(self.critic)
+        for p in [*self.encoder_target.parameters(), *self.critic_target.parameters()]:
+            p.requires_grad_(False)
+
+    def critic_parameters(self) -> list[nn.Parameter]:
+        return [*self.encoder.parameters(), *self.critic.parameters()]
+
+    @torch.no_grad()
+    def soft_update(self, tau: float) -> None:
+        for src, dst in ((self.encoder, self.encoder_target), (self.critic, self.critic_target)):
+            for p, tp in zip(src.parameters(), dst.parameters()):
+                tp.lerp_(p, tau)
+            for b, tb in zip(src.buffers(), dst.buffers()):  # BatchNorm statistics follow exactly
+                tb.copy_(b)
+
+    @torch.no_grad()
+    def act(self, obs: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """Stochastic action for exploration."""
+        return self.actor.sample(self.encoder(obs))[0]
+
+    @torch.no_grad()
+    def act_inference(self, obs: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """Deterministic action (tanh of the mean)."""
+        return self.actor.deterministic(self.encoder(obs))

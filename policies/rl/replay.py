@@ -1,0 +1,114 @@
+"""Replay storage for off-policy learning, compact and sized by a memory budget.
+
+Images stay ``uint8``; other float groups (depth, LiDAR points) are stored as ``float16`` (half
+the bytes; depth keeps ~3 significant digits, points keep ~1 cm at 10 m) unless told otherwise;
+small float groups (the state vector) and rewards/actions stay float32. The buffer lives on the
+training device, so sampling on a GPU never copies through the host.
+"""
+from __future__ import annotations
+
+import math
+import os
+from typing import Any, Mapping
+
+import torch
+
+from policies.rl.config import require
+from policies.rl.networks import ObsSpec
+
+GiB = 1024 ** 3
+
+
+def available_memory_bytes(device: torch.device) -> int:
+    """Free memory where the buffer would live: MemAvailable (host) or free CUDA memory."""
+    if device.type == "cuda":
+        free, _total = torch.cuda.mem_get_info(device)
+        return int(free)
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_AVPHYS_PAGES"))
+
+
+class ReplayBuffer:
+    """Ring buffer of transitions ``(obs, action, reward, next_obs, terminated)``.
+
+    ``capacity``: a number of transitions, or "auto" for as many as ``memory_budget_gb`` holds.
+    A capacity beyond the budget, or beyond the free memory of the device, is refused with a
+    ``ValueError`` that gives the numbers.
+    """
+
+    def __init__(self, obs_spec: ObsSpec, num_actions: int, device: str | torch.device = "cpu",
+                 capacity: int | str = "auto", memory_budget_gb: float = 2.0, compact_float: str = "float16",
+                 compact_min_elements: int = 256) -> None:
+        require(memory_budget_gb > 0, "replay.memory_budget_gb", f"must be > 0, got {memory_budget_gb}")
+        require(compact_float in ("float16", "bfloat16", "float32"), "replay.compact_float",
+                f"must be float16, bfloat16 or float32, got {compact_float!r}")
+        self.device = torch.device(device)
+        self.spec = dict(obs_spec)
+        compact = getattr(torch, compact_float)
+        # large float groups are compacted; small ones (the state vector) keep full precision
+        self.store_dtype = {k: (compact if dt.is_floating_point and math.prod(shape) >= compact_min_elements else dt)
+                            for k, (shape, dt) in self.spec.items()}
+        per_obs = sum(math.prod(shape) * torch.empty((), dtype=self.store_dtype[k]).element_size()
+                      for k, (shape, _) in self.spec.items())
+        self.bytes_per_transition = 2 * per_obs + 4 * (num_actions + 2)
+        budget = int(memory_budget_gb * GiB)
+        if capacity == "auto":
+            capacity = budget // self.bytes_per_transition
+            require(capacity >= 1, "replay.memory_budget_gb",
+                    f"{memory_budget_gb} GiB holds no transition of {self.bytes_per_transition} bytes")
+        require(isinstance(capacity, int) and not isinstance(capacity, bool) and capacity > 0, "replay.capacity",
+                f"must be a positive integer or 'auto', got {capacity!r}")
+        need = capacity * self.bytes_per_transition
+        require(need <= budget, "replay.capacity",
+                f"{capacity} transitions x {self.bytes_per_transition} B = {need / GiB:.2f} GiB exceeds "
+                f"replay.memory_budget_gb = {memory_budget_gb} GiB (fits {budget // self.bytes_per_transition})")
+        free = available_memory_bytes(self.device)
+        require(need <= free, "replay.capacity",
+                f"{capacity} transitions x {self.bytes_per_transition} B = {need / GiB:.2f} GiB does not fit in "
+                f"the {free / GiB:.2f} GiB free on {self.device} (fits {free // self.bytes_per_transition}); "
+                f"lower replay.capacity or replay.memory_budget_gb")
+        self.capacity = int(capacity)
+        self.num_actions = num_actions
+        n, dev = self.capacity, self.device
+        self.obs = {k: torch.empty((n, *shape), dtype=self.store_dtype[k], device=dev) for k, (shape, _) in self.spec.items()}
+        self.next_obs = {k: torch.empty_like(v) for k, v in self.obs.items()}
+        self.actions = torch.empty((n, num_actions), dtype=torch.float32, device=dev)
+        self.rewards = torch.empty((n, 1), dtype=torch.float32, device=dev)
+        self.terminated = torch.empty((n, 1), dtype=torch.float32, device=dev)
+        self.ptr = 0
+        self.size = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(self, obs: Mapping[str, torch.Tensor], actions: torch.Tensor, rewards: torch.Tensor,
+            next_obs: Mapping[str, torch.Tensor], terminated: torch.Tensor) -> None:
+        """Add a batch of B transitions (one per env)."""
+        b = actions.shape[0]
+        idx = (self.ptr + torch.arange(b, device=self.device)) % self.capacity
+        for k in self.spec:
+            self.obs[k][idx] = obs[k].to(self.device, self.store_dtype[k])
+            self.next_obs[k][idx] = next_obs[k].to(self.device, self.store_dtype[k])
+        self.actions[idx] = actions.to(self.device, torch.float32).reshape(b, -1)
+        self.rewards[idx] = rewards.to(self.device, torch.float32).reshape(b, 1)
+        self.terminated[idx] = terminated.to(self.device, torch.float32).reshape(b, 1)
+        self.ptr = int((self.ptr + b) % self.capacity)
+        self.size = min(self.size + b, self.capacity)
+
+    def sample(self, batch_size: int) -> dict[str, Any]:
+        """Uniform batch; compact groups come back in their original dtype (float32)."""
+        if self.size == 0:
+            raise RuntimeError("replay buffer is empty")
+        idx = torch.randint(0, self.size, (batch_size,), device=self.device)
+
+        def restore(store: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+            return {k: v[idx].to(self.spec[k][1]) for k, v in store.items()}
+
+        return {"obs": restore(self.obs), "next_obs": restore(self.next_obs), "actions": self.actions[idx],
+                "rewards": self.rewards[idx], "terminated": self.terminated[idx]}

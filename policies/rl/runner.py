@@ -1,0 +1,298 @@
+"""Off-policy runner in rsl_rl's style: collect with the policy, store, update SAC, log, save.
+
+``OffPolicyRunner(env, train_cfg, log_dir, device)`` takes any rsl_rl ``VecEnv`` whose
+observations are a TensorDict of groups (DriveSim's ``RslRlVecEnv``, or ``GymnasiumVecEnv``)
+and a nested ``train_cfg`` whose ``algorithm`` / ``policy`` / ``replay`` sections name their
+class in ``class_name`` (resolved like rsl_rl does). One learning iteration collects
+``num_steps_per_env`` steps of every env, then takes ``updates_per_step`` gradient steps per
+collected transition.
+"""
+from __future__ import annotations
+
+import collections
+import copy
+import math
+import os
+import random
+import time
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+import torch
+from rsl_rl.utils import resolve_callable
+
+from policies.rl import checkpoint as ckpt
+from policies.rl import distributed as dist_utils
+from policies.rl.config import merge, require
+from policies.rl.networks import obs_spec
+from policies.rl.run_log import RunLogger
+
+#: short class names resolvable in ``class_name`` besides rsl_rl's and qualified names
+KNOWN_CLASSES = {"SAC": "policies.rl.sac:SAC", "SACActorCritic": "policies.rl.networks:SACActorCritic",
+                 "ReplayBuffer": "policies.rl.replay:ReplayBuffer"}
+
+DEFAULT_TRAIN_CFG: dict[str, Any] = {
+    "class_name": "OffPolicyRunner",
+    "seed": 0,
+    "num_steps_per_env": 1,  # env steps per env and iteration
+    "updates_per_step": 1.0,  # gradient steps per collected transition
+    "random_steps": 1000,  # uniform random actions for the first env steps (all envs)
+    "learning_starts": 1000,  # transitions in the buffer before updating (also after a resume)
+    "save_interval": 100,  # iterations between checkpoints
+    "keep_checkpoints": 3,
+    "log_interval": 10,  # iterations between metric rows
+    "stats_window": 10,  # episodes averaged for return_mean / route completion
+    "check_sync": False,  # distributed: assert identical parameters on all ranks after every update
+    "algorithm": {"class_name": "SAC", "gamma": 0.99, "tau": 0.005, "actor_lr": 1e-4, "critic_lr": 1e-4,
+                  "alpha_lr": 1e-4, "init_temperature": 0.1, "target_entropy": "auto", "batch_size": 32,
+                  "actor_update_freq": 1, "target_update_freq": 1, "random_shift_pad": 0, "max_grad_norm": 0.0,
+                  "max_consecutive_nan": 20, "adam_betas": [0.9, 0.999]},
+    "policy": {"class_name": "SACActorCritic", "fusion": "cpu", "fusion_overrides": {}, "latent_dim": 64,
+               "actor_hidden_dims": [256, 256], "critic_hidden_dims": [256, 256], "activation": "relu",
+               "log_std_min": -5.0, "log_std_max": 2.0, "state_key": "state"},
+    "replay": {"class_name": "ReplayBuffer", "capacity": "auto", "memory_budget_gb": 2.0,
+               "compact_float": "float16", "compact_min_elements": 256},
+}
+
+EPISODE_KEYS = {"/episode/route_completion": "route_completion", "/episode/driving_score": "driving_score"}
+
+
+def train_config(user: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The defaults with ``user`` laid over them, validated (unknown keys name themselves)."""
+    cfg = merge(DEFAULT_TRAIN_CFG, user or {})
+    for key in ("num_steps_per_env", "save_interval", "log_interval", "stats_window"):
+        require(isinstance(cfg[key], int) and cfg[key] >= 1, key, f"must be an integer >= 1, got {cfg[key]!r}")
+    for key in ("random_steps", "learning_starts", "keep_checkpoints"):
+        require(isinstance(cfg[key], int) and cfg[key] >= 0, key, f"must be an integer >= 0, got {cfg[key]!r}")
+    require(cfg["updates_per_step"] >= 0, "updates_per_step", f"must be >= 0, got {cfg['updates_per_step']}")
+    return cfg
+
+
+def _resolve(name: str) -> Callable:
+    return resolve_callable(KNOWN_CLASSES.get(name, name))
+
+
+def _build(section: Mapping[str, Any], key: str, *args: Any, **extra: Any) -> Any:
+    kwargs = copy.deepcopy(dict(section))
+    cls = _resolve(kwargs.pop("class_name"))
+    try:
+        return cls(*args, **extra, **kwargs)
+    except TypeError as e:  # an argument the class does not take
+        raise ValueError(f"{key}: {e}") from e
+
+
+class OffPolicyRunner:
+    """Train SAC on a VecEnv; ``learn``, ``save``/``load``, ``get_inference_policy``."""
+
+    def __init__(self, env: Any, train_cfg: Mapping[str, Any] | None, log_dir: str | os.PathLike | None = None,
+                 device: str | torch.device = "cpu") -> None:
+        self.cfg = train_config(train_cfg)
+        self.device = torch.device(device)
+        self.env = env
+        self.rank, self.world_size = dist_utils.rank(), dist_utils.world_size()
+        seed = int(self.cfg["seed"]) + self.rank
+        random.seed(seed), np.random.seed(seed), torch.manual_seed(seed)
+        obs = env.reset(seed=seed) if hasattr(env, "reset") else env.get_observations()
+        self.obs_spec = obs_spec(obs)
+        self.num_actions = int(env.num_actions)
+        self.policy = _build(self.cfg["policy"], "policy", self.obs_spec, self.num_actions)
+        self.alg = _build(self.cfg["algorithm"], "algorithm", self.policy, self.device)
+        self.replay = _build(self.cfg["replay"], "replay", self.obs_spec, self.num_actions, self.device)
+        self.log_dir = Path(log_dir) if log_dir is not None else None
+        self.ckpt_dir = self.log_dir / "checkpoints" if self.log_dir is not None else None
+        self.iteration = 0
+        self.total_env_steps = 0  # summed over envs and ranks
+        self.episodes = 0
+        self._update_debt = 0.0  # fractional updates carried to the next iteration
+        self._stats: dict[str, collections.deque] = collections.defaultdict(
+            lambda: collections.deque(maxlen=self.cfg["stats_window"]))
+        self._ep_return = torch.zeros(env.num_envs, device=self.device)
+        self._ep_len = torch.zeros(env.num_envs, device=self.device)
+        self.logger: RunLogger | None = None
+        self.last_row: dict[str, Any] = {}
+        self.max_param_spread = 0.0
+
+    # ------------------------------------------------------------------------------------------
+    def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False,
+              callback: Callable[[dict[str, Any]], bool | None] | None = None) -> None:
+        """Run ``num_learning_iterations`` iterations (after the resumed ones). ``callback(row)`` gets each
+        metrics row; returning True stops early (after a checkpoint)."""
+        del init_at_random_ep_len  # rsl_rl signature; off-policy needs no staggered starts
+        if self.log_dir is not None and self.rank == 0 and self.logger is None:
+            self.logger = RunLogger(self.log_dir, resume_iteration=self.iteration if self.iteration else None)
+        obs = self.env.get_observations().to(self.device)
+        cfg = self.cfg
+        window_steps, window_updates = 0, 0
+        env_time = upd_time = 0.0
+        start_wall = time.time()
+        losses: dict[str, list[float]] = collections.defaultdict(list)
+        end = self.iteration + num_learning_iterations
+        while self.iteration < end:
+            t0 = time.time()
+            for _ in range(cfg["num_steps_per_env"]):
+                obs = self._collect_step(obs)
+            new = cfg["num_steps_per_env"] * self.env.num_envs
+            window_steps += new * self.world_size
+            t1 = time.time()
+            env_time += t1 - t0
+            if len(self.replay) >= max(cfg["learning_starts"], 1):
+                self._update_debt += cfg["updates_per_step"] * new
+                n_upd = int(self._update_debt)
+                self._update_debt -= n_upd
+                for _ in range(n_upd):
+                    out = self.alg.update(self.replay.sample(self.alg.batch_size))
+                    for k, v in out.items():
+                        losses[k].append(v)
+                    if cfg["check_sync"]:
+                        self._check_sync()
+                window_updates += n_upd
+            upd_time += time.time() - t1
+            self.iteration += 1
+            if self.iteration % cfg["log_interval"] == 0 or self.iteration == end:
+                row = self._row(losses, window_steps, window_updates, env_time, upd_time, time.time() - start_wall)
+                self.last_row = row
+                if self.logger is not None:
+                    self.logger.log(row)
+                if callback is not None and callback(row):
+                    end = self.iteration
+                losses.clear()
+                window_steps, window_updates, env_time, upd_time = 0, 0, 0.0, 0.0
+            if self.ckpt_dir is not None and (self.iteration % cfg["save_interval"] == 0 or self.iteration == end):
+                self.save(ckpt.checkpoint_path(self.ckpt_dir, self.iteration))
+        if self.logger is not None:
+            self.logger.plot()
+            self.logger.writer.flush()
+
+    def _collect_step(self, obs: Any) -> Any:
+        """One env step for all envs: act, step, store the true next observation, track episodes."""
+        if self.total_env_steps < self.cfg["random_steps"]:
+            actions = torch.rand(self.env.num_envs, self.num_actions, device=self.device) * 2 - 1
+        else:
+            self.policy.eval()
+            actions = self.policy.act(obs)
+        next_obs, rewards, dones, extras = self.env.step(actions)
+        next_obs = next_obs.to(self.device)
+        rewards, dones = rewards.to(self.device).float(), dones.to(self.device).bool()
+        time_outs = extras.get("time_outs", torch.zeros_like(dones)).to(self.device).bool()
+        terminated = dones & ~time_outs  # truncation is not a terminal state: it bootstraps
+        stored_next = next_obs
+        if "final_observation" in extras:
+            mask = extras["final_mask"].to(self.device).bool()
+            stored_next = next_obs.clone()
+            stored_next[mask] = extras["final_observation"].to(self.device)[mask]
+        self.replay.add(obs, actions, rewards, stored_next, terminated)
+        self.total_env_steps += self.env.num_envs * self.world_size
+        self._ep_return += rewards
+        self._ep_len += 1
+        if dones.any():
+            for r, n in zip(self._ep_return[dones].tolist(), self._ep_len[dones].tolist()):
+                self._stats["return_mean"].append(r)
+                self._stats["episode_length"].append(n)
+                self.episodes += 1
+            self._ep_return[dones] = 0
+            self._ep_len[dones] = 0
+            log = extras.get("log", {})
+            for key, name in EPISODE_KEYS.items():
+                if key in log:
+                    self._stats[name].append(float(log[key]))
+            if "/episode/num_collisions_vehicle" in log:
+                coll = float(log["/episode/num_collisions_vehicle"]) + float(log.get("/episode/num_collisions_static", 0.0))
+                self._stats["collision_free"].append(float(coll == 0.0))
+        return next_obs
+
+    def _row(self, losses: Mapping[str, list[float]], steps: int, updates: int, env_time: float, upd_time: float,
+             wall: float) -> dict[str, Any]:
+        row: dict[str, Any] = {"iteration": self.iteration, "env_steps": self.total_env_steps,
+                               "updates": self.alg.num_updates, "episodes": self.episodes,
+                               "env_steps_per_s": steps / max(env_time, 1e-9),
+                               "updates_per_s": updates / max(upd_time, 1e-9) if updates else 0.0,
+                               "nan_skips_critic": self.alg.nan_skips["critic"],
+                               "nan_skips_actor": self.alg.nan_skips["actor"], "wall_time_s": wall}
+        for k, v in self._stats.items():
+            if v:
+                row[k] = float(np.mean(v))
+        for k in ("critic_loss", "actor_loss", "alpha", "entropy", "q"):
+            if losses.get(k):
+                row[k] = float(np.mean(losses[k]))
+        return row
+
+    def _check_sync(self) -> None:
+        spread = max(dist_utils.parameter_spread(self.policy),
+                     dist_utils.parameter_spread(torch.nn.ParameterList([torch.nn.Parameter(self.alg.log_alpha.detach())])))
+        self.max_param_spread = max(self.max_param_spread, spread)
+        if spread > 0:
+            raise RuntimeError(f"ranks disagree after update {self.alg.num_updates}: parameter spread {spread}")
+
+    # ------------------------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike, infos: Mapping[str, Any] | None = None) -> Path | None:
+        """Atomically write a checkpoint (rank 0 only) and prune old ones."""
+        if self.rank != 0:
+            return None
+        payload = {"format": ckpt.FORMAT, "algorithm": self.alg.state_dict(), "iteration": self.iteration,
+                   "total_env_steps": self.total_env_steps, "episodes": self.episodes,
+                   "update_debt": self._update_debt, "config": copy.deepcopy(self.cfg),
+                   "obs_spec": ckpt.spec_to_plain(self.obs_spec), "num_actions": self.num_actions,
+                   "rng": ckpt.rng_state(), "stats": {k: list(v) for k, v in self._stats.items()},
+                   "env_cfg": copy.deepcopy(dict(getattr(self.env, "cfg", {}) or {})), "infos": dict(infos or {})}
+        path = ckpt.save_atomic(payload, path)
+        ckpt.prune(path.parent, self.cfg["keep_checkpoints"])
+        return path
+
+    def load(self, path: str | os.PathLike, load_optimizer: bool = True) -> dict[str, Any]:
+        """Restore networks, optimisers, temperature, counters and RNG state from ``path``."""
+        payload = ckpt.load(path, self.obs_spec, self.num_actions, map_location=self.device)
+        self._restore(payload, load_optimizer)
+        return payload.get("infos", {})
+
+    def resume(self) -> Path | None:
+        """Load the newest good checkpoint of this run (falling back past bad ones); None if none."""
+        if self.ckpt_dir is None:
+            return None
+        found = ckpt.load_latest_good(self.ckpt_dir, self.obs_spec, self.num_actions, map_location=self.device)
+        if found is None:
+            return None
+        path, payload = found
+        self._restore(payload, True)
+        return path
+
+    def _restore(self, payload: Mapping[str, Any], load_optimizer: bool) -> None:
+        state = dict(payload["algorithm"])
+        if not load_optimizer:
+            for k in ("critic_optimizer", "actor_optimizer", "alpha_optimizer"):
+                state[k] = getattr(self.alg, k).state_dict()
+        self.alg.load_state_dict(state)
+        self.iteration = int(payload["iteration"])
+        self.total_env_steps = int(payload["total_env_steps"])
+        self.episodes = int(payload.get("episodes", 0))
+        self._update_debt = float(payload.get("update_debt", 0.0))
+        for k, v in payload.get("stats", {}).items():
+            self._stats[k].extend(v)
+        ckpt.set_rng_state(payload["rng"])
+        dist_utils.broadcast_module(self.policy)
+
+    def get_inference_policy(self, device: str | torch.device | None = None) -> Callable[[Any], torch.Tensor]:
+        """``policy(obs) -> action``: deterministic (tanh of the mean), eval mode, no grad."""
+        self.policy.eval()
+        if device is not None:
+            self.policy.to(device)
+        return self.policy.act_inference
+
+    def close(self) -> None:
+        if self.logger is not None:
+            self.logger.close()
+            self.logger = None
+
+
+def load_inference_policy(path: str | os.PathLike, device: str | torch.device = "cpu"
+                          ) -> tuple[Callable[[Any], torch.Tensor], dict[str, Any]]:
+    """A checkpoint's deterministic policy without an env: ``(policy(obs) -> action, payload)``."""
+    payload = ckpt.load(path, map_location=device)
+    spec = {k: (tuple(shape), getattr(torch, dtype)) for k, (shape, dtype) in payload["obs_spec"].items()}
+    policy = _build(payload["config"]["policy"], "policy", spec, int(payload["num_actions"]))
+    try:
+        policy.load_state_dict(payload["algorithm"]["policy"])
+    except RuntimeError as e:
+        raise ckpt.CheckpointError(f"{path}: weights do not fit the policy its config builds ({e})") from e
+    policy.to(device).eval()
+    return policy.act_inference, payload

@@ -1,0 +1,201 @@
+"""Soft Actor-Critic (Haarnoja et al. 2018) with the image-RL conventions of SAC-AE / DrQ.
+
+One :meth:`SAC.update` is one gradient step on critic, actor and temperature:
+
+- critic: ``y = r + γ (1 − terminated) (min Q̄(s', a') − α log π(a'|s'))``; truncated transitions
+  are stored with ``terminated = 0``, so they bootstrap;
+- the encoder is trained by the critic loss only; the actor and temperature see its output
+  detached;
+- temperature: ``α = exp(log α)`` tuned towards the target entropy (−|A| by default);
+- targets: Polyak averaging of the encoder and critics with rate ``tau``.
+
+A non-finite loss skips the whole step (no optimiser moves) and is counted; more than
+``max_consecutive_nan`` skips in a row raise :class:`NonFiniteLossError` naming the loss and
+which inputs were non-finite. With ``torch.distributed`` initialised, gradients are averaged
+over the ranks before every optimiser step and skip decisions are agreed on by all ranks.
+"""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import torch
+import torch.nn.functional as F
+
+from policies.rl import distributed as dist_utils
+from policies.rl.augment import augment_images
+from policies.rl.config import require
+from policies.rl.networks import SACActorCritic
+
+
+class NonFiniteLossError(RuntimeError):
+    """Too many consecutive updates skipped because a loss was NaN/inf."""
+
+
+class SAC:
+    """SAC learner over a :class:`SACActorCritic`; defaults follow the paper's Table 4."""
+
+    def __init__(self, policy: SACActorCritic, device: str | torch.device = "cpu", gamma: float = 0.99,
+                 tau: float = 0.005, actor_lr: float = 1e-4, critic_lr: float = 1e-4, alpha_lr: float = 1e-4,
+                 init_temperature: float = 0.1, target_entropy: float | str = "auto", batch_size: int = 32,
+                 actor_update_freq: int = 1, target_update_freq: int = 1, random_shift_pad: int = 0,
+                 max_grad_norm: float = 0.0, max_consecutive_nan: int = 20, adam_betas: list[float] | None = None
+                 ) -> None:
+        require(0.0 <= gamma <= 1.0, "algorithm.gamma", f"must be in [0, 1], got {gamma}")
+        require(0.0 < tau <= 1.0, "algorithm.tau", f"must be in (0, 1], got {tau}")
+        for key, v in (("actor_lr", actor_lr), ("critic_lr", critic_lr), ("alpha_lr", alpha_lr),
+                       ("init_temperature", init_temperature)):
+            require(v > 0, f"algorithm.{key}", f"must be > 0, got {v}")
+        require(isinstance(batch_size, int) and batch_size > 0, "algorithm.batch_size", f"must be a positive integer, got {batch_size}")
+        require(actor_update_freq >= 1, "algorithm.actor_update_freq", f"must be >= 1, got {actor_update_freq}")
+        require(target_update_freq >= 1, "algorithm.target_update_freq", f"must be >= 1, got {target_update_freq}")
+        require(random_shift_pad >= 0, "algorithm.random_shift_pad", f"must be >= 0, got {random_shift_pad}")
+        require(max_grad_norm >= 0, "algorithm.max_grad_norm", f"must be >= 0 (0 = off), got {max_grad_norm}")
+        require(max_consecutive_nan >= 1, "algorithm.max_consecutive_nan", f"must be >= 1, got {max_consecutive_nan}")
+        if isinstance(target_entropy, str):
+            require(target_entropy == "auto", "algorithm.target_entropy", f"a number or 'auto', got {target_entropy!r}")
+            target_entropy = -float(policy.num_actions)
+        self.device = torch.device(device)
+        self.policy = policy.to(self.device)
+        self.gamma, self.tau, self.batch_size = gamma, tau, batch_size
+        self.actor_update_freq, self.target_update_freq = actor_update_freq, target_update_freq
+        self.random_shift_pad, self.max_grad_norm = random_shift_pad, max_grad_norm
+        self.max_consecutive_nan = max_consecutive_nan
+        self.target_entropy = float(target_entropy)
+        betas = tuple(adam_betas or (0.9, 0.999))
+        self.log_alpha = torch.tensor(float(torch.log(torch.tensor(init_temperature))), device=self.device,
+                                      requires_grad=True)
+        self.critic_optimizer = torch.optim.Adam(policy.critic_parameters(), lr=critic_lr, betas=betas)
+        self.actor_optimizer = torch.optim.Adam(policy.actor.parameters(), lr=actor_lr, betas=betas)
+        self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=alpha_lr, betas=betas)
+        self.num_updates = 0  # gradient steps taken (skipped ones excluded)
+        self.nan_skips = {"critic": 0, "actor": 0}
+        self.consecutive_nan = 0
+        dist_utils.broadcast_module(self.policy)  # every rank starts from rank 0's weights
+        dist_utils.broadcast_tensor(self.log_alpha.data)
+
+    @property
+    def alpha(self) -> torch.Tensor:
+        return self.log_alpha.exp()
+
+    # ------------------------------------------------------------------------------------------
+    def update(self, batch: Mapping[str, Any]) -> dict[str, float]:
+        """One gradient step from a replay batch; returns the losses (empty dict if skipped)."""
+        pol = self.policy
+        pol.train()
+        pol.encoder_target.eval()
+        obs, next_obs = batch["obs"], batch["next_obs"]
+        if self.random_shift_pad:
+            obs = augment_images(obs, self.random_shift_pad)
+            next_obs = augment_images(next_obs, self.random_shift_pad)
+        reward, terminated, action = batch["rewards"], batch["terminated"], batch["actions"]
+        alpha = self.alpha.detach()
+
+        y = self.td_target(reward, terminated, next_obs)
+
+        h = pol.encoder(obs)
+        q1, q2 = pol.critic(h, action)
+        critic_loss = F.mse_loss(q1, y) + F.mse_loss(q2, y)
+        if not self._finite(critic_loss):
+            return self._skip("critic", critic_loss, batch)
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self._step(self.critic_optimizer, pol.critic_parameters())
+        out = {"critic_loss": critic_loss.item(), "q": q1.mean().item(), "alpha": alpha.item()}
+
+        if self.num_updates % self.actor_update_freq == 0:
+            h_d = h.detach()
+            a, logp = pol.actor.sample(h_d)
+            q1_pi, q2_pi = pol.critic(h_d, a)
+            actor_loss = (alpha * logp - torch.min(q1_pi, q2_pi)).mean()
+            alpha_loss = -(self.log_alpha * (logp.detach() + self.target_entropy)).mean()
+            if not self._finite(actor_loss + alpha_loss):
+                # the critic already stepped; count it, but the step is not fully skipped
+                return self._skip("actor", actor_loss + alpha_loss, batch, partial=out)
+            self.actor_optimizer.zero_grad(set_to_none=True)
+            actor_loss.backward()
+            self._step(self.actor_optimizer, list(pol.actor.parameters()))
+            self.alpha_optimizer.zero_grad(set_to_none=True)
+            alpha_loss.backward()
+            self._step(self.alpha_optimizer, [self.log_alpha])
+            out.update(actor_loss=actor_loss.item(), alpha_loss=alpha_loss.item(), entropy=-logp.mean().item())
+
+        if self.num_updates % self.target_update_freq == 0:
+            pol.soft_update(self.tau)
+        self.num_updates += 1
+        self.consecutive_nan = 0
+        return out
+
+    @torch.no_grad()
+    def td_target(self, reward: torch.Tensor, terminated: torch.Tensor, next_obs: Mapping[str, torch.Tensor]
+                  ) -> torch.Tensor:
+        """``r + γ (1 − terminated) (min Q̄(s', a') − α log π(a'|s'))``, a' ~ π(s'); (B, 1)."""
+        pol = self.policy
+        # the target encoder's features also pick a': one encoder pass on s' instead of two
+        h_next = pol.encoder_target(next_obs)
+        a_next, logp_next = pol.actor.sample(h_next)
+        q1_t, q2_t = pol.critic_target(h_next, a_next)
+        target_v = torch.min(q1_t, q2_t) - self.alpha.detach() * logp_next
+        return reward + self.gamma * (1.0 - terminated) * target_v
+
+    # ------------------------------------------------------------------------------------------
+    def _finite(self, loss: torch.Tensor) -> bool:
+        ok = torch.isfinite(loss.detach()).float().reshape(1)
+        return dist_utils.all_min(ok) > 0.5  # every rank skips if any rank saw a NaN
+
+    def _step(self, opt: torch.optim.Optimizer, params: list[torch.nn.Parameter]) -> None:
+        dist_utils.average_gradients(params)
+        if self.max_grad_norm > 0:
+            torch.nn.utils.clip_grad_norm_(params, self.max_grad_norm)
+        opt.step()
+
+    def _skip(self, which: str, loss: torch.Tensor, batch: Mapping[str, Any],
+              partial: dict[str, float] | None = None) -> dict[str, float]:
+        self.nan_skips[which] += 1
+        self.consecutive_nan += 1
+        for opt in (self.critic_optimizer, self.actor_optimizer, self.alpha_optimizer):
+            opt.zero_grad(set_to_none=True)
+        if self.consecutive_nan >= self.max_consecutive_nan:
+            raise NonFiniteLossError(
+                f"{self.consecutive_nan} consecutive updates skipped: the {which} loss is {loss.item()} "
+                f"(after {self.num_updates} good updates). Source: {describe_nonfinite(batch, self)}")
+        return dict(partial or {})
+
+    # ------------------------------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        return {"policy": self.policy.state_dict(), "log_alpha": self.log_alpha.detach().cpu(),
+                "critic_optimizer": self.critic_optimizer.state_dict(),
+                "actor_optimizer": self.actor_optimizer.state_dict(),
+                "alpha_optimizer": self.alpha_optimizer.state_dict(),
+                "num_updates": self.num_updates, "nan_skips": dict(self.nan_skips)}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.policy.load_state_dict(state["policy"])
+        with torch.no_grad():
+            self.log_alpha.copy_(state["log_alpha"].to(self.device))
+        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
+        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
+        self.alpha_optimizer.load_state_dict(state["alpha_optimizer"])
+        self.num_updates = int(state["num_updates"])
+        self.nan_skips = dict(state["nan_skips"])
+
+
+def describe_nonfinite(batch: Mapping[str, Any], alg: SAC) -> str:
+    """Which inputs or parameters hold NaN/inf — the place a NaN loss came from."""
+    bad = []
+    for group in ("obs", "next_obs"):
+        for k, v in batch[group].items():
+            if v.is_floating_point() and not torch.isfinite(v).all():
+                # depth 'inf' means no hit and is legal; NaN is not
+                if k == "depth" and not torch.isnan(v).any():
+                    continue
+                bad.append(f"{group}.{k}")
+    for k in ("rewards", "actions", "terminated"):
+        if not torch.isfinite(batch[k]).all():
+            bad.append(k)
+    for name, p in alg.policy.named_parameters():
+        if not torch.isfinite(p).all():
+            bad.append(f"parameter {name}")
+            break
+    if not torch.isfinite(alg.log_alpha).all():
+        bad.append("log_alpha")
+    return ("non-finite " + ", ".join(bad)) if bad else "all inputs and parameters finite: the networks' outputs overflowed"

@@ -1,0 +1,100 @@
+"""PointNet++: FPS and ball query against brute force, permutation invariance, any N."""
+from __future__ import annotations
+
+import torch
+
+from policies.configs import cpu_config
+from policies.encoders import PointNet2Encoder
+from policies.encoders.point_ops import ball_query, farthest_point_sample, gather_points, square_distance
+
+from .helpers import tiny_pointnet2
+
+
+def _fps_reference(xyz: torch.Tensor, npoint: int) -> torch.Tensor:
+    """Textbook FPS, one cloud at a time, starting from the point farthest from the centroid."""
+    out = []
+    for cloud in xyz.double():
+        far = int(((cloud - cloud.mean(0)) ** 2).sum(-1).argmax())
+        dist = torch.full((len(cloud),), float("inf"), dtype=torch.float64)
+        picked = []
+        for _ in range(npoint):
+            picked.append(far)
+            dist = torch.minimum(dist, ((cloud - cloud[far]) ** 2).sum(-1))
+            far = int(dist.argmax())
+        out.append(picked)
+    return torch.tensor(out)
+
+
+def test_fps_matches_reference_including_padded_sizes() -> None:
+    g = torch.Generator().manual_seed(3)
+    for n, s in [(200, 40), (100, 100), (64, 10)]:  # 200 and 100 are not multiples of the block
+        xyz = torch.rand(3, n, 3, generator=g)
+        idx = farthest_point_sample(xyz, s)
+        assert idx.shape == (3, s) and idx.dtype == torch.long
+        assert torch.equal(idx, _fps_reference(xyz, s))
+        assert all(len(set(row.tolist())) == s for row in idx)  # no point twice
+
+
+def test_square_distance_and_ball_query_match_brute_force() -> None:
+    g = torch.Generator().manual_seed(4)
+    xyz = torch.rand(2, 300, 3, generator=g)
+    centres = xyz[:, :20]
+    d2 = square_distance(centres, xyz)
+    ref = ((centres.unsqueeze(2) - xyz.unsqueeze(1)) ** 2).sum(-1)
+    assert torch.allclose(d2, ref, atol=1e-6)
+    radius, k = 0.2, 16
+    idx = ball_query(xyz, centres, radius, k)
+    assert idx.shape == (2, 20, k)
+    for b in range(2):
+        for s in range(20):
+            inside = (ref[b, s] <= radius ** 2).nonzero().flatten()
+            want = inside[ref[b, s, inside].argsort()[:k]]  # the nearest k inside the ball
+            got = set(idx[b, s].tolist())
+            assert set(want.tolist()) == got
+            if len(inside) < k:  # the empty slots repeat the nearest point: the centre itself
+                assert idx[b, s].tolist().count(s) == k - len(inside) + 1
+
+
+def test_ball_query_chunks_give_the_same_answer() -> None:
+    xyz = torch.rand(5, 128, 3)
+    centres = gather_points(xyz, farthest_point_sample(xyz, 16))
+    full = ball_query(xyz, centres, 0.3, 8)
+    chunked = ball_query(xyz, centres, 0.3, 8, max_elems=16 * 128)  # one cloud per chunk
+    assert torch.equal(full, chunked)
+
+
+def test_permutation_invariance() -> None:
+    enc = PointNet2Encoder(cpu_config().pointnet2).eval()
+    pts = torch.randn(2, 1024, 3) * 10
+    perm = torch.randperm(1024)
+    with torch.no_grad():
+        a = enc(pts, generator=torch.Generator().manual_seed(0))
+        b = enc(pts[:, perm], generator=torch.Generator().manual_seed(0))
+    assert (a - b).abs().max() < 1e-5
+    # the same holds with the sampling seed the encoder uses on its own in eval mode
+    with torch.no_grad():
+        assert (enc(pts) - enc(pts[:, perm])).abs().max() < 1e-5
+
+
+def test_other_point_counts() -> None:
+    enc = PointNet2Encoder(cpu_config().pointnet2).eval()
+    with torch.no_grad():
+        for n in (3000, 6000, 500):
+            out = enc(torch.randn(2, n, 3) * 10)
+            assert out.shape == (2, 128) and torch.isfinite(out).all()
+        # eval-mode resampling is seeded: the same cloud gives the same feature
+        pts = torch.randn(1, 6000, 3)
+        assert torch.equal(enc(pts), enc(pts))
+    enc.train()
+    out = enc(torch.randn(4, 3000, 3))
+    assert out.shape == (4, 128)
+
+
+def test_normalisation_modes() -> None:
+    pts = torch.randn(2, 256, 3) * 20
+    unit = PointNet2Encoder(tiny_pointnet2(normalize="unit_sphere")).eval()
+    with torch.no_grad():
+        # unit_sphere: shifting and scaling the whole cloud does not change the feature
+        assert torch.allclose(unit(pts), unit(pts * 3 + 5), atol=1e-4)
+        ego = PointNet2Encoder(tiny_pointnet2(normalize="ego")).eval()
+        assert not torch.allclose(ego(pts), ego(pts + 5), atol=1e-3)

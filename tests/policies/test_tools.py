@@ -1,0 +1,66 @@
+"""The command-line tools: drivesim-pretrain and the model benchmark."""
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+import torch
+
+from policies.configs import get_config, parse_overrides
+from policies.fusion import FusionModel
+from tools import bench_model, pretrain
+
+
+@pytest.mark.parametrize("main", [pretrain.main, bench_model.main])
+def test_help(main, capsys) -> None:
+    with pytest.raises(SystemExit) as e:
+        main(["--help"])
+    assert e.value.code == 0
+    assert "--threads" in capsys.readouterr().out
+
+
+def test_pretrain_cli_writes_metrics_and_loadable_weights(tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    rc = pretrain.main(["--encoder", "pointnet2", "--dataset", "synthetic", "--epochs", "2",
+                        "--num-train", "64", "--num-test", "32", "--no-progress", "--out", str(out),
+                        "--set", "pointnet2.num_points=128",
+                        "--set", "pointnet2.levels=[{npoint: 16, radius: 0.4, nsample: 8, mlp: [16]},"
+                                 "{npoint: 4, radius: 0.8, nsample: 4, mlp: [16]}]"])
+    assert rc == 0
+    rows = list(csv.DictReader((out / "metrics.csv").open()))
+    assert [int(r["epoch"]) for r in rows] == [1, 2]
+    assert set(rows[0]) >= {"test_top1", "test_overall_acc", "test_mean_class_acc"}
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["epochs_run"] == 2 and 0.0 <= summary["test_top1"] <= 1.0
+    # the fusion model with the same encoder sizes takes the weights by modality name
+    cfg = get_config("cpu", parse_overrides([
+        "modalities=[lidar]", "fusion=baseline", "pointnet2.num_points=128",
+        "pointnet2.levels=[{npoint: 16, radius: 0.4, nsample: 8, mlp: [16]},"
+        "{npoint: 4, radius: 0.8, nsample: 4, mlp: [16]}]", f"pointnet2.weights={summary['weights']}"]))
+    model = FusionModel.from_config(cfg)
+    saved = torch.load(summary["weights"], weights_only=True)["state_dict"]
+    assert torch.equal(model.encoders["lidar"].head[-1].weight, saved["head.0.weight"])
+
+
+def test_pretrain_cli_reports_bad_input(tmp_path, capsys) -> None:
+    assert pretrain.main(["--encoder", "vit", "--dataset", "modelnet40", "--out", str(tmp_path)]) == 2
+    assert "no 'rgb' data" in capsys.readouterr().err
+    assert pretrain.main(["--encoder", "vit", "--set", "vit.patch_size=7", "--out", str(tmp_path)]) == 2
+    assert "vit.patch_size" in capsys.readouterr().err
+
+
+def test_bench_model_reports_every_part(tmp_path) -> None:
+    js = tmp_path / "bench.json"
+    rc = bench_model.main(["--configs", "cpu", "--batch-sizes", "1", "--min-time", "0", "--min-reps", "1",
+                           "--fps", "2", "256", "32", "--json", str(js), "--csv", str(tmp_path / "b.csv")])
+    assert rc == 0
+    data = json.loads(js.read_text())
+    parts = {r["part"] for r in data["rows"]}
+    assert parts == {"vit", "densenet", "pointnet2", "fusion[full]"}
+    for r in data["rows"]:
+        assert r["params"] > 0 and r["forward_ms"] > 0 and r["forward_backward_ms"] >= r["forward_ms"] * 0.5
+    fusion = next(r for r in data["rows"] if r["part"] == "fusion[full]")
+    assert fusion["params"] == sum(p.numel() for p in FusionModel.from_config("cpu").parameters())
+    assert data["fps_ms_min"] > 0
+    assert len(list(csv.DictReader((tmp_path / "b.csv").open()))) == 4
