@@ -20,7 +20,7 @@ from drivesim.geometry import obb_overlap
 from drivesim.lane_tensors import LaneLocator, LaneTensors
 from drivesim.route_tensors import RouteTensors
 from drivesim.sensors.shader_packs import rgbd_shader_config
-from drivesim.town_builder import SKY_HORIZON, SKY_TOP, build_town, setup_lighting
+from drivesim.town_builder import build_town, setup_lighting
 from drivesim.traffic import Traffic, TrafficConfig
 from drivesim.vehicle import SPEED, STEER
 from scenes import Town, load_town, resolve_spec
@@ -330,40 +330,9 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         use = held & (stop_gap < gap) & (stop_gap > -1.0)
         return torch.where(use, stop_gap, gap), torch.where(use, torch.zeros_like(v_lead), v_lead)
 
-    def _render_sensors(self) -> dict[str, dict[str, torch.Tensor]]:
-        pics = super()._render_sensors()
-        front = pics.get("front")
-        if front is not None and "Color" in front and "Position" in front:
-            front["Color"] = _composite_sky(front["Color"][..., :3], front["Position"][..., 3] < 0.5)
-        return pics
-
     @property
     def _default_human_render_camera_configs(self) -> CameraConfig:
-        # The chase camera renders with the RGB+position pack too, so its sky can be composited.
+        # The chase camera renders with the forward camera's pack too: same look, same sky.
         c = super()._default_human_render_camera_configs
         return CameraConfig(c.uid, c.pose, c.width, c.height, fov=c.fov, near=c.near, far=c.far, mount=c.mount,
                             shader_config=rgbd_shader_config())
-
-    def render_rgb_array(self, camera_name: str | None = None):
-        img = super().render_rgb_array(camera_name)
-        cam = self.scene.human_render_cameras.get("render_camera")
-        if img is None or cam is None or camera_name not in (None, "render_camera"):
-            return img
-        pos = cam.camera.get_picture(["Position"])[0]
-        return _composite_sky(img[..., :3], pos[..., 3].to(img.device) < 0.5)
-
-
-_SKY_CACHE: dict[tuple, torch.Tensor] = {}
-
-
-def _composite_sky(rgb: torch.Tensor, sky: torch.Tensor) -> torch.Tensor:
-    """Fill background pixels (``sky`` (B, H, W) bool) of uint8 ``rgb`` (B, H, W, 3) with a sky gradient:
-    the rasteriser leaves them black."""
-    h, w = rgb.shape[1], rgb.shape[2]
-    key = (h, w, str(rgb.device))
-    grad = _SKY_CACHE.get(key)
-    if grad is None:
-        t = torch.linspace(0.0, 1.0, h, device=rgb.device)[:, None, None]
-        top, horizon = (torch.as_tensor(c, device=rgb.device) for c in (SKY_TOP, SKY_HORIZON))
-        grad = _SKY_CACHE[key] = (((1 - t) * top + t * horizon) * 255).to(torch.uint8).expand(h, w, 3)[None]
-    return torch.where(sky[..., None], grad, rgb.to(torch.uint8))

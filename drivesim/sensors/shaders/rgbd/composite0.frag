@@ -74,9 +74,11 @@ layout(location = 0) in vec2 inUV;
 
 layout(location = 0) out vec4 outColor;
 
-vec3 getBackgroundColor(vec3 texcoord) {
-  texcoord = texcoord.xzy;
-  return textureLod(samplerEnvironment, texcoord, 0).rgb;
+// drivesim: an analytic daylight sky instead of an environment map, so the background costs
+// nothing after rendering (the values match drivesim.town_builder.SKY_TOP / SKY_HORIZON).
+vec3 skyColor(vec3 direction) {
+  float up = clamp(normalize(direction).z, 0.0, 1.0);
+  return mix(vec3(0.78, 0.86, 0.95), vec3(0.38, 0.58, 0.86), sqrt(up));
 }
 
 void main() {
@@ -85,7 +87,9 @@ void main() {
   float depth = texture(samplerGbufferDepth, inUV).x;
   vec4 csPosition = cameraBuffer.projectionMatrixInverse * (vec4(inUV * 2 - 1, depth, 1));
   csPosition /= csPosition.w;
-  vec3 bg = pow(getBackgroundColor((cameraBuffer.viewMatrixInverse * csPosition).xyz), vec3(1/2.2));
+  vec3 world = (cameraBuffer.viewMatrixInverse * csPosition).xyz;
+  vec3 eye = (cameraBuffer.viewMatrixInverse * vec4(0, 0, 0, 1)).xyz;
+  vec3 bg = skyColor(world - eye);
 
   outColor.rgb = mix(bg, color.rgb, color.a);
   outColor.a = color.a;
