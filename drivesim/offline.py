@@ -21,6 +21,15 @@ class Frame:
     names: list[str]
 
 
+def render_device() -> sapien.Device:
+    """The device ManiSkill renders on: CUDA when there is one, else SAPIEN's CPU device (lavapipe).
+    SAPIEN holds one renderer per process, so offline scenes must use the same one as the envs."""
+    try:
+        return sapien.Device("cuda")
+    except RuntimeError:
+        return sapien.Device("cpu")
+
+
 def camera_pose(xy, yaw: float, height: float, pitch: float = 0.0) -> sapien.Pose:
     """SAPIEN cameras look along their +x with +z up; ``pitch`` > 0 looks down."""
     return sapien.Pose([float(xy[0]), float(xy[1]), float(height)], euler2quat(0.0, pitch, yaw, "sxyz"))
@@ -31,7 +40,7 @@ class OfflineRenderer:
 
     def __init__(self, town: Town | None, width: int = 320, height: int = 320, fov_deg: float = 90.0,
                  near: float = 0.1, far: float = 300.0, shadows: bool = False):
-        self.scene = sapien.Scene()
+        self.scene = sapien.Scene([sapien.physx.PhysxCpuSystem(), sapien.render.RenderSystem(render_device())])
         setup_lighting(self.scene, shadows=shadows)
         if town is not None:
             self.actors = build_town(self.scene, town)

@@ -6,6 +6,7 @@ forward camera's RGB and a colour-mapped depth image with its range in the legen
     drivesim-render --town Town01                 # map + all four starts
     drivesim-render --town random:42 --start 2    # a random town, one start
     drivesim-render --town my_town.yaml --out pics
+    drivesim-render --town Town01 --start 1 --sensors   # + the env's RGB / depth / LiDAR (PNG, PLY)
 """
 from __future__ import annotations
 
@@ -30,6 +31,8 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--camera-height", type=float, default=1.6, help="camera height above the road in metres")
     p.add_argument("--max-depth", type=float, default=100.0, help="upper end of the depth colour map in metres")
     p.add_argument("--no-map", action="store_true", help="skip the top-down map")
+    p.add_argument("--sensors", action="store_true",
+                   help="also write what the env's sensors see from each start: RGB, depth, LiDAR (PNG + PLY)")
     args = p.parse_args(argv)
     if args.start != "all":
         try:
@@ -66,6 +69,53 @@ def save_depth_png(depth: np.ndarray, path: Path, max_depth: float, title: str) 
     plt.close(fig)
 
 
+def render_sensors(town: str, start: int, prefix: Path) -> list[Path]:
+    """Reset DriveSim-LaneKeep-v0 at ``start`` and write its default sensor suite's observation:
+    ``_rgb.png``, ``_depth.png``, ``_lidar.ply`` (open3d, ego frame) and ``_overview.png``."""
+    import gymnasium as gym
+    import imageio.v2 as imageio
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import open3d as o3d
+
+    import drivesim  # noqa: F401
+
+    env = gym.make("DriveSim-LaneKeep-v0", town=town, start=start)
+    obs, _ = env.reset(seed=0)
+    rgb = obs["rgb"][0].cpu().numpy()
+    depth = obs["depth"][0].cpu().numpy()
+    pts = obs["lidar"][0].cpu().numpy()
+    far = env.unwrapped.sensor_cfg.depth.far
+    env.close()
+    paths = [Path(f"{prefix}_rgb.png"), Path(f"{prefix}_depth.png"), Path(f"{prefix}_lidar.ply"),
+             Path(f"{prefix}_overview.png")]
+    imageio.imwrite(paths[0], rgb)
+    save_depth_png(np.where(depth >= far, np.inf, depth), paths[1], 100.0, f"{town} Start {start} (env depth)")
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts.astype(np.float64)))
+    o3d.io.write_point_cloud(str(paths[2]), cloud)
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.8))
+    ax[0].imshow(rgb)
+    ax[0].set_title(f"RGB {rgb.shape[1]}x{rgb.shape[0]}")
+    im = ax[1].imshow(np.where(depth >= far, np.nan, depth), cmap="turbo", vmin=0, vmax=100)
+    ax[1].set_title("depth [m]")
+    fig.colorbar(im, ax=ax[1], fraction=0.046)
+    for a in ax[:2]:
+        a.axis("off")
+    sc = ax[2].scatter(pts[:, 0], pts[:, 1], c=pts[:, 2], s=1.5, cmap="viridis", vmin=-1.8, vmax=4.0)
+    ax[2].plot([0], [0], marker=">", color="red", ms=10)
+    ax[2].set_aspect("equal")
+    ax[2].set_xlim(-50, 50)
+    ax[2].set_ylim(-50, 50)
+    ax[2].set_title(f"LiDAR {len(pts)} points, ego frame (x fwd, y left), colour = z [m]")
+    fig.colorbar(sc, ax=ax[2], fraction=0.046)
+    fig.tight_layout()
+    fig.savefig(paths[3], dpi=90)
+    plt.close(fig)
+    return paths
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parse(argv)
     import imageio.v2 as imageio
@@ -99,6 +149,11 @@ def main(argv: list[str] | None = None) -> int:
         save_depth_png(frame.depth, out / f"{tag}_depth.png", args.max_depth, f"{town.name} {start.name}")
         written += [out / f"{tag}_rgb.png", out / f"{tag}_depth.png"]
         print(f"[render] {start.name} ({i}/{len(starts)}): {written[-2]}, {written[-1]}")
+    if args.sensors:
+        for i, k in enumerate(starts, 1):
+            paths = render_sensors(args.town, k, out / f"start{k}_sensors")
+            written += paths
+            print(f"[render] sensors from Start {k} ({i}/{len(starts)}): {', '.join(str(p) for p in paths)}")
     print(f"[render] done in {time.time() - t0:.1f} s; pictures in {os.path.abspath(out)}")
     return 0
 
