@@ -9,7 +9,7 @@ from mani_skill.utils.registration import register_env
 
 from drivesim.configtools import config_error
 from drivesim.envs.town_env import DriveSimTownEnv
-from drivesim.vehicle import SPEED, STEER
+from drivesim.vehicle import SPEED
 
 SAFE_TIME_GAP = (1.0, 3.0)  # s, while the ego moves at >= 2 m/s
 SAFE_STOP_GAP = (2.0, 15.0)  # m, while the ego is (nearly) stopped
@@ -148,25 +148,16 @@ class FollowEnv(DriveSimTownEnv):
         return info
 
     def reward_terms(self, info: dict) -> dict[str, torch.Tensor]:
-        w, m, dt = self.reward_weights, self.m, self.vehicle_cfg.dt
+        w = self.reward_weights
         v = self.vehicle.state[:, SPEED]
         gap, tg = info["distance_gap"], info["time_gap"]
         moving = v >= 2.0
         closeness = torch.where(moving, torch.exp(-((tg - 1.8) / 0.8) ** 2), torch.exp(-((gap - 5.0) / 3.0) ** 2))
         too_close = torch.where(moving, tg < SAFE_TIME_GAP[0], gap < SAFE_STOP_GAP[0])
-        lane_half = self.town.spec.lane_width / 2
-        gained = m["progress_m"] - self._prev_progress
-        v_ref = self.m["speed_limit"].clamp_min(1.0)
-        steer_change = (self.vehicle.state[:, STEER] - self._prev_steer).abs() / self.vehicle_cfg.max_steer
         return {
             "gap": w["gap"] * closeness,
             "too_close": -w["too_close"] * too_close.float(),
-            "progress": w["progress"] * (gained / (v_ref * dt)).clamp(-1.0, 1.5),
-            "lateral": -w["lateral"] * (m["lateral_error"].abs() / lane_half).clamp(max=2.0),
-            "heading": -w["heading"] * (m["heading_error"].abs() / (torch.pi / 4)).clamp(max=2.0),
-            "smooth": -w["smooth"] * steer_change,
-            "lane_invasion": -w["lane_invasion"] * m["lane_invasion"].float(),
-            "collision": -w["collision"] * (m["collision_vehicle"] | m["collision_static"]).float(),
-            "off_road": -w["off_road"] * m["off_road"].float(),
+            "progress": w["progress"] * self.progress_rate(self.m["speed_limit"].clamp_min(1.0)),
+            **self.driving_terms(),
             "lost": -w["lost"] * info["lead_lost"].float(),
         }

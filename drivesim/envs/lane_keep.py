@@ -8,7 +8,7 @@ from mani_skill.utils.registration import register_env
 
 from drivesim.configtools import config_error
 from drivesim.envs.town_env import DriveSimTownEnv
-from drivesim.vehicle import SPEED, STEER
+from drivesim.vehicle import SPEED
 
 
 @register_env("DriveSim-LaneKeep-v0", max_episode_steps=3000)
@@ -52,20 +52,12 @@ class LaneKeepEnv(DriveSimTownEnv):
         return torch.clamp(self.m["speed_limit"], max=self.target_speed)
 
     def reward_terms(self, info: dict) -> dict[str, torch.Tensor]:
-        w, m, dt = self.reward_weights, self.m, self.vehicle_cfg.dt
+        w = self.reward_weights
         v = self.vehicle.state[:, SPEED]
         v_t = self.target_speeds()
-        lane_half = self.town.spec.lane_width / 2
-        gained = m["progress_m"] - self._prev_progress
-        steer_change = (self.vehicle.state[:, STEER] - self._prev_steer).abs() / self.vehicle_cfg.max_steer
         return {
-            "progress": w["progress"] * (gained / (v_t * dt)).clamp(-1.0, 1.5),
+            "progress": w["progress"] * self.progress_rate(v_t),
             "speed": -w["speed"] * (v - v_t).abs() / v_t,
-            "lateral": -w["lateral"] * (m["lateral_error"].abs() / lane_half).clamp(max=2.0),
-            "heading": -w["heading"] * (m["heading_error"].abs() / (torch.pi / 4)).clamp(max=2.0),
-            "smooth": -w["smooth"] * steer_change,
-            "lane_invasion": -w["lane_invasion"] * m["lane_invasion"].float(),
-            "collision": -w["collision"] * (m["collision_vehicle"] | m["collision_static"]).float(),
-            "off_road": -w["off_road"] * m["off_road"].float(),
+            **self.driving_terms(),
             "success": w["success"] * info["success"].float(),
         }

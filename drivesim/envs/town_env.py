@@ -285,6 +285,25 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         self._prev_progress = self.m["progress_m"].clone()
         return total
 
+    def progress_rate(self, reference_speed: torch.Tensor) -> torch.Tensor:
+        """Metres gained along the route this step / (reference speed · dt), clipped to [-1, 1.5]."""
+        gained = self.m["progress_m"] - self._prev_progress
+        return (gained / (reference_speed * self.vehicle_cfg.dt)).clamp(-1.0, 1.5)
+
+    def driving_terms(self) -> dict[str, torch.Tensor]:
+        """The weighted terms every town task shares: lane keeping, smoothness and infractions."""
+        w, m = self.reward_weights, self.m
+        lane_half = self.town.spec.lane_width / 2
+        steer_change = (self.vehicle.state[:, STEER] - self._prev_steer).abs() / self.vehicle_cfg.max_steer
+        return {
+            "lateral": -w["lateral"] * (m["lateral_error"].abs() / lane_half).clamp(max=2.0),
+            "heading": -w["heading"] * (m["heading_error"].abs() / (torch.pi / 4)).clamp(max=2.0),
+            "smooth": -w["smooth"] * steer_change,
+            "lane_invasion": -w["lane_invasion"] * m["lane_invasion"].float(),
+            "collision": -w["collision"] * (m["collision_vehicle"] | m["collision_static"]).float(),
+            "off_road": -w["off_road"] * m["off_road"].float(),
+        }
+
     def reward_terms(self, info: dict) -> dict[str, torch.Tensor]:
         """Named, weighted reward terms (B,) — summed into the reward and reported in info.
         The town base has none (reward 0); tasks define theirs."""
