@@ -11,7 +11,7 @@ setup:
 	bash tools/setup.sh
 
 run: setup
-	$(VENV)/bin/drivesim-render --town Town01 --out outputs/render
+	$(VENV)/bin/drivesim-render --town Town01 --sensors --out outputs/render
 
 test: setup
 	$(PY) -m pytest tests -q -p no:dash -p no:cacheprovider
