@@ -82,7 +82,7 @@ class FollowEnv(DriveSimTownEnv):
         z = lambda: torch.zeros(self.num_envs, self.PHASES, device=self.device)  # noqa: E731
         self._profile_speed, self._profile_end = z(), z()
         self._band_steps = torch.zeros(self.num_envs, device=self.device)
-        self._gap = torch.zeros(self.num_envs, 3, device=self.device)  # distance gap, time gap, lead speed
+        self._stepped = torch.zeros(self.num_envs, device=self.device)
 
     def _reset_task(self, env_idx: torch.Tensor, starts: list, rng: np.random.Generator) -> None:
         graph = self.town.lanes
@@ -111,7 +111,6 @@ class FollowEnv(DriveSimTownEnv):
                                   torch.tensor(s, device=dev), torch.zeros(len(starts), device=dev))
         self._profile_speed[env_idx] = torch.tensor(np.array(speed), dtype=torch.float32, device=dev)
         self._profile_end[env_idx] = torch.tensor(np.array(ends), dtype=torch.float32, device=dev)
-        self._band_steps[env_idx] = 0.0
 
     def _before_traffic_step(self) -> None:
         t = self.elapsed_steps.float().to(self.device) * self.vehicle_cfg.dt
@@ -122,25 +121,30 @@ class FollowEnv(DriveSimTownEnv):
     def _lead_gap(self) -> tuple[torch.Tensor, torch.Tensor]:
         centre, _, _ = self.ego_box()
         ego_s = self.routes.project(centre[:, None])[0][:, 0]
-        lxy, _ = self.traffic.lanes.pose(self.traffic.lane[:, self.lead_slot], self.traffic.s[:, self.lead_slot])
-        lead_s = self.routes.project(lxy[:, None])[0][:, 0]
+        view = self.npc_view
+        lead_s = self.routes.project(view["xy"][:, self.lead_slot, None])[0][:, 0]
         gap = lead_s - ego_s - self.vehicle_cfg.length / 2 - 2.25
-        return gap, self.traffic.v[:, self.lead_slot]
+        return gap, view["v"][:, self.lead_slot]
 
-    def _task_info(self) -> dict:
+    def _task_metrics(self, first: torch.Tensor | None) -> None:
         gap, v_lead = self._lead_gap()
         v = self.vehicle.state[:, SPEED]
         time_gap = gap / v.clamp_min(0.1)
         moving = v >= 2.0
         in_band = torch.where(moving, (time_gap >= SAFE_TIME_GAP[0]) & (time_gap <= SAFE_TIME_GAP[1]),
                               (gap >= SAFE_STOP_GAP[0]) & (gap <= SAFE_STOP_GAP[1]))
-        steps = self.elapsed_steps.to(self.device).float()
-        counted = steps > 0
-        self._band_steps = self._band_steps + (in_band & counted).float()
-        lost = gap > LOST_GAP
-        self._gap = torch.stack([gap, time_gap, v_lead], -1)
-        return {"distance_gap": gap, "time_gap": time_gap, "lead_speed": v_lead, "in_safe_band": in_band,
-                "safe_band_fraction": self._band_steps / steps.clamp_min(1.0), "lead_lost": lost}
+        if first is None:  # count stepped frames only, not the start pose
+            self._band_steps = self._band_steps + in_band.float()
+            self._stepped = self._stepped + 1
+        else:
+            self._band_steps[first] = 0.0
+            self._stepped[first] = 0.0
+        self._follow = {"distance_gap": gap, "time_gap": time_gap, "lead_speed": v_lead, "in_safe_band": in_band,
+                        "safe_band_fraction": self._band_steps / self._stepped.clamp_min(1.0),
+                        "lead_lost": gap > LOST_GAP}
+
+    def _task_info(self) -> dict:
+        return {k: v.clone() for k, v in self._follow.items()}
 
     def evaluate(self) -> dict:
         info = super().evaluate()

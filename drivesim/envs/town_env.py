@@ -150,9 +150,9 @@ class DriveSimTownEnv(DriveSimBaseEnv):
                            avoid_lanes=[s.route.lanes[:2] for s in starts], reserve=self._reserved_npcs(),
                            seed=int(rng.integers(2**31)))
         self._reset_task(env_idx, starts, rng)
+        self._apply_npc_poses()
         self._locate_ego()
         self._update_metrics(first=env_idx)
-        self._apply_npc_poses()
 
     def _reserved_npcs(self) -> int:
         """NPC slots (at the end) kept free of random traffic for the task (Follow's lead car)."""
@@ -163,30 +163,36 @@ class DriveSimTownEnv(DriveSimBaseEnv):
 
     # ------------------------------------------------------------------ stepping
     def _step_action(self, action: torch.Tensor) -> torch.Tensor:
-        # Traffic reacts to the ego's pose at the start of the step (one-step reaction time).
-        self._before_traffic_step()
-        self.traffic.step(self.vehicle_cfg.dt, self._ego_lane, self._ego_s, self.vehicle.state[:, SPEED])
-        self._apply_npc_poses()
+        self._apply_npc_poses()  # the traffic state advanced at the end of the previous step
         out = super()._step_action(action)
-        # every pose of this step is set: start rendering, and compute metrics while it runs
+        # Every pose of this step is set: start rendering, and do the bookkeeping while it runs —
+        # the metrics of this frame, then the traffic's next state, which reacts to the ego's pose
+        # now (a one-step reaction time) and is shown at the next step.
         self._start_sensor_capture()
         self._locate_ego()
         self._update_metrics()
         self._prev_steer = self.vehicle.state[:, STEER].clone()
+        self._before_traffic_step()
+        self.traffic.step(self.vehicle_cfg.dt, self._ego_lane, self._ego_s, self.vehicle.state[:, SPEED])
         return out
 
     def _before_traffic_step(self) -> None:
         """Hook for tasks (Follow sets the lead car's commanded speed here)."""
 
     def _apply_npc_poses(self) -> None:
+        # snapshot of the traffic as shown this step: metrics and the expert read this, not the
+        # traffic's state, which runs one step ahead
+        xy, yaw = self.traffic.poses()
+        tr = self.traffic
+        self.npc_view = {"xy": xy, "yaw": yaw, "lane": tr.lane.clone(), "s": tr.s.clone(), "v": tr.v.clone(),
+                         "active": tr.active.clone()}
         if not self.npcs:
             return
-        xy, yaw = self.traffic.poses()
         if not self.gpu_sim_enabled:
             # CPU sim holds one env: set the SAPIEN entities directly (ManiSkill's batched setter costs
             # ~0.1 ms per actor), and only the cars that are on the road or just left it.
             xy_np, yaw_np = xy[0].cpu().numpy(), yaw[0].cpu().numpy()
-            active = self.traffic.active[0].cpu().numpy()
+            active = self.npc_view["active"][0].cpu().numpy()
             for k, actor in enumerate(self.npcs):
                 if active[k]:
                     h = 0.5 * float(yaw_np[k])
@@ -199,7 +205,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         for k, actor in enumerate(self.npcs):
             p = torch.zeros(self.num_envs, 3, device=self.device)
             p[:, :2] = xy[:, k]
-            p[:, 2] = torch.where(self.traffic.active[:, k], torch.zeros_like(p[:, 2]), torch.full_like(p[:, 2], HIDDEN_Z))
+            p[:, 2] = torch.where(self.npc_view["active"][:, k], torch.zeros_like(p[:, 2]),
+                                  torch.full_like(p[:, 2], HIDDEN_Z))
             actor.set_pose(Pose.create_from_pq(p=p, q=yaw_to_quat(yaw[:, k])))
 
     def ego_box(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -228,14 +235,15 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         m["speed_limit"] = self.lane_tensors.speed_limit[q["lane"]]
         # collisions: ego footprint vs NPC footprints and static obstacles
         # collisions: one overlap test of the ego footprint against NPC cars and static obstacles together
-        nxy, nyaw = self.traffic.poses()
+        view = self.npc_view
+        nxy, nyaw = view["xy"], view["yaw"]
         M = nxy.shape[1]
         B = self.num_envs
         boxes_c = torch.cat([nxy, self._obst_c[None].expand(B, -1, -1)], 1)
         boxes_yaw = torch.cat([nyaw, self._obst_yaw[None].expand(B, -1)], 1)
         boxes_h = torch.cat([self._car_half[None].expand(B, M, 2), self._obst_h[None].expand(B, -1, -1)], 1)
         hit = obb_overlap(centre[:, None], yaw[:, None], half, boxes_c, boxes_yaw, boxes_h)
-        m["collision_vehicle"] = (hit[:, :M] & self.traffic.active).any(1)
+        m["collision_vehicle"] = (hit[:, :M] & view["active"]).any(1)
         m["collision_static"] = hit[:, M:].any(1)
         m["off_road"] = q["distance"] > self._offroad_limit
         # lane invasion: part of the car over a lane marking (road lanes only; junctions have none)
@@ -243,6 +251,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         over = (q["lateral"].abs() > lane_w / 2 - half[1] + 0.2) & ~self.lane_tensors.is_junction[q["lane"]]
         m["lane_invasion"] = over & ~m["_over_line"]
         m["_over_line"] = over
+        self._task_metrics(first)
         if first is not None:  # the start pose counts no infractions
             for k in ("collision_vehicle", "collision_static", "off_road", "lane_invasion"):
                 m[k][first] = False
@@ -272,6 +281,9 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         info["fail"] = collided | m["off_road"]
         info.update(self._task_info())
         return info
+
+    def _task_metrics(self, first: torch.Tensor | None) -> None:
+        """Hook: task-specific per-step metrics of the frame just rendered (``first``: envs being reset)."""
 
     def _task_info(self) -> dict:
         return {}
@@ -329,20 +341,21 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         as a standing vehicle at the stop line."""
         centre, _, _ = self.ego_box()
         ego_s = self.routes.project(centre[:, None])[0][:, 0]
-        nxy, _ = self.traffic.poses()
+        view = self.npc_view
+        nxy = view["xy"]
         if nxy.shape[1] == 0:
             return torch.full_like(ego_s, 1e3), torch.zeros_like(ego_s)
         ns, nlat = self.routes.project(nxy)
-        ahead = self.traffic.active & (nlat.abs() < corridor) & (ns > ego_s[:, None]) & (ns - ego_s[:, None] < 80.0)
+        ahead = view["active"] & (nlat.abs() < corridor) & (ns > ego_s[:, None]) & (ns - ego_s[:, None] < 80.0)
         gap = torch.where(ahead, ns - ego_s[:, None] - self.vehicle_cfg.length / 2 - float(CAR_HALF[0]),
                           torch.full_like(ns, 1e3))
         gap, k = gap.min(1)
-        v_lead = torch.gather(self.traffic.v, 1, k[:, None])[:, 0]
+        v_lead = torch.gather(view["v"], 1, k[:, None])[:, 0]
         # a junction ahead held by crossing traffic: a standing obstacle at the stop line
         L, lane = self.lane_tensors, self._ego_lane
         node_ahead = L.node[L.succ[lane, 0].clamp_min(0)]
-        npc_lane = self.traffic.lane
-        crossing = self.traffic.active & L.is_junction[npc_lane] & (L.node[npc_lane] == node_ahead[:, None]) \
+        npc_lane = view["lane"]
+        crossing = view["active"] & L.is_junction[npc_lane] & (L.node[npc_lane] == node_ahead[:, None]) \
             & (L.pred[npc_lane] != lane[:, None])
         held = ~L.is_junction[lane] & crossing.any(1)
         stop_gap = L.length[lane] - self._ego_s - self.vehicle_cfg.length / 2 - 0.5
