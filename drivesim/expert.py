@@ -40,7 +40,7 @@ class ScriptedExpert:
         # --- steering: Stanley on the front axle (heading error to the path + cross-track term),
         # which holds the car body inside its lane through tight junction turns
         front = torch.stack([x + veh.wheelbase * torch.cos(yaw), y + veh.wheelbase * torch.sin(yaw)], -1)
-        s_front, lat_front = routes.project(front[:, None])
+        s_front, lat_front = routes.project(front[:, None], progress - 2.0, progress + 10.0)
         path_yaw = routes.heading_at(s_front + 1.0)[:, 0]
         heading_err = torch.atan2(torch.sin(path_yaw - yaw), torch.cos(path_yaw - yaw))
         delta = heading_err + torch.atan2(-cfg.stanley_gain * lat_front[:, 0], v + cfg.stanley_soft)

@@ -31,8 +31,14 @@ class RouteTensors:
         self.length[env] = float(route.length)
         self.count[env] = n
 
-    def project(self, xy: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Progress s and signed lateral offset (+ left) of points ``xy`` (B, K, 2) on each env's route."""
+    def project(self, xy: torch.Tensor, s_min: torch.Tensor | None = None,
+                s_max: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """Progress s and signed lateral offset (+ left) of points ``xy`` (B, K, 2) on each env's route.
+
+        ``s_min``/``s_max`` ((B,) or (B, K)) restrict the search to route segments overlapping that
+        arc-length window. Routes on a grid pass the same place twice (out along one lane, back on
+        the other), so a global nearest segment can jump hundreds of metres; progress must be
+        searched just around where the car already is."""
         a, b = self.points[:, None, :-1], self.points[:, None, 1:]  # (B, 1, R-1, 2)
         d = b - a
         seg_len = d.norm(dim=-1).clamp_min(1e-6)
@@ -41,6 +47,14 @@ class RouteTensors:
         t = (rel * u).sum(-1).clamp(min=torch.zeros_like(seg_len), max=seg_len)
         foot = a + t[..., None] * u
         dist = (xy[:, :, None, :] - foot).norm(dim=-1)
+        if s_min is not None or s_max is not None:
+            seg_s0, seg_s1 = self.cum[:, None, :-1], self.cum[:, None, 1:]
+            outside = torch.zeros_like(dist, dtype=torch.bool)
+            if s_min is not None:
+                outside |= seg_s1 < (s_min if s_min.dim() == 2 else s_min[:, None])[..., None]
+            if s_max is not None:
+                outside |= seg_s0 > (s_max if s_max.dim() == 2 else s_max[:, None])[..., None]
+            dist = dist.masked_fill(outside, float("inf"))
         best = dist.argmin(-1)  # (B, K)
         g = lambda x: torch.gather(x.expand(xy.shape[0], xy.shape[1], -1), 2, best[..., None]).squeeze(-1)  # noqa: E731
         s = g(self.cum[:, None, :-1]) + g(t)

@@ -41,7 +41,7 @@ class FollowEnv(DriveSimTownEnv):
     and durations), optional IDM traffic (``traffic_density``, default 0), LiDAR noise.
 
     **Success / termination**: success when the ego completes its route; terminated on a
-    collision, off-road, or when the lead is lost (gap > 60 m); truncated at
+    collision, off-road, off-route (> 8 m from it), or when the lead is lost (gap > 60 m); truncated at
     ``max_episode_steps`` (default 1200 = 60 s).
 
     **Reward terms** (``info["reward_<term>"]``, weights overridable with ``rewards={...}``):
@@ -119,10 +119,9 @@ class FollowEnv(DriveSimTownEnv):
         self.traffic.speed_cmd[:, self.lead_slot] = cmd
 
     def _lead_gap(self) -> tuple[torch.Tensor, torch.Tensor]:
-        centre, _, _ = self.ego_box()
-        ego_s = self.routes.project(centre[:, None])[0][:, 0]
+        ego_s = self._route_s
         view = self.npc_view
-        lead_s = self.routes.project(view["xy"][:, self.lead_slot, None])[0][:, 0]
+        lead_s = self.routes.project(view["xy"][:, self.lead_slot, None], ego_s - 10.0, ego_s + 150.0)[0][:, 0]
         gap = lead_s - ego_s - self.vehicle_cfg.length / 2 - 2.25
         return gap, view["v"][:, self.lead_slot]
 

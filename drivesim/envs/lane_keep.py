@@ -24,7 +24,8 @@ class LaneKeepEnv(DriveSimTownEnv):
     km of road lane), LiDAR noise when configured. All drawn from ``reset(seed)``.
 
     **Success / termination**: success when the route's end is reached (within 2 m);
-    terminated on a collision (vehicle or static) or driving off the road; truncated at
+    terminated on a collision (vehicle or static), driving off the road, or leaving the route
+    (more than 8 m from it, e.g. a wrong turn); truncated at
     ``max_episode_steps`` (default 3000 = 150 s).
 
     **Reward terms** (``info["reward_<term>"]``, weights overridable with ``rewards={...}``):
@@ -34,7 +35,7 @@ class LaneKeepEnv(DriveSimTownEnv):
       - ``heading``: −|heading error to the lane| / (π/4), clipped at 2;
       - ``smooth``: −|change of the steering angle| / max steer;
       - ``lane_invasion``: −1 on each crossing of a lane marking;
-      - ``collision``: −1 on a collision; ``off_road``: −1 when leaving the road;
+      - ``collision``: −1 on a collision; ``off_road``: −1 when leaving the road or the route;
       - ``success``: +1 when the route is completed.
     """
 

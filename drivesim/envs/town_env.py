@@ -30,6 +30,8 @@ from scenes.scenery import CAR_COLOURS, CAR_HALF
 PENALTY_VEHICLE = 0.60
 PENALTY_STATIC = 0.65
 HIDDEN_Z = -50.0  # inactive NPCs are parked under the ground, out of every camera's view
+ROUTE_WINDOW_BACK, ROUTE_WINDOW_AHEAD = 10.0, 25.0  # m searched around the last route position per step
+OFF_ROUTE_DISTANCE = 8.0  # m from the route: on another road (CARLA's route deviation)
 
 
 class DriveSimTownEnv(DriveSimBaseEnv):
@@ -42,7 +44,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
     Info keys every step (tensors of shape (B,)): ``route_completion`` [0, 1], ``progress_m``,
     ``collision_vehicle`` / ``collision_static`` (this step), ``num_collisions_vehicle`` /
     ``num_collisions_static`` / ``num_lane_invasions`` (this episode), ``lane_invasion`` (this step),
-    ``off_road``, ``lateral_error`` (m, to the route), ``heading_error`` (rad, to the lane),
+    ``off_road``, ``off_route`` (more than 8 m from the route: terminates), ``lateral_error`` (m, to the route), ``heading_error`` (rad, to the lane),
     ``speed``, ``driving_score``, ``success``, ``fail``, and ``reward_<term>`` for each reward term.
     """
 
@@ -112,7 +114,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         self.m.update({k: z(torch.int32) for k in ("num_collisions_vehicle", "num_collisions_static",
                                                     "num_lane_invasions")})
         self.m.update({k: z(torch.bool) for k in ("collision_vehicle", "collision_static", "off_road",
-                                                   "lane_invasion", "_over_line")})
+                                                   "off_route", "lane_invasion", "_over_line")})
+        self._route_s = z()  # the ego centre's arc length along its route
         self._prev_progress = z()
         self._prev_steer = z()
         self._ego_lane = z(torch.long)
@@ -227,10 +230,16 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         m = self.m
         centre, yaw, half = self.ego_box()
         q = self._ego_loc
-        progress, lateral = self.routes.project(centre[:, None])
+        # progress is searched just around the car's last route position (see RouteTensors.project)
+        if first is not None:
+            self._route_s[first] = 0.0
+        progress, lateral = self.routes.project(centre[:, None], self._route_s - ROUTE_WINDOW_BACK,
+                                                self._route_s + ROUTE_WINDOW_AHEAD)
         progress, lateral = progress[:, 0], lateral[:, 0]
+        self._route_s = progress
         m["progress_m"] = torch.maximum(m["progress_m"], progress) if first is None else progress.clone()
         m["lateral_error"] = lateral
+        m["off_route"] = lateral.abs() > OFF_ROUTE_DISTANCE
         m["heading_error"] = q["heading_error"]
         m["speed_limit"] = self.lane_tensors.speed_limit[q["lane"]]
         # collisions: ego footprint vs NPC footprints and static obstacles
@@ -253,7 +262,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         m["_over_line"] = over
         self._task_metrics(first)
         if first is not None:  # the start pose counts no infractions
-            for k in ("collision_vehicle", "collision_static", "off_road", "lane_invasion"):
+            for k in ("collision_vehicle", "collision_static", "off_road", "off_route", "lane_invasion"):
                 m[k][first] = False
             return
         m["num_collisions_vehicle"] += m["collision_vehicle"].to(torch.int32)
@@ -278,7 +287,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         info["start"] = self._start_idx + 1
         collided = m["collision_vehicle"] | m["collision_static"]
         info["success"] = (self.routes.length - m["progress_m"] < 2.0) & ~collided & ~m["off_road"]
-        info["fail"] = collided | m["off_road"]
+        info["fail"] = collided | m["off_road"] | m["off_route"]
         info.update(self._task_info())
         return info
 
@@ -313,7 +322,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
             "smooth": -w["smooth"] * steer_change,
             "lane_invasion": -w["lane_invasion"] * m["lane_invasion"].float(),
             "collision": -w["collision"] * (m["collision_vehicle"] | m["collision_static"]).float(),
-            "off_road": -w["off_road"] * m["off_road"].float(),
+            "off_road": -w["off_road"] * (m["off_road"] | m["off_route"]).float(),
         }
 
     def reward_terms(self, info: dict) -> dict[str, torch.Tensor]:
@@ -325,8 +334,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
     def privileged_state(self) -> dict:
         """Ground truth for the scripted expert: ego pose, route, and the nearest vehicle ahead."""
         s = self.vehicle.state
-        centre, _, _ = self.ego_box()
-        progress = self.routes.project(s[:, None, :2])[0][:, 0]
+        near = self._route_s
+        progress = self.routes.project(s[:, None, :2], near - ROUTE_WINDOW_BACK, near + 5.0)[0][:, 0]
         gap, v_lead = self.vehicle_ahead_on_route()
         return {"rear_xy": s[:, :2], "yaw": s[:, 2], "speed": s[:, SPEED], "routes": self.routes,
                 "progress": progress, "speed_limit": self.target_speeds(), "lead_gap": gap, "lead_speed": v_lead}
@@ -339,13 +348,12 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         """Bumper-to-bumper gap (m) and speed of the nearest active NPC ahead within ``corridor`` m of
         the ego's route (1e3 m and 0 when none); a junction ahead held by crossing traffic counts
         as a standing vehicle at the stop line."""
-        centre, _, _ = self.ego_box()
-        ego_s = self.routes.project(centre[:, None])[0][:, 0]
+        ego_s = self._route_s
         view = self.npc_view
         nxy = view["xy"]
         if nxy.shape[1] == 0:
             return torch.full_like(ego_s, 1e3), torch.zeros_like(ego_s)
-        ns, nlat = self.routes.project(nxy)
+        ns, nlat = self.routes.project(nxy, ego_s, ego_s + 80.0)
         ahead = view["active"] & (nlat.abs() < corridor) & (ns > ego_s[:, None]) & (ns - ego_s[:, None] < 80.0)
         gap = torch.where(ahead, ns - ego_s[:, None] - self.vehicle_cfg.length / 2 - float(CAR_HALF[0]),
                           torch.full_like(ns, 1e3))

@@ -107,6 +107,24 @@ def test_driving_into_a_parked_car_is_a_static_collision_and_terminates():
     env.close()
 
 
+def test_progress_cannot_jump_to_a_later_part_of_the_route():
+    """Town01 Start 3's route ends on the other lane of the road it starts on. Drifting onto that
+    lane at the start must not count the route as nearly done (a reward hack a learner finds)."""
+    env = gym.make("DriveSim-LaneKeep-v0", town="Town01", start=3, traffic_density=0.0, sensors=NO_SENSORS)
+    env.reset(seed=0)
+    route = env.unwrapped.town.start(3).route
+    pts, s = route.points, route.s
+    end_near_start = (s > 300.0) & (np.linalg.norm(pts - pts[0], axis=1) < 5.0)
+    assert end_near_start.any(), "the route should come back past its start on the other lane"
+    heading = env.unwrapped.town.start(3).yaw
+    left = np.array([-np.sin(heading), np.cos(heading)])
+    _place_ego(env, pts[0] + 3.0 * left, heading)
+    _, _, _, _, info = env.step(torch.tensor([[0.0, 0.0]]))
+    assert info["progress_m"].item() < 10.0 and info["route_completion"].item() < 0.05
+    assert info["lateral_error"].item() > 2.5
+    env.close()
+
+
 def test_driving_onto_the_sidewalk_is_off_road():
     env = gym.make("DriveSim-LaneKeep-v0", town="Town01", traffic_density=0.0, sensors=NO_SENSORS)
     env.reset(seed=0)

@@ -45,6 +45,31 @@ def test_route_tensor_projection(town):
     np.testing.assert_allclose(prog[0].numpy(), ref_s, atol=1e-3)
 
 
+def test_route_progress_is_searched_near_the_last_position():
+    """An out-and-back route: a point on the way back, next to the start, is near s = 0 only when the
+    search is windowed; the global nearest segment is ~200 m further along."""
+    from scenes import Route
+
+    class _R:  # the minimal Route surface RouteTensors.set reads
+        pass
+
+    out = np.stack([np.linspace(0, 100, 51), np.zeros(51)], 1)
+    back = np.stack([np.linspace(100, 0, 51), np.full(51, 3.5)], 1)
+    pts = np.concatenate([out, [[100, 1.75]], back])
+    r = _R()
+    r.points = pts
+    r.s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    r.length = float(r.s[-1])
+    rt = RouteTensors(1, len(pts) + 1)
+    rt.set(0, r)
+    probe = torch.tensor([[[5.0, 2.5]]])  # drifted left, closer to the return leg
+    s_global, _ = rt.project(probe)
+    s_local, lat = rt.project(probe, torch.tensor([0.0]), torch.tensor([25.0]))
+    assert s_global.item() > 150.0
+    assert abs(s_local.item() - 5.0) < 1e-4 and abs(lat.item() - 2.5) < 1e-4
+    assert Route is not None
+
+
 def test_box_overlap():
     c = torch.tensor([[0.0, 0.0]])
     assert obb_overlap(c, torch.zeros(1), HALF, torch.tensor([[4.4, 0.0]]), torch.zeros(1), HALF).item()
