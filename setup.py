@@ -31,6 +31,8 @@ setup(
             "drivesim-render=tools.render:main",
             "drivesim-bench=tools.bench:main",
             "drivesim-pretrain=tools.pretrain:main",
+            "drivesim-train=tools.train:main",
+            "drivesim-eval=tools.eval:main",
         ]
     },
 )

@@ -9,7 +9,7 @@ from typing import Any, Mapping
 
 COLUMNS = ["iteration", "env_steps", "updates", "episodes", "return_mean", "episode_length",
            "route_completion", "driving_score", "collision_free", "critic_loss", "actor_loss",
-           "alpha", "entropy", "q", "env_steps_per_s", "updates_per_s", "nan_skips_critic",
+           "alpha", "entropy", "q", "env_steps_per_s", "train_steps_per_s", "updates_per_s", "nan_skips_critic",
            "nan_skips_actor", "wall_time_s"]
 
 

@@ -154,14 +154,18 @@ class OffPolicyRunner:
                 self.last_row = row
                 if self.logger is not None:
                     self.logger.log(row)
-                if callback is not None and callback(row):
+                stop = bool(callback(row)) if callback is not None else False
+                if dist_utils.is_distributed():  # every rank must stop at the same iteration
+                    stop = bool(dist_utils.all_sum(torch.tensor([float(stop)], device=self.device)).item() > 0)
+                if stop:
                     end = self.iteration
                 losses.clear()
                 window_steps, window_updates, env_time, upd_time = 0, 0, 0.0, 0.0
             if self.ckpt_dir is not None and (self.iteration % cfg["save_interval"] == 0 or self.iteration == end):
                 self.save(ckpt.checkpoint_path(self.ckpt_dir, self.iteration))
+                if self.logger is not None:
+                    self.logger.plot()  # the curve on disk stays current while a long run goes on
         if self.logger is not None:
-            self.logger.plot()
             self.logger.writer.flush()
 
     def _collect_step(self, obs: Any) -> Any:
@@ -206,6 +210,7 @@ class OffPolicyRunner:
         row: dict[str, Any] = {"iteration": self.iteration, "env_steps": self.total_env_steps,
                                "updates": self.alg.num_updates, "episodes": self.episodes,
                                "env_steps_per_s": steps / max(env_time, 1e-9),
+                               "train_steps_per_s": steps / max(env_time + upd_time, 1e-9),
                                "updates_per_s": updates / max(upd_time, 1e-9) if updates else 0.0,
                                "nan_skips_critic": self.alg.nan_skips["critic"],
                                "nan_skips_actor": self.alg.nan_skips["actor"], "wall_time_s": wall}

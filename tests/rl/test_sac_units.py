@@ -1,0 +1,94 @@
+"""SAC internals on the fusion encoder: who trains the encoder, random shifts, config errors."""
+from __future__ import annotations
+
+import pytest
+import torch
+
+from policies.rl.augment import augment_images, random_shift
+from policies.rl.networks import SACActorCritic
+from policies.rl.runner import train_config
+from policies.rl.sac import SAC
+from tests.rl.test_drivesim_e2e import TINY_FUSION
+
+SPEC = {"rgb": ((32, 32, 3), torch.uint8), "depth": ((32, 32), torch.float32), "lidar": ((128, 3), torch.float32),
+        "state": ((11,), torch.float32)}
+
+
+def _obs(b):
+    return {"rgb": torch.randint(0, 256, (b, 32, 32, 3), dtype=torch.uint8), "depth": torch.rand(b, 32, 32) * 40,
+            "lidar": torch.randn(b, 128, 3) * 10, "state": torch.randn(b, 11)}
+
+
+def _batch(b=8):
+    return {"obs": _obs(b), "next_obs": _obs(b), "actions": torch.rand(b, 2) * 2 - 1, "rewards": torch.randn(b, 1),
+            "terminated": torch.zeros(b, 1)}
+
+
+def _alg(**kw):
+    torch.manual_seed(0)
+    pol = SACActorCritic(SPEC, 2, fusion="cpu", fusion_overrides=TINY_FUSION, latent_dim=16,
+                         actor_hidden_dims=[32], critic_hidden_dims=[32])
+    return SAC(pol, "cpu", actor_lr=1e-2, critic_lr=1e-2, **kw)
+
+
+def _snap(module):
+    return [p.detach().clone() for p in module.parameters()]
+
+
+def _changed(before, module):
+    return any(not torch.equal(a, b) for a, b in zip(before, module.parameters()))
+
+
+def test_encoder_trains_through_the_critic_only():
+    alg = _alg(random_shift_pad=2)
+    assert alg.target_entropy == -2.0  # -|A|
+    enc, actor = _snap(alg.policy.encoder), _snap(alg.policy.actor)
+    alg.critic_optimizer.step = lambda *a, **k: None  # freeze the critic step: the actor step alone
+    alg.update(_batch())
+    assert not _changed(enc, alg.policy.encoder)  # the actor loss never reaches the encoder
+    assert _changed(actor, alg.policy.actor)
+    alg2 = _alg()
+    enc2, tgt2 = _snap(alg2.policy.encoder), _snap(alg2.policy.encoder_target)
+    alg2.update(_batch())
+    assert _changed(enc2, alg2.policy.encoder)  # ... and the critic loss does
+    # Polyak: the target moved by tau of the way towards the online encoder
+    for t0, p, t in zip(tgt2, alg2.policy.encoder.parameters(), alg2.policy.encoder_target.parameters()):
+        torch.testing.assert_close(t, t0 + alg2.tau * (p - t0))
+
+
+def test_random_shift_moves_images_by_whole_pixels_within_pad():
+    x = torch.zeros(16, 1, 12, 12)
+    x[:, :, 6, 6] = 1.0
+    y = random_shift(x, 2)
+    assert y.shape == x.shape
+    pos = (y[:, 0] > 0.5).nonzero()[:, 1:]
+    assert len(pos) == 16  # one bright pixel per image, not smeared
+    assert ((pos - 6).abs() <= 2).all() and len({tuple(p.tolist()) for p in pos}) > 1
+    raw = _obs(3)
+    obs = augment_images(raw, 4)
+    assert obs["rgb"].shape == (3, 3, 32, 32) and obs["rgb"].max() <= 1.0
+    assert obs["depth"].shape == (3, 1, 32, 32) and obs["state"] is raw["state"] and obs["lidar"] is raw["lidar"]
+    assert augment_images(raw, 0)["rgb"] is raw["rgb"]  # pad 0: augmentation off
+
+
+@pytest.mark.parametrize("over,key", [({"algorithm": {"tau": 0.0}}, "algorithm.tau"),
+                                      ({"algorithm": {"target_entropy": "high"}}, "algorithm.target_entropy"),
+                                      ({"algorithm": {"batch_size": 0}}, "algorithm.batch_size")])
+def test_bad_algorithm_values_name_the_key(over, key):
+    pol = SACActorCritic({"state": ((3,), torch.float32)}, 1, fusion=None)
+    with pytest.raises(ValueError, match=key):
+        SAC(pol, "cpu", **over["algorithm"])
+
+
+@pytest.mark.parametrize("over,key", [({"replay": {"capacty": 5}}, "replay.capacty: unknown"),
+                                      ({"num_steps_per_env": 0}, "num_steps_per_env"),
+                                      ({"algorithm": {"gamma": "x"}}, "algorithm.gamma: expected a finite number"),
+                                      ({"policy": {"latent_dim": 1.5}}, "policy.latent_dim: expected an integer")])
+def test_bad_train_config_names_the_key(over, key):
+    with pytest.raises(ValueError, match=key):
+        train_config(over)
+
+
+def test_fusion_modalities_missing_from_the_observation_are_named():
+    with pytest.raises(ValueError, match=r"policy.fusion: fusion modalities \['lidar'\]"):
+        SACActorCritic({k: v for k, v in SPEC.items() if k != "lidar"}, 2, fusion="cpu", fusion_overrides=TINY_FUSION)

@@ -1,0 +1,110 @@
+"""drivesim-train: config validation, run directory, resume, and SIGKILL at random moments."""
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import time
+
+import pytest
+import torch
+
+from policies.rl import checkpoint as ckpt
+from policies.rl.run_log import read_csv
+from tests.rl.conftest import PYTHON, REPO, pendulum_yaml
+from tools import train
+
+
+def test_unknown_override_key_is_rejected_naming_it(tmp_path, capsys):
+    cfg = pendulum_yaml(tmp_path / "p.yaml", 10)
+    assert train.main([cfg, "train.algorithm.batchsize=64", "--run-dir", str(tmp_path / "r")]) == 2
+    assert "train.algorithm.batchsize: unknown config key" in capsys.readouterr().err
+    assert train.main([cfg, "train.algorithm.gamma=high", "--run-dir", str(tmp_path / "r")]) == 2
+    assert "train.algorithm.gamma: expected a finite number" in capsys.readouterr().err
+    assert train.main([cfg, "train.algorithm.gamma=1.5", "--run-dir", str(tmp_path / "r")]) == 2
+    assert "algorithm.gamma: must be in [0, 1]" in capsys.readouterr().err
+    assert train.main([cfg, "experiment.iterations=0", "--run-dir", str(tmp_path / "r")]) == 2
+    assert "experiment.iterations" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="neither a file nor a shipped config"):
+        train.resolve_config_path("no_such_config")
+
+
+def test_shipped_configs_validate():
+    for name in ("lanekeep_cpu", "follow_cpu", "lanekeep_paper"):
+        cfg = train.build_config(train.resolve_config_path(name), [])
+        assert cfg["env"]["id"].startswith("DriveSim-")
+        assert cfg["train"]["algorithm"]["batch_size"] == 32 and cfg["train"]["algorithm"]["critic_lr"] == 1e-4
+    cpu = train.build_config(train.resolve_config_path("lanekeep_cpu"), ["env.kwargs.town=Town02"])
+    assert cpu["env"]["kwargs"]["town"] == "Town02" and cpu["train"]["policy"]["fusion"] == "cpu"
+
+
+def test_pendulum_run_directory_and_resume(tmp_path, capsys):
+    cfg = pendulum_yaml(tmp_path / "p.yaml", 60, random_steps=20, learning_starts=20, log_interval=10,
+                        save_interval=20)
+    run = tmp_path / "run"
+    assert train.main([cfg, "--run-dir", str(run), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    for name in ("checkpoints", "tb", "metrics.csv", "learning_curve.png", "config.yaml"):
+        assert (run / name).exists(), name
+        assert name.split(".")[0] in out or name == "config.yaml"
+    assert [int(r["iteration"]) for r in read_csv(run / "metrics.csv")] == [10, 20, 30, 40, 50, 60]
+    assert train.main([cfg, "experiment.iterations=80", "--run-dir", str(run), "--resume", "--no-progress"]) == 0
+    assert "resumed from" in capsys.readouterr().out
+    assert [int(r["iteration"]) for r in read_csv(run / "metrics.csv")][-2:] == [70, 80]
+    assert ckpt.load(ckpt.list_checkpoints(run / "checkpoints")[-1])["iteration"] == 80
+
+
+def _spawn(args, log):
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}
+    return subprocess.Popen([PYTHON, "-m", "tools.train", *args], cwd=REPO, env=env, stdout=log,
+                            stderr=subprocess.STDOUT)
+
+
+@pytest.mark.slow
+def test_sigkill_at_random_moments_then_resume(tmp_path):
+    save_interval = 5  # saves every ~20 ms of training: many kills land inside a save
+    cfg = pendulum_yaml(tmp_path / "p.yaml", 800, random_steps=20, learning_starts=20, log_interval=5,
+                        save_interval=save_interval, keep_checkpoints=3, algorithm={"batch_size": 32})
+    run = tmp_path / "run"
+    rng = random.Random(1234)
+    base = [cfg, "--run-dir", str(run), "--no-progress", "--resume"]
+    resumed_at = []
+    with open(tmp_path / "log.txt", "wb") as log:
+        for _ in range(4):
+            proc = _spawn(base, log)
+            # wait until this process has written progress, then kill it at a random moment
+            start_rows = len(read_csv(run / "metrics.csv")) if (run / "metrics.csv").exists() else 0
+            t0 = time.time()
+            while time.time() - t0 < 60 and proc.poll() is None:
+                if (run / "metrics.csv").exists() and len(read_csv(run / "metrics.csv")) > start_rows + 2:
+                    break
+                time.sleep(0.05)
+            time.sleep(rng.uniform(0.0, 1.0))
+            proc.send_signal(signal.SIGKILL)
+            proc.wait()
+            rows = read_csv(run / "metrics.csv")
+            reached = int(rows[-1]["iteration"])
+            found = ckpt.load_latest_good(run / "checkpoints")
+            assert found is not None
+            # at most one checkpoint interval lost (plus the rows not yet logged at the kill)
+            assert found[1]["iteration"] >= reached - save_interval
+            resumed_at.append(found[1]["iteration"])
+        proc = _spawn(base, log)
+        try:
+            assert proc.wait(timeout=300) == 0
+        finally:
+            if proc.poll() is None:  # never leave a training process behind
+                proc.kill()
+                proc.wait()
+    text = (tmp_path / "log.txt").read_text()
+    assert text.count("resumed from") == 4
+    for it in resumed_at:
+        assert f"(iteration {it}," in text
+    assert resumed_at == sorted(resumed_at) and resumed_at[-1] > resumed_at[0]
+    final = ckpt.load(ckpt.list_checkpoints(run / "checkpoints")[-1])
+    assert final["iteration"] == 800 and final["total_env_steps"] == 800
+    rows = read_csv(run / "metrics.csv")
+    iters = [int(r["iteration"]) for r in rows]
+    assert iters == sorted(set(iters)) and iters[-1] == 800  # rows after a lost checkpoint were dropped
+    assert not list((run / "checkpoints").glob(".model_*"))  # temp files of killed saves cleaned up

@@ -1,0 +1,218 @@
+"""drivesim-train: train SAC over the fusion model from a YAML config plus dotted overrides.
+
+    drivesim-train lanekeep_cpu experiment.iterations=2000 train.algorithm.batch_size=64
+    drivesim-train runs/lanekeep_cpu/config.yaml --resume
+
+The run directory (``experiment.run_dir``/``experiment.name`` or ``--run-dir``) receives
+``config.yaml`` (the resolved config), ``checkpoints/``, ``tb/`` (TensorBoard),
+``metrics.csv``, ``learning_curve.png`` and, at the end, ``eval.md`` / ``eval.csv``.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+
+DEFAULT_CONFIG: dict[str, Any] = {
+    "experiment": {"name": "run", "run_dir": "runs", "iterations": 1000, "max_minutes": 0.0,
+                   "device": "auto", "torch_threads": 1},  # max_minutes: wall-clock budget, 0 = none
+    "env": {"id": "DriveSim-LaneKeep-v0", "num_envs": 1, "kwargs": {}},
+    "train": None,  # filled from policies.rl.runner.DEFAULT_TRAIN_CFG
+    "eval": {"enabled": True, "towns": ["Town01"], "starts": [1, 2, 3, 4], "episodes": 1,
+             "max_episode_steps": 1200, "baselines": ["random", "expert"], "env_kwargs": {}},
+}
+
+
+def resolve_config_path(name: str) -> Path:
+    """A path, or the name of a shipped config (``lanekeep_cpu`` -> tools/configs/lanekeep_cpu.yaml)."""
+    p = Path(name)
+    if p.is_file():
+        return p
+    shipped = CONFIG_DIR / (name if name.endswith(".yaml") else f"{name}.yaml")
+    if shipped.is_file():
+        return shipped
+    known = sorted(q.stem for q in CONFIG_DIR.glob("*.yaml"))
+    raise ValueError(f"config: {name!r} is neither a file nor a shipped config (shipped: {known})")
+
+
+def build_config(path: str | os.PathLike, overrides: list[str]) -> dict[str, Any]:
+    """Defaults <- YAML file <- overrides, validated; unknown keys raise ValueError naming the key."""
+    from policies.rl.config import deep_update, merge, parse_overrides, require
+    from policies.rl.runner import DEFAULT_TRAIN_CFG, train_config
+
+    with open(path) as f:
+        data = yaml.safe_load(f) or {}
+    require(isinstance(data, dict), str(path), "the config file must hold a mapping")
+    data = deep_update(data, parse_overrides(overrides))
+    defaults = copy.deepcopy(DEFAULT_CONFIG)
+    defaults["train"] = copy.deepcopy(DEFAULT_TRAIN_CFG)
+    cfg = merge(defaults, data)
+    try:
+        cfg["train"] = train_config(cfg["train"])
+    except ValueError as e:
+        raise ValueError(f"train.{e}") from None
+    exp = cfg["experiment"]
+    require(isinstance(exp["iterations"], int) and exp["iterations"] >= 1, "experiment.iterations",
+            f"must be an integer >= 1, got {exp['iterations']!r}")
+    require(exp["max_minutes"] >= 0, "experiment.max_minutes", f"must be >= 0 (0 = no limit), got {exp['max_minutes']}")
+    require(exp["device"] in ("auto", "cpu", "cuda") or str(exp["device"]).startswith("cuda:"), "experiment.device",
+            f"must be auto, cpu, cuda or cuda:N, got {exp['device']!r}")
+    require(isinstance(cfg["env"]["num_envs"], int) and cfg["env"]["num_envs"] >= 1, "env.num_envs",
+            f"must be an integer >= 1, got {cfg['env']['num_envs']!r}")
+    return cfg
+
+
+def make_env(env_cfg: Mapping[str, Any], device: Any, seed: int) -> Any:
+    """DriveSim ids through the rsl_rl adapter; other gymnasium ids (Pendulum-v1) through GymnasiumVecEnv."""
+    env_id = env_cfg["id"]
+    if env_id.startswith("DriveSim-"):
+        import drivesim  # noqa: F401  (registers the ids)
+        from drivesim.vec_env import RslRlVecEnv
+
+        return RslRlVecEnv(env_id, num_envs=env_cfg["num_envs"], device=device, **env_cfg["kwargs"])
+    from policies.rl.gym_env import GymnasiumVecEnv
+
+    return GymnasiumVecEnv(env_id, num_envs=env_cfg["num_envs"], device=device, seed=seed, **env_cfg["kwargs"])
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="drivesim-train", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog="shipped configs: " + ", ".join(sorted(q.stem for q in CONFIG_DIR.glob("*.yaml"))))
+    p.add_argument("config", help="YAML file or shipped config name (lanekeep_cpu, follow_cpu, lanekeep_paper)")
+    p.add_argument("overrides", nargs="*", help="dotted overrides key.path=value (values parsed as YAML)")
+    p.add_argument("--run-dir", help="run directory (default: experiment.run_dir/experiment.name)")
+    p.add_argument("--resume", action="store_true", help="continue from the newest good checkpoint in the run dir")
+    p.add_argument("--no-eval", action="store_true", help="skip the evaluation table at the end")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (log lines instead)")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        cfg = build_config(resolve_config_path(args.config), args.overrides)
+    except ValueError as e:
+        print(f"drivesim-train: config error: {e}", file=sys.stderr)
+        return 2
+    exp = cfg["experiment"]
+    os.environ.setdefault("OMP_NUM_THREADS", str(exp["torch_threads"]))
+    import torch
+
+    torch.set_num_threads(int(exp["torch_threads"]))
+    from policies.rl import distributed as dist_utils
+    from policies.rl.runner import OffPolicyRunner
+
+    device = exp["device"]
+    if device == "auto":
+        device = "cuda" if torch.cuda.is_available() else "cpu"
+    device = dist_utils.init_from_env(device)
+    rank = dist_utils.rank()
+    run_dir = Path(args.run_dir or Path(exp["run_dir"]) / exp["name"])
+    if rank == 0:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        saved = run_dir / "config.yaml"
+        if args.resume and saved.exists():
+            old = yaml.safe_load(saved.read_text())
+            if old.get("train", {}).get("policy") != cfg["train"]["policy"]:
+                print(f"drivesim-train: warning: {saved} has another policy config; the checkpoint decides",
+                      file=sys.stderr)
+        saved.write_text(yaml.safe_dump(cfg, sort_keys=False))
+    env = None
+    try:  # values only the env / networks can check (sensor sizes, gamma range ...) fail here
+        env = make_env(cfg["env"], device, seed=cfg["train"]["seed"] + rank)
+        runner = OffPolicyRunner(env, cfg["train"], run_dir if rank == 0 else None, device)
+    except ValueError as e:
+        print(f"drivesim-train: config error: {e}", file=sys.stderr)
+        if env is not None:
+            env.close()
+        return 2
+    if rank != 0:
+        runner.ckpt_dir = run_dir / "checkpoints"  # every rank resumes from the same files
+    resumed = runner.resume() if args.resume else None
+    if args.resume and rank == 0:
+        print(f"resumed from {resumed} (iteration {runner.iteration}, {runner.total_env_steps} env steps)"
+              if resumed else "no usable checkpoint to resume from: starting fresh", flush=True)
+    remaining = exp["iterations"] - runner.iteration
+    t0 = time.time()
+    if remaining > 0:
+        deadline = t0 + 60 * exp["max_minutes"] if exp["max_minutes"] else None
+        runner.learn(remaining, callback=_progress(runner, exp["iterations"], not args.no_progress, deadline,
+                                                   quiet=rank != 0))
+    wall = time.time() - t0
+    if rank == 0:
+        _summary(runner, cfg, run_dir, wall, evaluate=cfg["eval"]["enabled"] and not args.no_eval)
+    runner.close()
+    env.close()
+    dist_utils.shutdown()
+    return 0
+
+
+def _progress(runner: Any, total: int, bar: bool, deadline: float | None = None, quiet: bool = False) -> Any:
+    """A tqdm bar over iterations showing return, route completion and steps/s; stops the run
+    (returns True) once the wall-clock ``deadline`` has passed."""
+    from tqdm import tqdm
+
+    pbar = tqdm(total=total, initial=runner.iteration, unit="it", dynamic_ncols=True, disable=quiet or not bar,
+                mininterval=1.0)
+    last = [runner.iteration]
+
+    def callback(row: Mapping[str, Any]) -> bool:
+        pbar.update(row["iteration"] - last[0])
+        last[0] = row["iteration"]
+        post = {"ret": f"{row.get('return_mean', float('nan')):.1f}", "sps": f"{row['train_steps_per_s']:.1f}",
+                "ups": f"{row['updates_per_s']:.1f}"}
+        if "route_completion" in row:
+            post["rc"] = f"{row['route_completion']:.0%}"
+        pbar.set_postfix(post, refresh=False)
+        if not bar and not quiet:
+            print(f"it {row['iteration']} steps {row['env_steps']} " + " ".join(f"{k} {v}" for k, v in post.items()),
+                  flush=True)
+        stop = deadline is not None and time.time() >= deadline
+        if row["iteration"] >= total or stop:
+            pbar.close()
+        return stop
+
+    return callback
+
+
+def _summary(runner: Any, cfg: Mapping[str, Any], run_dir: Path, wall: float, evaluate: bool) -> None:
+    row = runner.last_row
+    lines = ["", "== drivesim-train summary ==",
+             f"iterations {runner.iteration}, env steps {runner.total_env_steps}, updates {runner.alg.num_updates}, "
+             f"episodes {runner.episodes}, wall {wall:.0f} s",
+             f"steps/s {row.get('train_steps_per_s', 0):.1f} overall ({row.get('env_steps_per_s', 0):.1f} while "
+             f"collecting), SAC updates/s {row.get('updates_per_s', 0):.1f}, "
+             f"NaN-skipped updates {sum(runner.alg.nan_skips.values())}"]
+    if "return_mean" in row:
+        lines.append(f"last episodes: return {row['return_mean']:.1f}"
+                     + (f", route completion {row['route_completion']:.1%}" if "route_completion" in row else ""))
+    print("\n".join(lines), flush=True)
+    if evaluate and cfg["env"]["id"].startswith("DriveSim-"):
+        from tools.eval import evaluate_policies, write_tables
+
+        ev = cfg["eval"]
+        env_kwargs = {k: v for k, v in cfg["env"]["kwargs"].items() if k not in ("town", "start")}
+        env_kwargs.update(ev["env_kwargs"])
+        if ev["max_episode_steps"]:
+            env_kwargs["max_episode_steps"] = ev["max_episode_steps"]
+        ckpts = sorted((run_dir / "checkpoints").glob("model_*.pt"))
+        policies = [("trained", str(ckpts[-1]))] + [(b, b) for b in ev["baselines"]] if ckpts else []
+        results = evaluate_policies(policies, cfg["env"]["id"], ev["towns"], ev["starts"], ev["episodes"], env_kwargs,
+                                    device=str(runner.device))
+        md, _csv = write_tables(results, ev["towns"], ev["starts"], run_dir / "eval")
+        print("\n" + md.read_text(), flush=True)
+    print(f"checkpoints: {run_dir / 'checkpoints'}\nTensorBoard: tensorboard --logdir {run_dir / 'tb'}\n"
+          f"metrics CSV: {run_dir / 'metrics.csv'}\nlearning curve: {run_dir / 'learning_curve.png'}", flush=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
