@@ -10,8 +10,13 @@ export OMP_WAIT_POLICY ?= PASSIVE
 setup:
 	bash tools/setup.sh
 
+# The main job: render Town01 (map, camera, sensors), then a short training run of the fusion
+# agent on LaneKeep (10 minutes; the shipped lanekeep_cpu config trains 60), ending with its
+# evaluation table on Town01 Start 1-4 beside the random policy and the scripted expert.
 run: setup
-	$(VENV)/bin/drivesim-render --town Town01 --sensors --out outputs/render
+	$(VENV)/bin/drivesim-render --town Town01 --start 1 --sensors --out outputs/render
+	$(VENV)/bin/drivesim-train lanekeep_cpu experiment.max_minutes=10 experiment.name=lanekeep_cpu_short \
+		"eval.towns=[Town01]" eval.max_episode_steps=1500
 
 test: setup
 	$(PY) -m pytest tests -q -p no:dash -p no:cacheprovider
