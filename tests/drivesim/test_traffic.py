@@ -48,8 +48,6 @@ def test_route_tensor_projection(town):
 def test_route_progress_is_searched_near_the_last_position():
     """An out-and-back route: a point on the way back, next to the start, is near s = 0 only when the
     search is windowed; the global nearest segment is ~200 m further along."""
-    from scenes import Route
-
     class _R:  # the minimal Route surface RouteTensors.set reads
         pass
 
@@ -67,7 +65,6 @@ def test_route_progress_is_searched_near_the_last_position():
     s_local, lat = rt.project(probe, torch.tensor([0.0]), torch.tensor([25.0]))
     assert s_global.item() > 150.0
     assert abs(s_local.item() - 5.0) < 1e-4 and abs(lat.item() - 2.5) < 1e-4
-    assert Route is not None
 
 
 def test_box_overlap():
