@@ -28,8 +28,8 @@ def _check_camera(prefix: str, width: int, height: int, fov_deg: float, near: fl
 
 
 @dataclass
-class RGBConfig:
-    """Forward colour camera, uint8 (H, W, 3). ``fov_deg`` is the vertical field of view."""
+class CameraGeometry:
+    """Resolution, vertical field of view, clip planes and ego-frame mount of a forward camera."""
 
     enabled: bool = True
     width: int = 320
@@ -45,25 +45,18 @@ class RGBConfig:
 
 
 @dataclass
-class DepthConfig:
+class RGBConfig(CameraGeometry):
+    """Forward colour camera, uint8 (H, W, 3). ``fov_deg`` is the vertical field of view."""
+
+
+@dataclass
+class DepthConfig(CameraGeometry):
     """Forward depth image, float32 metres along the optical axis (H, W).
 
     Pixels without a surface closer than ``far`` read ``far``. When the geometry
     (resolution, fov, near/far, mount) equals the RGB camera's and both are enabled, one
     camera renders both, so depth costs no extra rendering.
     """
-
-    enabled: bool = True
-    width: int = 320
-    height: int = 320
-    fov_deg: float = 90.0
-    near: float = 0.1
-    far: float = 300.0
-    mount_xyz: Vec3 = (2.0, 0.0, 1.6)
-    mount_rpy_deg: Vec3 = (0.0, 0.0, 0.0)
-
-    def validate(self, prefix: str) -> None:
-        _check_camera(prefix, self.width, self.height, self.fov_deg, self.near, self.far)
 
 
 @dataclass
