@@ -3,13 +3,15 @@
     python -m tools.bench_env --env-id DriveSim-Empty-v0 --steps 200 \\
         --kwargs '{"sensors": {"lidar": {"ring_width": 192}}}'
 
-"render" is the time inside the env spent waiting for the sensor pictures
-(``env.timing["render_s"]``); "rest" is the remainder of ``env.step`` (dynamics, traffic,
-metrics, LiDAR sampling, state vector, ManiSkill overhead). Sensor frames are submitted
-as soon as a step's poses are set and the env does its bookkeeping while they render, so
-part of the rest overlaps rendering. Therefore a render-only frame of the same cameras
-(update + rasterise + read back, nothing else) is timed too, interleaved with the steps,
-and "beyond render" = step − render-only frame is the step's cost over pure rendering.
+"render" is the time inside the env spent in SAPIEN's renderer for the sensor cameras:
+submitting the frame (``scene.update_render`` + each camera's ``take_picture``,
+``env.timing["submit_s"]``) plus waiting for and reading back the pictures
+(``env.timing["render_s"]``). "rest" is the remainder of ``env.step`` (dynamics, traffic,
+metrics, LiDAR sampling, state vector, ManiSkill overhead). Frames are submitted as soon
+as a step's poses are set and the env does its bookkeeping while they render, so part of
+the rest overlaps rendering. Therefore a render-only frame of the same cameras (submit +
+rasterise + read back, nothing else) is timed too, interleaved with the steps, and
+"beyond render" = step − render-only frame is the step's cost over pure rendering.
 Chase-camera frames are not part of a step and not measured.
 """
 from __future__ import annotations
@@ -47,12 +49,14 @@ def bench(env_id: str, kwargs: dict, num_envs: int, steps: int, warmup: int) -> 
         env.step(action)
     totals, renders, frames = [], [], []
     has_sensors = bool(base._sensors)
+    submits = []
     for _ in range(steps):
-        r0 = base.timing["render_s"]
+        r0, s0 = base.timing["render_s"], base.timing["submit_s"]
         t0 = time.perf_counter()
         env.step(action)
         totals.append(time.perf_counter() - t0)
-        renders.append(base.timing["render_s"] - r0)
+        submits.append(base.timing["submit_s"] - s0)
+        renders.append(base.timing["render_s"] - r0 + submits[-1])
         if has_sensors:
             t0 = time.perf_counter()
             base._render_sensors()
@@ -70,6 +74,7 @@ def bench(env_id: str, kwargs: dict, num_envs: int, steps: int, warmup: int) -> 
         "env_steps_per_s": steps * num_envs / total,
         "ms_per_step": 1000 * total / steps,
         "render_ms": 1000 * render / steps,
+        "submit_ms": 1000 * sum(submits) / steps,
         "rest_ms": 1000 * (total - render) / steps,
         "rest_fraction": (total - render) / total,
         "median_ms_per_step": 1000 * med(totals),
@@ -99,7 +104,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         print(f"{r['env_id']}  num_envs={r['num_envs']}  steps={r['steps']}  torch_threads={r['torch_threads']}")
         print(f"  {r['steps_per_s']:.1f} steps/s  ({r['ms_per_step']:.2f} ms/step)")
-        print(f"  render {r['render_ms']:.2f} ms  rest {r['rest_ms']:.2f} ms  "
+        print(f"  render {r['render_ms']:.2f} ms (submit {r['submit_ms']:.2f})  rest {r['rest_ms']:.2f} ms  "
               f"(rest = {100 * r['rest_fraction']:.1f} % of a step)")
         print(f"  median step {r['median_ms_per_step']:.2f} ms: render {r['median_render_ms']:.2f} ms, "
               f"rest {r['median_rest_ms']:.2f} ms")

@@ -165,7 +165,7 @@ class DriveSimBaseEnv(BaseEnv):
         if torch_threads is not None:
             # Two cores: torch's intra-op threads fight the renderer (DESIGN.md §2: 47 ms vs 56–156 ms).
             torch.set_num_threads(torch_threads)
-        self.timing = {"render_s": 0.0, "sense_s": 0.0, "num_obs": 0}
+        self.timing = {"render_s": 0.0, "submit_s": 0.0, "sense_s": 0.0, "num_obs": 0}
         self._noise_gen: torch.Generator | None = None
         self._reset_seeded = False
         self._route: torch.Tensor | None = None
@@ -465,12 +465,14 @@ class DriveSimBaseEnv(BaseEnv):
         cores), so work done between this and `_render_sensors` overlaps with rendering."""
         if not self._sensors or self._capture_pending:
             return
+        t0 = time.perf_counter()
         for obj in self._hidden_objects:
             obj.hide_visual()
         self.scene.update_render(update_sensors=True, update_human_render_cameras=False)
         for cam in self._sensors.values():
             cam.capture()
         self._capture_pending = True
+        self.timing["submit_s"] += time.perf_counter() - t0
 
     def _render_sensors(self) -> dict[str, dict[str, torch.Tensor]]:
         """Render every sensor camera once (or collect the frame already submitted by
@@ -480,9 +482,16 @@ class DriveSimBaseEnv(BaseEnv):
         self._start_sensor_capture()
         self._capture_pending = False
         out = {}
+        direct = not self.gpu_sim_enabled and self.scene.backend.render_backend != "sapien_cuda"
         for name, cam in self._sensors.items():
             names = list(cam.config.shader_config.texture_names)
-            out[name] = dict(zip(names, cam.camera.get_picture(names)))
+            if direct:
+                # CPU rendering: SAPIEN hands out a fresh numpy array per picture; wrap it
+                # instead of ManiSkill's copying torch.tensor (~1.6 MB per 320x320 float image)
+                sub = cam.camera._render_cameras[0]
+                out[name] = {n: torch.from_numpy(sub.get_picture(n))[None] for n in names}
+            else:
+                out[name] = dict(zip(names, cam.camera.get_picture(names)))
         return out
 
     def _state_vector(self) -> torch.Tensor:

@@ -146,15 +146,18 @@ class LidarSampler:
         self._idx_cell = idx4[:, 0].contiguous().to(self.device)
         self._w4 = w4.float().to(self.device)
         self._idx_nearest = (base + rn * w + cn).to(self.device)
+        # Ego-frame unit direction of each beam's nearest pixel-centre ray: a rasterised pixel's
+        # surface point lies on that ray, so a non-planar return is this direction × its range.
         yaws = torch.tensor(g.yaws, dtype=torch.float64)[cam]
-        cos_y, sin_y = torch.cos(yaws), torch.sin(yaws)
-        # per-beam camera->ego rotation, applied to camera-local (fwd, left, up)
-        self._rot_cos = cos_y.float().to(self.device)
-        self._rot_sin = sin_y.float().to(self.device)
+        p_left = -((cn.double() + 0.5) - g.cx) / g.fx
+        p_up = -((rn.double() + 0.5) - g.cy) / g.fy
+        p_dir = torch.stack([torch.cos(yaws) - torch.sin(yaws) * p_left,
+                             torch.sin(yaws) + torch.cos(yaws) * p_left, p_up], -1)
+        self._near_dirs = (p_dir / p_dir.norm(dim=-1, keepdim=True)).float().to(self.device)
         self._origin = torch.tensor(cfg.mount_xyz, dtype=torch.float32, device=self.device)
 
-    def _beam_ranges(self, positions: torch.Tensor) -> tuple[torch.Tensor, ...]:
-        """Per beam: (planar (B, M), range (B, M), valid (B, M), nearest pixel (B, M, 4))."""
+    def _beam_ranges(self, positions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Per beam (B, M): (planar, range, valid)."""
         g = self.geometry
         b = positions.shape[0]
         expect = (self.cfg.ring_cameras, g.height, g.width, 4)
@@ -162,49 +165,43 @@ class LidarSampler:
             raise ValueError(f"ring positions must be (B, {expect}), got {tuple(positions.shape)}")
         flat = positions.reshape(b, -1, 4)
         depth = -flat[..., 2]
-        inv_img = torch.where((flat[..., 3] > 0.5) & (depth > 0), 1.0 / depth.clamp_min(1e-6),
-                              torch.zeros_like(depth))
+        hit_img = (flat[..., 3] > 0.5) & (depth > 0)
+        inv_img = torch.where(hit_img, 1.0 / depth.clamp_min(1e-6), torch.zeros_like(depth))
         # Planarity once per pixel cell (image ops), then one gather per beam: cheaper than
         # gathering a 4x4 stencil per beam when beams outnumber pixels.
         planar_img = planar_cells(inv_img.view(-1, g.height, g.width), _PLANAR_RTOL)
         planar = planar_img.view(b, -1)[:, self._idx_cell]
         inv = (inv_img[:, self._idx4].view(b, self.num_beams, 4) * self._w4).sum(-1)
-        near = flat[:, self._idx_nearest]
-        # ring cameras sit at the LiDAR origin, so a pixel's camera-frame norm is its range
-        rng = torch.where(planar, 1.0 / (inv * self._fwd).clamp_min(1e-9), near[..., :3].norm(dim=-1))
-        valid = (planar | (near[..., 3] > 0.5)) & (rng >= self.cfg.min_range_m) & (rng <= self.cfg.range_m)
-        return planar, rng, valid, near
+        # ring cameras sit at the LiDAR origin, so a pixel's camera-frame norm is its range;
+        # norms per pixel, then one gather per beam (beams outnumber the pixels they read)
+        near_rng = flat[..., :3].norm(dim=-1)[:, self._idx_nearest]
+        rng = torch.where(planar, 1.0 / (inv * self._fwd).clamp_min(1e-9), near_rng)
+        valid = (planar | hit_img[:, self._idx_nearest]) & (rng >= self.cfg.min_range_m) & (rng <= self.cfg.range_m)
+        return planar, rng, valid
 
-    def _points(self, pick: torch.Tensor, planar: torch.Tensor, rng: torch.Tensor,
-                near: torch.Tensor) -> torch.Tensor:
+    def _points(self, pick: torch.Tensor, planar: torch.Tensor, rng: torch.Tensor) -> torch.Tensor:
         """Ego-frame points of beams ``pick`` (B, n): along the beam at ``rng`` where the cell
-        is planar, else in the direction of the nearest pixel's surface point."""
-        b, n = pick.shape
-        cam_pt = near.gather(1, pick.unsqueeze(-1).expand(b, n, 4))
-        cos_y, sin_y = self._rot_cos[pick], self._rot_sin[pick]
-        lf, ll, lu = -cam_pt[..., 2], -cam_pt[..., 0], cam_pt[..., 1]
-        d_near = torch.stack([cos_y * lf - sin_y * ll, sin_y * lf + cos_y * ll, lu], -1)
-        d_near = d_near / d_near.norm(dim=-1, keepdim=True).clamp_min(1e-9)
-        d = torch.where(planar.gather(1, pick).unsqueeze(-1), self._dirs[pick], d_near)
+        is planar, else along the nearest pixel's ray (its surface point's direction)."""
+        d = torch.where(planar.gather(1, pick).unsqueeze(-1), self._dirs[pick], self._near_dirs[pick])
         return self._origin + d * rng.gather(1, pick).unsqueeze(-1)
 
     def exact_returns(self, positions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Noise-free returns of every beam: (points (B, M, 3) ego frame, valid (B, M))."""
-        planar, rng, valid, near = self._beam_ranges(positions)
+        planar, rng, valid = self._beam_ranges(positions)
         all_beams = torch.arange(self.num_beams, device=rng.device).expand(rng.shape[0], -1)
-        return self._points(all_beams, planar, rng, near), valid
+        return self._points(all_beams, planar, rng), valid
 
     def __call__(self, positions: torch.Tensor, generator: torch.Generator | None = None) -> LidarOutput:
         """Sample the LiDAR: exactly ``cfg.num_points`` points per batch element."""
         cfg = self.cfg
-        planar, rng, valid, near = self._beam_ranges(positions)
+        planar, rng, valid = self._beam_ranges(positions)
         b, m = valid.shape
         if cfg.dropoff_prob > 0.0:
             valid = valid & (torch.rand((b, m), generator=generator, device=rng.device) >= cfg.dropoff_prob)
         if cfg.noise_std_m > 0.0:  # per beam, so a repeated return repeats exactly
             rng = rng + torch.randn((b, m), generator=generator, device=rng.device) * cfg.noise_std_m
         pick, count = resample_indices(valid, cfg.num_points, generator)
-        points = self._points(pick, planar, rng, near)
+        points = self._points(pick, planar, rng)
         points = torch.where((count > 0).view(b, 1, 1), points, torch.zeros_like(points))
         return LidarOutput(points, count)
 
@@ -226,30 +223,31 @@ def planar_cells(inv: torch.Tensor, rtol: float) -> torch.Tensor:
     """Per 2x2 pixel cell (indexed by its top-left pixel), whether it lies on one plane,
     from inverse-depth images ``inv`` (N, H, W) with 0 = no hit.
 
-    A cell is planar when its 4 pixels hit, every fully-hit row/column triplet of the
-    surrounding 4x4 pixels has a relative second difference <= ``rtol``, and each of the
-    cell's rows and columns has at least one such triplet straddling the cell (so a step
-    inside the cell cannot go unseen). Triplets touching empty pixels are skipped, so cells
-    next to the horizon still count as planar. Border cells (no full stencil) are False.
+    A cell is planar when every fully-hit row/column triplet of the surrounding 4x4 pixels
+    has a relative second difference <= ``rtol``, and each of the cell's rows and columns
+    has at least one such triplet straddling the cell (so a step inside the cell cannot go
+    unseen; this also means its 4 pixels hit). Triplets touching empty pixels are skipped,
+    so cells next to the horizon still count as planar. Border cells (no full stencil) are
+    False.
     """
     n, h, w = inv.shape
     out = torch.zeros_like(inv, dtype=torch.bool)
     if h < 4 or w < 4:
         return out
+    # (float compares cost ~4 bool ops each here, so there are only three of them)
     hit = inv > 0
     h_ok = hit[:, :, :-2] & hit[:, :, 1:-1] & hit[:, :, 2:]  # triplet centre (r, c+1)
     v_ok = hit[:, :-2, :] & hit[:, 1:-1, :] & hit[:, 2:, :]  # triplet centre (r+1, c)
-    d2h = (inv[:, :, :-2] - 2 * inv[:, :, 1:-1] + inv[:, :, 2:]).abs() / inv[:, :, 1:-1].clamp_min(1e-9)
-    d2v = (inv[:, :-2, :] - 2 * inv[:, 1:-1, :] + inv[:, 2:, :]).abs() / inv[:, 1:-1, :].clamp_min(1e-9)
-    flat_h = (d2h <= rtol) | ~h_ok  # triplets that do not contradict a plane
-    flat_v = (d2v <= rtol) | ~v_ok
-    ok_h = _window(flat_h, 4, 2, torch.logical_and)   # at (r0-1, c0-1)
-    ok_v = _window(flat_v, 2, 4, torch.logical_and)   # at (r0-1, c0-1)
+    mid_h, mid_v = inv[:, :, 1:-1], inv[:, 1:-1, :]
+    bent_h = (inv[:, :, :-2] + inv[:, :, 2:]).sub_(mid_h, alpha=2.0).abs_() > rtol * mid_h
+    bent_v = (inv[:, :-2, :] + inv[:, 2:, :]).sub_(mid_v, alpha=2.0).abs_() > rtol * mid_v
+    bent_h &= h_ok  # triplets touching an empty pixel do not contradict a plane
+    bent_v &= v_ok
+    bad_h = _window(bent_h, 4, 2, torch.logical_or)   # at (r0-1, c0-1)
+    bad_v = _window(bent_v, 2, 4, torch.logical_or)   # at (r0-1, c0-1)
     cov_h = _window(_window(h_ok, 1, 2, torch.logical_or), 2, 1, torch.logical_and)  # at (r0, c0-1)
     cov_v = _window(_window(v_ok, 2, 1, torch.logical_or), 1, 2, torch.logical_and)  # at (r0-1, c0)
-    inner = _window(hit, 2, 2, torch.logical_and)                                     # at (r0, c0)
-    ok = (ok_h[:, : h - 3, : w - 3] & ok_v[:, : h - 3, : w - 3] & cov_h[:, 1: h - 2, : w - 3]
-          & cov_v[:, : h - 3, 1: w - 2] & inner[:, 1: h - 2, 1: w - 2])
+    ok = (cov_h[:, 1: h - 2, : w - 3] & cov_v[:, : h - 3, 1: w - 2]) & ~(bad_h[:, : h - 3, : w - 3] | bad_v[:, : h - 3, : w - 3])
     out[:, 1: h - 2, 1: w - 2] = ok
     return out
 
