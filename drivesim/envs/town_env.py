@@ -307,9 +307,13 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         return total
 
     def progress_rate(self, reference_speed: torch.Tensor) -> torch.Tensor:
-        """Metres gained along the route this step / (reference speed · dt), clipped to [-1, 1.5]."""
+        """Metres gained along the route this step / (reference speed · dt), clipped to [-1, 1].
+
+        Capped at 1 so that driving faster than the reference earns nothing per step, and
+        finishing the route sooner forfeits the steps' reward: a cap above 1 made speeding pay
+        (SAC policies ran at the 20 m/s clamp, cut turns and met oncoming traffic)."""
         gained = self.m["progress_m"] - self._prev_progress
-        return (gained / (reference_speed * self.vehicle_cfg.dt)).clamp(-1.0, 1.5)
+        return (gained / (reference_speed * self.vehicle_cfg.dt)).clamp(-1.0, 1.0)
 
     def driving_terms(self) -> dict[str, torch.Tensor]:
         """The weighted terms every town task shares: lane keeping, smoothness and infractions."""

@@ -125,6 +125,32 @@ def test_progress_cannot_jump_to_a_later_part_of_the_route():
     env.close()
 
 
+def _mean_reward_at_speed(env, speed: float, steps: int = 30) -> float:
+    """Mean LaneKeep reward over ``steps`` steps along the route with the speed held fixed."""
+    from drivesim.vehicle import SPEED
+
+    obs, _ = env.reset(seed=0)
+    total = 0.0
+    for _ in range(steps):
+        env.unwrapped.vehicle.state[:, SPEED] = speed
+        obs, reward, terminated, _, _ = env.step(expert_policy(obs, env))
+        assert not terminated.item()
+        total += reward.item()
+    return total / steps
+
+
+def test_speeding_earns_less_reward_than_the_target_speed():
+    """The progress term is capped at the target speed's rate: at twice the target speed
+    the agent must earn less per step (an uncapped progress reward made SAC speed)."""
+    env = gym.make("DriveSim-LaneKeep-v0", town="Town01", start=1, traffic_density=0.0, sensors=NO_SENSORS)
+    target = env.unwrapped.target_speed
+    at_target = _mean_reward_at_speed(env, target)
+    speeding = _mean_reward_at_speed(env, 2.0 * target)
+    assert at_target > 0.8
+    assert at_target > speeding + 0.2
+    env.close()
+
+
 def test_driving_onto_the_sidewalk_is_off_road():
     env = gym.make("DriveSim-LaneKeep-v0", town="Town01", traffic_density=0.0, sensors=NO_SENSORS)
     env.reset(seed=0)
