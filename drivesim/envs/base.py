@@ -447,8 +447,7 @@ class DriveSimBaseEnv(BaseEnv):
         if s.depth.enabled:
             name = "front" if s.depth_shares_rgb_camera else "front_depth"
             pos = pics[name]["Position"].to(self.device)
-            obs["depth"] = torch.where(pos[..., 3] > 0.5, -pos[..., 2],
-                                       torch.full_like(pos[..., 2], s.depth.far))
+            obs["depth"] = pos[..., 2].neg().masked_fill_(pos[..., 3] <= 0.5, s.depth.far)
         if s.lidar.enabled:
             ring = torch.stack([pics[f"lidar_{k}"]["Position"] for k in range(s.lidar.ring_cameras)], 1)
             obs["lidar"] = self._lidar(ring.to(self.device), self._noise_gen).points
