@@ -112,3 +112,35 @@ class ReplayBuffer:
 
         return {"obs": restore(self.obs), "next_obs": restore(self.next_obs), "actions": self.actions[idx],
                 "rewards": self.rewards[idx], "terminated": self.terminated[idx]}
+
+    # ------------------------------------------------------------------ persistence
+    def _groups(self) -> dict[str, torch.Tensor]:
+        flat = {f"obs/{k}": v for k, v in self.obs.items()}
+        flat.update({f"next_obs/{k}": v for k, v in self.next_obs.items()})
+        flat.update(actions=self.actions, rewards=self.rewards, terminated=self.terminated)
+        return flat
+
+    def state_dict(self) -> dict[str, Any]:
+        """The stored transitions (filled part only) and the write position, for ``torch.save``."""
+        full = self.size == self.capacity  # a full buffer is saved without a copy
+        data = {k: (v if full else v[: self.size].clone()) for k, v in self._groups().items()}
+        return {"capacity": self.capacity, "size": self.size, "ptr": self.ptr, "data": data,
+                "spec": {k: (list(shape), str(dt)) for k, (shape, dt) in self.spec.items()}}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        """Restore transitions saved by :meth:`state_dict`. Another capacity keeps the newest
+        ones that fit; another observation spec is refused with a ``ValueError``."""
+        spec = {k: (list(shape), str(dt)) for k, (shape, dt) in self.spec.items()}
+        if {k: (list(s), d) for k, (s, d) in state["spec"].items()} != spec:
+            raise ValueError(f"replay: saved observation spec {state['spec']} differs from this buffer's {spec}")
+        size, ptr, cap = int(state["size"]), int(state["ptr"]), int(state["capacity"])
+        # chronological order of the saved ring, oldest first, then the newest that fit here
+        order = torch.arange(size) if size < cap else (torch.arange(cap) + ptr) % cap
+        order = order[-self.capacity:]
+        groups = self._groups()
+        for k, v in state["data"].items():
+            if k not in groups:
+                raise ValueError(f"replay: saved group {k!r} is not in this buffer")
+            groups[k][: len(order)] = v[order].to(self.device, groups[k].dtype)
+        self.size = len(order)
+        self.ptr = self.size % self.capacity

@@ -15,6 +15,7 @@ import math
 import os
 import random
 import time
+import warnings
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -41,6 +42,7 @@ DEFAULT_TRAIN_CFG: dict[str, Any] = {
     "learning_starts": 1000,  # transitions in the buffer before updating (also after a resume)
     "save_interval": 100,  # iterations between checkpoints
     "keep_checkpoints": 3,
+    "save_replay": False,  # also write the replay buffer (checkpoints/replay.pt) so a resume can update at once
     "log_interval": 10,  # iterations between metric rows
     "stats_window": 10,  # episodes averaged for return_mean / route completion
     "check_sync": False,  # distributed: assert identical parameters on all ranks after every update
@@ -55,6 +57,8 @@ DEFAULT_TRAIN_CFG: dict[str, Any] = {
                "compact_float": "float16", "compact_min_elements": 256},
 }
 
+REPLAY_FILE = "replay.pt"
+
 EPISODE_KEYS = {"/episode/route_completion": "route_completion", "/episode/driving_score": "driving_score"}
 
 
@@ -66,6 +70,7 @@ def train_config(user: Mapping[str, Any] | None) -> dict[str, Any]:
     for key in ("random_steps", "learning_starts", "keep_checkpoints"):
         require(isinstance(cfg[key], int) and cfg[key] >= 0, key, f"must be an integer >= 0, got {cfg[key]!r}")
     require(cfg["updates_per_step"] >= 0, "updates_per_step", f"must be >= 0, got {cfg['updates_per_step']}")
+    require(isinstance(cfg["save_replay"], bool), "save_replay", f"must be true or false, got {cfg['save_replay']!r}")
     return cfg
 
 
@@ -241,6 +246,11 @@ class OffPolicyRunner:
                    "rng": ckpt.rng_state(), "stats": {k: list(v) for k, v in self._stats.items()},
                    "env_cfg": copy.deepcopy(dict(getattr(self.env, "cfg", {}) or {})), "infos": dict(infos or {})}
         path = ckpt.save_atomic(payload, path)
+        if self.cfg["save_replay"]:
+            # one file, replaced atomically after the checkpoint it belongs to: a crash in between
+            # leaves the previous pair, which resume detects by the iteration
+            ckpt.save_atomic({"iteration": self.iteration, "replay": self.replay.state_dict()},
+                             path.parent / REPLAY_FILE)
         ckpt.prune(path.parent, self.cfg["keep_checkpoints"])
         return path
 
@@ -259,7 +269,26 @@ class OffPolicyRunner:
             return None
         path, payload = found
         self._restore(payload, True)
+        if self.cfg["save_replay"]:
+            self._load_replay(path.parent / REPLAY_FILE)
         return path
+
+    def _load_replay(self, path: Path) -> bool:
+        """Refill the replay from ``path`` when it was written with the restored checkpoint."""
+        if not path.exists():
+            return False
+        try:
+            saved = torch.load(path, map_location="cpu", weights_only=False)
+            if int(saved["iteration"]) != self.iteration:
+                warnings.warn(f"{path}: replay of iteration {saved['iteration']}, checkpoint {self.iteration}: "
+                              "starting with an empty replay", RuntimeWarning, stacklevel=2)
+                return False
+            self.replay.load_state_dict(saved["replay"])
+        except Exception as e:  # a damaged replay must not stop a resume
+            warnings.warn(f"{path}: replay not restored ({type(e).__name__}: {e})", RuntimeWarning, stacklevel=2)
+            self.replay.size = self.replay.ptr = 0
+            return False
+        return True
 
     def _restore(self, payload: Mapping[str, Any], load_optimizer: bool) -> None:
         state = dict(payload["algorithm"])

@@ -91,8 +91,36 @@ def test_resume_restores_lr_temperature_counters_weights_and_rng(tmp_path):
     for (n, p), q in zip(a.policy.state_dict().items(), b.policy.state_dict().values()):
         assert torch.equal(p, q), n
     assert torch.equal(torch.get_rng_state(), saved["rng"]["torch"])
-    # and training goes on from there (the replay is not in the checkpoint: updates resume once
-    # learning_starts new transitions are in)
+    # and training goes on from there (without save_replay the replay starts empty: updates resume
+    # once learning_starts new transitions are in)
     fresh.learn(80)
     assert fresh.iteration == 200 and b.num_updates == a.num_updates + 31
     assert os.path.exists(tmp_path / "metrics.csv")
+
+
+def test_resume_with_save_replay_restores_the_buffer_and_updates_at_once(tmp_path):
+    r = _runner(tmp_path, save_replay=True)
+    r.learn(120)
+    fresh = _runner(tmp_path, save_replay=True)
+    fresh.resume()
+    assert len(fresh.replay) == len(r.replay) == 120
+    assert sorted(fresh.replay.rewards[:120].flatten().tolist()) == sorted(r.replay.rewards[:120].flatten().tolist())
+    before = fresh.alg.num_updates
+    fresh.learn(10)  # no wait for learning_starts: one update per step from the first one
+    assert fresh.alg.num_updates == before + 10
+
+
+def test_replay_of_another_iteration_is_not_used(tmp_path):
+    r = _runner(tmp_path, save_replay=True)
+    r.learn(120)
+    path = tmp_path / "checkpoints" / "replay.pt"
+    saved = torch.load(path, weights_only=False)
+    saved["iteration"] = 80  # as if the run died between the checkpoint and its replay
+    torch.save(saved, path)
+    fresh = _runner(tmp_path, save_replay=True)
+    with pytest.warns(RuntimeWarning, match="empty replay"):
+        fresh.resume()
+    assert fresh.iteration == 120 and len(fresh.replay) == 0
+    path.write_bytes(b"not a torch file")
+    with pytest.warns(RuntimeWarning, match="replay not restored"):
+        _runner(tmp_path, save_replay=True).resume()

@@ -68,3 +68,35 @@ def test_capacity_beyond_free_memory_is_refused_with_numbers():
 def test_bad_values_name_the_key(key, value):
     with pytest.raises(ValueError, match=f"replay.{key}"):
         ReplayBuffer(SPEC, 2, **{key: value})
+
+
+def _filled(capacity: int, n: int) -> ReplayBuffer:
+    buf = ReplayBuffer(SPEC, 2, capacity=capacity, memory_budget_gb=0.01)
+    for i in range(n):
+        buf.add(_obs(1, float(i)), torch.full((1, 2), float(i)), torch.tensor([float(i)]), _obs(1, i + 0.5),
+                torch.tensor([i % 2]))
+    return buf
+
+
+@pytest.mark.parametrize("n", [3, 9])  # partly filled, and wrapped around the ring
+def test_state_dict_round_trip_keeps_every_transition(n):
+    src = _filled(6, n)
+    dst = ReplayBuffer(SPEC, 2, capacity=6, memory_budget_gb=0.01)
+    dst.load_state_dict(src.state_dict())
+    assert len(dst) == len(src) == min(n, 6)
+    assert sorted(dst.rewards[: len(dst)].flatten().tolist()) == sorted(src.rewards[: len(src)].flatten().tolist())
+    k = int(torch.nonzero(dst.rewards.flatten() == float(n - 1))[0])
+    assert torch.all(dst.next_obs["depth"][k] == float(n - 1) + 0.5) and dst.terminated[k].item() == (n - 1) % 2
+    # the newest transition was written last: the next write goes after it
+    dst.add(_obs(1, 99.0), torch.zeros(1, 2), torch.tensor([99.0]), _obs(1, 99.0), torch.zeros(1))
+    assert 99.0 in dst.rewards.flatten().tolist() and float(n - 1) in dst.rewards.flatten().tolist()
+
+
+def test_state_dict_into_a_smaller_buffer_keeps_the_newest_and_other_spec_is_refused():
+    src = _filled(8, 11)
+    small = ReplayBuffer(SPEC, 2, capacity=3, memory_budget_gb=0.01)
+    small.load_state_dict(src.state_dict())
+    assert sorted(small.rewards.flatten().tolist()) == [8.0, 9.0, 10.0]
+    other = ReplayBuffer({**SPEC, "state": ((6,), torch.float32)}, 2, capacity=8, memory_budget_gb=0.01)
+    with pytest.raises(ValueError, match="observation spec"):
+        other.load_state_dict(src.state_dict())

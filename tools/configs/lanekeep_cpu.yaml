@@ -28,6 +28,7 @@ train:
   learning_starts: 1000
   save_interval: 1000
   keep_checkpoints: 3
+  save_replay: false          # true: checkpoints/replay.pt (~1.5 GB) too, so --resume updates at once
   log_interval: 50
   algorithm:
     gamma: 0.99
