@@ -50,6 +50,8 @@ def bench(env_id: str, kwargs: dict, num_envs: int, steps: int, warmup: int) -> 
     totals, renders, frames = [], [], []
     has_sensors = bool(base._sensors)
     submits = []
+    parts = ("lidar_s", "traffic_s", "metrics_s")
+    part0 = {k: base.timing[k] for k in parts}
     for _ in range(steps):
         r0, s0 = base.timing["render_s"], base.timing["submit_s"]
         t0 = time.perf_counter()
@@ -61,6 +63,7 @@ def bench(env_id: str, kwargs: dict, num_envs: int, steps: int, warmup: int) -> 
             t0 = time.perf_counter()
             base._render_sensors()
             frames.append(time.perf_counter() - t0)
+    part_ms = {k[:-2]: 1000 * (base.timing[k] - part0[k]) / steps for k in parts}
     env.close()
     frame = sum(frames) / max(1, len(frames))
     total, render = sum(totals), sum(renders)
@@ -77,6 +80,7 @@ def bench(env_id: str, kwargs: dict, num_envs: int, steps: int, warmup: int) -> 
         "submit_ms": 1000 * sum(submits) / steps,
         "rest_ms": 1000 * (total - render) / steps,
         "rest_fraction": (total - render) / total,
+        "rest_parts_ms": {**part_ms, "other": 1000 * (total - render) / steps - sum(part_ms.values())},
         "median_ms_per_step": 1000 * med(totals),
         "median_render_ms": 1000 * med(renders),
         "median_rest_ms": 1000 * rests[len(rests) // 2],
@@ -106,6 +110,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"  {r['steps_per_s']:.1f} steps/s  ({r['ms_per_step']:.2f} ms/step)")
         print(f"  render {r['render_ms']:.2f} ms (submit {r['submit_ms']:.2f})  rest {r['rest_ms']:.2f} ms  "
               f"(rest = {100 * r['rest_fraction']:.1f} % of a step)")
+        print("  rest: " + ", ".join(f"{k} {v:.2f} ms" for k, v in r["rest_parts_ms"].items()))
         print(f"  median step {r['median_ms_per_step']:.2f} ms: render {r['median_render_ms']:.2f} ms, "
               f"rest {r['median_rest_ms']:.2f} ms")
         print(f"  render-only frame {r['render_only_ms']:.2f} ms (median {r['median_render_only_ms']:.2f}); "

@@ -165,7 +165,10 @@ class DriveSimBaseEnv(BaseEnv):
         if torch_threads is not None:
             # Two cores: torch's intra-op threads fight the renderer (DESIGN.md §2: 47 ms vs 56–156 ms).
             torch.set_num_threads(torch_threads)
-        self.timing = {"render_s": 0.0, "submit_s": 0.0, "sense_s": 0.0, "num_obs": 0}
+        # seconds spent, summed over steps (drivesim-bench env reads them): waiting for pictures,
+        # submitting frames, LiDAR sampling, the whole observation, and the town tasks' traffic / metrics
+        self.timing = {"render_s": 0.0, "submit_s": 0.0, "lidar_s": 0.0, "sense_s": 0.0, "traffic_s": 0.0,
+                       "metrics_s": 0.0, "num_obs": 0}
         self._noise_gen: torch.Generator | None = None
         self._reset_seeded = False
         self._route: torch.Tensor | None = None
@@ -449,8 +452,10 @@ class DriveSimBaseEnv(BaseEnv):
             pos = pics[name]["Position"].to(self.device)
             obs["depth"] = pos[..., 2].neg().masked_fill_(pos[..., 3] <= 0.5, s.depth.far)
         if s.lidar.enabled:
+            t_l = time.perf_counter()
             ring = torch.stack([pics[f"lidar_{k}"]["Position"] for k in range(s.lidar.ring_cameras)], 1)
             obs["lidar"] = self._lidar(ring.to(self.device), self._noise_gen).points
+            self.timing["lidar_s"] += time.perf_counter() - t_l
         if s.state.enabled:
             obs["state"] = self._state_vector()
         t2 = time.perf_counter()

@@ -6,6 +6,7 @@ Everything per step is batched torch over ``num_envs``.
 from __future__ import annotations
 
 import math
+import time
 from typing import Any, Mapping
 
 import numpy as np
@@ -172,11 +173,15 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         # the metrics of this frame, then the traffic's next state, which reacts to the ego's pose
         # now (a one-step reaction time) and is shown at the next step.
         self._start_sensor_capture()
+        t0 = time.perf_counter()
         self._locate_ego()
         self._update_metrics()
         self._prev_steer = self.vehicle.state[:, STEER].clone()
+        t1 = time.perf_counter()
         self._before_traffic_step()
         self.traffic.step(self.vehicle_cfg.dt, self._ego_lane, self._ego_s, self.vehicle.state[:, SPEED])
+        self.timing["metrics_s"] += t1 - t0
+        self.timing["traffic_s"] += time.perf_counter() - t1
         return out
 
     def _before_traffic_step(self) -> None:

@@ -12,6 +12,9 @@ def test_bench_reports_a_consistent_split(capsys):
     assert r["render_ms"] > 0 and r["rest_ms"] > 0
     assert abs(r["render_ms"] + r["rest_ms"] - r["ms_per_step"]) < 1e-6
     assert abs(r["steps_per_s"] * r["ms_per_step"] - 1000) < 1e-6
+    parts = r["rest_parts_ms"]
+    assert parts["lidar"] == parts["traffic"] == 0.0 and parts["other"] > 0  # no LiDAR, no town in Empty
+    assert abs(sum(parts.values()) - r["rest_ms"]) < 1e-6
 
 
 def test_bench_rejects_bad_kwargs(capsys):
