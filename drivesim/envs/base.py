@@ -331,7 +331,8 @@ class DriveSimBaseEnv(BaseEnv):
 
     def reset(self, seed: Any = None, options: dict | None = None):
         self._reset_seeded = seed is not None
-        return super().reset(seed=seed, options=options)
+        with torch.no_grad():
+            return super().reset(seed=seed, options=options)
 
     def _initialize_episode(self, env_idx: torch.Tensor, options: dict) -> None:
         xy, yaw = self._sample_start_poses(env_idx)
@@ -401,7 +402,10 @@ class DriveSimBaseEnv(BaseEnv):
         return a.clamp(-1.0, 1.0)
 
     def step(self, action: Any):
-        return super().step(self._prepare_action(action))
+        # Nothing in an env step is differentiated: without grad mode every one of the step's
+        # few hundred small torch ops dispatches faster (~18 % of a sensor-less step)
+        with torch.no_grad():
+            return super().step(self._prepare_action(action))
 
     def _step_action(self, action: torch.Tensor) -> torch.Tensor:
         self._before_control_step()
@@ -442,41 +446,75 @@ class DriveSimBaseEnv(BaseEnv):
         """Capture the enabled sensors: {'rgb', 'depth', 'lidar', 'state'} batched tensors."""
         s = self.sensor_cfg
         t0 = time.perf_counter()
-        pics = self._render_sensors()
-        t1 = time.perf_counter()
+        self._start_sensor_capture()
+        self._capture_pending = False
         obs: dict[str, torch.Tensor] = {}
+        wait = 0.0
+        if s.lidar.enabled:
+            # the ring is submitted first, so its pictures are ready while the front camera
+            # still renders: sampling the LiDAR then overlaps that rendering
+            t_w = time.perf_counter()
+            ring_pics = self._collect_pictures(self._ring_names)
+            t_l = time.perf_counter()
+            ring = torch.stack([ring_pics[n]["Position"] for n in self._ring_names], 1)
+            obs["lidar"] = self._lidar(ring.to(self.device), self._noise_gen).points
+            wait += t_l - t_w
+            self.timing["lidar_s"] += time.perf_counter() - t_l
+        t_w = time.perf_counter()
+        pics = self._collect_pictures(self._camera_names)
+        wait += time.perf_counter() - t_w
         if s.rgb.enabled:
             obs["rgb"] = pics["front"]["Color"][..., :3].to(self.device)
         if s.depth.enabled:
             name = "front" if s.depth_shares_rgb_camera else "front_depth"
             pos = pics[name]["Position"].to(self.device)
             obs["depth"] = pos[..., 2].neg().masked_fill_(pos[..., 3] <= 0.5, s.depth.far)
-        if s.lidar.enabled:
-            t_l = time.perf_counter()
-            ring = torch.stack([pics[f"lidar_{k}"]["Position"] for k in range(s.lidar.ring_cameras)], 1)
-            obs["lidar"] = self._lidar(ring.to(self.device), self._noise_gen).points
-            self.timing["lidar_s"] += time.perf_counter() - t_l
         if s.state.enabled:
             obs["state"] = self._state_vector()
-        t2 = time.perf_counter()
-        self.timing["render_s"] += t1 - t0
-        self.timing["sense_s"] += t2 - t0
+        self.timing["render_s"] += wait
+        self.timing["sense_s"] += time.perf_counter() - t0
         self.timing["num_obs"] += 1
-        return obs
+        # the keys in a fixed order whatever the fetch order
+        return {k: obs[k] for k in ("rgb", "depth", "lidar", "state") if k in obs}
+
+    @cached_property
+    def _ring_names(self) -> list[str]:
+        return [n for n in self._sensors if n.startswith("lidar_")]
+
+    @cached_property
+    def _camera_names(self) -> list[str]:
+        return [n for n in self._sensors if not n.startswith("lidar_")]
 
     def _start_sensor_capture(self) -> None:
-        """Submit every sensor camera's frame. SAPIEN renders asynchronously (lavapipe on the CPU
-        cores), so work done between this and `_render_sensors` overlaps with rendering."""
+        """Submit every sensor camera's frame, the LiDAR ring first. SAPIEN renders asynchronously
+        (lavapipe on the CPU cores), so work done between this and fetching the pictures overlaps
+        with rendering."""
         if not self._sensors or self._capture_pending:
             return
         t0 = time.perf_counter()
         for obj in self._hidden_objects:
             obj.hide_visual()
         self.scene.update_render(update_sensors=True, update_human_render_cameras=False)
-        for cam in self._sensors.values():
-            cam.capture()
+        for name in self._ring_names + self._camera_names:
+            self._sensors[name].capture()
         self._capture_pending = True
         self.timing["submit_s"] += time.perf_counter() - t0
+
+    def _collect_pictures(self, names: Sequence[str]) -> dict[str, dict[str, torch.Tensor]]:
+        """Wait for the submitted frames of cameras ``names``; raw pictures by camera and texture."""
+        out = {}
+        direct = not self.gpu_sim_enabled and self.scene.backend.render_backend != "sapien_cuda"
+        for name in names:
+            cam = self._sensors[name]
+            textures = list(cam.config.shader_config.texture_names)
+            if direct:
+                # CPU rendering: SAPIEN hands out a fresh numpy array per picture; wrap it
+                # instead of ManiSkill's copying torch.tensor (~1.6 MB per 320x320 float image)
+                sub = cam.camera._render_cameras[0]
+                out[name] = {t: torch.from_numpy(sub.get_picture(t))[None] for t in textures}
+            else:
+                out[name] = dict(zip(textures, cam.camera.get_picture(textures)))
+        return out
 
     def _render_sensors(self) -> dict[str, dict[str, torch.Tensor]]:
         """Render every sensor camera once (or collect the frame already submitted by
@@ -485,18 +523,7 @@ class DriveSimBaseEnv(BaseEnv):
             return {}
         self._start_sensor_capture()
         self._capture_pending = False
-        out = {}
-        direct = not self.gpu_sim_enabled and self.scene.backend.render_backend != "sapien_cuda"
-        for name, cam in self._sensors.items():
-            names = list(cam.config.shader_config.texture_names)
-            if direct:
-                # CPU rendering: SAPIEN hands out a fresh numpy array per picture; wrap it
-                # instead of ManiSkill's copying torch.tensor (~1.6 MB per 320x320 float image)
-                sub = cam.camera._render_cameras[0]
-                out[name] = {n: torch.from_numpy(sub.get_picture(n))[None] for n in names}
-            else:
-                out[name] = dict(zip(names, cam.camera.get_picture(names)))
-        return out
+        return self._collect_pictures(list(self._sensors))
 
     def _state_vector(self) -> torch.Tensor:
         s = self.vehicle.state
