@@ -125,14 +125,17 @@ def grid_table(results: dict[str, list[EpisodeResult]], towns: list[str], starts
 
 
 def summary_table(results: dict[str, list[EpisodeResult]]) -> str:
-    """Markdown: per policy, mean route completion, collision-free rate, infraction-free rate, driving score."""
-    lines = ["| policy | episodes | route completion | collision-free | infraction-free | driving score | return |",
-             "|---|---|---|---|---|---|---|"]
+    """Markdown: per policy, mean route completion, collision-free rate, infraction-free rate, lane
+    invasions per episode, driving score, return."""
+    lines = ["| policy | episodes | route completion | collision-free | infraction-free | lane invasions / episode "
+             "| driving score | return |",
+             "|---|---|---|---|---|---|---|---|"]
     for name, res in results.items():
         rc = np.mean([r.route_completion for r in res])
         cf = np.mean([r.collision_free for r in res])
         inf = np.mean([r.infraction_free for r in res])
+        li = np.mean([r.lane_invasions for r in res])
         ds = np.mean([r.driving_score for r in res])
         ret = np.mean([r.episode_return for r in res])
-        lines.append(f"| {name} | {len(res)} | {rc:.1%} | {cf:.0%} | {inf:.0%} | {ds:.3f} | {ret:.1f} |")
+        lines.append(f"| {name} | {len(res)} | {rc:.1%} | {cf:.0%} | {inf:.0%} | {li:.1f} | {ds:.3f} | {ret:.1f} |")
     return "\n".join(lines)

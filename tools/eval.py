@@ -144,7 +144,10 @@ def cell_rows(results: Mapping[str, list[Any]], towns: list[str], starts: list[A
                              "route_completion": float(np.mean([r.route_completion for r in rs])),
                              "collision_free": float(np.mean([r.collision_free for r in rs])),
                              "driving_score": float(np.mean([r.driving_score for r in rs])),
-                             "success": float(np.mean([r.success for r in rs]))})
+                             "success": float(np.mean([r.success for r in rs])),
+                             "collisions_vehicle": float(np.mean([r.collisions_vehicle for r in rs])),
+                             "collisions_static": float(np.mean([r.collisions_static for r in rs])),
+                             "lane_invasions": float(np.mean([r.lane_invasions for r in rs]))})
     return rows
 
 
@@ -160,6 +163,8 @@ def write_tables(results: Mapping[str, list[Any]], towns: list[str], starts: lis
              "## Route completion (mean)", grid_table(dict(results), towns, grid_starts, "route_completion", "mean"),
              "## Collision-free rate", grid_table(dict(results), towns, grid_starts, "collision_free", "mean"),
              "## Driving score (mean)", grid_table(dict(results), towns, grid_starts, "driving_score", "mean"),
+             "## Lane invasions per episode (mean)",
+             grid_table(dict(results), towns, grid_starts, "lane_invasions", "mean"),
              "## Summary", summary_table(dict(results))]
     md = out.with_suffix(".md")
     md.write_text("\n\n".join(parts) + "\n")

@@ -84,3 +84,6 @@ def test_eval_expert_and_random_one_cell(tmp_path, capsys):
     assert float(expert["max_return"]) > float(rand["max_return"])
     assert float(expert["route_completion"]) > float(rand["route_completion"])
     assert "| expert | Town01 |" in out and "| random | Town01 |" in out and "Route completion" in out
+    # infractions per cell: the expert keeps its lane and hits nothing
+    assert float(expert["lane_invasions"]) == 0.0 and float(expert["collisions_vehicle"]) == 0.0
+    assert "Lane invasions per episode" in out
