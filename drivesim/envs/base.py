@@ -446,10 +446,8 @@ class DriveSimBaseEnv(BaseEnv):
         """Capture the enabled sensors: {'rgb', 'depth', 'lidar', 'state'} batched tensors."""
         s = self.sensor_cfg
         t0 = time.perf_counter()
-        self._start_sensor_capture()
-        self._capture_pending = False
-        obs: dict[str, torch.Tensor] = {}
-        wait = 0.0
+        self._take_submitted_frame()
+        lidar, wait = None, 0.0
         if s.lidar.enabled:
             # the ring is submitted first, so its pictures are ready while the front camera
             # still renders: sampling the LiDAR then overlaps that rendering
@@ -457,25 +455,27 @@ class DriveSimBaseEnv(BaseEnv):
             ring_pics = self._collect_pictures(self._ring_names)
             t_l = time.perf_counter()
             ring = torch.stack([ring_pics[n]["Position"] for n in self._ring_names], 1)
-            obs["lidar"] = self._lidar(ring.to(self.device), self._noise_gen).points
+            lidar = self._lidar(ring.to(self.device), self._noise_gen).points
             wait += t_l - t_w
             self.timing["lidar_s"] += time.perf_counter() - t_l
         t_w = time.perf_counter()
         pics = self._collect_pictures(self._camera_names)
         wait += time.perf_counter() - t_w
+        obs: dict[str, torch.Tensor] = {}
         if s.rgb.enabled:
             obs["rgb"] = pics["front"]["Color"][..., :3].to(self.device)
         if s.depth.enabled:
             name = "front" if s.depth_shares_rgb_camera else "front_depth"
             pos = pics[name]["Position"].to(self.device)
             obs["depth"] = pos[..., 2].neg().masked_fill_(pos[..., 3] <= 0.5, s.depth.far)
+        if lidar is not None:
+            obs["lidar"] = lidar
         if s.state.enabled:
             obs["state"] = self._state_vector()
         self.timing["render_s"] += wait
         self.timing["sense_s"] += time.perf_counter() - t0
         self.timing["num_obs"] += 1
-        # the keys in a fixed order whatever the fetch order
-        return {k: obs[k] for k in ("rgb", "depth", "lidar", "state") if k in obs}
+        return obs
 
     @cached_property
     def _ring_names(self) -> list[str]:
@@ -484,6 +484,10 @@ class DriveSimBaseEnv(BaseEnv):
     @cached_property
     def _camera_names(self) -> list[str]:
         return [n for n in self._sensors if not n.startswith("lidar_")]
+
+    @cached_property
+    def _capture_order(self) -> list[str]:
+        return self._ring_names + self._camera_names
 
     def _start_sensor_capture(self) -> None:
         """Submit every sensor camera's frame, the LiDAR ring first. SAPIEN renders asynchronously
@@ -495,10 +499,15 @@ class DriveSimBaseEnv(BaseEnv):
         for obj in self._hidden_objects:
             obj.hide_visual()
         self.scene.update_render(update_sensors=True, update_human_render_cameras=False)
-        for name in self._ring_names + self._camera_names:
+        for name in self._capture_order:
             self._sensors[name].capture()
         self._capture_pending = True
         self.timing["submit_s"] += time.perf_counter() - t0
+
+    def _take_submitted_frame(self) -> None:
+        """Make sure this step's frame is submitted and mark it consumed (its pictures are fetched next)."""
+        self._start_sensor_capture()
+        self._capture_pending = False
 
     def _collect_pictures(self, names: Sequence[str]) -> dict[str, dict[str, torch.Tensor]]:
         """Wait for the submitted frames of cameras ``names``; raw pictures by camera and texture."""
@@ -521,8 +530,7 @@ class DriveSimBaseEnv(BaseEnv):
         `_start_sensor_capture`); raw pictures by camera and texture name."""
         if not self._sensors:
             return {}
-        self._start_sensor_capture()
-        self._capture_pending = False
+        self._take_submitted_frame()
         return self._collect_pictures(list(self._sensors))
 
     def _state_vector(self) -> torch.Tensor:

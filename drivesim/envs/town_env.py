@@ -192,8 +192,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         # traffic's state, which runs one step ahead
         xy, yaw = self.traffic.poses()
         tr = self.traffic
-        self.npc_view = {"xy": xy, "yaw": yaw, "lane": tr.lane.clone(), "s": tr.s.clone(), "v": tr.v.clone(),
-                         "active": tr.active.clone()}
+        self.npc_view = {"xy": xy, "yaw": yaw, "lane": tr.lane.clone(), "v": tr.v.clone(), "active": tr.active.clone()}
         if not self.npcs:
             return
         if not self.gpu_sim_enabled:
@@ -247,7 +246,6 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         m["off_route"] = lateral.abs() > OFF_ROUTE_DISTANCE
         m["heading_error"] = q["heading_error"]
         m["speed_limit"] = self.lane_tensors.speed_limit[q["lane"]]
-        # collisions: ego footprint vs NPC footprints and static obstacles
         # collisions: one overlap test of the ego footprint against NPC cars and static obstacles together
         view = self.npc_view
         nxy, nyaw = view["xy"], view["yaw"]

@@ -87,6 +87,10 @@ class ReplayBuffer:
     def __len__(self) -> int:
         return self.size
 
+    def clear(self) -> None:
+        """Forget every stored transition (the storage stays allocated)."""
+        self.ptr = self.size = 0
+
     def add(self, obs: Mapping[str, torch.Tensor], actions: torch.Tensor, rewards: torch.Tensor,
             next_obs: Mapping[str, torch.Tensor], terminated: torch.Tensor) -> None:
         """Add a batch of B transitions (one per env)."""

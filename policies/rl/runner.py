@@ -286,7 +286,7 @@ class OffPolicyRunner:
             self.replay.load_state_dict(saved["replay"])
         except Exception as e:  # a damaged replay must not stop a resume
             warnings.warn(f"{path}: replay not restored ({type(e).__name__}: {e})", RuntimeWarning, stacklevel=2)
-            self.replay.size = self.replay.ptr = 0
+            self.replay.clear()
             return False
         return True
 
