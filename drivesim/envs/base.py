@@ -22,7 +22,8 @@ from mani_skill.utils.structs.types import SimConfig
 from drivesim.configtools import config_error, from_dict, require
 from drivesim.sensors.config import SensorSuiteConfig
 from drivesim.sensors.lidar import LidarSampler
-from drivesim.sensors.shader_packs import camera_setup_scope, depth_shader_config, rgbd_shader_config
+from drivesim.sensors.shader_packs import (camera_setup_scope, depth_shader_config, lidar_shader_config,
+                                          rgbd_shader_config)
 from drivesim.vehicle import SPEED, STATE_DIM, STEER, ACCEL, VehicleConfig, VehicleModel
 
 CONTROL_FREQ = 20  # Hz, dt = 0.05 s as the CARLA leaderboard
@@ -300,7 +301,7 @@ class DriveSimBaseEnv(BaseEnv):
                 cams.append(CameraConfig(f"lidar_{k}", _mount_pose(s.lidar.mount_xyz, (0, 0, math.degrees(yaw))),
                                          g.width, g.height, intrinsic=intrinsic, near=0.05,
                                          far=s.lidar.range_m * 1.5, mount=self.ego,
-                                         shader_config=depth_shader_config()))
+                                         shader_config=lidar_shader_config()))
         return cams
 
     @property
@@ -449,13 +450,11 @@ class DriveSimBaseEnv(BaseEnv):
         self._take_submitted_frame()
         lidar, wait = None, 0.0
         if s.lidar.enabled:
-            # the ring is submitted first, so its pictures are ready while the front camera
-            # still renders: sampling the LiDAR then overlaps that rendering
             t_w = time.perf_counter()
             ring_pics = self._collect_pictures(self._ring_names)
             t_l = time.perf_counter()
-            ring = torch.stack([ring_pics[n]["Position"] for n in self._ring_names], 1)
-            lidar = self._lidar(ring.to(self.device), self._noise_gen).points
+            cells = torch.stack([ring_pics[n]["LidarCell"] for n in self._ring_names], 1)
+            lidar = self._lidar.sample(cells.to(self.device), self._noise_gen).points
             wait += t_l - t_w
             self.timing["lidar_s"] += time.perf_counter() - t_l
         t_w = time.perf_counter()
@@ -464,10 +463,10 @@ class DriveSimBaseEnv(BaseEnv):
         obs: dict[str, torch.Tensor] = {}
         if s.rgb.enabled:
             obs["rgb"] = pics["front"]["Color"][..., :3].to(self.device)
-        if s.depth.enabled:
+        if s.depth.enabled:  # metres from the shader; pixels without a surface read the far plane
             name = "front" if s.depth_shares_rgb_camera else "front_depth"
-            pos = pics[name]["Position"].to(self.device)
-            obs["depth"] = pos[..., 2].neg().masked_fill_(pos[..., 3] <= 0.5, s.depth.far)
+            depth = pics[name]["DepthMap"].to(self.device)
+            obs["depth"] = depth.reshape(depth.shape[0], s.depth.height, s.depth.width).clamp_max(s.depth.far)
         if lidar is not None:
             obs["lidar"] = lidar
         if s.state.enabled:

@@ -17,6 +17,10 @@ Reading a beam's range (per step, batched, gathers only — no loop over beams):
   so silhouettes never produce "flying" points between foreground and background. (A 2×2
   test cannot tell a step edge from a steep plane; the 4×4 stencil can.)
 
+The per-pixel part (inverse depth, range, cell planarity: :func:`ring_cells`) runs in the
+renderer in the env (the ``lidar`` shader pack's composite pass writes these "cells"), so a
+step's Python side only gathers beams from them (:meth:`LidarSampler.sample`).
+
 Then: range limit, Gaussian range noise, random drop-off, and a fixed count of ``N``
 points (random subsample of the returns; repeat them when fewer; zeros when none).
 """
@@ -142,10 +146,11 @@ class LidarSampler:
         self.num_beams = dirs.shape[0]
         self._dirs = dirs.float().to(self.device)
         self._fwd = fwd.float().to(self.device)
-        self._idx4 = idx4.reshape(-1).to(self.device)
-        self._idx_cell = idx4[:, 0].contiguous().to(self.device)
         self._w4 = w4.float().to(self.device)
-        self._idx_nearest = (base + rn * w + cn).to(self.device)
+        # flat indices into the (K*H*W*4) cell values: the beams' 4 inverse depths, the nearest
+        # pixel's range, the cell's planarity (channels 0, 1, 2 of a cell, see ring_cells)
+        nearest = base + rn * w + cn
+        self._taps = torch.cat([4 * idx4.reshape(-1), 4 * nearest + 1, 4 * idx4[:, 0] + 2]).to(self.device)
         # Ego-frame unit direction of each beam's nearest pixel-centre ray: a rasterised pixel's
         # surface point lies on that ray, so a non-planar return is this direction × its range.
         yaws = torch.tensor(g.yaws, dtype=torch.float64)[cam]
@@ -156,27 +161,25 @@ class LidarSampler:
         self._near_dirs = (p_dir / p_dir.norm(dim=-1, keepdim=True)).float().to(self.device)
         self._origin = torch.tensor(cfg.mount_xyz, dtype=torch.float32, device=self.device)
 
-    def _beam_ranges(self, positions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Per beam (B, M): (planar, range, valid)."""
+    def _check_ring(self, ring: torch.Tensor, what: str) -> None:
         g = self.geometry
-        b = positions.shape[0]
         expect = (self.cfg.ring_cameras, g.height, g.width, 4)
-        if tuple(positions.shape[1:]) != expect:
-            raise ValueError(f"ring positions must be (B, {expect}), got {tuple(positions.shape)}")
-        flat = positions.reshape(b, -1, 4)
-        depth = -flat[..., 2]
-        hit_img = (flat[..., 3] > 0.5) & (depth > 0)
-        inv_img = torch.where(hit_img, 1.0 / depth.clamp_min(1e-6), torch.zeros_like(depth))
-        # Planarity once per pixel cell (image ops), then one gather per beam: cheaper than
-        # gathering a 4x4 stencil per beam when beams outnumber pixels.
-        planar_img = planar_cells(inv_img.view(-1, g.height, g.width), _PLANAR_RTOL)
-        planar = planar_img.view(b, -1)[:, self._idx_cell]
-        inv = (inv_img[:, self._idx4].view(b, self.num_beams, 4) * self._w4).sum(-1)
-        # ring cameras sit at the LiDAR origin, so a pixel's camera-frame norm is its range;
-        # norms per pixel, then one gather per beam (beams outnumber the pixels they read)
-        near_rng = flat[..., :3].norm(dim=-1)[:, self._idx_nearest]
+        if tuple(ring.shape[1:]) != expect:
+            raise ValueError(f"ring {what} must be (B, {expect}), got {tuple(ring.shape)}")
+
+    def _beam_ranges(self, cells: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Per beam (B, M): (planar, range, valid) from ring cells (see :func:`ring_cells`)."""
+        self._check_ring(cells, "cells")
+        b, m = cells.shape[0], self.num_beams
+        # one gather of everything the beams read: 4 inverse depths, the nearest pixel's range
+        # and the cell's planarity (index_select: several times cheaper than advanced indexing)
+        taps = cells.reshape(b, -1).index_select(1, self._taps)
+        inv = (taps[:, :4 * m].view(b, m, 4) * self._w4).sum(-1)
+        near_rng = taps[:, 4 * m:5 * m]
+        planar = taps[:, 5 * m:] > 0.5
         rng = torch.where(planar, 1.0 / (inv * self._fwd).clamp_min(1e-9), near_rng)
-        valid = (planar | hit_img[:, self._idx_nearest]) & (rng >= self.cfg.min_range_m) & (rng <= self.cfg.range_m)
+        # a planar cell's 4 pixels all hit; elsewhere the nearest pixel must (range 0 = no surface)
+        valid = (planar | (near_rng > 0)) & (rng >= self.cfg.min_range_m) & (rng <= self.cfg.range_m)
         return planar, rng, valid
 
     def _points(self, pick: torch.Tensor, planar: torch.Tensor, rng: torch.Tensor) -> torch.Tensor:
@@ -185,16 +188,26 @@ class LidarSampler:
         d = torch.where(planar.gather(1, pick).unsqueeze(-1), self._dirs[pick], self._near_dirs[pick])
         return self._origin + d * rng.gather(1, pick).unsqueeze(-1)
 
+    def ring_cells(self, positions: torch.Tensor) -> torch.Tensor:
+        """Ring position images (B, K, H, W, 4) → ring cells (B, K, H, W, 4), checked."""
+        self._check_ring(positions, "positions")
+        return ring_cells(positions)
+
     def exact_returns(self, positions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Noise-free returns of every beam: (points (B, M, 3) ego frame, valid (B, M))."""
-        planar, rng, valid = self._beam_ranges(positions)
+        planar, rng, valid = self._beam_ranges(self.ring_cells(positions))
         all_beams = torch.arange(self.num_beams, device=rng.device).expand(rng.shape[0], -1)
         return self._points(all_beams, planar, rng), valid
 
     def __call__(self, positions: torch.Tensor, generator: torch.Generator | None = None) -> LidarOutput:
-        """Sample the LiDAR: exactly ``cfg.num_points`` points per batch element."""
+        """Sample the LiDAR from ring position images: exactly ``cfg.num_points`` points per batch element."""
+        return self.sample(self.ring_cells(positions), generator)
+
+    def sample(self, cells: torch.Tensor, generator: torch.Generator | None = None) -> LidarOutput:
+        """Sample the LiDAR from ring cells (the ``lidar`` shader pack's ``LidarCell`` pictures
+        or :func:`ring_cells`): exactly ``cfg.num_points`` points per batch element."""
         cfg = self.cfg
-        planar, rng, valid = self._beam_ranges(positions)
+        planar, rng, valid = self._beam_ranges(cells)
         b, m = valid.shape
         if cfg.dropoff_prob > 0.0:
             valid = valid & (torch.rand((b, m), generator=generator, device=rng.device) >= cfg.dropoff_prob)
@@ -204,6 +217,21 @@ class LidarSampler:
         points = self._points(pick, planar, rng)
         points = torch.where((count > 0).view(b, 1, 1), points, torch.zeros_like(points))
         return LidarOutput(points, count)
+
+
+def ring_cells(positions: torch.Tensor) -> torch.Tensor:
+    """What the ``lidar`` shader pack computes per pixel, in torch: from camera-frame
+    positions (..., H, W, 4) (OpenGL: depth = -z; w = 1 on a hit) to cells (..., H, W, 4) =
+    (inverse depth, range, planar, 1), 0 inverse depth and range where nothing was hit,
+    planar = 1 where the 2x2 cell whose top-left pixel this is lies on one plane
+    (:func:`planar_cells`)."""
+    *lead, h, w, _ = positions.shape
+    depth = -positions[..., 2]
+    hit = (positions[..., 3] > 0.5) & (depth > 0)
+    inv = torch.where(hit, 1.0 / depth.clamp_min(1e-6), torch.zeros_like(depth))
+    rng = torch.where(hit, positions[..., :3].norm(dim=-1), torch.zeros_like(depth))
+    planar = planar_cells(inv.reshape(-1, h, w), _PLANAR_RTOL).reshape(inv.shape)
+    return torch.stack([inv, rng, planar.to(inv.dtype), torch.ones_like(inv)], -1)
 
 
 def _window(x: torch.Tensor, kh: int, kw: int, op) -> torch.Tensor:

@@ -2,17 +2,21 @@
 
 ManiSkill 3.0.1's ``minimal`` pack writes positions as int16 millimetres (saturating at
 32.767 m) and its ``default`` pack's texture transform casts them to int16 as well. The
-two packs here (GLSL in ``shaders/``, loaded by SAPIEN from their directory) write a
-float32 ``Position`` texture instead:
+packs here (GLSL in ``shaders/``, loaded by SAPIEN from their directory) keep a float32
+camera-frame ``Position`` in the gbuffer and turn it into what the env reads in a
+composite pass, inside the renderer (lavapipe runs it on all cores, vectorised), so the
+Python side of a step only copies or gathers:
 
-* ``rgbd``: ManiSkill's ``minimal`` pack (lit colour, no shadows) with its int16
-  ``PositionSegmentation`` output replaced by float ``Position``; used by the forward
-  camera, so one render gives both RGB and metric depth.
-* ``depth``: a position-only pass (no lighting, no colour, no composite pass) for the
-  LiDAR ring cameras.
+* ``rgbd``: ManiSkill's ``minimal`` pack (lit colour, no shadows, analytic sky) plus a
+  ``DepthMap`` output; used by the forward camera, so one render gives RGB and metric depth.
+* ``depth``: a position-only gbuffer pass (no lighting, no colour) and a ``DepthMap`` output;
+  the forward depth camera when its geometry differs from the RGB camera's.
+* ``lidar``: the same gbuffer pass and a ``LidarCell`` output for the LiDAR ring: per
+  pixel inverse depth, range and the planarity of its 2x2 cell (see
+  :func:`drivesim.sensors.lidar.ring_cells`, the same computation in torch).
 
-The texture transforms keep the float data as is; callers read ``Position[..., 2]``
-(OpenGL camera frame: depth = -z) and ``Position[..., 3]`` (1 = surface hit, 0 = none).
+``DepthMap`` (r32sfloat) is metres along the optical axis, ``NO_SURFACE_DEPTH`` where nothing
+was drawn (the env clamps it to the far plane: a composite pass has no per-camera uniform).
 """
 from __future__ import annotations
 
@@ -32,25 +36,41 @@ def _color_to_uint8(data: torch.Tensor) -> dict[str, torch.Tensor]:
     return {"rgb": rgb}
 
 
-def _position_float(data: torch.Tensor) -> dict[str, torch.Tensor]:
-    return {"position": data, "depth": -data[..., 2:3]}
+NO_SURFACE_DEPTH = 3.0e38  # the ``DepthMap`` of pixels without a surface (common/metric_depth.glsl)
+
+
+def _depth_metres(data: torch.Tensor) -> dict[str, torch.Tensor]:
+    return {"depth": data.reshape(*data.shape[:3], 1)}
+
+
+def _lidar_cell(data: torch.Tensor) -> dict[str, torch.Tensor]:
+    return {"lidar_cell": data}
 
 
 def rgbd_shader_config() -> ShaderConfig:
-    """Lit RGB + float32 position (forward camera)."""
+    """Lit RGB + float32 metric depth (forward camera)."""
     return ShaderConfig(
         shader_pack=str(SHADER_ROOT / "rgbd"),
-        texture_names={"Color": ["rgb"], "Position": ["position", "depth"]},
-        texture_transforms={"Color": _color_to_uint8, "Position": _position_float},
+        texture_names={"Color": ["rgb"], "DepthMap": ["depth"]},
+        texture_transforms={"Color": _color_to_uint8, "DepthMap": _depth_metres},
     )
 
 
 def depth_shader_config() -> ShaderConfig:
-    """Float32 position only (LiDAR ring, stand-alone depth camera)."""
+    """Float32 metric depth only (stand-alone forward depth camera)."""
     return ShaderConfig(
         shader_pack=str(SHADER_ROOT / "depth"),
-        texture_names={"Position": ["position", "depth"]},
-        texture_transforms={"Position": _position_float},
+        texture_names={"DepthMap": ["depth"]},
+        texture_transforms={"DepthMap": _depth_metres},
+    )
+
+
+def lidar_shader_config() -> ShaderConfig:
+    """Per-pixel LiDAR cells: inverse depth, range, planarity (LiDAR ring cameras)."""
+    return ShaderConfig(
+        shader_pack=str(SHADER_ROOT / "lidar"),
+        texture_names={"LidarCell": ["lidar_cell"]},
+        texture_transforms={"LidarCell": _lidar_cell},
     )
 
 
@@ -68,14 +88,17 @@ class camera_setup_scope:
 
     def __exit__(self, *exc: object) -> None:
         sapien.render.set_camera_shader_dir(self._shader_dir)
-        for name in ("Color", "ColorRaw", "Position", "PositionSegmentation"):
+        for name in ("Color", "ColorRaw", "Position", "PositionSegmentation", "DepthMap", "LidarCell"):
             sapien.render.set_picture_format(name, "r32g32b32a32sfloat")
 
 
 def set_picture_formats() -> None:
     """Pin the global SAPIEN picture formats our packs read. SAPIEN keeps them per process
     and ManiSkill's ``default`` pack switches ``Color`` to float32; uint8 colour is a 4x
-    smaller read-back and float32 position keeps metres beyond 32 m."""
+    smaller read-back, float32 position keeps metres beyond 32 m, and one-channel depth is a
+    4x smaller read-back than the position image."""
     sapien.render.set_picture_format("Color", "r8g8b8a8unorm")
     sapien.render.set_picture_format("ColorRaw", "r8g8b8a8unorm")
     sapien.render.set_picture_format("Position", "r32g32b32a32sfloat")
+    sapien.render.set_picture_format("DepthMap", "r32sfloat")
+    sapien.render.set_picture_format("LidarCell", "r32g32b32a32sfloat")

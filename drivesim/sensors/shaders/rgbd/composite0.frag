@@ -25,9 +25,11 @@ layout (constant_id = 5) const int NUM_SPOT_LIGHT_SHADOWS = 1;
 layout (constant_id = 6) const int NUM_SPOT_LIGHTS = 1;
 
 #include "../common/lights.glsl"
+#include "../common/metric_depth.glsl"
 
 layout(set = 0, binding = 0) uniform sampler2D samplerColorRaw;
 layout(set = 0, binding = 1) uniform sampler2D samplerGbufferDepth;
+layout(set = 0, binding = 2) uniform sampler2D samplerPosition;
 
 layout(set = 1, binding = 0) uniform CameraBuffer {
   mat4 viewMatrix;
@@ -73,6 +75,9 @@ layout(set = 2, binding = 8) uniform sampler2D samplerBRDFLUT;
 layout(location = 0) in vec2 inUV;
 
 layout(location = 0) out vec4 outColor;
+// drivesim: metric depth per pixel ("DepthMap", r32sfloat), so the env reads depth without the
+// position image
+layout(location = 1) out vec4 outDepthMap;
 
 // drivesim: an analytic daylight sky instead of an environment map, so the background costs
 // nothing after rendering (the values match drivesim.town_builder.SKY_TOP / SKY_HORIZON).
@@ -93,4 +98,5 @@ void main() {
 
   outColor.rgb = mix(bg, color.rgb, color.a);
   outColor.a = color.a;
+  outDepthMap = vec4(metricDepth(texelFetch(samplerPosition, ivec2(gl_FragCoord.xy), 0)), 0.0, 0.0, 1.0);
 }

@@ -1,0 +1,30 @@
+// drivesim depth-only pass for the LiDAR ring cameras: vertices to camera space, nothing else
+// (no normals, UVs or lighting), so lavapipe only rasterises. SAPIEN reflects the descriptor
+// sets of the gbuffer pass, so the object data buffer must be declared even though unused.
+layout(set = 0, binding = 0) uniform CameraBuffer {
+  mat4 viewMatrix;
+  mat4 projectionMatrix;
+  mat4 viewMatrixInverse;
+  mat4 projectionMatrixInverse;
+  float width;
+  float height;
+} cameraBuffer;
+layout(set = 1, binding = 0) uniform ObjectTransformBuffer {
+  mat4 modelMatrix;
+} objectTransformBuffer;
+layout(set = 1, binding = 1) uniform ObjectDataBuffer {
+  uvec4 segmentation;
+  float transparency;
+  int shadeFlat;
+} objectDataBuffer;
+// SAPIEN requires every camera shader to declare the same vertex layout; only position is used.
+layout(location = 0) in vec3 position;
+layout(location = 1) in vec3 normal;
+layout(location = 2) in vec2 uv;
+layout(location = 3) in vec3 tangent;
+layout(location = 4) in vec3 bitangent;
+layout(location = 0) out vec4 outPosition;
+void main() {
+  outPosition = cameraBuffer.viewMatrix * (objectTransformBuffer.modelMatrix * vec4(position, 1));
+  gl_Position = cameraBuffer.projectionMatrix * outPosition;
+}
