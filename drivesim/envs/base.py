@@ -176,6 +176,7 @@ class DriveSimBaseEnv(BaseEnv):
         self._route_idx: torch.Tensor | None = None
         self._lidar: LidarSampler | None = None
         self._capture_pending = False
+        self._stepped_state: torch.Tensor | None = None
         kwargs.setdefault("obs_mode", "sensor_data")
         super().__init__(*args, robot_uids="none", **kwargs)
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -403,12 +404,28 @@ class DriveSimBaseEnv(BaseEnv):
         return a.clamp(-1.0, 1.0)
 
     def step(self, action: Any):
+        """ManiSkill's ``BaseEnv.step`` with the reward computed before the observation: the
+        sensor frame is submitted inside :meth:`_step_action`, and everything that does not
+        need its pictures (metrics, info, reward, state vector) runs while it renders. So
+        ``compute_dense_reward`` is called with ``obs=None``: rewards come from the simulator
+        state, never from sensor pictures."""
         # Nothing in an env step is differentiated: without grad mode every one of the step's
         # few hundred small torch ops dispatches faster (~18 % of a sensor-less step)
         with torch.no_grad():
-            return super().step(self._prepare_action(action))
+            action = self._step_action(self._prepare_action(action))
+            self._elapsed_steps += 1
+            info = self.get_info()
+            reward = self.get_reward(obs=None, action=action, info=info)
+            obs = self._flatten_raw_obs(self.get_obs(info, unflattened=True))
+            terminated = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+            for key in ("success", "fail"):
+                if key in info:
+                    terminated = terminated | info[key]
+            self._last_obs = obs
+            return obs, reward, terminated, torch.zeros(self.num_envs, dtype=torch.bool, device=self.device), info
 
     def _step_action(self, action: torch.Tensor) -> torch.Tensor:
+        """Move the car, submit the sensor frame, then compute the state observation while it renders."""
         self._before_control_step()
         self.vehicle.step(action)
         self._apply_vehicle_pose()
@@ -421,6 +438,9 @@ class DriveSimBaseEnv(BaseEnv):
         self._after_control_step()
         if self.gpu_sim_enabled:
             self.scene._gpu_fetch_all()
+        self._start_sensor_capture()
+        if self.sensor_cfg.state.enabled:
+            self._stepped_state = self._state_vector()
         return action
 
     def evaluate(self) -> dict:
@@ -469,8 +489,9 @@ class DriveSimBaseEnv(BaseEnv):
             obs["depth"] = depth.reshape(depth.shape[0], s.depth.height, s.depth.width).clamp_max(s.depth.far)
         if lidar is not None:
             obs["lidar"] = lidar
-        if s.state.enabled:
-            obs["state"] = self._state_vector()
+        if s.state.enabled:  # computed during rendering by _step_action, else (reset) now
+            obs["state"] = self._stepped_state if self._stepped_state is not None else self._state_vector()
+            self._stepped_state = None
         self.timing["render_s"] += wait
         self.timing["sense_s"] += time.perf_counter() - t0
         self.timing["num_obs"] += 1

@@ -94,6 +94,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
             b.initial_pose = sapien.Pose([0, 0, HIDDEN_Z])
             self.npcs.append(b.build_kinematic(name=f"npc_{k}"))
         self._npc_shown = [True] * len(self.npcs)  # all start hidden by their pose; first update moves them
+        self._next_npc_view: dict | None = None
 
     def _load_scene(self, options: dict) -> None:
         super()._load_scene(options)
@@ -154,6 +155,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
                            avoid_lanes=[s.route.lanes[:2] for s in starts], reserve=self._reserved_npcs(),
                            seed=int(rng.integers(2**31)))
         self._reset_task(env_idx, starts, rng)
+        self._next_npc_view = None  # the traffic was just respawned
         self._apply_npc_poses()
         self._locate_ego()
         self._update_metrics(first=env_idx)
@@ -169,10 +171,9 @@ class DriveSimTownEnv(DriveSimBaseEnv):
     def _step_action(self, action: torch.Tensor) -> torch.Tensor:
         self._apply_npc_poses()  # the traffic state advanced at the end of the previous step
         out = super()._step_action(action)
-        # Every pose of this step is set: start rendering, and do the bookkeeping while it runs —
+        # Every pose of this step is set and the frame is rendering: do the bookkeeping meanwhile —
         # the metrics of this frame, then the traffic's next state, which reacts to the ego's pose
-        # now (a one-step reaction time) and is shown at the next step.
-        self._start_sensor_capture()
+        # now (a one-step reaction time) and is shown at the next step, and that state's poses.
         t0 = time.perf_counter()
         self._locate_ego()
         self._update_metrics()
@@ -180,6 +181,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         t1 = time.perf_counter()
         self._before_traffic_step()
         self.traffic.step(self.vehicle_cfg.dt, self._ego_lane, self._ego_s, self.vehicle.state[:, SPEED])
+        self._next_npc_view = self._traffic_view()
         self.timing["metrics_s"] += t1 - t0
         self.timing["traffic_s"] += time.perf_counter() - t1
         return out
@@ -187,28 +189,39 @@ class DriveSimTownEnv(DriveSimBaseEnv):
     def _before_traffic_step(self) -> None:
         """Hook for tasks (Follow sets the lead car's commanded speed here)."""
 
-    def _apply_npc_poses(self) -> None:
-        # snapshot of the traffic as shown this step: metrics and the expert read this, not the
-        # traffic's state, which runs one step ahead
+    def _traffic_view(self) -> dict:
+        """Snapshot of the traffic's current state: NPC poses, lanes, speeds, activity (and, on the
+        CPU sim, the poses as plain floats for SAPIEN)."""
         xy, yaw = self.traffic.poses()
         tr = self.traffic
-        self.npc_view = {"xy": xy, "yaw": yaw, "lane": tr.lane.clone(), "v": tr.v.clone(), "active": tr.active.clone()}
+        view = {"xy": xy, "yaw": yaw, "lane": tr.lane.clone(), "v": tr.v.clone(), "active": tr.active.clone()}
+        if self.npcs and not self.gpu_sim_enabled:
+            half = 0.5 * yaw[0]
+            pq = torch.cat([xy[0], half.cos()[:, None], half.sin()[:, None]], 1)
+            view["cpu_poses"] = pq.tolist()
+            view["cpu_active"] = view["active"][0].tolist()
+        return view
+
+    def _apply_npc_poses(self) -> None:
+        # snapshot of the traffic as shown this step: metrics and the expert read this, not the
+        # traffic's state, which runs one step ahead. A step prepares it while its frame renders
+        # (_step_action); after a reset it is taken now.
+        view, self._next_npc_view = self._next_npc_view, None
+        self.npc_view = view if view is not None else self._traffic_view()
         if not self.npcs:
             return
         if not self.gpu_sim_enabled:
             # CPU sim holds one env: set the SAPIEN entities directly (ManiSkill's batched setter costs
             # ~0.1 ms per actor), and only the cars that are on the road or just left it.
-            xy_np, yaw_np = xy[0].cpu().numpy(), yaw[0].cpu().numpy()
-            active = self.npc_view["active"][0].cpu().numpy()
-            for k, actor in enumerate(self.npcs):
-                if active[k]:
-                    h = 0.5 * float(yaw_np[k])
-                    actor._objs[0].pose = sapien.Pose([float(xy_np[k, 0]), float(xy_np[k, 1]), 0.0],
-                                                      [math.cos(h), 0.0, 0.0, math.sin(h)])
+            for k, (actor, active, (x, y, c, s)) in enumerate(zip(self.npcs, self.npc_view["cpu_active"],
+                                                                  self.npc_view["cpu_poses"])):
+                if active:
+                    actor._objs[0].pose = sapien.Pose([x, y, 0.0], [c, 0.0, 0.0, s])
                 elif self._npc_shown[k]:
                     actor._objs[0].pose = sapien.Pose([0.0, 0.0, HIDDEN_Z])
-                self._npc_shown[k] = bool(active[k])
+                self._npc_shown[k] = active
             return
+        xy, yaw = self.npc_view["xy"], self.npc_view["yaw"]
         for k, actor in enumerate(self.npcs):
             p = torch.zeros(self.num_envs, 3, device=self.device)
             p[:, :2] = xy[:, k]
