@@ -83,19 +83,16 @@ class VehicleModel:
         pedal = action[:, 1]
         max_delta = c.max_steer_rate * c.dt
         steer = s[:, STEER] + (steer_cmd - s[:, STEER]).clamp(-max_delta, max_delta)
-        accel_cmd = torch.where(pedal >= 0, pedal * c.max_accel, pedal * c.max_brake)
+        accel_cmd = pedal * torch.where(pedal >= 0, c.max_accel, c.max_brake)
         v0 = s[:, SPEED]
         v1 = (v0 + accel_cmd * c.dt).clamp(0.0, c.max_speed)
         dist = 0.5 * (v0 + v1) * c.dt  # exact for constant acceleration
-        curvature = torch.tan(steer) / c.wheelbase
-        dyaw = dist * curvature
+        dyaw = dist * torch.tan(steer) / c.wheelbase
         yaw0 = s[:, YAW]
-        # Exact arc: chord length 2R sin(dyaw/2) along heading yaw0 + dyaw/2; the
-        # sinc form stays finite as dyaw -> 0 (straight line).
+        # Exact arc: chord length 2R sin(dyaw/2) = dist * sinc(dyaw/2) along heading yaw0 + dyaw/2
+        # (torch.sinc is sin(pi x) / (pi x), finite at 0: the straight line)
         half = 0.5 * dyaw
-        chord = dist * torch.where(half.abs() > 1e-6, torch.sin(half) / half.where(half.abs() > 1e-6,
-                                                                                     torch.ones_like(half)),
-                                   torch.ones_like(half))
+        chord = dist * torch.sinc(half / math.pi)
         heading = yaw0 + half
         new = torch.stack([
             s[:, X] + chord * torch.cos(heading),

@@ -21,8 +21,8 @@ from mani_skill.utils.structs.types import SimConfig
 
 from drivesim.configtools import config_error, from_dict, require
 from drivesim.sensors.config import SensorSuiteConfig
-from drivesim.sensors.lidar import LidarSampler
-from drivesim.sensors.shader_packs import (camera_setup_scope, depth_shader_config, lidar_shader_config,
+from drivesim.sensors.lidar import LidarDraws, LidarSampler
+from drivesim.sensors.shader_packs import (camera_setup_scope, depth_shader_config, position_shader_config,
                                           rgbd_shader_config)
 from drivesim.vehicle import SPEED, STATE_DIM, STEER, ACCEL, VehicleConfig, VehicleModel
 
@@ -176,7 +176,9 @@ class DriveSimBaseEnv(BaseEnv):
         self._route_idx: torch.Tensor | None = None
         self._lidar: LidarSampler | None = None
         self._capture_pending = False
+        self._unsubmitted: list[str] = []
         self._stepped_state: torch.Tensor | None = None
+        self._lidar_draws: LidarDraws | None = None
         kwargs.setdefault("obs_mode", "sensor_data")
         super().__init__(*args, robot_uids="none", **kwargs)
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -302,7 +304,7 @@ class DriveSimBaseEnv(BaseEnv):
                 cams.append(CameraConfig(f"lidar_{k}", _mount_pose(s.lidar.mount_xyz, (0, 0, math.degrees(yaw))),
                                          g.width, g.height, intrinsic=intrinsic, near=0.05,
                                          far=s.lidar.range_m * 1.5, mount=self.ego,
-                                         shader_config=lidar_shader_config()))
+                                         shader_config=position_shader_config()))
         return cams
 
     @property
@@ -373,6 +375,14 @@ class DriveSimBaseEnv(BaseEnv):
 
     def _apply_vehicle_pose(self) -> None:
         s = self.vehicle.state
+        if not self.gpu_sim_enabled:
+            # CPU sim holds one env: a SAPIEN pose from plain floats (ManiSkill's batched Pose path
+            # costs ~10x more for one pose); the sensors are mounted on the ego and follow it
+            x, y, yaw = s[0, :3].tolist()
+            pose = sapien.Pose([x, y, 0.0], [math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)])
+            self.ego._objs[0].pose = pose
+            self.ego_body._objs[0].pose = pose
+            return
         p = torch.zeros((self.num_envs, 3), device=self.device)
         p[:, :2] = s[:, :2]
         pose = Pose.create_from_pq(p=p, q=yaw_to_quat(s[:, 2]))
@@ -425,7 +435,8 @@ class DriveSimBaseEnv(BaseEnv):
             return obs, reward, terminated, torch.zeros(self.num_envs, dtype=torch.bool, device=self.device), info
 
     def _step_action(self, action: torch.Tensor) -> torch.Tensor:
-        """Move the car, submit the sensor frame, then compute the state observation while it renders."""
+        """Move the car, submit the sensor frame, then compute the state observation and draw the
+        LiDAR's random numbers while it renders."""
         self._before_control_step()
         self.vehicle.step(action)
         self._apply_vehicle_pose()
@@ -433,7 +444,10 @@ class DriveSimBaseEnv(BaseEnv):
             self.scene._gpu_apply_all()
         for _ in range(self._sim_steps_per_control):
             self._before_simulation_step()
-            self.scene.step()
+            # Every body is static or kinematic and posed directly, so PhysX has nothing to
+            # integrate; the CPU step is skipped (~0.1 ms), the GPU one keeps the buffers in sync.
+            if self.gpu_sim_enabled:
+                self.scene.step()
             self._after_simulation_step()
         self._after_control_step()
         if self.gpu_sim_enabled:
@@ -441,6 +455,8 @@ class DriveSimBaseEnv(BaseEnv):
         self._start_sensor_capture()
         if self.sensor_cfg.state.enabled:
             self._stepped_state = self._state_vector()
+        if self._lidar is not None:
+            self._lidar_draws = self._lidar.draw(self.num_envs, self._noise_gen)
         return action
 
     def evaluate(self) -> dict:
@@ -472,12 +488,15 @@ class DriveSimBaseEnv(BaseEnv):
         if s.lidar.enabled:
             t_w = time.perf_counter()
             ring_pics = self._collect_pictures(self._ring_names)
+            self._submit_cameras()  # the forward cameras render while the LiDAR is sampled
             t_l = time.perf_counter()
-            cells = torch.stack([ring_pics[n]["LidarCell"] for n in self._ring_names], 1)
-            lidar = self._lidar.sample(cells.to(self.device), self._noise_gen).points
+            ring = torch.stack([ring_pics[n]["Position"] for n in self._ring_names], 1)
+            draws, self._lidar_draws = self._lidar_draws, None  # drawn while the frame rendered (a step)
+            lidar = self._lidar(ring.to(self.device), self._noise_gen, draws).points
             wait += t_l - t_w
             self.timing["lidar_s"] += time.perf_counter() - t_l
         t_w = time.perf_counter()
+        self._submit_cameras()  # (none left when the LiDAR submitted them)
         pics = self._collect_pictures(self._camera_names)
         wait += time.perf_counter() - t_w
         obs: dict[str, torch.Tensor] = {}
@@ -505,23 +524,31 @@ class DriveSimBaseEnv(BaseEnv):
     def _camera_names(self) -> list[str]:
         return [n for n in self._sensors if not n.startswith("lidar_")]
 
-    @cached_property
-    def _capture_order(self) -> list[str]:
-        return self._ring_names + self._camera_names
-
     def _start_sensor_capture(self) -> None:
-        """Submit every sensor camera's frame, the LiDAR ring first. SAPIEN renders asynchronously
-        (lavapipe on the CPU cores), so work done between this and fetching the pictures overlaps
-        with rendering."""
+        """Submit this step's frame: the LiDAR ring's cameras, or every camera when there is no
+        LiDAR. SAPIEN renders asynchronously (lavapipe on the CPU cores), so work done before
+        fetching the pictures overlaps with rendering. lavapipe hands out the pictures of one
+        submission together, so the other cameras are submitted once the ring's pictures are in
+        (:meth:`_submit_cameras`): sampling the LiDAR then overlaps their rendering."""
         if not self._sensors or self._capture_pending:
             return
         t0 = time.perf_counter()
         for obj in self._hidden_objects:
             obj.hide_visual()
         self.scene.update_render(update_sensors=True, update_human_render_cameras=False)
-        for name in self._capture_order:
+        first = self._ring_names or self._camera_names
+        for name in first:
             self._sensors[name].capture()
+        self._unsubmitted = [] if first is self._camera_names else list(self._camera_names)
         self._capture_pending = True
+        self.timing["submit_s"] += time.perf_counter() - t0
+
+    def _submit_cameras(self) -> None:
+        """Submit the cameras of this step's frame that :meth:`_start_sensor_capture` left out."""
+        t0 = time.perf_counter()
+        for name in self._unsubmitted:
+            self._sensors[name].capture()
+        self._unsubmitted = []
         self.timing["submit_s"] += time.perf_counter() - t0
 
     def _take_submitted_frame(self) -> None:
@@ -551,6 +578,7 @@ class DriveSimBaseEnv(BaseEnv):
         if not self._sensors:
             return {}
         self._take_submitted_frame()
+        self._submit_cameras()
         return self._collect_pictures(list(self._sensors))
 
     def _state_vector(self) -> torch.Tensor:

@@ -17,9 +17,8 @@ Reading a beam's range (per step, batched, gathers only — no loop over beams):
   so silhouettes never produce "flying" points between foreground and background. (A 2×2
   test cannot tell a step edge from a steep plane; the 4×4 stencil can.)
 
-The per-pixel part (inverse depth, range, cell planarity: :func:`ring_cells`) runs in the
-renderer in the env (the ``lidar`` shader pack's composite pass writes these "cells"), so a
-step's Python side only gathers beams from them (:meth:`LidarSampler.sample`).
+Per step: one per-pixel pass (:func:`ring_cells`: inverse depths and planarity of every 2x2
+cell), then one row gather per beam (:meth:`LidarSampler.sample`).
 
 Then: range limit, Gaussian range noise, random drop-off, and a fixed count of ``N``
 points (random subsample of the returns; repeat them when fewer; zeros when none).
@@ -92,6 +91,16 @@ def ring_geometry(cfg: LidarConfig) -> RingCameraGeometry:
 
 
 @dataclass
+class LidarDraws:
+    """The random numbers of one LiDAR sample (B rows, M beams). They do not depend on the
+    pictures, so the env draws them while the frame renders (:meth:`LidarSampler.draw`)."""
+
+    order: torch.Tensor  # (B, M) a random permutation of the beams per row (subsampling)
+    keep: torch.Tensor | None  # (B, M) bool: beams surviving the random drop-off (None: no drop-off)
+    noise: torch.Tensor | None  # (B, M) range noise in metres (None: exact ranges)
+
+
+@dataclass
 class LidarOutput:
     """Batched LiDAR result: ``points`` (B, N, 3) ego frame; ``num_returns`` (B,) how many
     beams returned before resampling to N."""
@@ -136,29 +145,30 @@ class LidarSampler:
         fc, fr = (col - c0).clamp(0, 1), (row - r0).clamp(0, 1)
         c0, r0 = c0.long(), r0.long()
         base = cam * (h * w)
-        # bilinear cell: top-left (r0, c0); its planarity comes from the 4x4 stencil around it
-        idx4 = torch.stack([base + r0 * w + c0, base + r0 * w + c0 + 1,
-                            base + (r0 + 1) * w + c0, base + (r0 + 1) * w + c0 + 1], -1)
         w4 = torch.stack([(1 - fr) * (1 - fc), (1 - fr) * fc, fr * (1 - fc), fr * fc], -1)
-        rn = torch.round(row).clamp(0, h - 1).long()
-        cn = torch.round(col).clamp(0, w - 1).long()
+        # the nearest pixel centre, which the margin keeps inside the bilinear cell (clamped to it
+        # in degenerate geometries, so that it is always one of the cell's 4 values)
+        rn = r0 + (torch.round(row).long() - r0).clamp(0, 1)
+        cn = c0 + (torch.round(col).long() - c0).clamp(0, 1)
 
-        self.num_beams = dirs.shape[0]
-        self._dirs = dirs.float().to(self.device)
+        self.num_beams = m = dirs.shape[0]
         self._fwd = fwd.float().to(self.device)
         self._w4 = w4.float().to(self.device)
-        # flat indices into the (K*H*W*4) cell values: the beams' 4 inverse depths, the nearest
-        # pixel's range, the cell's planarity (channels 0, 1, 2 of a cell, see ring_cells)
-        nearest = base + rn * w + cn
-        self._taps = torch.cat([4 * idx4.reshape(-1), 4 * nearest + 1, 4 * idx4[:, 0] + 2]).to(self.device)
-        # Ego-frame unit direction of each beam's nearest pixel-centre ray: a rasterised pixel's
-        # surface point lies on that ray, so a non-planar return is this direction × its range.
-        yaws = torch.tensor(g.yaws, dtype=torch.float64)[cam]
+        # each beam reads one cell (see ring_cells): the one whose top-left pixel is (r0, c0)
+        self._cell = (base + r0 * w + c0).to(self.device)
+        # ... and its nearest pixel's value among the cell's 4, as a flat index into (M, 4)
+        self._near_value = (4 * torch.arange(m) + 2 * (rn - r0) + (cn - c0)).to(self.device)
+        # A rasterised pixel's surface point lies on its pixel-centre ray, so the nearest pixel's
+        # range is its depth times that ray's length (per unit depth)
         p_left = -((cn.double() + 0.5) - g.cx) / g.fx
         p_up = -((rn.double() + 0.5) - g.cy) / g.fy
+        self._near_ray_len = torch.sqrt(1.0 + p_left ** 2 + p_up ** 2).float().to(self.device)
+        # Ego-frame unit directions: rows [0, M) along each beam (planar cells), rows [M, 2M) along
+        # its nearest pixel-centre ray (the direction of that pixel's surface point)
+        yaws = torch.tensor(g.yaws, dtype=torch.float64)[cam]
         p_dir = torch.stack([torch.cos(yaws) - torch.sin(yaws) * p_left,
                              torch.sin(yaws) + torch.cos(yaws) * p_left, p_up], -1)
-        self._near_dirs = (p_dir / p_dir.norm(dim=-1, keepdim=True)).float().to(self.device)
+        self._dirs = torch.cat([dirs, p_dir / p_dir.norm(dim=-1, keepdim=True)]).float().to(self.device)
         self._origin = torch.tensor(cfg.mount_xyz, dtype=torch.float32, device=self.device)
 
     def _check_ring(self, ring: torch.Tensor, what: str) -> None:
@@ -170,22 +180,22 @@ class LidarSampler:
     def _beam_ranges(self, cells: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Per beam (B, M): (planar, range, valid) from ring cells (see :func:`ring_cells`)."""
         self._check_ring(cells, "cells")
-        b, m = cells.shape[0], self.num_beams
-        # one gather of everything the beams read: 4 inverse depths, the nearest pixel's range
-        # and the cell's planarity (index_select: several times cheaper than advanced indexing)
-        taps = cells.reshape(b, -1).index_select(1, self._taps)
-        inv = (taps[:, :4 * m].view(b, m, 4) * self._w4).sum(-1)
-        near_rng = taps[:, 4 * m:5 * m]
-        planar = taps[:, 5 * m:] > 0.5
-        rng = torch.where(planar, 1.0 / (inv * self._fwd).clamp_min(1e-9), near_rng)
-        # a planar cell's 4 pixels all hit; elsewhere the nearest pixel must (range 0 = no surface)
-        valid = (planar | (near_rng > 0)) & (rng >= self.cfg.min_range_m) & (rng <= self.cfg.range_m)
+        b = cells.shape[0]
+        # one row gather of each beam's cell (index_select: far cheaper than advanced indexing)
+        quad = cells.reshape(b, -1, 4).index_select(1, self._cell)  # (B, M, 4)
+        planar = quad[..., 0] > 0
+        inv = (quad * self._w4).sum(-1)  # bilinear inverse depth: exact on a plane
+        inv_near = quad.reshape(b, -1).index_select(1, self._near_value).abs_()
+        # 1 / 0 = inf where the nearest pixel has no surface: the range check drops those beams
+        rng = torch.where(planar, 1.0 / (inv * self._fwd), self._near_ray_len / inv_near)
+        valid = (rng >= self.cfg.min_range_m) & (rng <= self.cfg.range_m)
         return planar, rng, valid
 
     def _points(self, pick: torch.Tensor, planar: torch.Tensor, rng: torch.Tensor) -> torch.Tensor:
         """Ego-frame points of beams ``pick`` (B, n): along the beam at ``rng`` where the cell
         is planar, else along the nearest pixel's ray (its surface point's direction)."""
-        d = torch.where(planar.gather(1, pick).unsqueeze(-1), self._dirs[pick], self._near_dirs[pick])
+        row = torch.where(planar.gather(1, pick), pick, pick + self.num_beams)
+        d = self._dirs.index_select(0, row.reshape(-1)).view(*pick.shape, 3)
         return self._origin + d * rng.gather(1, pick).unsqueeze(-1)
 
     def ring_cells(self, positions: torch.Tensor) -> torch.Tensor:
@@ -199,39 +209,55 @@ class LidarSampler:
         all_beams = torch.arange(self.num_beams, device=rng.device).expand(rng.shape[0], -1)
         return self._points(all_beams, planar, rng), valid
 
-    def __call__(self, positions: torch.Tensor, generator: torch.Generator | None = None) -> LidarOutput:
-        """Sample the LiDAR from ring position images: exactly ``cfg.num_points`` points per batch element."""
-        return self.sample(self.ring_cells(positions), generator)
+    def __call__(self, positions: torch.Tensor, generator: torch.Generator | None = None,
+                 draws: LidarDraws | None = None) -> LidarOutput:
+        """Sample the LiDAR from ring position images: exactly ``cfg.num_points`` points per batch
+        element (see :meth:`sample`)."""
+        return self.sample(self.ring_cells(positions), generator, draws)
 
-    def sample(self, cells: torch.Tensor, generator: torch.Generator | None = None) -> LidarOutput:
-        """Sample the LiDAR from ring cells (the ``lidar`` shader pack's ``LidarCell`` pictures
-        or :func:`ring_cells`): exactly ``cfg.num_points`` points per batch element."""
-        cfg = self.cfg
+    def draw(self, batch: int, generator: torch.Generator | None = None) -> LidarDraws:
+        """Draw the random numbers of one sample of ``batch`` rows (drop-off, noise, subsampling order)."""
+        cfg, shape, dev = self.cfg, (batch, self.num_beams), self.device
+        keep = torch.rand(shape, generator=generator, device=dev) >= cfg.dropoff_prob if cfg.dropoff_prob > 0 else None
+        # per beam, so a repeated return repeats exactly
+        noise = torch.randn(shape, generator=generator, device=dev) * cfg.noise_std_m if cfg.noise_std_m > 0 else None
+        return LidarDraws(random_order(batch, self.num_beams, generator, dev), keep, noise)
+
+    def sample(self, cells: torch.Tensor, generator: torch.Generator | None = None,
+               draws: LidarDraws | None = None) -> LidarOutput:
+        """Sample the LiDAR from ring cells (:func:`ring_cells`): exactly ``cfg.num_points``
+        points per batch element. The random
+        numbers are ``draws`` when given (see :meth:`draw`), else drawn now from ``generator``."""
         planar, rng, valid = self._beam_ranges(cells)
-        b, m = valid.shape
-        if cfg.dropoff_prob > 0.0:
-            valid = valid & (torch.rand((b, m), generator=generator, device=rng.device) >= cfg.dropoff_prob)
-        if cfg.noise_std_m > 0.0:  # per beam, so a repeated return repeats exactly
-            rng = rng + torch.randn((b, m), generator=generator, device=rng.device) * cfg.noise_std_m
-        pick, count = resample_indices(valid, cfg.num_points, generator)
+        b = valid.shape[0]
+        if draws is None:
+            draws = self.draw(b, generator)
+        if draws.keep is not None:
+            valid = valid & draws.keep
+        if draws.noise is not None:
+            rng = rng + draws.noise
+        pick, count = resample_indices(valid, self.cfg.num_points, order=draws.order)
         points = self._points(pick, planar, rng)
         points = torch.where((count > 0).view(b, 1, 1), points, torch.zeros_like(points))
         return LidarOutput(points, count)
 
 
 def ring_cells(positions: torch.Tensor) -> torch.Tensor:
-    """What the ``lidar`` shader pack computes per pixel, in torch: from camera-frame
-    positions (..., H, W, 4) (OpenGL: depth = -z; w = 1 on a hit) to cells (..., H, W, 4) =
-    (inverse depth, range, planar, 1), 0 inverse depth and range where nothing was hit,
-    planar = 1 where the 2x2 cell whose top-left pixel this is lies on one plane
-    (:func:`planar_cells`)."""
+    """The per-pixel pass: camera-frame positions (..., H, W, 4) (OpenGL: depth = -z; w = 1
+    on a hit) to cells (..., H, W, 4).
+
+    The cell at pixel (r, c) holds the inverse depths (0 = no surface; 0 beyond the image)
+    of pixels (r, c), (r, c+1), (r+1, c), (r+1, c+1): positive when that 2x2 cell lies on one
+    plane (:func:`planar_cells`), negated otherwise. So a beam reads everything it needs —
+    the bilinear inverse depth, its nearest pixel's depth, the planarity — from one cell."""
     *lead, h, w, _ = positions.shape
     depth = -positions[..., 2]
     hit = (positions[..., 3] > 0.5) & (depth > 0)
-    inv = torch.where(hit, 1.0 / depth.clamp_min(1e-6), torch.zeros_like(depth))
-    rng = torch.where(hit, positions[..., :3].norm(dim=-1), torch.zeros_like(depth))
-    planar = planar_cells(inv.reshape(-1, h, w), _PLANAR_RTOL).reshape(inv.shape)
-    return torch.stack([inv, rng, planar.to(inv.dtype), torch.ones_like(inv)], -1)
+    inv = torch.where(hit, 1.0 / depth.clamp_min(1e-6), torch.zeros_like(depth)).reshape(-1, h, w)
+    planar = planar_cells(inv, _PLANAR_RTOL)
+    pad = torch.nn.functional.pad(inv, (0, 1, 0, 1))
+    quad = torch.stack([pad[:, :-1, :-1], pad[:, :-1, 1:], pad[:, 1:, :-1], pad[:, 1:, 1:]], -1)
+    return torch.where(planar[..., None], quad, -quad).reshape(*lead, h, w, 4)
 
 
 def _window(x: torch.Tensor, kh: int, kw: int, op) -> torch.Tensor:
@@ -280,24 +306,36 @@ def planar_cells(inv: torch.Tensor, rtol: float) -> torch.Tensor:
     return out
 
 
-def resample_indices(valid: torch.Tensor, n: int,
-                     generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+def random_order(batch: int, m: int, generator: torch.Generator | None = None,
+                 device: torch.device | str = "cpu") -> torch.Tensor:
+    """A uniformly random permutation of range(m) per row: (batch, m) long."""
+    if batch == 1:
+        return torch.randperm(m, generator=generator, device=device).unsqueeze(0)
+    return torch.rand((batch, m), generator=generator, device=device).argsort(dim=1)
+
+
+def resample_indices(valid: torch.Tensor, n: int, generator: torch.Generator | None = None,
+                     order: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
     """Exactly ``n`` indices of valid entries per row of ``valid`` (B, M): a uniform random
     subset when there are more, all of them (random order) repeated cyclically when fewer,
-    arbitrary (caller zeroes them) when none. Returns (indices (B, n), valid count (B,))."""
+    arbitrary (caller zeroes them) when none. ``order``: a random permutation per row
+    (:func:`random_order`) to use, else drawn from ``generator``. Returns (indices (B, n),
+    valid count (B,))."""
     b, m = valid.shape
-    keys = torch.rand((b, m), generator=generator, device=valid.device)
-    keys = torch.where(valid, keys, torch.full_like(keys, -1.0))  # valid first, random order
-    count = valid.sum(1)
-    # topk (unsorted) picks a uniform random subset of the valid beams far cheaper than a
-    # full argsort; only when some row has fewer than n returns are the picks ordered so
-    # that the valid ones come first and can be repeated.
-    top_keys, top_idx = torch.topk(keys, min(n, m), dim=1, sorted=False)
-    if m >= n and bool((count >= n).all()):
-        return top_idx, count
-    order = top_idx.gather(1, torch.argsort(top_keys, dim=1, descending=True))
+    if order is None:
+        order = random_order(b, m, generator, valid.device)
+    # The first n valid entries in a random order are a uniform random n-subset. Each valid
+    # entry's rank among the valid ones (in that order) is its output slot; slot n collects
+    # the rest. (Cheaper than a top-k over random keys: one gather, a cumsum, a scatter.)
+    valid_in_order = valid.gather(1, order)
+    rank = valid_in_order.cumsum(1)
+    count = rank[:, -1]
+    slot = torch.where(valid_in_order & (rank <= n), rank - 1, n)
+    picks = torch.zeros((b, n + 1), dtype=torch.long, device=valid.device).scatter_(1, slot, order)[:, :n]
+    if bool((count >= n).all()):
+        return picks, count
     j = torch.arange(n, device=valid.device).unsqueeze(0)
-    return order.gather(1, j % count.clamp(1, order.shape[1]).unsqueeze(1)), count
+    return picks.gather(1, j % count.clamp(min=1).unsqueeze(1)), count
 
 
 def resample_fixed(points: torch.Tensor, valid: torch.Tensor, n: int,

@@ -3,20 +3,22 @@
 ManiSkill 3.0.1's ``minimal`` pack writes positions as int16 millimetres (saturating at
 32.767 m) and its ``default`` pack's texture transform casts them to int16 as well. The
 packs here (GLSL in ``shaders/``, loaded by SAPIEN from their directory) keep a float32
-camera-frame ``Position`` in the gbuffer and turn it into what the env reads in a
-composite pass, inside the renderer (lavapipe runs it on all cores, vectorised), so the
-Python side of a step only copies or gathers:
+camera-frame ``Position`` in the gbuffer:
 
-* ``rgbd``: ManiSkill's ``minimal`` pack (lit colour, no shadows, analytic sky) plus a
-  ``DepthMap`` output; used by the forward camera, so one render gives RGB and metric depth.
-* ``depth``: a position-only gbuffer pass (no lighting, no colour) and a ``DepthMap`` output;
-  the forward depth camera when its geometry differs from the RGB camera's.
-* ``lidar``: the same gbuffer pass and a ``LidarCell`` output for the LiDAR ring: per
-  pixel inverse depth, range and the planarity of its 2x2 cell (see
-  :func:`drivesim.sensors.lidar.ring_cells`, the same computation in torch).
+* ``rgbd``: ManiSkill's ``minimal`` pack (lit colour, no shadows, analytic sky) whose
+  composite pass also writes ``DepthMap``; used by the forward camera, so one render gives
+  RGB and metric depth.
+* ``depth``: a position-only gbuffer pass (no lighting, no colour) and a ``DepthMap``
+  composite; the forward depth camera when its geometry differs from the RGB camera's.
+* ``position``: the same gbuffer pass alone, read as ``Position`` (OpenGL camera frame:
+  depth = -z; w = 1 where a surface was drawn, 0 where not); the LiDAR ring cameras.
 
 ``DepthMap`` (r32sfloat) is metres along the optical axis, ``NO_SURFACE_DEPTH`` where nothing
-was drawn (the env clamps it to the far plane: a composite pass has no per-camera uniform).
+was drawn (the env clamps it to the far plane: a composite pass has no per-camera uniform);
+reading it is a 4x smaller read-back than the position image and needs no per-pixel work.
+(SAPIEN takes texture names ending in "Depth" for depth attachments, hence the name.)
+The LiDAR's per-pixel work stays in torch (:func:`drivesim.sensors.lidar.ring_cells`): as
+a composite pass its 4x4 stencil cost lavapipe more than the torch ops do.
 """
 from __future__ import annotations
 
@@ -43,8 +45,8 @@ def _depth_metres(data: torch.Tensor) -> dict[str, torch.Tensor]:
     return {"depth": data.reshape(*data.shape[:3], 1)}
 
 
-def _lidar_cell(data: torch.Tensor) -> dict[str, torch.Tensor]:
-    return {"lidar_cell": data}
+def _position(data: torch.Tensor) -> dict[str, torch.Tensor]:
+    return {"position": data}
 
 
 def rgbd_shader_config() -> ShaderConfig:
@@ -65,12 +67,12 @@ def depth_shader_config() -> ShaderConfig:
     )
 
 
-def lidar_shader_config() -> ShaderConfig:
-    """Per-pixel LiDAR cells: inverse depth, range, planarity (LiDAR ring cameras)."""
+def position_shader_config() -> ShaderConfig:
+    """Float32 camera-frame position only (LiDAR ring cameras)."""
     return ShaderConfig(
-        shader_pack=str(SHADER_ROOT / "lidar"),
-        texture_names={"LidarCell": ["lidar_cell"]},
-        texture_transforms={"LidarCell": _lidar_cell},
+        shader_pack=str(SHADER_ROOT / "position"),
+        texture_names={"Position": ["position"]},
+        texture_transforms={"Position": _position},
     )
 
 
@@ -88,7 +90,7 @@ class camera_setup_scope:
 
     def __exit__(self, *exc: object) -> None:
         sapien.render.set_camera_shader_dir(self._shader_dir)
-        for name in ("Color", "ColorRaw", "Position", "PositionSegmentation", "DepthMap", "LidarCell"):
+        for name in ("Color", "ColorRaw", "Position", "PositionSegmentation", "DepthMap"):
             sapien.render.set_picture_format(name, "r32g32b32a32sfloat")
 
 
@@ -101,4 +103,3 @@ def set_picture_formats() -> None:
     sapien.render.set_picture_format("ColorRaw", "r8g8b8a8unorm")
     sapien.render.set_picture_format("Position", "r32g32b32a32sfloat")
     sapien.render.set_picture_format("DepthMap", "r32sfloat")
-    sapien.render.set_picture_format("LidarCell", "r32g32b32a32sfloat")

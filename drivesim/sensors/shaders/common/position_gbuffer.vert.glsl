@@ -1,4 +1,4 @@
-// drivesim depth-only pass for the LiDAR ring cameras: vertices to camera space, nothing else
+// drivesim position-only gbuffer pass (LiDAR ring, depth camera): vertices to camera space, nothing else
 // (no normals, UVs or lighting), so lavapipe only rasterises. SAPIEN reflects the descriptor
 // sets of the gbuffer pass, so the object data buffer must be declared even though unused.
 layout(set = 0, binding = 0) uniform CameraBuffer {
