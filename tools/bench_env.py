@@ -12,7 +12,10 @@ as a step's poses are set and the env does its bookkeeping while they render, so
 the rest overlaps rendering. Therefore a render-only frame of the same cameras (submit +
 rasterise + read back, nothing else) is timed too, interleaved with the steps, and
 "beyond render" = step − render-only frame is the step's cost over pure rendering.
-Chase-camera frames are not part of a step and not measured.
+Chase-camera frames are not part of a step and not measured. The render-only frame submits
+every camera at once, the fastest way to render them; a step renders the LiDAR ring first
+and the other cameras once its pictures are in (so that the LiDAR is sampled while they
+render), and that ordering's cost counts as beyond rendering.
 """
 from __future__ import annotations
 
@@ -88,6 +91,8 @@ def bench(env_id: str, kwargs: dict, num_envs: int, steps: int, warmup: int) -> 
         "beyond_render_ms": 1000 * (total / steps - frame),
         "beyond_render_fraction": (total / steps - frame) / (total / steps),
         "median_render_only_ms": 1000 * med(frames) if frames else 0.0,
+        # the same split from medians: robust to other load on the machine spiking a few steps
+        "median_beyond_render_fraction": (med(totals) - med(frames)) / med(totals) if frames else 0.0,
         "torch_threads": torch.get_num_threads(),
     }
 
@@ -114,7 +119,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"  median step {r['median_ms_per_step']:.2f} ms: render {r['median_render_ms']:.2f} ms, "
               f"rest {r['median_rest_ms']:.2f} ms")
         print(f"  render-only frame {r['render_only_ms']:.2f} ms (median {r['median_render_only_ms']:.2f}); "
-              f"step beyond rendering {r['beyond_render_ms']:.2f} ms = {100 * r['beyond_render_fraction']:.1f} % of a step")
+              f"step beyond rendering {r['beyond_render_ms']:.2f} ms = {100 * r['beyond_render_fraction']:.1f} % of a step "
+              f"(from medians {100 * r['median_beyond_render_fraction']:.1f} %)")
     return 0
 
 

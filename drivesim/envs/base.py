@@ -394,7 +394,8 @@ class DriveSimBaseEnv(BaseEnv):
 
     # ------------------------------------------------------------------ stepping
     def _prepare_action(self, action: Any) -> torch.Tensor:
-        """Validate (finite, shape) and clip an action to [-1, 1]; records clipping."""
+        """Validate (finite, shape) and clip an action to [-1, 1] (the clipping is recorded by
+        :meth:`_count_clipping`)."""
         if action is None:
             raise ValueError("action: None is not a valid drivesim action")
         try:
@@ -408,10 +409,13 @@ class DriveSimBaseEnv(BaseEnv):
             raise ValueError(f"action: expected shape ({self.num_envs}, 2) or (2,), got {tuple(a.shape)}")
         if not torch.isfinite(a).all():
             raise ValueError(f"action: contains NaN or inf: {a.tolist()}")
-        clipped = (a.abs() > 1.0).any(dim=1)
+        self._unclipped_action = a  # clipping is counted while the frame renders (_count_clipping)
+        return a.clamp(-1.0, 1.0)
+
+    def _count_clipping(self) -> None:
+        clipped = (self._unclipped_action.abs() > 1.0).any(dim=1)
         self._last_clipped = clipped
         self._num_clipped += clipped.to(torch.int32)
-        return a.clamp(-1.0, 1.0)
 
     def step(self, action: Any):
         """ManiSkill's ``BaseEnv.step`` with the reward computed before the observation: the
@@ -453,6 +457,7 @@ class DriveSimBaseEnv(BaseEnv):
         if self.gpu_sim_enabled:
             self.scene._gpu_fetch_all()
         self._start_sensor_capture()
+        self._count_clipping()
         if self.sensor_cfg.state.enabled:
             self._stepped_state = self._state_vector()
         if self._lidar is not None:

@@ -17,8 +17,8 @@ Reading a beam's range (per step, batched, gathers only — no loop over beams):
   so silhouettes never produce "flying" points between foreground and background. (A 2×2
   test cannot tell a step edge from a steep plane; the 4×4 stencil can.)
 
-Per step: one per-pixel pass (:func:`ring_cells`: inverse depths and planarity of every 2x2
-cell), then one row gather per beam (:meth:`LidarSampler.sample`).
+Per step: one per-pixel pass (inverse depth, planarity of every 2x2 cell), then a few
+gathers per beam.
 
 Then: range limit, Gaussian range noise, random drop-off, and a fixed count of ``N``
 points (random subsample of the returns; repeat them when fewer; zeros when none).
@@ -154,9 +154,11 @@ class LidarSampler:
         self.num_beams = m = dirs.shape[0]
         self._fwd = fwd.float().to(self.device)
         self._w4 = w4.float().to(self.device)
-        # each beam reads one cell (see ring_cells): the one whose top-left pixel is (r0, c0)
-        self._cell = (base + r0 * w + c0).to(self.device)
-        # ... and its nearest pixel's value among the cell's 4, as a flat index into (M, 4)
+        # each beam reads one 2x2 cell, the one whose top-left pixel is (r0, c0): flat pixel indices
+        # of its 4 pixels (M * 4), its planarity's pixel, and its nearest pixel among the 4
+        cell = base + r0 * w + c0
+        self._quad = torch.stack([cell, cell + 1, cell + w, cell + w + 1], -1).reshape(-1).to(self.device)
+        self._cell = cell.to(self.device)
         self._near_value = (4 * torch.arange(m) + 2 * (rn - r0) + (cn - c0)).to(self.device)
         # A rasterised pixel's surface point lies on its pixel-centre ray, so the nearest pixel's
         # range is its depth times that ray's length (per unit depth)
@@ -177,15 +179,18 @@ class LidarSampler:
         if tuple(ring.shape[1:]) != expect:
             raise ValueError(f"ring {what} must be (B, {expect}), got {tuple(ring.shape)}")
 
-    def _beam_ranges(self, cells: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Per beam (B, M): (planar, range, valid) from ring cells (see :func:`ring_cells`)."""
-        self._check_ring(cells, "cells")
-        b = cells.shape[0]
-        # one row gather of each beam's cell (index_select: far cheaper than advanced indexing)
-        quad = cells.reshape(b, -1, 4).index_select(1, self._cell)  # (B, M, 4)
-        planar = quad[..., 0] > 0
-        inv = (quad * self._w4).sum(-1)  # bilinear inverse depth: exact on a plane
-        inv_near = quad.reshape(b, -1).index_select(1, self._near_value).abs_()
+    def _beam_ranges(self, positions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Per beam (B, M): (planar, range, valid) from ring position images (B, K, H, W, 4)."""
+        self._check_ring(positions, "positions")
+        b = positions.shape[0]
+        inv_img = inverse_depth(positions)  # (B, K, H, W)
+        planar_img = planar_cells(inv_img.view(-1, *inv_img.shape[-2:]), _PLANAR_RTOL)
+        # gathers (index_select: far cheaper than advanced indexing): each beam's 4 inverse depths
+        # and its cell's planarity; the nearest pixel is one of the 4
+        quad = inv_img.reshape(b, -1).index_select(1, self._quad)  # (B, M * 4)
+        planar = planar_img.view(b, -1).index_select(1, self._cell)
+        inv = (quad.view(b, -1, 4) * self._w4).sum(-1)  # bilinear inverse depth: exact on a plane
+        inv_near = quad.index_select(1, self._near_value)
         # 1 / 0 = inf where the nearest pixel has no surface: the range check drops those beams
         rng = torch.where(planar, 1.0 / (inv * self._fwd), self._near_ray_len / inv_near)
         valid = (rng >= self.cfg.min_range_m) & (rng <= self.cfg.range_m)
@@ -198,22 +203,11 @@ class LidarSampler:
         d = self._dirs.index_select(0, row.reshape(-1)).view(*pick.shape, 3)
         return self._origin + d * rng.gather(1, pick).unsqueeze(-1)
 
-    def ring_cells(self, positions: torch.Tensor) -> torch.Tensor:
-        """Ring position images (B, K, H, W, 4) → ring cells (B, K, H, W, 4), checked."""
-        self._check_ring(positions, "positions")
-        return ring_cells(positions)
-
     def exact_returns(self, positions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Noise-free returns of every beam: (points (B, M, 3) ego frame, valid (B, M))."""
-        planar, rng, valid = self._beam_ranges(self.ring_cells(positions))
+        planar, rng, valid = self._beam_ranges(positions)
         all_beams = torch.arange(self.num_beams, device=rng.device).expand(rng.shape[0], -1)
         return self._points(all_beams, planar, rng), valid
-
-    def __call__(self, positions: torch.Tensor, generator: torch.Generator | None = None,
-                 draws: LidarDraws | None = None) -> LidarOutput:
-        """Sample the LiDAR from ring position images: exactly ``cfg.num_points`` points per batch
-        element (see :meth:`sample`)."""
-        return self.sample(self.ring_cells(positions), generator, draws)
 
     def draw(self, batch: int, generator: torch.Generator | None = None) -> LidarDraws:
         """Draw the random numbers of one sample of ``batch`` rows (drop-off, noise, subsampling order)."""
@@ -223,12 +217,12 @@ class LidarSampler:
         noise = torch.randn(shape, generator=generator, device=dev) * cfg.noise_std_m if cfg.noise_std_m > 0 else None
         return LidarDraws(random_order(batch, self.num_beams, generator, dev), keep, noise)
 
-    def sample(self, cells: torch.Tensor, generator: torch.Generator | None = None,
-               draws: LidarDraws | None = None) -> LidarOutput:
-        """Sample the LiDAR from ring cells (:func:`ring_cells`): exactly ``cfg.num_points``
-        points per batch element. The random
-        numbers are ``draws`` when given (see :meth:`draw`), else drawn now from ``generator``."""
-        planar, rng, valid = self._beam_ranges(cells)
+    def __call__(self, positions: torch.Tensor, generator: torch.Generator | None = None,
+                 draws: LidarDraws | None = None) -> LidarOutput:
+        """Sample the LiDAR from ring position images (B, K, H, W, 4): exactly ``cfg.num_points``
+        points per batch element. The random numbers are ``draws`` when given (see :meth:`draw`),
+        else drawn now from ``generator``."""
+        planar, rng, valid = self._beam_ranges(positions)
         b = valid.shape[0]
         if draws is None:
             draws = self.draw(b, generator)
@@ -242,22 +236,11 @@ class LidarSampler:
         return LidarOutput(points, count)
 
 
-def ring_cells(positions: torch.Tensor) -> torch.Tensor:
-    """The per-pixel pass: camera-frame positions (..., H, W, 4) (OpenGL: depth = -z; w = 1
-    on a hit) to cells (..., H, W, 4).
-
-    The cell at pixel (r, c) holds the inverse depths (0 = no surface; 0 beyond the image)
-    of pixels (r, c), (r, c+1), (r+1, c), (r+1, c+1): positive when that 2x2 cell lies on one
-    plane (:func:`planar_cells`), negated otherwise. So a beam reads everything it needs —
-    the bilinear inverse depth, its nearest pixel's depth, the planarity — from one cell."""
-    *lead, h, w, _ = positions.shape
-    depth = -positions[..., 2]
-    hit = (positions[..., 3] > 0.5) & (depth > 0)
-    inv = torch.where(hit, 1.0 / depth.clamp_min(1e-6), torch.zeros_like(depth)).reshape(-1, h, w)
-    planar = planar_cells(inv, _PLANAR_RTOL)
-    pad = torch.nn.functional.pad(inv, (0, 1, 0, 1))
-    quad = torch.stack([pad[:, :-1, :-1], pad[:, :-1, 1:], pad[:, 1:, :-1], pad[:, 1:, 1:]], -1)
-    return torch.where(planar[..., None], quad, -quad).reshape(*lead, h, w, 4)
+def inverse_depth(positions: torch.Tensor) -> torch.Tensor:
+    """Inverse depth 1 / (-z) of camera-frame position images (..., H, W, 4) (OpenGL: depth =
+    -z; w = 1 where a surface was drawn), 0 where none was."""
+    z = positions[..., 2]
+    return torch.where((z < 0) & (positions[..., 3] > 0.5), z.reciprocal().neg_(), 0.0)
 
 
 def _window(x: torch.Tensor, kh: int, kw: int, op) -> torch.Tensor:

@@ -17,7 +17,7 @@ camera-frame ``Position`` in the gbuffer:
 was drawn (the env clamps it to the far plane: a composite pass has no per-camera uniform);
 reading it is a 4x smaller read-back than the position image and needs no per-pixel work.
 (SAPIEN takes texture names ending in "Depth" for depth attachments, hence the name.)
-The LiDAR's per-pixel work stays in torch (:func:`drivesim.sensors.lidar.ring_cells`): as
+The LiDAR's per-pixel work stays in torch (:class:`drivesim.sensors.lidar.LidarSampler`): as
 a composite pass its 4x4 stencil cost lavapipe more than the torch ops do.
 """
 from __future__ import annotations

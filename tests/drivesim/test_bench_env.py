@@ -15,6 +15,8 @@ def test_bench_reports_a_consistent_split(capsys):
     parts = r["rest_parts_ms"]
     assert parts["lidar"] == parts["traffic"] == 0.0 and parts["other"] > 0  # no LiDAR, no town in Empty
     assert abs(sum(parts.values()) - r["rest_ms"]) < 1e-6
+    median_split = (r["median_ms_per_step"] - r["median_render_only_ms"]) / r["median_ms_per_step"]
+    assert abs(r["median_beyond_render_fraction"] - median_split) < 1e-9
 
 
 def test_bench_rejects_bad_kwargs(capsys):
