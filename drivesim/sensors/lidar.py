@@ -153,13 +153,14 @@ class LidarSampler:
 
         self.num_beams = m = dirs.shape[0]
         self._fwd = fwd.float().to(self.device)
-        self._w4 = w4.float().to(self.device)
+        self._w4 = w4.T.contiguous().float().to(self.device)  # (4, M): tap-major, like the gathers
         # each beam reads one 2x2 cell, the one whose top-left pixel is (r0, c0): flat pixel indices
-        # of its 4 pixels (M * 4), its planarity's pixel, and its nearest pixel among the 4
+        # of its 4 pixels, tap-major (4 * M: reducing over the taps is then elementwise), its
+        # planarity's pixel, and its nearest pixel among the 4 (an index into the 4 * M taps)
         cell = base + r0 * w + c0
-        self._quad = torch.stack([cell, cell + 1, cell + w, cell + w + 1], -1).reshape(-1).to(self.device)
+        self._quad = torch.cat([cell, cell + 1, cell + w, cell + w + 1]).to(self.device)
         self._cell = cell.to(self.device)
-        self._near_value = (4 * torch.arange(m) + 2 * (rn - r0) + (cn - c0)).to(self.device)
+        self._near_value = ((2 * (rn - r0) + (cn - c0)) * m + torch.arange(m)).to(self.device)
         # A rasterised pixel's surface point lies on its pixel-centre ray, so the nearest pixel's
         # range is its depth times that ray's length (per unit depth)
         p_left = -((cn.double() + 0.5) - g.cx) / g.fx
@@ -187,9 +188,9 @@ class LidarSampler:
         planar_img = planar_cells(inv_img.view(-1, *inv_img.shape[-2:]), _PLANAR_RTOL)
         # gathers (index_select: far cheaper than advanced indexing): each beam's 4 inverse depths
         # and its cell's planarity; the nearest pixel is one of the 4
-        quad = inv_img.reshape(b, -1).index_select(1, self._quad)  # (B, M * 4)
+        quad = inv_img.reshape(b, -1).index_select(1, self._quad)  # (B, 4 * M)
         planar = planar_img.view(b, -1).index_select(1, self._cell)
-        inv = (quad.view(b, -1, 4) * self._w4).sum(-1)  # bilinear inverse depth: exact on a plane
+        inv = (quad.view(b, 4, -1) * self._w4).sum(1)  # bilinear inverse depth: exact on a plane
         inv_near = quad.index_select(1, self._near_value)
         # 1 / 0 = inf where the nearest pixel has no surface: the range check drops those beams
         rng = torch.where(planar, 1.0 / (inv * self._fwd), self._near_ray_len / inv_near)
