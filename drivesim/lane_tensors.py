@@ -71,23 +71,25 @@ class LaneLocator:
         self.seg_heading, self.seg_s0 = f(graph.seg_heading), f(graph.seg_s0)
         self.seg_lane = torch.as_tensor(graph.seg_lane, dtype=torch.long, device=device)
         self.heading_weight = heading_weight
+        # x / y components apart: the per-step query then works on (B, S) planes, with no
+        # reductions over a size-2 last dimension (slow for thousands of segments)
+        self._sx, self._sy = self.seg_start[:, 0].contiguous(), self.seg_start[:, 1].contiguous()
+        self._dx, self._dy = self.seg_dir[:, 0].contiguous(), self.seg_dir[:, 1].contiguous()
 
     def locate(self, xy: torch.Tensor, yaw: torch.Tensor) -> dict[str, torch.Tensor]:
         """For B poses: ``lane``/``s``/``lateral`` (+ left)/``heading_error`` of the best lane by
         distance + heading mismatch, and ``distance`` to the nearest lane of any direction."""
-        rel = xy[:, None, :] - self.seg_start[None]  # (B, S, 2)
-        t = torch.minimum((rel * self.seg_dir[None]).sum(-1).clamp_min(0.0), self.seg_len[None])
-        foot = self.seg_start[None] + t[..., None] * self.seg_dir[None]
-        dist = (xy[:, None, :] - foot).norm(dim=-1)
-        dyaw = torch.remainder(yaw[:, None] - self.seg_heading[None] + torch.pi, 2 * torch.pi) - torch.pi
-        best = (dist + self.heading_weight * dyaw.abs()).argmin(1)
-        rows = torch.arange(len(xy), device=xy.device)
-        d = self.seg_dir[best]
-        r = rel[rows, best]
+        rx, ry = xy[:, 0:1] - self._sx, xy[:, 1:2] - self._sy  # (B, S) from each segment's start
+        t = torch.minimum((rx * self._dx + ry * self._dy).clamp_min(0.0), self.seg_len)
+        dist = torch.hypot(rx - t * self._dx, ry - t * self._dy)  # to the foot point
+        dyaw = torch.remainder(yaw[:, None] - self.seg_heading + torch.pi, 2 * torch.pi) - torch.pi
+        best = (dist + self.heading_weight * dyaw.abs()).argmin(1, keepdim=True)  # (B, 1)
+        at = lambda x: x.gather(1, best)[:, 0]  # noqa: E731
+        seg = best[:, 0]
         return {
-            "lane": self.seg_lane[best],
-            "s": self.seg_s0[best] + t[rows, best],
-            "lateral": d[:, 0] * r[:, 1] - d[:, 1] * r[:, 0],
-            "heading_error": dyaw[rows, best],
+            "lane": self.seg_lane[seg],
+            "s": self.seg_s0[seg] + at(t),
+            "lateral": self._dx[seg] * at(ry) - self._dy[seg] * at(rx),
+            "heading_error": at(dyaw),
             "distance": dist.min(1).values,
         }
