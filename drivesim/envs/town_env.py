@@ -374,7 +374,12 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         if nxy.shape[1] == 0:
             return torch.full_like(ego_s, 1e3), torch.zeros_like(ego_s)
         ns, nlat = self.routes.project(nxy, ego_s, ego_s + 80.0)
-        ahead = view["active"] & (nlat.abs() < corridor) & (ns > ego_s[:, None]) & (ns - ego_s[:, None] < 80.0)
+        # a car past the route's end projects onto the end point, with its offset from the last
+        # segment's line as "lateral": that is no car on the route (it made a phantom standing
+        # leader at the end of a route that runs into a junction, which the car there waits for)
+        on_route = ns < self.routes.length[:, None] - 1e-3
+        ahead = view["active"] & on_route & (nlat.abs() < corridor) & (ns > ego_s[:, None]) & \
+            (ns - ego_s[:, None] < 80.0)
         gap = torch.where(ahead, ns - ego_s[:, None] - self.vehicle_cfg.length / 2 - float(CAR_HALF[0]),
                           torch.full_like(ns, 1e3))
         gap, k = gap.min(1)

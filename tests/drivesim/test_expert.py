@@ -43,3 +43,30 @@ def test_expert_follows_the_lead_without_collision_inside_the_safe_band():
         assert r.collision_free and not r.off_road, r
         assert r.extra["safe_band_fraction"] >= 0.9, r
     assert np.mean([r.extra["safe_band_fraction"] for r in rand]) < 0.5
+
+
+def test_a_car_past_the_route_end_is_no_leader():
+    """A car beyond the route's end projects onto the end point; it must not count as a
+    standing leader there (the expert once waited for one forever at a route ending before a
+    junction)."""
+    import gymnasium as gym
+    import torch
+
+    env = gym.make("DriveSim-LaneKeep-v0", town="Town02", start=1, traffic_density=0.0, sensors=NO_SENSORS)
+    env.reset(seed=0)
+    base = env.unwrapped
+    routes = base.routes
+    n = int(routes.count[0])
+    end = routes.points[0, n - 1]
+    direction = (end - routes.points[0, n - 2]) / (end - routes.points[0, n - 2]).norm()
+    base._route_s = routes.length - 20.0  # the ego 20 m before the end
+    view = base.npc_view
+    active = torch.zeros_like(view["active"])
+    active[0, 0] = True
+    for offset, is_leader in ((6.0, False), (-6.0, True)):  # 6 m past the end, 6 m before it
+        xy = view["xy"].clone()
+        xy[0, 0] = end + offset * direction
+        base.npc_view = {**view, "xy": xy, "active": active}
+        gap, _ = base.vehicle_ahead_on_route()
+        assert (gap.item() < 20.0) == is_leader, (offset, gap.item())
+    env.close()
