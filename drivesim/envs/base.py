@@ -501,7 +501,7 @@ class DriveSimBaseEnv(BaseEnv):
             wait += t_l - t_w
             self.timing["lidar_s"] += time.perf_counter() - t_l
         t_w = time.perf_counter()
-        self._submit_cameras()  # (none left when the LiDAR submitted them)
+        self._submit_cameras()  # a no-op when the LiDAR branch submitted them
         pics = self._collect_pictures(self._camera_names)
         wait += time.perf_counter() - t_w
         obs: dict[str, torch.Tensor] = {}
@@ -541,10 +541,9 @@ class DriveSimBaseEnv(BaseEnv):
         for obj in self._hidden_objects:
             obj.hide_visual()
         self.scene.update_render(update_sensors=True, update_human_render_cameras=False)
-        first = self._ring_names or self._camera_names
-        for name in first:
+        self._unsubmitted = list(self._camera_names) if self._ring_names else []
+        for name in self._ring_names or self._camera_names:
             self._sensors[name].capture()
-        self._unsubmitted = [] if first is self._camera_names else list(self._camera_names)
         self._capture_pending = True
         self.timing["submit_s"] += time.perf_counter() - t0
 

@@ -174,15 +174,12 @@ class LidarSampler:
         self._dirs = torch.cat([dirs, p_dir / p_dir.norm(dim=-1, keepdim=True)]).float().to(self.device)
         self._origin = torch.tensor(cfg.mount_xyz, dtype=torch.float32, device=self.device)
 
-    def _check_ring(self, ring: torch.Tensor, what: str) -> None:
-        g = self.geometry
-        expect = (self.cfg.ring_cameras, g.height, g.width, 4)
-        if tuple(ring.shape[1:]) != expect:
-            raise ValueError(f"ring {what} must be (B, {expect}), got {tuple(ring.shape)}")
-
     def _beam_ranges(self, positions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Per beam (B, M): (planar, range, valid) from ring position images (B, K, H, W, 4)."""
-        self._check_ring(positions, "positions")
+        g = self.geometry
+        expect = (self.cfg.ring_cameras, g.height, g.width, 4)
+        if tuple(positions.shape[1:]) != expect:
+            raise ValueError(f"ring positions must be (B, {expect}), got {tuple(positions.shape)}")
         b = positions.shape[0]
         inv_img = inverse_depth(positions)  # (B, K, H, W)
         planar_img = planar_cells(inv_img.view(-1, *inv_img.shape[-2:]), _PLANAR_RTOL)

@@ -18,24 +18,7 @@
 // limitations under the License.
 //
 
-layout(set = 0, binding = 0) uniform CameraBuffer {
-  mat4 viewMatrix;
-  mat4 projectionMatrix;
-  mat4 viewMatrixInverse;
-  mat4 projectionMatrixInverse;
-  float width;
-  float height;
-} cameraBuffer;
-
-layout(set = 1, binding = 0) uniform ObjectTransformBuffer {
-  mat4 modelMatrix;
-} objectTransformBuffer;
-
-layout(set = 1, binding = 1) uniform ObjectDataBuffer {
-  uvec4 segmentation;
-  float transparency;
-  int shadeFlat;
-} objectDataBuffer;
+#include "../common/position_gbuffer_sets.glsl"
 
 layout(set = 2, binding = 0) uniform MaterialBuffer {
   vec4 emission;
@@ -58,21 +41,8 @@ layout(set = 2, binding = 4) uniform sampler2D metallicTexture;
 layout(set = 2, binding = 5) uniform sampler2D emissionTexture;
 
 
-struct PointLight {
-  vec4 position;
-  vec4 emission;
-};
-
-struct DirectionalLight {
-  vec4 direction;
-  vec4 emission;
-};
-
-struct SpotLight {
-  vec4 position;
-  vec4 direction;
-  vec4 emission;
-};
+// the light structs the scene set is made of
+#include "../common/lights.glsl"
 
 layout(set = 3, binding = 0) uniform SceneBuffer {
   vec4 ambientLight;

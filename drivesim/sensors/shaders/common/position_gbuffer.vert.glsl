@@ -1,22 +1,7 @@
 // drivesim position-only gbuffer pass (LiDAR ring, depth camera): vertices to camera space, nothing else
 // (no normals, UVs or lighting), so lavapipe only rasterises. SAPIEN reflects the descriptor
 // sets of the gbuffer pass, so the object data buffer must be declared even though unused.
-layout(set = 0, binding = 0) uniform CameraBuffer {
-  mat4 viewMatrix;
-  mat4 projectionMatrix;
-  mat4 viewMatrixInverse;
-  mat4 projectionMatrixInverse;
-  float width;
-  float height;
-} cameraBuffer;
-layout(set = 1, binding = 0) uniform ObjectTransformBuffer {
-  mat4 modelMatrix;
-} objectTransformBuffer;
-layout(set = 1, binding = 1) uniform ObjectDataBuffer {
-  uvec4 segmentation;
-  float transparency;
-  int shadeFlat;
-} objectDataBuffer;
+#include "../common/position_gbuffer_sets.glsl"
 // SAPIEN requires every camera shader to declare the same vertex layout; only position is used.
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 normal;
