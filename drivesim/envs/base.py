@@ -22,7 +22,7 @@ from mani_skill.utils.structs.types import SimConfig
 from drivesim.configtools import config_error, from_dict, require
 from drivesim.sensors.config import SensorSuiteConfig
 from drivesim.sensors.lidar import LidarDraws, LidarSampler
-from drivesim.sensors.shader_packs import (camera_setup_scope, depth_shader_config, position_shader_config,
+from drivesim.sensors.shader_packs import (camera_setup_scope, depth_shader_config, ring_shader_config,
                                           rgbd_shader_config)
 from drivesim.vehicle import SPEED, STATE_DIM, STEER, ACCEL, VehicleConfig, VehicleModel
 
@@ -304,7 +304,7 @@ class DriveSimBaseEnv(BaseEnv):
                 cams.append(CameraConfig(f"lidar_{k}", _mount_pose(s.lidar.mount_xyz, (0, 0, math.degrees(yaw))),
                                          g.width, g.height, intrinsic=intrinsic, near=0.05,
                                          far=s.lidar.range_m * 1.5, mount=self.ego,
-                                         shader_config=position_shader_config()))
+                                         shader_config=ring_shader_config()))
         return cams
 
     @property
@@ -495,7 +495,9 @@ class DriveSimBaseEnv(BaseEnv):
             ring_pics = self._collect_pictures(self._ring_names)
             self._submit_cameras()  # the forward cameras render while the LiDAR is sampled
             t_l = time.perf_counter()
-            ring = torch.stack([ring_pics[n]["Position"] for n in self._ring_names], 1)
+            g = self._lidar.geometry  # (H, W) pictures on the CPU, (B, H, W, 1) from ManiSkill's GPU path
+            ring = torch.stack([ring_pics[n]["InverseDepthMap"].reshape(-1, g.height, g.width)
+                                for n in self._ring_names], 1)
             draws, self._lidar_draws = self._lidar_draws, None  # drawn while the frame rendered (a step)
             lidar = self._lidar(ring.to(self.device), self._noise_gen, draws).points
             wait += t_l - t_w

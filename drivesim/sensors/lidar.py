@@ -17,8 +17,8 @@ Reading a beam's range (per step, batched, gathers only — no loop over beams):
   so silhouettes never produce "flying" points between foreground and background. (A 2×2
   test cannot tell a step edge from a steep plane; the 4×4 stencil can.)
 
-Per step: one per-pixel pass (inverse depth, planarity of every 2x2 cell), then a few
-gathers per beam.
+The ring cameras render inverse depth directly (the ``ring`` shader pack). Per step: one
+per-pixel pass (planarity of every 2x2 cell), then a few gathers per beam.
 
 Then: range limit, Gaussian range noise, random drop-off, and a fixed count of ``N``
 points (random subsample of the returns; repeat them when fewer; zeros when none).
@@ -110,11 +110,11 @@ class LidarOutput:
 
 
 class LidarSampler:
-    """Precomputed beam→pixel map of a LiDAR ring; call it on the ring's position images.
+    """Precomputed beam→pixel map of a LiDAR ring; call it on the ring's inverse-depth images.
 
-    ``positions``: (B, K, H, W, 4) float32 camera-frame positions in the OpenGL convention
-    (x right, y up, z backward; w = 1 where a surface was hit, 0 where not), camera ``k``
-    yawed by ``geometry.yaws[k]`` about the ego z axis at ``cfg.mount_xyz``.
+    ``inv_depth``: (B, K, H, W) float32, 1 / depth (metres along the optical axis) per pixel,
+    0 where no surface was hit; camera ``k`` yawed by ``geometry.yaws[k]`` about the ego z
+    axis at ``cfg.mount_xyz``. (:func:`inverse_depth` converts camera-frame position images.)
     """
 
     def __init__(self, cfg: LidarConfig, device: torch.device | str = "cpu"):
@@ -174,14 +174,13 @@ class LidarSampler:
         self._dirs = torch.cat([dirs, p_dir / p_dir.norm(dim=-1, keepdim=True)]).float().to(self.device)
         self._origin = torch.tensor(cfg.mount_xyz, dtype=torch.float32, device=self.device)
 
-    def _beam_ranges(self, positions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Per beam (B, M): (planar, range, valid) from ring position images (B, K, H, W, 4)."""
+    def _beam_ranges(self, inv_img: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Per beam (B, M): (planar, range, valid) from ring inverse-depth images (B, K, H, W)."""
         g = self.geometry
-        expect = (self.cfg.ring_cameras, g.height, g.width, 4)
-        if tuple(positions.shape[1:]) != expect:
-            raise ValueError(f"ring positions must be (B, {expect}), got {tuple(positions.shape)}")
-        b = positions.shape[0]
-        inv_img = inverse_depth(positions)  # (B, K, H, W)
+        expect = (self.cfg.ring_cameras, g.height, g.width)
+        if inv_img.dim() != 4 or tuple(inv_img.shape[1:]) != expect:
+            raise ValueError(f"ring inverse depth must be (B, {expect}), got {tuple(inv_img.shape)}")
+        b = inv_img.shape[0]
         planar_img = planar_cells(inv_img.view(-1, *inv_img.shape[-2:]), _PLANAR_RTOL)
         # gathers (index_select: far cheaper than advanced indexing): each beam's 4 inverse depths
         # and its cell's planarity; the nearest pixel is one of the 4
@@ -201,9 +200,9 @@ class LidarSampler:
         d = self._dirs.index_select(0, row.reshape(-1)).view(*pick.shape, 3)
         return self._origin + d * rng.gather(1, pick).unsqueeze(-1)
 
-    def exact_returns(self, positions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def exact_returns(self, inv_depth: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Noise-free returns of every beam: (points (B, M, 3) ego frame, valid (B, M))."""
-        planar, rng, valid = self._beam_ranges(positions)
+        planar, rng, valid = self._beam_ranges(inv_depth)
         all_beams = torch.arange(self.num_beams, device=rng.device).expand(rng.shape[0], -1)
         return self._points(all_beams, planar, rng), valid
 
@@ -215,12 +214,12 @@ class LidarSampler:
         noise = torch.randn(shape, generator=generator, device=dev) * cfg.noise_std_m if cfg.noise_std_m > 0 else None
         return LidarDraws(random_order(batch, self.num_beams, generator, dev), keep, noise)
 
-    def __call__(self, positions: torch.Tensor, generator: torch.Generator | None = None,
+    def __call__(self, inv_depth: torch.Tensor, generator: torch.Generator | None = None,
                  draws: LidarDraws | None = None) -> LidarOutput:
-        """Sample the LiDAR from ring position images (B, K, H, W, 4): exactly ``cfg.num_points``
+        """Sample the LiDAR from ring inverse-depth images (B, K, H, W): exactly ``cfg.num_points``
         points per batch element. The random numbers are ``draws`` when given (see :meth:`draw`),
         else drawn now from ``generator``."""
-        planar, rng, valid = self._beam_ranges(positions)
+        planar, rng, valid = self._beam_ranges(inv_depth)
         b = valid.shape[0]
         if draws is None:
             draws = self.draw(b, generator)
@@ -236,7 +235,7 @@ class LidarSampler:
 
 def inverse_depth(positions: torch.Tensor) -> torch.Tensor:
     """Inverse depth 1 / (-z) of camera-frame position images (..., H, W, 4) (OpenGL: depth =
-    -z; w = 1 where a surface was drawn), 0 where none was."""
+    -z; w = 1 where a surface was drawn), 0 where none was: what the ``ring`` pack renders."""
     z = positions[..., 2]
     return torch.where((z < 0) & (positions[..., 3] > 0.5), z.reciprocal().neg_(), 0.0)
 

@@ -2,23 +2,26 @@
 
 ManiSkill 3.0.1's ``minimal`` pack writes positions as int16 millimetres (saturating at
 32.767 m) and its ``default`` pack's texture transform casts them to int16 as well. The
-packs here (GLSL in ``shaders/``, loaded by SAPIEN from their directory) keep a float32
-camera-frame ``Position`` in the gbuffer:
+packs here (GLSL in ``shaders/``, loaded by SAPIEN from their directory) keep depth in
+float32 from the gbuffer on:
 
 * ``rgbd``: ManiSkill's ``minimal`` pack (lit colour, no shadows, analytic sky) whose
   composite pass also writes ``DepthMap``; used by the forward camera, so one render gives
   RGB and metric depth.
 * ``depth``: a position-only gbuffer pass (no lighting, no colour) and a ``DepthMap``
   composite; the forward depth camera when its geometry differs from the RGB camera's.
-* ``position``: the same gbuffer pass alone, read as ``Position`` (OpenGL camera frame:
-  depth = -z; w = 1 where a surface was drawn, 0 where not); the LiDAR ring cameras.
+* ``ring``: the same geometry-only gbuffer pass writing ``InverseDepthMap`` (r32sfloat,
+  1 / depth in 1/m, 0 where nothing was drawn) and nothing else; the LiDAR ring cameras.
+  What the LiDAR reads comes straight from the one pass, a 4x smaller read-back than a
+  position image.
 
 ``DepthMap`` (r32sfloat) is metres along the optical axis, ``NO_SURFACE_DEPTH`` where nothing
 was drawn (the env clamps it to the far plane: a composite pass has no per-camera uniform);
 reading it is a 4x smaller read-back than the position image and needs no per-pixel work.
 (SAPIEN takes texture names ending in "Depth" for depth attachments, hence the name.)
-The LiDAR's per-pixel work stays in torch (:class:`drivesim.sensors.lidar.LidarSampler`): as
-a composite pass its 4x4 stencil cost lavapipe more than the torch ops do.
+The LiDAR's planarity stencil stays in torch (:class:`drivesim.sensors.lidar.LidarSampler`):
+as a composite pass its 4x4 stencil cost lavapipe more than the torch ops do (a pass costs
+~0.4 ms per ring camera, whatever it computes).
 """
 from __future__ import annotations
 
@@ -45,8 +48,8 @@ def _depth_metres(data: torch.Tensor) -> dict[str, torch.Tensor]:
     return {"depth": data.reshape(*data.shape[:3], 1)}
 
 
-def _position(data: torch.Tensor) -> dict[str, torch.Tensor]:
-    return {"position": data}
+def _inverse_depth(data: torch.Tensor) -> dict[str, torch.Tensor]:
+    return {"inverse_depth": data.reshape(*data.shape[:3], 1)}
 
 
 def rgbd_shader_config() -> ShaderConfig:
@@ -67,12 +70,12 @@ def depth_shader_config() -> ShaderConfig:
     )
 
 
-def position_shader_config() -> ShaderConfig:
-    """Float32 camera-frame position only (LiDAR ring cameras)."""
+def ring_shader_config() -> ShaderConfig:
+    """Float32 inverse depth only (LiDAR ring cameras)."""
     return ShaderConfig(
-        shader_pack=str(SHADER_ROOT / "position"),
-        texture_names={"Position": ["position"]},
-        texture_transforms={"Position": _position},
+        shader_pack=str(SHADER_ROOT / "ring"),
+        texture_names={"InverseDepthMap": ["inverse_depth"]},
+        texture_transforms={"InverseDepthMap": _inverse_depth},
     )
 
 
@@ -90,16 +93,17 @@ class camera_setup_scope:
 
     def __exit__(self, *exc: object) -> None:
         sapien.render.set_camera_shader_dir(self._shader_dir)
-        for name in ("Color", "ColorRaw", "Position", "PositionSegmentation", "DepthMap"):
+        for name in ("Color", "ColorRaw", "Position", "PositionSegmentation", "DepthMap", "InverseDepthMap"):
             sapien.render.set_picture_format(name, "r32g32b32a32sfloat")
 
 
 def set_picture_formats() -> None:
     """Pin the global SAPIEN picture formats our packs read. SAPIEN keeps them per process
     and ManiSkill's ``default`` pack switches ``Color`` to float32; uint8 colour is a 4x
-    smaller read-back, float32 position keeps metres beyond 32 m, and one-channel depth is a
-    4x smaller read-back than the position image."""
+    smaller read-back, float32 position keeps metres beyond 32 m, and one-channel (inverse)
+    depth is a 4x smaller read-back than the position image."""
     sapien.render.set_picture_format("Color", "r8g8b8a8unorm")
     sapien.render.set_picture_format("ColorRaw", "r8g8b8a8unorm")
     sapien.render.set_picture_format("Position", "r32g32b32a32sfloat")
     sapien.render.set_picture_format("DepthMap", "r32sfloat")
+    sapien.render.set_picture_format("InverseDepthMap", "r32sfloat")

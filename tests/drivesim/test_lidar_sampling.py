@@ -1,11 +1,11 @@
-"""LiDAR ring sampling in pure torch, on analytically rendered position images."""
+"""LiDAR ring sampling in pure torch, on analytically rendered inverse-depth images."""
 import math
 
 import pytest
 import torch
 
 from drivesim.sensors.config import LidarConfig, SensorSuiteConfig
-from drivesim.sensors.lidar import LidarSampler, channel_elevations_deg, resample_fixed
+from drivesim.sensors.lidar import LidarSampler, channel_elevations_deg, inverse_depth, resample_fixed
 
 MOUNT = (1.35, 0.0, 1.9)
 
@@ -16,7 +16,8 @@ def lidar_cfg(**kw) -> LidarConfig:
 
 def render_ring(sampler: LidarSampler, planes, far: float = 200.0) -> torch.Tensor:
     """Ray-cast the ring cameras' pixel centres against planes (normal, offset, mask(p)),
-    returning (1, K, H, W, 4) positions in SAPIEN's OpenGL camera convention."""
+    returning the (1, K, H, W) inverse depth the ring pack renders, from positions in
+    SAPIEN's OpenGL camera convention."""
     g = sampler.geometry
     v, u = torch.meshgrid(torch.arange(g.height, dtype=torch.float64) + 0.5,
                           torch.arange(g.width, dtype=torch.float64) + 0.5, indexing="ij")
@@ -39,7 +40,7 @@ def render_ring(sampler: LidarSampler, planes, far: float = 200.0) -> torch.Tens
         t = torch.where(hit, best, torch.zeros_like(best))
         pos = torch.stack([-left * t, up * t, -t, hit.double()], -1)
         images.append(pos)
-    return torch.stack(images)[None].float()
+    return inverse_depth(torch.stack(images)[None].float())
 
 
 GROUND = ((0.0, 0.0, 1.0), 0.0, lambda p: torch.ones(p.shape[:-1], dtype=torch.bool))
@@ -129,5 +130,8 @@ def test_batched_rows_are_independent():
 
 def test_wrong_image_shape_is_rejected():
     sampler = LidarSampler(lidar_cfg())
-    with pytest.raises(ValueError, match="ring positions"):
-        sampler.exact_returns(torch.zeros(1, 3, 8, 8, 4))
+    with pytest.raises(ValueError, match="ring inverse depth"):
+        sampler.exact_returns(torch.zeros(1, 3, 8, 8))
+    g = sampler.geometry
+    with pytest.raises(ValueError, match="ring inverse depth"):  # a position image is not one
+        sampler.exact_returns(torch.zeros(1, 4, g.height, g.width, 4))

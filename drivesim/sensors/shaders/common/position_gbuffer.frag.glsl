@@ -1,6 +1,7 @@
-// drivesim depth-only pass: camera-frame position in float metres (w = 1 on a hit; cleared
-// pixels stay 0 = "no return"). w must be 1 because SAPIEN blends attachments by alpha.
-// The material and scene sets are declared, unused, because SAPIEN expects their layouts.
+// Declarations of drivesim's geometry-only gbuffer fragment shaders (the packs' gbuffer.frag
+// add their output and main). Outputs need alpha 1 because SAPIEN blends attachments by
+// alpha; cleared pixels stay 0 = "no surface". The material and scene sets are declared,
+// unused, because SAPIEN expects their layouts.
 //
 // Copyright 2025 Hillbot Inc.
 // Copyright 2020-2024 UCSD SU Lab
@@ -53,8 +54,5 @@ layout(set = 3, binding = 0) uniform SceneBuffer {
 } sceneBuffer;
 
 
+// the camera-frame position of the fragment (from position_gbuffer.vert.glsl)
 layout(location = 0) in vec4 inPosition;
-layout(location = 0) out vec4 outPosition;
-void main() {
-  outPosition = vec4(inPosition.xyz / inPosition.w, 1.0);
-}

@@ -1,3 +1,8 @@
 #version 450
-// the position-only gbuffer pass shared by the depth and position packs
+// camera-frame position in float metres (w = 1 on a hit), read by the DepthMap composite
 #include "../common/position_gbuffer.frag.glsl"
+
+layout(location = 0) out vec4 outPosition;
+void main() {
+  outPosition = vec4(inPosition.xyz / inPosition.w, 1.0);
+}
