@@ -534,9 +534,10 @@ class DriveSimBaseEnv(BaseEnv):
     def _start_sensor_capture(self) -> None:
         """Submit this step's frame: the LiDAR ring's cameras, or every camera when there is no
         LiDAR. SAPIEN renders asynchronously (lavapipe on the CPU cores), so work done before
-        fetching the pictures overlaps with rendering. lavapipe hands out the pictures of one
-        submission together, so the other cameras are submitted once the ring's pictures are in
-        (:meth:`_submit_cameras`): sampling the LiDAR then overlaps their rendering."""
+        fetching the pictures overlaps with rendering. SAPIEN reads a picture back with a copy
+        on the one Vulkan queue, behind every render submitted before it, so the other cameras
+        are submitted once the ring's pictures are in (:meth:`_submit_cameras`): sampling the
+        LiDAR then overlaps their rendering."""
         if not self._sensors or self._capture_pending:
             return
         t0 = time.perf_counter()
