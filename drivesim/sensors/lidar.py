@@ -114,7 +114,7 @@ class LidarSampler:
 
     ``inv_depth``: (B, K, H, W) float32, 1 / depth (metres along the optical axis) per pixel,
     0 where no surface was hit; camera ``k`` yawed by ``geometry.yaws[k]`` about the ego z
-    axis at ``cfg.mount_xyz``. (:func:`inverse_depth` converts camera-frame position images.)
+    axis at ``cfg.mount_xyz`` (what the ``ring`` shader pack renders).
     """
 
     def __init__(self, cfg: LidarConfig, device: torch.device | str = "cpu"):
@@ -231,13 +231,6 @@ class LidarSampler:
         points = self._points(pick, planar, rng)
         points = torch.where((count > 0).view(b, 1, 1), points, torch.zeros_like(points))
         return LidarOutput(points, count)
-
-
-def inverse_depth(positions: torch.Tensor) -> torch.Tensor:
-    """Inverse depth 1 / (-z) of camera-frame position images (..., H, W, 4) (OpenGL: depth =
-    -z; w = 1 where a surface was drawn), 0 where none was: what the ``ring`` pack renders."""
-    z = positions[..., 2]
-    return torch.where((z < 0) & (positions[..., 3] > 0.5), z.reciprocal().neg_(), 0.0)
 
 
 def _window(x: torch.Tensor, kh: int, kw: int, op) -> torch.Tensor:

@@ -44,12 +44,9 @@ def _color_to_uint8(data: torch.Tensor) -> dict[str, torch.Tensor]:
 NO_SURFACE_DEPTH = 3.0e38  # the ``DepthMap`` of pixels without a surface (common/metric_depth.glsl)
 
 
-def _depth_metres(data: torch.Tensor) -> dict[str, torch.Tensor]:
-    return {"depth": data.reshape(*data.shape[:3], 1)}
-
-
-def _inverse_depth(data: torch.Tensor) -> dict[str, torch.Tensor]:
-    return {"inverse_depth": data.reshape(*data.shape[:3], 1)}
+def _one_channel(key: str):
+    """Texture transform of a one-channel float picture: (B, H, W, 1) under ``key``."""
+    return lambda data: {key: data.reshape(*data.shape[:3], 1)}
 
 
 def rgbd_shader_config() -> ShaderConfig:
@@ -57,7 +54,7 @@ def rgbd_shader_config() -> ShaderConfig:
     return ShaderConfig(
         shader_pack=str(SHADER_ROOT / "rgbd"),
         texture_names={"Color": ["rgb"], "DepthMap": ["depth"]},
-        texture_transforms={"Color": _color_to_uint8, "DepthMap": _depth_metres},
+        texture_transforms={"Color": _color_to_uint8, "DepthMap": _one_channel("depth")},
     )
 
 
@@ -66,7 +63,7 @@ def depth_shader_config() -> ShaderConfig:
     return ShaderConfig(
         shader_pack=str(SHADER_ROOT / "depth"),
         texture_names={"DepthMap": ["depth"]},
-        texture_transforms={"DepthMap": _depth_metres},
+        texture_transforms={"DepthMap": _one_channel("depth")},
     )
 
 
@@ -75,7 +72,7 @@ def ring_shader_config() -> ShaderConfig:
     return ShaderConfig(
         shader_pack=str(SHADER_ROOT / "ring"),
         texture_names={"InverseDepthMap": ["inverse_depth"]},
-        texture_transforms={"InverseDepthMap": _inverse_depth},
+        texture_transforms={"InverseDepthMap": _one_channel("inverse_depth")},
     )
 
 

@@ -5,13 +5,20 @@ import pytest
 import torch
 
 from drivesim.sensors.config import LidarConfig, SensorSuiteConfig
-from drivesim.sensors.lidar import LidarSampler, channel_elevations_deg, inverse_depth, resample_fixed
+from drivesim.sensors.lidar import LidarSampler, channel_elevations_deg, resample_fixed
 
 MOUNT = (1.35, 0.0, 1.9)
 
 
 def lidar_cfg(**kw) -> LidarConfig:
     return SensorSuiteConfig.from_dict({"lidar": {"mount_xyz": list(MOUNT), **kw}}).lidar
+
+
+def inverse_depth(positions: torch.Tensor) -> torch.Tensor:
+    """1 / (-z) of camera-frame position images (..., H, W, 4) (OpenGL: depth = -z; w = 1 on a
+    hit), 0 where nothing was hit: what the ring pack's shader writes."""
+    z = positions[..., 2]
+    return torch.where((z < 0) & (positions[..., 3] > 0.5), z.reciprocal().neg_(), 0.0)
 
 
 def render_ring(sampler: LidarSampler, planes, far: float = 200.0) -> torch.Tensor:
