@@ -1,0 +1,27 @@
+"""LaneKeep and Follow return what they returned when the fixture was recorded, key by key.
+
+The fixture (``fixtures/behaviour_digests.json``) was recorded before the sensor-rig refactor
+with ``python -m tests.drivesim.behaviour --write``; re-record it only for an intended
+behaviour change, and say so in the commit.
+"""
+import json
+
+import numpy as np
+import pytest
+
+from tests.drivesim.behaviour import FIXTURE, RENDERED, TASKS, record, renderer_fingerprint
+
+EXPECTED = json.loads(FIXTURE.read_text())
+
+
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_observations_rewards_and_infos_are_unchanged(task):
+    want = EXPECTED["tasks"][task]
+    got = record(task)
+    same_renderer = renderer_fingerprint() == EXPECTED["renderer"]
+    assert sorted(got["digests"]) == sorted(want["digests"]), "the set of obs / info keys changed"
+    changed = [k for k, d in want["digests"].items() if got["digests"][k] != d
+               and (same_renderer or k.split(".")[-1] not in RENDERED)]
+    assert not changed, f"{task}: these keys differ from the recorded run: {changed}"
+    for k in RENDERED:  # on another CPU / Mesa the pictures may round differently, never more
+        np.testing.assert_allclose(got["block_means"][k], want["block_means"][k], rtol=1e-3, err_msg=k)
