@@ -1,11 +1,40 @@
-"""Batched 2-D oriented-box overlap (separating-axis test) in torch.
+"""Planar geometry helpers (torch unless noted): angle wrapping, yaw quaternions, polyline
+resampling, and the oriented-box overlap test.
 
 Vehicles are kinematic, and PhysX reports no kinematic–kinematic contacts, so collisions
-(ego vs NPCs, ego vs static obstacles) are decided geometrically on footprints.
+(ego vs NPCs, ego vs static obstacles) are decided geometrically on footprints
+(:func:`obb_overlap`).
 """
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import torch
+
+
+def wrap_angle(a: torch.Tensor) -> torch.Tensor:
+    """Angles wrapped to [-pi, pi)."""
+    return torch.remainder(a + math.pi, 2 * math.pi) - math.pi
+
+
+def yaw_to_quat(yaw: torch.Tensor) -> torch.Tensor:
+    """(B,) yaw → (B, 4) wxyz quaternion about +z."""
+    half = 0.5 * yaw
+    zero = torch.zeros_like(half)
+    return torch.stack([torch.cos(half), zero, zero, torch.sin(half)], dim=-1)
+
+
+def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
+    """Points every ``spacing`` metres of arc length along a (M, 2) polyline, from its start
+    (numpy; the last point is the last multiple of ``spacing``, not the end)."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(pts) < 2:
+        return pts.copy()
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    targets = np.arange(0.0, s[-1] + 1e-9, spacing)
+    return np.stack([np.interp(targets, s, pts[:, 0]), np.interp(targets, s, pts[:, 1])], axis=1)
 
 
 def obb_overlap(c1: torch.Tensor, yaw1: torch.Tensor, h1: torch.Tensor,

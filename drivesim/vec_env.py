@@ -17,6 +17,8 @@ from mani_skill.vector.wrappers.gymnasium import ManiSkillVectorEnv
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from drivesim.maniskill_adapter import set_elapsed_steps
+
 EPISODE_METRICS = ("route_completion", "driving_score", "success", "num_collisions_vehicle",
                    "num_collisions_static", "num_lane_invasions", "off_road", "safe_band_fraction")
 
@@ -49,7 +51,7 @@ class RslRlVecEnv(VecEnv):
     @episode_length_buf.setter
     def episode_length_buf(self, value: torch.Tensor) -> None:
         # rsl_rl may randomise episode starts by writing this buffer; ManiSkill owns the step counter
-        self.base._elapsed_steps[:] = value.to(self.base.device)
+        set_elapsed_steps(self.base, value)
 
     def reset(self, seed: int | None = None) -> TensorDict:
         obs, _ = self.venv.reset(seed=seed)

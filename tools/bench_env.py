@@ -51,10 +51,11 @@ def bench(env_id: str, kwargs: dict, num_envs: int, steps: int, warmup: int) -> 
     for _ in range(warmup):
         env.step(action)
     totals, renders, frames = [], [], []
+    rig = base.sensor_rig
     has_sensors = bool(base._sensors)
     submits = []
     parts = ("lidar_s", "traffic_s", "metrics_s")
-    part0 = {k: base.timing[k] for k in parts}
+    part0 = {k: base.timing.get(k, 0.0) for k in parts}
     for _ in range(steps):
         r0, s0 = base.timing["render_s"], base.timing["submit_s"]
         t0 = time.perf_counter()
@@ -64,9 +65,9 @@ def bench(env_id: str, kwargs: dict, num_envs: int, steps: int, warmup: int) -> 
         renders.append(base.timing["render_s"] - r0 + submits[-1])
         if has_sensors:
             t0 = time.perf_counter()
-            base._render_sensors()
+            rig.render_frame()
             frames.append(time.perf_counter() - t0)
-    part_ms = {k[:-2]: 1000 * (base.timing[k] - part0[k]) / steps for k in parts}
+    part_ms = {k[:-2]: 1000 * (base.timing.get(k, 0.0) - part0[k]) / steps for k in parts}
     env.close()
     frame = sum(frames) / max(1, len(frames))
     total, render = sum(totals), sum(renders)

@@ -119,9 +119,9 @@ class FollowEnv(DriveSimTownEnv):
         self.traffic.speed_cmd[:, self.lead_slot] = cmd
 
     def _lead_gap(self) -> tuple[torch.Tensor, torch.Tensor]:
-        ego_s = self._route_s
+        ego_s = self.route.s
         view = self.npc_view
-        lead_s = self.routes.project(view["xy"][:, self.lead_slot, None], ego_s - 10.0, ego_s + 150.0)[0][:, 0]
+        lead_s = self.route.project(view["xy"][:, self.lead_slot, None], ego_s - 10.0, ego_s + 150.0)[0][:, 0]
         gap = lead_s - ego_s - self.vehicle_cfg.length / 2 - 2.25
         return gap, view["v"][:, self.lead_slot]
 

@@ -15,11 +15,11 @@ import torch
 from mani_skill.sensors.camera import CameraConfig
 from mani_skill.utils.structs import Pose
 
+from drivesim import maniskill_adapter as ms
 from drivesim.configtools import config_error, from_dict
-from drivesim.envs.base import DriveSimBaseEnv, yaw_to_quat
-from drivesim.geometry import obb_overlap
+from drivesim.envs.base import DriveSimBaseEnv
+from drivesim.geometry import obb_overlap, yaw_to_quat
 from drivesim.lane_tensors import LaneLocator, LaneTensors
-from drivesim.route_tensors import RouteTensors
 from drivesim.sensors.shader_packs import rgbd_shader_config
 from drivesim.town_builder import build_town, setup_lighting
 from drivesim.traffic import Traffic, TrafficConfig
@@ -102,7 +102,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         self.lane_tensors = LaneTensors(self.town.lanes, dev)
         self.locator = LaneLocator(self.town.lanes, dev)
         self.traffic = Traffic(self.lane_tensors, self.num_envs, self.traffic_cfg, dev)
-        self.routes = RouteTensors(self.num_envs, max(len(s.route.points) for s in self.town.starts) + 1, dev)
+        self.route.reserve(max(len(s.route.points) for s in self.town.starts) + 1)
+        self.timing.update(traffic_s=0.0, metrics_s=0.0)
         obs = self.town.obstacles
         self._obst_c = torch.as_tensor(obs.center[:, :2], dtype=torch.float32, device=dev)
         self._obst_h = torch.as_tensor(obs.half[:, :2], dtype=torch.float32, device=dev)
@@ -117,7 +118,6 @@ class DriveSimTownEnv(DriveSimBaseEnv):
                                                     "num_lane_invasions")})
         self.m.update({k: z(torch.bool) for k in ("collision_vehicle", "collision_static", "off_road",
                                                    "off_route", "lane_invasion", "_over_line")})
-        self._route_s = z()  # the ego centre's arc length along its route
         self._prev_progress = z()
         self._prev_steer = z()
         self._ego_lane = z(torch.long)
@@ -134,13 +134,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         yaw = torch.tensor([self.town.starts[k].yaw for k in picks.tolist()], dtype=torch.float32)
         return xy.to(self.device), yaw.to(self.device)
 
-    def _sample_routes(self, env_idx: torch.Tensor, start_xy: torch.Tensor, start_yaw: torch.Tensor) -> list[np.ndarray]:
-        routes = []
-        for row, e in enumerate(env_idx.tolist()):
-            route = self.town.starts[int(self._start_idx[e])].route
-            self.routes.set(e, route)
-            routes.append(route.points)
-        return routes
+    def _sample_routes(self, env_idx: torch.Tensor, start_xy: torch.Tensor, start_yaw: torch.Tensor) -> list:
+        return [self.town.starts[int(self._start_idx[e])].route for e in env_idx.tolist()]
 
     def _initialize_episode(self, env_idx: torch.Tensor, options: dict) -> None:
         super()._initialize_episode(env_idx, options)
@@ -216,9 +211,9 @@ class DriveSimTownEnv(DriveSimBaseEnv):
             for k, (actor, active, (x, y, c, s)) in enumerate(zip(self.npcs, self.npc_view["cpu_active"],
                                                                   self.npc_view["cpu_poses"])):
                 if active:
-                    actor._objs[0].pose = sapien.Pose([x, y, 0.0], [c, 0.0, 0.0, s])
+                    ms.set_cpu_pose(actor, sapien.Pose([x, y, 0.0], [c, 0.0, 0.0, s]))
                 elif self._npc_shown[k]:
-                    actor._objs[0].pose = sapien.Pose([0.0, 0.0, HIDDEN_Z])
+                    ms.set_cpu_pose(actor, sapien.Pose([0.0, 0.0, HIDDEN_Z]))
                 self._npc_shown[k] = active
             return
         xy, yaw = self.npc_view["xy"], self.npc_view["yaw"]
@@ -248,12 +243,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         centre, yaw, half = self.ego_box()
         q = self._ego_loc
         # progress is searched just around the car's last route position (see RouteTensors.project)
-        if first is not None:
-            self._route_s[first] = 0.0
-        progress, lateral = self.routes.project(centre[:, None], self._route_s - ROUTE_WINDOW_BACK,
-                                                self._route_s + ROUTE_WINDOW_AHEAD)
-        progress, lateral = progress[:, 0], lateral[:, 0]
-        self._route_s = progress
+        progress, lateral = self.route.advance(centre, ROUTE_WINDOW_BACK, ROUTE_WINDOW_AHEAD)
         m["progress_m"] = torch.maximum(m["progress_m"], progress) if first is None else progress.clone()
         m["lateral_error"] = lateral
         m["off_route"] = lateral.abs() > OFF_ROUTE_DISTANCE
@@ -287,7 +277,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
 
     # ------------------------------------------------------------------ info / metrics
     def route_completion(self) -> torch.Tensor:
-        return (self.m["progress_m"] / self.routes.length).clamp(0.0, 1.0)
+        return (self.m["progress_m"] / self.route.length).clamp(0.0, 1.0)
 
     def driving_score(self) -> torch.Tensor:
         penalty = PENALTY_VEHICLE ** self.m["num_collisions_vehicle"].float() * \
@@ -302,7 +292,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         info["driving_score"] = self.driving_score()
         info["start"] = self._start_idx + 1
         collided = m["collision_vehicle"] | m["collision_static"]
-        info["success"] = (self.routes.length - m["progress_m"] < 2.0) & ~collided & ~m["off_road"]
+        info["success"] = (self.route.length - m["progress_m"] < 2.0) & ~collided & ~m["off_road"]
         info["fail"] = collided | m["off_road"] | m["off_route"]
         info.update(self._task_info())
         return info
@@ -354,10 +344,10 @@ class DriveSimTownEnv(DriveSimBaseEnv):
     def privileged_state(self) -> dict:
         """Ground truth for the scripted expert: ego pose, route, and the nearest vehicle ahead."""
         s = self.vehicle.state
-        near = self._route_s
-        progress = self.routes.project(s[:, None, :2], near - ROUTE_WINDOW_BACK, near + 5.0)[0][:, 0]
+        near = self.route.s
+        progress = self.route.project(s[:, None, :2], near - ROUTE_WINDOW_BACK, near + 5.0)[0][:, 0]
         gap, v_lead = self.vehicle_ahead_on_route()
-        return {"rear_xy": s[:, :2], "yaw": s[:, 2], "speed": s[:, SPEED], "routes": self.routes,
+        return {"rear_xy": s[:, :2], "yaw": s[:, 2], "speed": s[:, SPEED], "routes": self.route,
                 "progress": progress, "speed_limit": self.target_speeds(), "lead_gap": gap, "lead_speed": v_lead}
 
     def target_speeds(self) -> torch.Tensor:
@@ -368,16 +358,16 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         """Bumper-to-bumper gap (m) and speed of the nearest active NPC ahead within ``corridor`` m of
         the ego's route (1e3 m and 0 when none); a junction ahead held by crossing traffic counts
         as a standing vehicle at the stop line."""
-        ego_s = self._route_s
+        ego_s = self.route.s
         view = self.npc_view
         nxy = view["xy"]
         if nxy.shape[1] == 0:
             return torch.full_like(ego_s, 1e3), torch.zeros_like(ego_s)
-        ns, nlat = self.routes.project(nxy, ego_s, ego_s + 80.0)
+        ns, nlat = self.route.project(nxy, ego_s, ego_s + 80.0)
         # a car past the route's end projects onto the end point, with its offset from the last
         # segment's line as "lateral": that is no car on the route (it made a phantom standing
         # leader at the end of a route that runs into a junction, which the car there waits for)
-        on_route = ns < self.routes.length[:, None] - 1e-3
+        on_route = ns < self.route.length[:, None] - 1e-3
         ahead = view["active"] & on_route & (nlat.abs() < corridor) & (ns > ego_s[:, None]) & \
             (ns - ego_s[:, None] < 80.0)
         gap = torch.where(ahead, ns - ego_s[:, None] - self.vehicle_cfg.length / 2 - float(CAR_HALF[0]),

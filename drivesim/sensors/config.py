@@ -1,4 +1,5 @@
-"""The sensor-suite config: one validated dataclass tree, built from ``sensors={...}``.
+"""The configs of the built-in sensors (validated dataclasses; the suite that holds them is
+:class:`drivesim.sensors.suite.SensorSuiteConfig`).
 
 Frames: the ego frame is x forward, y left, z up, origin at the rear-axle centre on the
 ground (the bicycle model's reference point). Mount poses are given in that frame;
@@ -10,11 +11,10 @@ A sensor is turned off with ``{"rgb": False}``, ``{"rgb": None}`` or
 """
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass, field
-from typing import Any, Mapping
+from dataclasses import dataclass
 
-from drivesim.configtools import config_error, from_dict, require
+from drivesim.configtools import require
+from drivesim.sensors.ring import ring_vertical_tangents
 
 Vec3 = tuple[float, float, float]
 
@@ -125,8 +125,6 @@ class LidarConfig:
         require(self.ring_height > 0, f"{prefix}.ring_height", f"must be > 0, got {self.ring_height}")
         # Each ring camera covers its sector at the worst-case (sector edge) elevation;
         # beyond ~80 degrees the pinhole projection degenerates.
-        from drivesim.sensors.lidar import ring_vertical_tangents  # local: avoids a cycle
-
         top, bottom = ring_vertical_tangents(self.upper_fov_deg, self.lower_fov_deg, self.ring_cameras)
         require(top + bottom < 12.0, f"{prefix}.lower_fov_deg",
                 "vertical FOV too wide for the ring cameras; add ring_cameras or narrow the FOV")
@@ -149,58 +147,3 @@ class StateConfig:
         require(self.num_waypoints >= 0, f"{prefix}.num_waypoints", f"must be >= 0, got {self.num_waypoints}")
         require(self.waypoint_spacing_m > 0.0, f"{prefix}.waypoint_spacing_m",
                 f"must be > 0, got {self.waypoint_spacing_m}")
-
-
-_SENSOR_TYPES: dict[str, type] = {
-    "rgb": RGBConfig,
-    "depth": DepthConfig,
-    "lidar": LidarConfig,
-    "state": StateConfig,
-}
-
-
-@dataclass
-class SensorSuiteConfig:
-    """All sensors of the ego. Build with :meth:`from_dict`."""
-
-    rgb: RGBConfig = field(default_factory=RGBConfig)
-    depth: DepthConfig = field(default_factory=DepthConfig)
-    lidar: LidarConfig = field(default_factory=LidarConfig)
-    state: StateConfig = field(default_factory=StateConfig)
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any] | "SensorSuiteConfig" | None, prefix: str = "sensors") -> "SensorSuiteConfig":
-        """``{"rgb": {...} | bool | None, "depth": ..., "lidar": ..., "state": ...}``;
-        missing sensors take their defaults (enabled)."""
-        if isinstance(data, SensorSuiteConfig):
-            data = dataclasses.asdict(data)
-        if data is None:
-            data = {}
-        if not isinstance(data, Mapping):
-            raise config_error(prefix, f"expected a dict, got {type(data).__name__} {data!r}")
-        unknown = sorted(set(data) - set(_SENSOR_TYPES))
-        if unknown:
-            raise config_error(f"{prefix}.{unknown[0]}",
-                               f"unknown sensor (valid: {', '.join(_SENSOR_TYPES)})")
-        built = {}
-        for name, sensor_cls in _SENSOR_TYPES.items():
-            value = data.get(name, {})
-            if value is None or value is False:
-                value = {"enabled": False}
-            elif value is True:
-                value = {}
-            built[name] = from_dict(sensor_cls, value, f"{prefix}.{name}")
-        return cls(**built)
-
-    @property
-    def enabled(self) -> tuple[str, ...]:
-        """Names of the enabled sensors, in observation order."""
-        return tuple(n for n in _SENSOR_TYPES if getattr(self, n).enabled)
-
-    @property
-    def depth_shares_rgb_camera(self) -> bool:
-        """Whether one camera renders both RGB and depth."""
-        r, d = self.rgb, self.depth
-        return r.enabled and d.enabled and (r.width, r.height, r.fov_deg, r.near, r.far, r.mount_xyz,
-                                            r.mount_rpy_deg) == (d.width, d.height, d.fov_deg, d.near,
-                                                                 d.far, d.mount_xyz, d.mount_rpy_deg)

@@ -31,6 +31,8 @@ import sapien
 import torch
 from mani_skill.render.shaders import ShaderConfig
 
+from drivesim.sensors.textures import COLOR, DEPTH_MAP, INVERSE_DEPTH_MAP, PINNED_FORMATS
+
 SHADER_ROOT = Path(__file__).resolve().parent / "shaders"
 
 
@@ -53,8 +55,8 @@ def rgbd_shader_config() -> ShaderConfig:
     """Lit RGB + float32 metric depth (forward camera)."""
     return ShaderConfig(
         shader_pack=str(SHADER_ROOT / "rgbd"),
-        texture_names={"Color": ["rgb"], "DepthMap": ["depth"]},
-        texture_transforms={"Color": _color_to_uint8, "DepthMap": _one_channel("depth")},
+        texture_names={COLOR: ["rgb"], DEPTH_MAP: ["depth"]},
+        texture_transforms={COLOR: _color_to_uint8, DEPTH_MAP: _one_channel("depth")},
     )
 
 
@@ -62,8 +64,8 @@ def depth_shader_config() -> ShaderConfig:
     """Float32 metric depth only (stand-alone forward depth camera)."""
     return ShaderConfig(
         shader_pack=str(SHADER_ROOT / "depth"),
-        texture_names={"DepthMap": ["depth"]},
-        texture_transforms={"DepthMap": _one_channel("depth")},
+        texture_names={DEPTH_MAP: ["depth"]},
+        texture_transforms={DEPTH_MAP: _one_channel("depth")},
     )
 
 
@@ -71,8 +73,8 @@ def ring_shader_config() -> ShaderConfig:
     """Float32 inverse depth only (LiDAR ring cameras)."""
     return ShaderConfig(
         shader_pack=str(SHADER_ROOT / "ring"),
-        texture_names={"InverseDepthMap": ["inverse_depth"]},
-        texture_transforms={"InverseDepthMap": _one_channel("inverse_depth")},
+        texture_names={INVERSE_DEPTH_MAP: ["inverse_depth"]},
+        texture_transforms={INVERSE_DEPTH_MAP: _one_channel("inverse_depth")},
     )
 
 
@@ -90,7 +92,7 @@ class camera_setup_scope:
 
     def __exit__(self, *exc: object) -> None:
         sapien.render.set_camera_shader_dir(self._shader_dir)
-        for name in ("Color", "ColorRaw", "Position", "PositionSegmentation", "DepthMap", "InverseDepthMap"):
+        for name in (*PINNED_FORMATS, "PositionSegmentation"):
             sapien.render.set_picture_format(name, "r32g32b32a32sfloat")
 
 
@@ -99,8 +101,5 @@ def set_picture_formats() -> None:
     and ManiSkill's ``default`` pack switches ``Color`` to float32; uint8 colour is a 4x
     smaller read-back, float32 position keeps metres beyond 32 m, and one-channel (inverse)
     depth is a 4x smaller read-back than the position image."""
-    sapien.render.set_picture_format("Color", "r8g8b8a8unorm")
-    sapien.render.set_picture_format("ColorRaw", "r8g8b8a8unorm")
-    sapien.render.set_picture_format("Position", "r32g32b32a32sfloat")
-    sapien.render.set_picture_format("DepthMap", "r32sfloat")
-    sapien.render.set_picture_format("InverseDepthMap", "r32sfloat")
+    for name, fmt in PINNED_FORMATS.items():
+        sapien.render.set_picture_format(name, fmt)

@@ -11,7 +11,9 @@ import pytest
 import torch
 
 import drivesim  # noqa: F401
+from drivesim.maniskill_adapter import read_cpu_picture
 from drivesim.sensors.shader_packs import NO_SURFACE_DEPTH
+from drivesim.sensors.textures import DEPTH_MAP, POSITION
 
 # depth at another resolution than RGB: one rgbd camera and one stand-alone depth camera
 SENSORS = {"rgb": {"width": 64, "height": 64}, "depth": {"width": 48, "height": 40, "far": 120.0},
@@ -29,8 +31,8 @@ def frames():
         if step % 10 == 9:
             pics = {}
             for name in ("front", "front_depth"):
-                cam = base._sensors[name].camera._render_cameras[0]
-                pics[name] = {t: cam.get_picture(t) for t in ("Position", "DepthMap")}
+                cam = base._sensors[name]
+                pics[name] = {t: read_cpu_picture(cam, t) for t in (POSITION, DEPTH_MAP)}
             out.append((pics, obs["depth"][0].numpy()))
     env.close()
     return out

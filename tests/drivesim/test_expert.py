@@ -55,11 +55,11 @@ def test_a_car_past_the_route_end_is_no_leader():
     env = gym.make("DriveSim-LaneKeep-v0", town="Town02", start=1, traffic_density=0.0, sensors=NO_SENSORS)
     env.reset(seed=0)
     base = env.unwrapped
-    routes = base.routes
+    routes = base.route
     n = int(routes.count[0])
     end = routes.points[0, n - 1]
     direction = (end - routes.points[0, n - 2]) / (end - routes.points[0, n - 2]).norm()
-    base._route_s = routes.length - 20.0  # the ego 20 m before the end
+    base.route.s = routes.length - 20.0  # the ego 20 m before the end
     view = base.npc_view
     active = torch.zeros_like(view["active"])
     active[0, 0] = True

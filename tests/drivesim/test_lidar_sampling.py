@@ -4,7 +4,8 @@ import math
 import pytest
 import torch
 
-from drivesim.sensors.config import LidarConfig, SensorSuiteConfig
+from drivesim.sensors.config import LidarConfig
+from drivesim.sensors.suite import SensorSuiteConfig
 from drivesim.sensors.lidar import LidarSampler, channel_elevations_deg, resample_fixed
 
 MOUNT = (1.35, 0.0, 1.9)

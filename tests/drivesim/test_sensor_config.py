@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from drivesim.sensors.config import SensorSuiteConfig
+from drivesim.sensors.suite import SensorSuiteConfig
 from drivesim.vehicle import VehicleConfig
 
 

@@ -1,0 +1,77 @@
+"""The forward cameras: ``rgb`` (lit colour) and ``depth`` (metric depth), one camera when they
+share their geometry."""
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+import gymnasium as gym
+import numpy as np
+import torch
+from mani_skill.sensors.camera import CameraConfig
+
+from drivesim.sensors.base import Pictures, Sensor, mount_pose, register_sensor
+from drivesim.sensors.config import CameraGeometry, DepthConfig, RGBConfig
+from drivesim.sensors.shader_packs import depth_shader_config, rgbd_shader_config
+from drivesim.sensors.textures import COLOR, DEPTH_MAP
+
+FRONT, FRONT_DEPTH = "front", "front_depth"  # camera uids
+
+
+def same_geometry(a: CameraGeometry, b: CameraGeometry) -> bool:
+    """Whether two cameras see the same pixels (resolution, fov, clip planes, mount)."""
+    keys = ("width", "height", "fov_deg", "near", "far", "mount_xyz", "mount_rpy_deg")
+    return all(getattr(a, k) == getattr(b, k) for k in keys)
+
+
+def _camera(uid: str, g: CameraGeometry, mount: Any, shader_config) -> CameraConfig:
+    return CameraConfig(uid, mount_pose(g.mount_xyz, g.mount_rpy_deg), g.width, g.height,
+                        fov=math.radians(g.fov_deg), near=g.near, far=g.far, mount=mount,
+                        shader_config=shader_config)
+
+
+@register_sensor("rgb")
+class RGBSensor(Sensor):
+    """uint8 (B, H, W, 3) from the ``rgbd`` pack's camera ``front`` (which also writes depth)."""
+
+    Config = RGBConfig
+
+    def camera_configs(self, mount: Any) -> list[CameraConfig]:
+        return [_camera(FRONT, self.cfg, mount, rgbd_shader_config())]
+
+    def reads_cameras(self) -> Sequence[str]:
+        return [FRONT]
+
+    def space(self) -> gym.Space:
+        return gym.spaces.Box(0, 255, (self.cfg.height, self.cfg.width, 3), np.uint8)
+
+    def read(self, pictures: Pictures, env: Any, generator: torch.Generator | None) -> torch.Tensor:
+        return pictures[FRONT][COLOR][..., :3].to(self.device)
+
+
+@register_sensor("depth")
+class DepthSensor(Sensor):
+    """float32 (B, H, W) metres along the optical axis, clamped to ``far``. Read from the RGB
+    camera when the geometries agree (no extra rendering), else from its own ``depth``-pack camera."""
+
+    Config = DepthConfig
+
+    @property
+    def _camera_uid(self) -> str:
+        return FRONT if self.suite.depth_shares_rgb_camera else FRONT_DEPTH
+
+    def camera_configs(self, mount: Any) -> list[CameraConfig]:
+        if self.suite.depth_shares_rgb_camera:
+            return []
+        return [_camera(FRONT_DEPTH, self.cfg, mount, depth_shader_config())]
+
+    def reads_cameras(self) -> Sequence[str]:
+        return [self._camera_uid]
+
+    def space(self) -> gym.Space:
+        return gym.spaces.Box(0.0, np.inf, (self.cfg.height, self.cfg.width), np.float32)
+
+    def read(self, pictures: Pictures, env: Any, generator: torch.Generator | None) -> torch.Tensor:
+        # metres from the shader; pixels without a surface read the far plane
+        depth = pictures[self._camera_uid][DEPTH_MAP].to(self.device)
+        return depth.reshape(depth.shape[0], self.cfg.height, self.cfg.width).clamp_max(self.cfg.far)

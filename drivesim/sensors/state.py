@@ -1,0 +1,46 @@
+"""The ``state`` sensor: speed, steering, acceleration and (privileged) route waypoints."""
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from drivesim.sensors.base import Pictures, Sensor, register_sensor
+from drivesim.sensors.config import StateConfig
+from drivesim.vehicle import ACCEL, SPEED, STEER
+
+
+@register_sensor("state")
+class StateSensor(Sensor):
+    """float32 (B, 3 + 2K): [speed, steering, acceleration, then the next K route waypoints (x, y)
+    in the ego frame]. The waypoints hand the agent the route's geometry: a privileged signal.
+    Computed from the simulator state while the frame renders; after a reset, when it is read."""
+
+    Config = StateConfig
+
+    def __init__(self, cfg: StateConfig, suite: Any, device: torch.device):
+        super().__init__(cfg, suite, device)
+        self._prepared: torch.Tensor | None = None
+
+    def reads_cameras(self) -> Sequence[str]:
+        return []
+
+    def space(self) -> gym.Space:
+        return gym.spaces.Box(-np.inf, np.inf, (self.cfg.dim,), np.float32)
+
+    def vector(self, env: Any) -> torch.Tensor:
+        s = env.vehicle.state
+        k = self.cfg.num_waypoints
+        parts = [s[:, SPEED:SPEED + 1], s[:, STEER:STEER + 1], s[:, ACCEL:ACCEL + 1]]
+        if k > 0:
+            parts.append(env.route.next_waypoints_ego(k, s).reshape(env.num_envs, 2 * k))
+        return torch.cat(parts, dim=1)
+
+    def during_render(self, env: Any, generator: torch.Generator | None) -> None:
+        self._prepared = self.vector(env)
+
+    def read(self, pictures: Pictures, env: Any, generator: torch.Generator | None) -> torch.Tensor:
+        out, self._prepared = self._prepared, None
+        return out if out is not None else self.vector(env)
