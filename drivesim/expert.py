@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import torch
 
+from drivesim.geometry import angle_difference
 
 @dataclass
 class ExpertConfig:
@@ -42,7 +43,7 @@ class ScriptedExpert:
         front = torch.stack([x + veh.wheelbase * torch.cos(yaw), y + veh.wheelbase * torch.sin(yaw)], -1)
         s_front, lat_front = routes.project(front[:, None], progress - 2.0, progress + 10.0)
         path_yaw = routes.heading_at(s_front + 1.0)[:, 0]
-        heading_err = torch.atan2(torch.sin(path_yaw - yaw), torch.cos(path_yaw - yaw))
+        heading_err = angle_difference(path_yaw, yaw)
         delta = heading_err + torch.atan2(-cfg.stanley_gain * lat_front[:, 0], v + cfg.stanley_soft)
         steer = (delta / veh.max_steer).clamp(-1.0, 1.0)
 

@@ -18,6 +18,13 @@ def wrap_angle(a: torch.Tensor) -> torch.Tensor:
     return torch.remainder(a + math.pi, 2 * math.pi) - math.pi
 
 
+def angle_difference(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """The signed angle from ``b`` to ``a``, in (-pi, pi], through atan2 (no remainder of a
+    large sum, so as exact as sin / cos of the difference)."""
+    d = a - b
+    return torch.atan2(torch.sin(d), torch.cos(d))
+
+
 def yaw_to_quat(yaw: torch.Tensor) -> torch.Tensor:
     """(B,) yaw → (B, 4) wxyz quaternion about +z."""
     half = 0.5 * yaw

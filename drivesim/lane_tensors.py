@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import torch
 
+from drivesim.geometry import wrap_angle
 from scenes import LaneGraph
 from scenes.polyline import arc_length
 
@@ -82,7 +83,7 @@ class LaneLocator:
         rx, ry = xy[:, 0:1] - self._sx, xy[:, 1:2] - self._sy  # (B, S) from each segment's start
         t = torch.minimum((rx * self._dx + ry * self._dy).clamp_min(0.0), self.seg_len)
         dist = torch.hypot(rx - t * self._dx, ry - t * self._dy)  # to the foot point
-        dyaw = torch.remainder(yaw[:, None] - self.seg_heading + torch.pi, 2 * torch.pi) - torch.pi
+        dyaw = wrap_angle(yaw[:, None] - self.seg_heading)
         best = (dist + self.heading_weight * dyaw.abs()).argmin(1, keepdim=True)  # (B, 1)
         at = lambda x: x.gather(1, best)[:, 0]  # noqa: E731
         seg = best[:, 0]

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import torch
 
+from drivesim.geometry import angle_difference
 from scenes import Route
 
 
@@ -87,5 +88,5 @@ class RouteTensors:
         # samples past the route's end would see a zero-length segment (a fake sharp turn): clamp them
         at = torch.minimum(s[:, None] + offs[None], (self.length - 2.5)[:, None])
         h = self.heading_at(at, ds=2.0)
-        dh = torch.atan2(torch.sin(h[:, 1:] - h[:, :-1]), torch.cos(h[:, 1:] - h[:, :-1]))
+        dh = angle_difference(h[:, 1:], h[:, :-1])
         return offs[:-1], dh.abs() / (horizon / samples)

@@ -18,6 +18,7 @@ from typing import Any, Mapping
 import torch
 
 from drivesim.configtools import from_dict, require
+from drivesim.geometry import wrap_angle
 
 # state columns of VehicleModel.state
 X, Y, YAW, SPEED, STEER, ACCEL = range(6)
@@ -97,7 +98,7 @@ class VehicleModel:
         new = torch.stack([
             s[:, X] + chord * torch.cos(heading),
             s[:, Y] + chord * torch.sin(heading),
-            torch.remainder(yaw0 + dyaw + math.pi, 2 * math.pi) - math.pi,
+            wrap_angle(yaw0 + dyaw),
             v1,
             steer,
             (v1 - v0) / c.dt,

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import torch
 
+from drivesim.geometry import wrap_angle
 from drivesim.sensors.config import LidarConfig
 from drivesim.sensors.ring import RingCameraGeometry, channel_elevations_deg, ring_geometry
 
@@ -83,7 +84,7 @@ class LidarSampler:
 
         sector = 2 * math.pi / k
         cam = torch.round(a / sector).long() % k
-        local_az = torch.remainder(a - cam * sector + math.pi, 2 * math.pi) - math.pi
+        local_az = wrap_angle(a - cam * sector)
         fwd = torch.cos(e) * torch.cos(local_az)
         left = torch.cos(e) * torch.sin(local_az)
         up = torch.sin(e)
