@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from tests.rl.test_drivesim_e2e import TINY_FUSION, TINY_SENSORS
+from tests.rl.helpers import TINY_FUSION, TINY_SENSORS
 
 
 @pytest.mark.slow

@@ -8,7 +8,7 @@ from policies.rl.augment import augment_images, random_shift
 from policies.rl.networks import SACActorCritic
 from policies.rl.runner import train_config
 from policies.rl.sac import SAC
-from tests.rl.test_drivesim_e2e import TINY_FUSION
+from tests.rl.helpers import TINY_FUSION
 
 SPEC = {"rgb": ((32, 32, 3), torch.uint8), "depth": ((32, 32), torch.float32), "lidar": ((128, 3), torch.float32),
         "state": ((11,), torch.float32)}

@@ -1,0 +1,81 @@
+"""The shape of the code: small modules, no import cycles, layering, tests that share via helpers."""
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+PACKAGES = ("scenes", "drivesim", "policies", "tools")
+MAX_LINES = 400
+
+
+def _modules() -> list[str]:
+    names = []
+    for pkg in PACKAGES:
+        for path in sorted((REPO / pkg).rglob("*.py")):
+            parts = path.relative_to(REPO).with_suffix("").parts
+            names.append(".".join(parts[:-1] if parts[-1] == "__init__" else parts))
+    return names
+
+
+def test_no_module_is_over_400_lines():
+    long = {str(p.relative_to(REPO)): n for pkg in (*PACKAGES, "tests") for p in (REPO / pkg).rglob("*.py")
+            if (n := len(p.read_text().splitlines())) > MAX_LINES}
+    assert not long, f"modules over {MAX_LINES} lines: {long}"
+
+
+# Each module imported first, with every project module forgotten before it (third-party
+# packages stay loaded, which keeps this fast): an import cycle fails when it is entered from
+# the module that closes it, so every module must get its turn to be first.
+_IMPORT_EACH = """
+import importlib, sys, traceback
+names = sys.argv[1:]
+ours = lambda m: m.split('.')[0] in {packages!r}
+bad = []
+for name in names:
+    for m in [m for m in sys.modules if ours(m)]:
+        del sys.modules[m]
+    try:
+        importlib.import_module(name)
+    except Exception:
+        bad.append(name + ': ' + traceback.format_exc(limit=-3).strip().splitlines()[-1])
+print('\\n'.join(bad))
+sys.exit(1 if bad else 0)
+"""
+
+
+def test_every_module_imports_on_its_own_first():
+    names = _modules()
+    code = _IMPORT_EACH.format(packages=PACKAGES)
+    out = subprocess.run([sys.executable, "-c", code, *names], capture_output=True, text=True, cwd=REPO)
+    assert out.returncode == 0, f"modules that fail to import first:\n{out.stdout}{out.stderr[-2000:]}"
+
+
+def _imports(path: Path) -> set[str]:
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module)
+    return found
+
+
+def test_layering_is_one_way():
+    """scenes <- drivesim <- policies / tools: scenes imports neither, drivesim not policies."""
+    forbidden = {"scenes": ("drivesim", "policies", "tools"), "drivesim": ("policies", "tools"),
+                 "policies": ("tools",)}
+    bad = []
+    for pkg, banned in forbidden.items():
+        for path in (REPO / pkg).rglob("*.py"):
+            bad += [f"{path.relative_to(REPO)} imports {m}" for m in _imports(path) if m.split(".")[0] in banned]
+    assert not bad, bad
+
+
+def test_tests_share_code_through_conftest_and_helpers_only():
+    bad = []
+    for path in (REPO / "tests").rglob("*.py"):
+        for m in _imports(path):
+            if m.startswith("tests.") and m.split(".")[-1].startswith("test_"):
+                bad.append(f"{path.relative_to(REPO)} imports {m}")
+    assert not bad, bad
