@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 # Spinning OpenMP workers waste the two shared cores (measured: 2-thread matmuls 3-5x slower).
 export OMP_WAIT_POLICY ?= PASSIVE
 
-.PHONY: setup run test bench render
+.PHONY: setup run test test-fast bench render wheel-check
 setup:
 	bash tools/setup.sh
 
@@ -20,6 +20,14 @@ run: setup
 
 test: setup
 	$(PY) -m pytest tests -q -p no:dash -p no:cacheprovider
+
+# The edit loop: everything but the tests marked slow (pytest.ini).
+test-fast: setup
+	$(PY) -m pytest tests -q -p no:dash -p no:cacheprovider -m "not slow"
+
+# A wheel with its dependencies in a fresh venv, then an env made there (minutes).
+wheel-check:
+	bash tools/check_wheel.sh
 
 bench: setup
 	$(VENV)/bin/drivesim-bench render

@@ -13,6 +13,8 @@ setup(
         "drivesim": ["sensors/shaders/*/*.vert", "sensors/shaders/*/*.frag", "sensors/shaders/*/*.glsl",
                      "sensors/shaders/*/*"],
     },
+    # every third-party package drivesim imports, pinned as tools/setup.sh installs them
+    # (requirements.txt holds the same list; tests/test_packaging.py keeps them equal)
     install_requires=[
         "torch==2.13.0",
         "mani-skill==3.0.1",
@@ -22,9 +24,16 @@ setup(
         "rsl-rl-lib==5.5.1",
         "opencv-python-headless==4.11.0.86",
         "numpy<2.3",
-        "pyyaml",
-        "matplotlib",
-        "tensorboard",
+        "pandas==3.1.2",
+        "pyyaml==6.0.5",
+        "matplotlib==3.11.2",
+        "tensorboard==2.22.0",
+        "tensordict==0.15.7",
+        "tqdm==4.70.1",
+        "imageio==2.38.2",
+        "trimesh==5.2.5",
+        "h5py==3.16.0",
+        "transforms3d==0.4.2",
     ],
     entry_points={
         "console_scripts": [

@@ -15,8 +15,8 @@ import torch
 
 def set_cpu_pose(actor: Any, pose: sapien.Pose) -> None:
     """Pose the one SAPIEN entity of ``actor`` in a CPU-sim scene. ``Actor.set_pose`` builds a
-    batched ``Pose`` from tensors and costs ~10x more for one pose (per step, for the ego and
-    every NPC car); the entity list ``_objs`` has no public accessor."""
+    batched ``Pose`` from tensors, far slower for one pose (per step, for the ego and every NPC
+    car); the entity list ``_objs`` has no public accessor."""
     actor._objs[0].pose = pose
 
 

@@ -257,12 +257,11 @@ def paper_config() -> FusionConfig:
 
 def cpu_config() -> FusionConfig:
     """Small enough to train on two CPU cores: 96 px images, 3 ViT blocks, 2-layer dense
-    blocks, 1024 points, C = 128. Full fusion forward+backward at batch 32 measured ~130 ms
-    on one core of the development VM (``drivesim-bench model``)."""
+    blocks, 1024 points, C = 128 (its cost: ``drivesim-bench model``, README Benchmarks)."""
     return FusionConfig(
         vit=ViTConfig(image_size=96, patch_size=16, embed_dim=96, depth=3, num_heads=3,
                       mlp_ratio=2.0, dropout=0.0, activation="gelu", out_dim=128),
-        # stride-4 stem without max pool: the CPU max-pool kernel alone cost ~12 ms at batch 32
+        # stride-4 stem without max pool: the CPU max-pool kernel is slow at this size
         densenet=DenseNetConfig(image_size=96, max_depth=50.0, stem_channels=16, stem_kernel=5,
                                 stem_stride=4, stem_pool=False, growth_rate=8,
                                 block_layers=(2, 2, 2), bn_size=2, compression=0.5, out_dim=128),

@@ -197,7 +197,8 @@ def _summary(runner: Any, cfg: Mapping[str, Any], run_dir: Path, wall: float, ev
                      + (f", route completion {row['route_completion']:.1%}" if "route_completion" in row else ""))
     print("\n".join(lines), flush=True)
     if evaluate and cfg["env"]["id"].startswith("DriveSim-"):
-        from tools.eval import evaluate_policies, write_tables
+        from drivesim.evaluation import evaluate_policies, write_tables
+        from policies.evaluation import resolve_policy
 
         ev = cfg["eval"]
         env_kwargs = {k: v for k, v in cfg["env"]["kwargs"].items() if k not in ("town", "start")}
@@ -205,9 +206,9 @@ def _summary(runner: Any, cfg: Mapping[str, Any], run_dir: Path, wall: float, ev
         if ev["max_episode_steps"]:
             env_kwargs["max_episode_steps"] = ev["max_episode_steps"]
         ckpts = sorted((run_dir / "checkpoints").glob("model_*.pt"))
-        policies = [("trained", str(ckpts[-1]))] + [(b, b) for b in ev["baselines"]] if ckpts else []
-        results = evaluate_policies(policies, cfg["env"]["id"], ev["towns"], ev["starts"], ev["episodes"], env_kwargs,
-                                    device=str(runner.device))
+        specs = [("trained", str(ckpts[-1]))] + [(b, b) for b in ev["baselines"]] if ckpts else []
+        policies = {label: resolve_policy(spec, str(runner.device)) for label, spec in specs}
+        results = evaluate_policies(policies, cfg["env"]["id"], ev["towns"], ev["starts"], ev["episodes"], env_kwargs)
         md, _csv = write_tables(results, ev["towns"], ev["starts"], run_dir / "eval")
         print("\n" + md.read_text(), flush=True)
     print(f"checkpoints: {run_dir / 'checkpoints'}\nTensorBoard: tensorboard --logdir {run_dir / 'tb'}\n"

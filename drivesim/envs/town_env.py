@@ -206,8 +206,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         if not self.npcs:
             return
         if not self.gpu_sim_enabled:
-            # CPU sim holds one env: set the SAPIEN entities directly (ManiSkill's batched setter costs
-            # ~0.1 ms per actor), and only the cars that are on the road or just left it.
+            # CPU sim holds one env: set the SAPIEN entities directly (ManiSkill's batched setter is
+            # far slower per actor), and only the cars that are on the road or just left it.
             for k, (actor, active, (x, y, c, s)) in enumerate(zip(self.npcs, self.npc_view["cpu_active"],
                                                                   self.npc_view["cpu_poses"])):
                 if active:

@@ -74,7 +74,7 @@ class LidarConfig:
     Defaults: 1° azimuth steps give 32 × 360 = 11,520 beams (about 8k ground/wall returns
     in a street, comfortably above N = 4096), and 4 × 128 × 40 ring pixels put roughly one
     pixel per beam in each direction, the least that keeps the bilinear read exact on
-    planes. Finer azimuth or bigger rings cost CPU time per step (DESIGN.md §2).
+    planes. Finer azimuth or bigger rings cost CPU time per step (rendering cost ~ pixels × triangles; docs/architecture.md).
     """
 
     enabled: bool = True

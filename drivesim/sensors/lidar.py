@@ -212,7 +212,7 @@ def planar_cells(inv: torch.Tensor, rtol: float) -> torch.Tensor:
     out = torch.zeros_like(inv, dtype=torch.bool)
     if h < 4 or w < 4:
         return out
-    # (float compares cost ~4 bool ops each here, so there are only three of them)
+    # three float compares only: each costs several bool ops on these images
     hit = inv > 0
     h_ok = hit[:, :, :-2] & hit[:, :, 1:-1] & hit[:, :, 2:]  # triplet centre (r, c+1)
     v_ok = hit[:, :-2, :] & hit[:, 1:-1, :] & hit[:, 2:, :]  # triplet centre (r+1, c)

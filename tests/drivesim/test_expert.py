@@ -7,18 +7,23 @@ from drivesim.evaluation import NO_SENSORS, evaluate_grid, expert_policy, make_r
 from scenes import PRESETS
 
 STARTS = [1, 2, 3, 4]
+WORKERS = 2  # cells in two processes: CI has two cores, and each env steps on one
+# 30 s Follow episodes hold at least one whole cycle of the lead's profile (cruise 6-10 s, brake
+# 3-6 s, stop 2-4 s, go): braking, standing and starting again are in every one
+FOLLOW_STEPS = 600
 
 
 @pytest.fixture(scope="module")
 def lanekeep():
     expert = evaluate_grid("DriveSim-LaneKeep-v0", list(PRESETS), STARTS, expert_policy,
-                           env_kwargs={"sensors": NO_SENSORS})
+                           env_kwargs={"sensors": NO_SENSORS}, workers=WORKERS)
     rand = evaluate_grid("DriveSim-LaneKeep-v0", list(PRESETS), [1], make_random_policy(0),
                          env_kwargs={"sensors": NO_SENSORS})
     print("\nLaneKeep\n" + summary_table({"expert": expert, "random": rand}))
     return expert, rand
 
 
+@pytest.mark.slow
 def test_expert_completes_every_lanekeep_route_without_infraction(lanekeep):
     expert, _ = lanekeep
     assert len(expert) == 16
@@ -27,17 +32,19 @@ def test_expert_completes_every_lanekeep_route_without_infraction(lanekeep):
         assert r.route_completion > 0.99 and r.driving_score > 0.99
 
 
+@pytest.mark.slow
 def test_random_policy_scores_far_lower(lanekeep):
     expert, rand = lanekeep
     assert np.mean([r.driving_score for r in rand]) < 0.2 * np.mean([r.driving_score for r in expert])
     assert np.mean([r.episode_return for r in rand]) < 0.2 * np.mean([r.episode_return for r in expert])
 
 
+@pytest.mark.slow
 def test_expert_follows_the_lead_without_collision_inside_the_safe_band():
     expert = evaluate_grid("DriveSim-Follow-v0", list(PRESETS), STARTS, expert_policy,
-                           env_kwargs={"sensors": NO_SENSORS})
+                           env_kwargs={"sensors": NO_SENSORS, "max_episode_steps": FOLLOW_STEPS}, workers=WORKERS)
     rand = evaluate_grid("DriveSim-Follow-v0", ["Town01"], [1], make_random_policy(1),
-                         env_kwargs={"sensors": NO_SENSORS})
+                         env_kwargs={"sensors": NO_SENSORS, "max_episode_steps": FOLLOW_STEPS})
     print("\nFollow\n" + summary_table({"expert": expert, "random": rand}))
     for r in expert:
         assert r.collision_free and not r.off_road, r

@@ -45,7 +45,3 @@ def pendulum_yaml(path, iterations: int, **train_over: Any) -> str:
            "eval": {"enabled": False}}
     path.write_text(yaml.safe_dump(cfg))
     return str(path)
-
-
-def pytest_configure(config):
-    config.addinivalue_line("markers", "slow: long-running test (still part of CI)")

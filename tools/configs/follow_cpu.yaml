@@ -6,7 +6,7 @@ experiment:
   run_dir: runs
   iterations: 30000          # one env step per iteration; stop earlier with Ctrl-C / a smaller value
   device: auto
-  torch_threads: 1           # DESIGN.md section 2: one torch thread leaves a core to the renderer
+  torch_threads: 1           # one torch thread leaves a core to the renderer (docs/architecture.md)
 env:
   id: DriveSim-Follow-v0
   num_envs: 1

@@ -7,7 +7,7 @@ experiment:
   iterations: 40000          # one env step per iteration
   max_minutes: 60            # wall-clock budget of the training part (the issue's 60 minutes)
   device: auto
-  torch_threads: 1           # DESIGN.md section 2: one torch thread leaves a core to the renderer
+  torch_threads: 1           # one torch thread leaves a core to the renderer (docs/architecture.md)
 env:
   id: DriveSim-LaneKeep-v0
   num_envs: 1

@@ -1,0 +1,207 @@
+"""Episode roll-outs over the paper's evaluation grid (towns × Start 1-4 × episodes).
+
+A policy is a callable ``policy(obs, env) -> action`` (batched torch, (B, 2)); `expert_policy`
+and `make_random_policy` are the two reference policies. A :class:`PolicySpec` pairs a policy
+with the env kwargs it needs (its sensors). Metrics per episode are the ones the env reports
+in ``info`` at the episode's last step.
+"""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from drivesim.expert import ScriptedExpert
+
+Policy = Callable[[Any, Any], torch.Tensor]
+NO_SENSORS = {"rgb": {"enabled": False}, "depth": {"enabled": False}, "lidar": {"enabled": False}}
+
+
+def expert_policy(obs: Any, env: Any) -> torch.Tensor:
+    base = env.unwrapped
+    if not hasattr(base, "_drivesim_expert"):
+        base._drivesim_expert = ScriptedExpert(base)
+    return base._drivesim_expert.act()
+
+
+class RandomPolicy:
+    """Uniform actions in [-1, 1]², from a generator seeded with ``seed`` anew for every env it
+    meets (one per grid cell), so a cell's draws do not depend on which cells ran before it or
+    in which process. Picklable, so it runs in :func:`evaluate_grid`'s worker processes."""
+
+    def __init__(self, seed: int = 0):
+        self.seed = seed
+        self._env_id: int | None = None
+        self._gen: torch.Generator | None = None
+
+    def __call__(self, obs: Any, env: Any) -> torch.Tensor:
+        if self._gen is None or id(env) != self._env_id:
+            self._env_id, self._gen = id(env), torch.Generator().manual_seed(self.seed)
+        return torch.rand(env.unwrapped.num_envs, 2, generator=self._gen) * 2.0 - 1.0
+
+    def __getstate__(self) -> dict:
+        return {"seed": self.seed, "_env_id": None, "_gen": None}
+
+
+def make_random_policy(seed: int = 0) -> Policy:
+    return RandomPolicy(seed)
+
+
+@dataclass
+class PolicySpec:
+    """A policy and the env kwargs it needs (e.g. ``{"sensors": ...}`` of a trained checkpoint)."""
+
+    policy: Policy
+    env_kwargs: dict = field(default_factory=dict)
+    source: str = ""
+    """what it was made from (a checkpoint path, "expert", ...), for the report"""
+
+
+@dataclass
+class EpisodeResult:
+    town: str
+    start: int
+    seed: int
+    episode_return: float
+    steps: int
+    route_completion: float
+    driving_score: float
+    collisions_vehicle: int
+    collisions_static: int
+    lane_invasions: int
+    off_road: bool
+    success: bool
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def collision_free(self) -> bool:
+        return self.collisions_vehicle == 0 and self.collisions_static == 0
+
+    @property
+    def infraction_free(self) -> bool:
+        return self.collision_free and self.lane_invasions == 0 and not self.off_road
+
+
+def _scalar(x: Any) -> float:
+    if isinstance(x, torch.Tensor):
+        return float(x.reshape(-1)[0].item())
+    return float(np.asarray(x).reshape(-1)[0])
+
+
+def run_episode(env: gym.Env, policy: Policy, seed: int) -> EpisodeResult:
+    """One episode of a single-env (num_envs=1) DriveSim task env."""
+    obs, info = env.reset(seed=seed)
+    total, steps = 0.0, 0
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy(obs, env))
+        total += _scalar(reward)
+        steps += 1
+        if bool(_scalar(terminated)) or bool(_scalar(truncated)):
+            break
+    extra = {k: _scalar(info[k]) for k in ("safe_band_fraction",) if k in info}
+    base = env.unwrapped
+    return EpisodeResult(
+        town=base.town.name, start=int(_scalar(info["start"])), seed=seed, episode_return=total, steps=steps,
+        route_completion=_scalar(info["route_completion"]), driving_score=_scalar(info["driving_score"]),
+        collisions_vehicle=int(_scalar(info["num_collisions_vehicle"])),
+        collisions_static=int(_scalar(info["num_collisions_static"])),
+        lane_invasions=int(_scalar(info["num_lane_invasions"])), off_road=bool(_scalar(info["off_road"])),
+        success=bool(_scalar(info["success"])), extra=extra)
+
+
+def _run_cell(env_id: str, town: str, start: Any, policy: Policy, episodes: int, seed: int,
+              env_kwargs: Mapping[str, Any]) -> list[EpisodeResult]:
+    env = gym.make(env_id, town=town, start=start, num_envs=1, **dict(env_kwargs))
+    try:
+        return [run_episode(env, policy, seed + k) for k in range(episodes)]
+    finally:
+        env.close()
+
+
+def _run_cell_in_worker(args: tuple) -> list[EpisodeResult]:
+    import drivesim  # noqa: F401  (a spawned worker registers the envs itself)
+
+    torch.set_num_threads(1)
+    return _run_cell(*args)
+
+
+def evaluate_grid(env_id: str, towns: list[str], starts: list[Any], policy: Policy, episodes: int = 1,
+                  seed: int = 0, env_kwargs: Mapping[str, Any] | None = None,
+                  progress: Callable[[EpisodeResult], None] | None = None, workers: int = 1) -> list[EpisodeResult]:
+    """Run ``episodes`` episodes (seeds ``seed``, ``seed + 1``, ...) per (town, start), one env per
+    cell; ``progress`` is called with each result, in cell order. ``workers > 1`` runs cells in
+    that many spawned processes (the policy must be picklable, e.g. :func:`expert_policy`,
+    :class:`RandomPolicy`); the results are the same as with one."""
+    cells = [(env_id, town, start, policy, episodes, seed, dict(env_kwargs or {})) for town in towns for start in starts]
+    results: list[EpisodeResult] = []
+    if workers <= 1 or len(cells) <= 1:
+        outputs = (_run_cell(*cell) for cell in cells)
+        pool = None
+    else:
+        import multiprocessing
+
+        pool = multiprocessing.get_context("spawn").Pool(min(workers, len(cells)))
+        outputs = pool.imap(_run_cell_in_worker, cells)
+    try:
+        for cell_results in outputs:
+            for r in cell_results:
+                results.append(r)
+                if progress:
+                    progress(r)
+    finally:
+        if pool is not None:
+            pool.terminate()
+    return results
+
+
+def evaluate_policies(policies: Mapping[str, PolicySpec], env_id: str, towns: list[str], starts: list[Any],
+                      episodes: int = 1, env_kwargs: Mapping[str, Any] | None = None, seed: int = 0,
+                      video_dir: Path | None = None, show_progress: bool = True,
+                      workers: int = 1) -> dict[str, list[EpisodeResult]]:
+    """Run every labelled policy over the grid: ``{label: [EpisodeResult, ...]}``.
+
+    A bad env kwarg fails at once (``ValueError`` naming it); a policy that breaks after some
+    episodes is reported on stderr and keeps the results it had, so one broken policy does not
+    lose the others'. ``video_dir``: an MP4 of the first episode of each cell per policy (in this
+    process: videos run with one worker). ``workers``: see :func:`evaluate_grid`."""
+    from tqdm import tqdm
+
+    from drivesim.evaluation.video import EpisodeRecorder
+
+    results: dict[str, list[EpisodeResult]] = {}
+    bar = tqdm(total=len(policies) * len(towns) * len(starts) * episodes, unit="ep", desc="eval",
+               disable=not show_progress, dynamic_ncols=True)
+    for label, spec in policies.items():
+        kwargs = {**dict(env_kwargs or {}), **spec.env_kwargs}
+        policy: Policy = spec.policy
+        recorder = None
+        if video_dir is not None:
+            recorder = EpisodeRecorder(policy, Path(video_dir), label)
+            kwargs["render_mode"] = "rgb_array"
+            policy = recorder
+        done: list[EpisodeResult] = []
+
+        def keep(r: EpisodeResult, done: list = done, label: str = label, recorder: Any = recorder) -> None:
+            done.append(r)
+            bar.set_postfix({"policy": label, "town": r.town, "start": r.start, "rc": f"{r.route_completion:.0%}"})
+            bar.update(1)
+            if recorder is not None:
+                recorder.episode_done(r.town, r.start)
+
+        try:
+            evaluate_grid(env_id, towns, starts, policy, episodes, seed, kwargs, progress=keep,
+                          workers=1 if recorder is not None else workers)
+        except Exception as e:
+            if isinstance(e, ValueError) and not done:
+                raise
+            print(f"evaluation: policy {label!r} failed after {len(done)} episodes: {type(e).__name__}: {e}",
+                  file=sys.stderr)
+        if done:
+            results[label] = done
+    bar.close()
+    return results

@@ -1,0 +1,106 @@
+"""Evaluation results as tables (pandas): one row per episode, per cell, and the paper's layout.
+
+The paper's Tables 7-8 put policies × towns in rows and Start 1-4 in columns, with the
+maximum episode reward in each cell; the same layout serves route completion, collision-free
+rate, driving score and lane invasions (means over a cell's episodes).
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import pandas as pd
+
+from drivesim.evaluation.rollout import EpisodeResult
+
+# the per-cell CSV: column -> (episode column, reduction)
+CELL_COLUMNS = {
+    "max_return": ("episode_return", "max"), "mean_return": ("episode_return", "mean"),
+    "route_completion": ("route_completion", "mean"), "collision_free": ("collision_free", "mean"),
+    "driving_score": ("driving_score", "mean"), "success": ("success", "mean"),
+    "collisions_vehicle": ("collisions_vehicle", "mean"), "collisions_static": ("collisions_static", "mean"),
+    "lane_invasions": ("lane_invasions", "mean"),
+}
+GRID_SECTIONS = (
+    ("Maximum episode reward (rows = towns, columns = start points)", "episode_return", "max"),
+    ("Route completion (mean)", "route_completion", "mean"),
+    ("Collision-free rate", "collision_free", "mean"),
+    ("Driving score (mean)", "driving_score", "mean"),
+    ("Lane invasions per episode (mean)", "lane_invasions", "mean"),
+)
+
+
+def episode_frame(results: Mapping[str, Sequence[EpisodeResult]]) -> pd.DataFrame:
+    """One row per episode: ``policy`` plus every EpisodeResult field, its ``extra`` metrics and
+    the ``collision_free`` / ``infraction_free`` flags."""
+    rows = []
+    for label, res in results.items():
+        for r in res:
+            row = {"policy": label, **{k: v for k, v in dataclasses.asdict(r).items() if k != "extra"}, **r.extra}
+            row.update(collision_free=r.collision_free, infraction_free=r.infraction_free)
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def cell_table(results: Mapping[str, Sequence[EpisodeResult]]) -> pd.DataFrame:
+    """One row per (policy, town, start) with the episode count and :data:`CELL_COLUMNS`."""
+    df = episode_frame(results)
+    if df.empty:
+        return pd.DataFrame(columns=["policy", "town", "start", "episodes", *CELL_COLUMNS])
+    g = df.groupby(["policy", "town", "start"], sort=False)
+    out = g.agg(episodes=("seed", "size"), **{k: (col, red) for k, (col, red) in CELL_COLUMNS.items()})
+    out = out.astype({k: float for k in CELL_COLUMNS}).reset_index()
+    # policies and towns in the order they ran, starts ascending
+    rank = {c: {v: i for i, v in enumerate(df[c].drop_duplicates())} for c in ("policy", "town")}
+    order = out.assign(_p=out.policy.map(rank["policy"]), _t=out.town.map(rank["town"]))
+    return out.loc[order.sort_values(["_p", "_t", "start"], kind="stable").index].reset_index(drop=True)
+
+
+def grid_table(results: Mapping[str, Sequence[EpisodeResult]], towns: Sequence[str], starts: Sequence[int],
+               value: str = "episode_return", reduce: str = "max") -> str:
+    """Markdown: rows = policy × town, columns = Start 1..4, cell = ``reduce`` of ``value`` over
+    the cell's episodes ("-" where it has none)."""
+    df = episode_frame(results)
+    head = "| policy | town | " + " | ".join(f"Start {s}" for s in starts) + " |"
+    lines = [head, "|" + "---|" * (len(starts) + 2)]
+    cells = df.groupby(["policy", "town", "start"])[value].agg(reduce) if not df.empty else pd.Series(dtype=float)
+    for label in results:
+        for town in towns:
+            vals = [cells.get((label, town, s)) for s in starts]
+            lines.append(f"| {label} | {town} | " + " | ".join("-" if v is None else f"{float(v):.2f}" for v in vals)
+                         + " |")
+    return "\n".join(lines)
+
+
+def summary_table(results: Mapping[str, Sequence[EpisodeResult]]) -> str:
+    """Markdown: per policy, episodes, mean route completion, collision-free and infraction-free
+    rates, lane invasions per episode, driving score and return."""
+    df = episode_frame(results)
+    lines = ["| policy | episodes | route completion | collision-free | infraction-free | lane invasions / episode "
+             "| driving score | return |",
+             "|---|---|---|---|---|---|---|---|"]
+    for label in results:
+        d = df[df["policy"] == label]
+        lines.append(f"| {label} | {len(d)} | {d.route_completion.mean():.1%} | {d.collision_free.mean():.0%} | "
+                     f"{d.infraction_free.mean():.0%} | {d.lane_invasions.mean():.1f} | "
+                     f"{d.driving_score.mean():.3f} | {d.episode_return.mean():.1f} |")
+    return "\n".join(lines)
+
+
+def write_tables(results: Mapping[str, Sequence[EpisodeResult]], towns: Sequence[str], starts: Sequence[Any],
+                 out: Path) -> tuple[Path, Path]:
+    """``<out>.md`` (the paper's layout per metric, then the summary) and ``<out>.csv`` (one row per
+    cell, :func:`cell_table`)."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    grid_starts = sorted({r.start for res in results.values() for r in res}) or list(starts)
+    parts = []
+    for title, value, reduce in GRID_SECTIONS:
+        parts += [f"## {title}", grid_table(results, towns, grid_starts, value, reduce)]
+    parts += ["## Summary", summary_table(results)]
+    md = out.with_suffix(".md")
+    md.write_text("\n\n".join(parts) + "\n")
+    path_csv = out.with_suffix(".csv")
+    cell_table(results).to_csv(path_csv, index=False)
+    return md, path_csv

@@ -1,0 +1,69 @@
+"""Policies for evaluation from a name: ``expert``, ``random``, a checkpoint file or a run directory.
+
+:func:`resolve_policy` returns a :class:`drivesim.evaluation.PolicySpec` (the policy and the
+sensors it was trained with) that :func:`drivesim.evaluation.evaluate_policies` runs.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+import torch
+
+from drivesim.evaluation import NO_SENSORS, PolicySpec, expert_policy, make_random_policy
+
+BASELINES = ("expert", "random")
+
+
+def checkpoint_file(spec: str) -> Path:
+    """The checkpoint a policy spec names: the file itself, or a run directory's newest one."""
+    p = Path(spec)
+    if p.is_dir():
+        ckpts = sorted((p / "checkpoints").glob("model_*.pt")) or sorted(p.glob("model_*.pt"))
+        if not ckpts:
+            raise ValueError(f"policy: no checkpoints in {p}")
+        return ckpts[-1]
+    if not p.is_file():
+        raise ValueError(f"policy: {spec!r} is not 'expert', 'random', a checkpoint file or a run directory")
+    return p
+
+
+def resolve_policy(spec: str, device: str = "cpu", seed: int = 0) -> PolicySpec:
+    """``expert`` and ``random`` run without sensors; a checkpoint runs with the sensors it was
+    trained with (its ``env_cfg``)."""
+    if spec == "expert":
+        return PolicySpec(expert_policy, {"sensors": NO_SENSORS}, "expert")
+    if spec == "random":
+        return PolicySpec(make_random_policy(seed), {"sensors": NO_SENSORS}, f"random (seed {seed})")
+    policy = CheckpointPolicy(checkpoint_file(spec), device)
+    env_cfg = dict(policy.payload.get("env_cfg", {}))
+    return PolicySpec(policy, {"sensors": env_cfg["sensors"]} if "sensors" in env_cfg else {}, str(policy.path))
+
+
+class CheckpointPolicy:
+    """A checkpoint's deterministic policy as ``policy(obs, env) -> action``. Picklable: a worker
+    process that receives it loads the checkpoint again."""
+
+    def __init__(self, path: Path, device: str = "cpu"):
+        from policies.rl.runner import load_inference_policy
+
+        self.path, self.device = Path(path), device
+        self._act, self.payload = load_inference_policy(self.path, device)
+
+    def __call__(self, obs: Mapping[str, Any], env: Any) -> Any:
+        with torch.no_grad():
+            return self._act({k: v.to(self.device) for k, v in obs.items()}).to(env.unwrapped.device)
+
+    def __reduce__(self):
+        return CheckpointPolicy, (self.path, self.device)
+
+
+def policy_label(item: str) -> tuple[str, str]:
+    """``(label, spec)`` from a command-line item: ``label=spec``, or the spec named by itself
+    (a baseline's name, a checkpoint's file stem, a run directory's name)."""
+    if "=" in item and not Path(item).exists():
+        label, spec = item.split("=", 1)
+        return label, spec
+    if item in BASELINES:
+        return item, item
+    return (Path(item).stem if Path(item).is_file() else Path(item).name), item
