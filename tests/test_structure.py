@@ -4,6 +4,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[1]
 PACKAGES = ("scenes", "drivesim", "policies", "tools")
 MAX_LINES = 400
@@ -44,6 +46,7 @@ sys.exit(1 if bad else 0)
 """
 
 
+@pytest.mark.slow
 def test_every_module_imports_on_its_own_first():
     names = _modules()
     code = _IMPORT_EACH.format(packages=PACKAGES)

@@ -14,6 +14,7 @@ from tests.drivesim.behaviour import FIXTURE, RENDERED, TASKS, record, renderer_
 EXPECTED = json.loads(FIXTURE.read_text())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", sorted(TASKS))
 def test_observations_rewards_and_infos_are_unchanged(task):
     want = EXPECTED["tasks"][task]

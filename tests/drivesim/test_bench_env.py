@@ -1,9 +1,12 @@
 """tools/bench_env: runs an env config and splits the step time."""
 import json
 
+import pytest
+
 from tools.bench_env import main
 
 
+@pytest.mark.slow
 def test_bench_reports_a_consistent_split(capsys):
     kwargs = {"sensors": {"rgb": {"width": 32, "height": 32}, "depth": False, "lidar": False}}
     assert main(["--steps", "5", "--warmup", "1", "--json", "--kwargs", json.dumps(kwargs)]) == 0

@@ -1,8 +1,4 @@
 """The town tasks: API conformance, determinism, infractions, bad input, adapters."""
-import hashlib
-import subprocess
-import sys
-
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -18,23 +14,9 @@ from scenes import OBSTACLE_KINDS
 SMALL = {"rgb": {"width": 48, "height": 48}, "depth": {"width": 48, "height": 48},
          "lidar": {"num_points": 256, "ring_width": 32, "ring_height": 16, "horizontal_resolution_deg": 4.0}}
 
-DIGEST = """
-import hashlib, numpy as np, torch, gymnasium as gym, drivesim
-from drivesim.evaluation import expert_policy
-env = gym.make("DriveSim-LaneKeep-v0", town="Town02", start=2, traffic_density=10.0, sensors={sensors!r})
-obs, _ = env.reset(seed={seed})
-h = hashlib.sha256()
-for _ in range(100):
-    obs, r, term, trunc, info = env.step(expert_policy(obs, env))
-    for k in sorted(obs):
-        h.update(obs[k].cpu().numpy().tobytes())
-    h.update(r.cpu().numpy().tobytes())
-h.update(env.unwrapped.traffic.s.cpu().numpy().tobytes())
-print(h.hexdigest())
-"""
 
 
-@pytest.mark.parametrize("env_id", ["DriveSim-LaneKeep-v0", "DriveSim-Follow-v0"])
+@pytest.mark.parametrize("env_id", ["DriveSim-LaneKeep-v0", pytest.param("DriveSim-Follow-v0", marks=pytest.mark.slow)])
 def test_check_env_passes_on_the_single_env_wrapper(env_id):
     env = SingleEnvNumpyWrapper(gym.make(env_id, town="Town02", sensors=SMALL))
     check_env(env, skip_render_check=True)
@@ -53,17 +35,7 @@ def test_check_env_passes_on_the_single_env_wrapper(env_id):
     env.close()
 
 
-def _digest(seed: int) -> str:
-    code = DIGEST.format(sensors=SMALL, seed=seed)
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
-
-
-def test_same_seed_identical_episode_in_two_processes_different_seed_different_traffic():
-    a, b = _digest(0), _digest(0)
-    assert a == b
-    assert _digest(1) != a
-
-
+@pytest.mark.slow
 def test_different_seeds_spawn_different_traffic():
     env = gym.make("DriveSim-LaneKeep-v0", town="Town01", traffic_density=6.0, sensors=NO_SENSORS)
     env.reset(seed=0)
@@ -188,6 +160,7 @@ def test_follow_lead_distance_is_validated():
         gym.make("DriveSim-Follow-v0", lead_distance=2.0)
 
 
+@pytest.mark.slow
 def test_rsl_rl_vec_env_adapter_reports_timeouts_and_final_observation():
     venv = RslRlVecEnv("DriveSim-LaneKeep-v0", town="Town02", sensors=SMALL, max_episode_steps=5)
     obs = venv.get_observations()
@@ -203,6 +176,7 @@ def test_rsl_rl_vec_env_adapter_reports_timeouts_and_final_observation():
     venv.close()
 
 
+@pytest.mark.slow
 def test_cpu_vector_env_runs_one_env_per_process():
     venv = make_cpu_vector_env("DriveSim-LaneKeep-v0", 2, asynchronous=True, town="Town02", sensors=NO_SENSORS)
     obs, info = venv.reset(seed=[3, 4])

@@ -17,7 +17,7 @@ def _label_share(frame, region, prefix):
     return float(np.isin(sub, ids).mean()) if ids else 0.0
 
 
-@pytest.mark.parametrize("name", PRESETS)
+@pytest.mark.parametrize("name", [n if n == "Town02" else pytest.param(n, marks=pytest.mark.slow) for n in PRESETS])
 def test_forward_rgb_shows_sky_road_and_buildings(name):
     town = load_town(name)
     start = town.start(1)

@@ -102,6 +102,7 @@ def _run(town, steps, density=8.0, seed=0):
     return tr, collisions, max_stop
 
 
+@pytest.mark.slow
 def test_traffic_flows_without_collisions_or_gridlock(town):
     tr, collisions, max_stop = _run(town, 1200)
     assert int(tr.active.sum()) == min(24, round(8.0 * tr._road_len.sum() / 1000))

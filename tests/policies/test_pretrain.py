@@ -40,6 +40,7 @@ CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(CASES))
 def test_encoder_learns_synthetic_data(name, tmp_path) -> None:
     torch.set_num_threads(2)  # measured as CI runs it: two threads

@@ -4,11 +4,13 @@ from __future__ import annotations
 import os
 import subprocess
 
+import pytest
 import torch
 
 from tests.rl.conftest import PYTHON, REPO
 
 
+@pytest.mark.slow
 def test_two_gloo_ranks_stay_identical(tmp_path):
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}
     cmd = [PYTHON, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
@@ -29,6 +31,7 @@ def test_two_gloo_ranks_stay_identical(tmp_path):
     assert (tmp_path / "run" / "checkpoints").is_dir() and (tmp_path / "run" / "metrics.csv").exists()
 
 
+@pytest.mark.slow
 def test_drivesim_train_under_torchrun(tmp_path):
     from tests.rl.conftest import pendulum_yaml
 

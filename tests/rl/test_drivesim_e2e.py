@@ -60,6 +60,7 @@ def test_tiny_lanekeep_train_then_eval(tmp_path, capsys):
     assert videos == ["expert_Town01_start1.mp4", "fusion_Town01_start1.mp4"]
 
 
+@pytest.mark.slow
 def test_eval_expert_and_random_one_cell(tmp_path, capsys):
     stem = tmp_path / "t"
     assert eval_cli.main(["--policy", "expert", "random", "--towns", "Town01", "--starts", "2",

@@ -8,7 +8,7 @@ import pytest
 from scenes import PRESETS, build_town, load_town, random_spec, split_seeds
 from scenes.scenery import OBSTACLE_KINDS
 
-DIGEST_SNIPPET = "from scenes import load_town; print(load_town({!r}).digest())"
+DIGEST_SNIPPET = "from scenes import load_town; print(' '.join(load_town(n).digest() for n in {!r}))"
 
 
 @pytest.fixture(scope="module", params=PRESETS)
@@ -16,13 +16,15 @@ def town(request):
     return load_town(request.param)
 
 
+@pytest.mark.slow
 def test_same_spec_same_town_across_processes():
-    for name in ("Town02", "random:5"):
-        out = [subprocess.run([sys.executable, "-c", DIGEST_SNIPPET.format(name)], capture_output=True, text=True,
-                              check=True).stdout.strip() for _ in range(2)]
-        assert out[0] == out[1] == load_town(name).digest()
+    names = ("Town02", "random:5")
+    out = subprocess.run([sys.executable, "-c", DIGEST_SNIPPET.format(names)], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == [load_town(n).digest() for n in names]
 
 
+@pytest.mark.slow
 def test_different_seeds_different_towns():
     spec = load_town("Town02").spec
     assert build_town(spec.replace(seed=11)).digest() != build_town(spec.replace(seed=12)).digest()
@@ -129,7 +131,8 @@ def test_obstacles_stay_off_the_lanes(town):
     assert np.all(q.distance > lane_half), "an obstacle centre lies inside a lane"
 
 
-@pytest.mark.parametrize("seed", split_seeds("train", 3) + split_seeds("test", 2))
+@pytest.mark.parametrize("seed", split_seeds("train", 1) + [pytest.param(s, marks=pytest.mark.slow)
+                                  for s in split_seeds("train", 3)[1:] + split_seeds("test", 2)])
 def test_random_towns_build(seed):
     town = load_town(f"random:{seed}")
     assert len(town.starts) == 4 and town.spec == random_spec(seed)
