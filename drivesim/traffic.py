@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from drivesim.configtools import require
+from scenes.configtools import require
 from drivesim.lane_tensors import LaneTensors
 
 INF = 1e9

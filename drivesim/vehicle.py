@@ -17,7 +17,7 @@ from typing import Any, Mapping
 
 import torch
 
-from drivesim.configtools import from_dict, require
+from scenes.configtools import from_dict, require
 from drivesim.geometry import wrap_angle
 
 # state columns of VehicleModel.state

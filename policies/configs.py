@@ -9,11 +9,14 @@ names the dotted key.
 from __future__ import annotations
 
 import dataclasses
-import math
-import types
-import typing
 from dataclasses import dataclass, field
 from typing import Any, Mapping
+
+from scenes.configtools import config_error, deep_update, from_dict, parse_overrides
+
+__all__ = ["MODALITIES", "ENCODER_FOR", "FUSION_MODES", "ViTConfig", "DenseNetConfig", "SALevel", "PointNet2Config",
+           "SCPConfig", "RTAConfig", "FusionConfig", "paper_config", "cpu_config", "NAMED_CONFIGS", "get_config",
+           "config_from_dict", "parse_overrides"]
 
 MODALITIES = ("rgb", "depth", "lidar")
 #: which encoder config a modality needs (field name of :class:`FusionConfig`)
@@ -22,7 +25,7 @@ FUSION_MODES = ("baseline", "scp", "rta", "full")
 
 
 def _fail(key: str, msg: str) -> None:
-    raise ValueError(f"{key}: {msg}")
+    raise config_error(key, msg)
 
 
 def _positive(key: str, value: float) -> None:
@@ -283,35 +286,8 @@ def get_config(name: str, overrides: Mapping[str, Any] | None = None) -> FusionC
         _fail("config", f"unknown config {name!r}; known: {sorted(NAMED_CONFIGS)}")
     cfg = NAMED_CONFIGS[name]()
     if overrides:
-        cfg = config_from_dict(_deep_merge(cfg.to_dict(), overrides))
+        cfg = config_from_dict(deep_update(cfg.to_dict(), overrides))
     return cfg
-
-
-def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for k, v in over.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
-            out[k] = _deep_merge(dict(out[k]), v)
-        else:
-            out[k] = v
-    return out
-
-
-def parse_overrides(items: list[str]) -> dict[str, Any]:
-    """``["vit.depth=4", "modalities=[rgb]"]`` -> nested dict; values parsed as YAML scalars."""
-    import yaml
-
-    out: dict[str, Any] = {}
-    for item in items:
-        if "=" not in item:
-            _fail(item, "override must look like key=value")
-        key, raw = item.split("=", 1)
-        node = out
-        parts = key.strip().split(".")
-        for part in parts[:-1]:
-            node = node.setdefault(part, {})
-        node[parts[-1]] = yaml.safe_load(raw)
-    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -319,58 +295,6 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
 
 
 def config_from_dict(data: Mapping[str, Any]) -> FusionConfig:
-    """Build (and validate) a :class:`FusionConfig` from nested plain data."""
-    return _build(FusionConfig, data, "")
-
-
-def _build(cls: type, data: Any, path: str) -> Any:
-    if isinstance(data, cls):
-        return data
-    if not isinstance(data, Mapping):
-        _fail(path or cls.__name__, f"expected a mapping for {cls.__name__}, got {type(data).__name__}")
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls)}
-    kwargs = {}
-    for key, value in data.items():
-        full = f"{path}.{key}" if path else str(key)
-        if key not in names:
-            _fail(full, f"unknown key (known: {', '.join(sorted(names))})")
-        kwargs[key] = _coerce(hints[key], value, full)
-    try:
-        return cls(**kwargs)
-    except TypeError as e:  # a required field missing
-        _fail(path or cls.__name__, str(e))
-
-
-def _coerce(tp: Any, value: Any, path: str) -> Any:
-    origin = typing.get_origin(tp)
-    args = typing.get_args(tp)
-    if origin in (typing.Union, types.UnionType):
-        if value is None and type(None) in args:
-            return None
-        inner = [a for a in args if a is not type(None)]
-        return _coerce(inner[0], value, path)
-    if dataclasses.is_dataclass(tp):
-        return _build(tp, value, path)
-    if origin is tuple:
-        if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
-            _fail(path, f"expected a list, got {value!r}")
-        item_tp = args[0]
-        return tuple(_coerce(item_tp, v, f"{path}[{i}]") for i, v in enumerate(value))
-    if tp is bool:
-        if not isinstance(value, bool):
-            _fail(path, f"expected true/false, got {value!r}")
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            _fail(path, f"expected an integer, got {value!r}")
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            _fail(path, f"expected a finite number, got {value!r}")
-        return float(value)
-    if tp is str:
-        if not isinstance(value, str):
-            _fail(path, f"expected a string, got {value!r}")
-        return value
-    raise TypeError(f"{path}: unsupported config type {tp!r}")
+    """Build (and validate: :class:`FusionConfig` checks itself on construction) a fusion config
+    from nested plain data."""
+    return from_dict(FusionConfig, data, "", validate=False)

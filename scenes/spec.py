@@ -13,6 +13,8 @@ from typing import Any, Mapping
 
 import yaml
 
+from scenes.configtools import config_error, from_dict, require
+
 TOPOLOGIES = ("grid", "loop")
 
 
@@ -51,8 +53,7 @@ class TownSpec:
 
     def __post_init__(self) -> None:
         _check_type("name", self.name, str)
-        if self.topology not in TOPOLOGIES:
-            raise ValueError(f"town spec: 'topology' must be one of {TOPOLOGIES}, got {self.topology!r}")
+        require(self.topology in TOPOLOGIES, "topology", f"must be one of {TOPOLOGIES}, got {self.topology!r}")
         object.__setattr__(self, "blocks", _int_pair("blocks", self.blocks, lo=1, hi=12))
         object.__setattr__(self, "building_height", _float_pair("building_height", self.building_height, lo=2.0, hi=200.0))
         _check_range("block_size", self.block_size, 30.0, 400.0)
@@ -71,8 +72,8 @@ class TownSpec:
         _check_range("parked_car_density", self.parked_car_density, 0.0, 1.0)
         _check_int("seed", self.seed, 0, 2**63 - 1)
         if self.topology == "loop" and (self.blocks[0] % 2 or self.blocks[1] % 2):
-            raise ValueError("town spec: 'blocks' must be even in both directions for topology 'loop' "
-                             f"(the spokes leave from the middle of each side), got {list(self.blocks)}")
+            raise config_error("blocks", "must be even in both directions for topology 'loop' "
+                               f"(the spokes leave from the middle of each side), got {list(self.blocks)}")
 
     # ------------------------------------------------------------------ derived values
     @property
@@ -87,14 +88,10 @@ class TownSpec:
 
     # ------------------------------------------------------------------ (de)serialisation
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "TownSpec":
-        if not isinstance(data, Mapping):
-            raise ValueError(f"town spec must be a mapping of keys to values, got {type(data).__name__}")
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"town spec: unknown key(s) {unknown}; known keys are {sorted(known)}")
-        return cls(**dict(data))
+    def from_dict(cls, data: Mapping[str, Any], prefix: str = "") -> "TownSpec":
+        """Unknown keys and wrong types are named by :func:`scenes.configtools.from_dict`; the
+        ranges are checked on construction."""
+        return from_dict(cls, data, prefix, validate=False)
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> "TownSpec":
@@ -118,38 +115,35 @@ class TownSpec:
         return dataclasses.replace(self, **changes)
 
 
+# Direct construction (TownSpec(...), replace) is checked here too, types included: a spec is
+# hashed into town digests, so a list where a tuple belongs must not slip through.
 def _check_type(key: str, value: Any, typ: type) -> None:
-    if not isinstance(value, typ) or isinstance(value, bool) and typ is not bool:
-        raise ValueError(f"town spec: {key!r} must be {typ.__name__}, got {type(value).__name__} {value!r}")
+    require(isinstance(value, typ) and not (isinstance(value, bool) and typ is not bool), key,
+            f"must be {typ.__name__}, got {type(value).__name__} {value!r}")
 
 
 def _check_range(key: str, value: Any, lo: float, hi: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"town spec: {key!r} must be a number, got {type(value).__name__} {value!r}")
-    if not (lo <= float(value) <= hi):
-        raise ValueError(f"town spec: {key!r} must be in [{lo}, {hi}], got {value}")
+    require(not isinstance(value, bool) and isinstance(value, (int, float)), key,
+            f"must be a number, got {type(value).__name__} {value!r}")
+    require(lo <= float(value) <= hi, key, f"must be in [{lo}, {hi}], got {value}")
 
 
 def _check_int(key: str, value: Any, lo: int, hi: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(f"town spec: {key!r} must be an integer, got {type(value).__name__} {value!r}")
-    if not (lo <= value <= hi):
-        raise ValueError(f"town spec: {key!r} must be in [{lo}, {hi}], got {value}")
+    require(not isinstance(value, bool) and isinstance(value, int), key,
+            f"must be an integer, got {type(value).__name__} {value!r}")
+    require(lo <= value <= hi, key, f"must be in [{lo}, {hi}], got {value}")
 
 
 def _int_pair(key: str, value: Any, lo: int, hi: int) -> tuple[int, int]:
-    if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise ValueError(f"town spec: {key!r} must be a pair [nx, ny], got {value!r}")
+    require(isinstance(value, (list, tuple)) and len(value) == 2, key, f"must be a pair [nx, ny], got {value!r}")
     for i, v in enumerate(value):
         _check_int(f"{key}[{i}]", v, lo, hi)
     return (int(value[0]), int(value[1]))
 
 
 def _float_pair(key: str, value: Any, lo: float, hi: float) -> tuple[float, float]:
-    if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise ValueError(f"town spec: {key!r} must be a pair [min, max], got {value!r}")
+    require(isinstance(value, (list, tuple)) and len(value) == 2, key, f"must be a pair [min, max], got {value!r}")
     for i, v in enumerate(value):
         _check_range(f"{key}[{i}]", v, lo, hi)
-    if value[0] > value[1]:
-        raise ValueError(f"town spec: {key!r} must have min <= max, got {list(value)}")
+    require(value[0] <= value[1], key, f"must have min <= max, got {list(value)}")
     return (float(value[0]), float(value[1]))

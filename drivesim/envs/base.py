@@ -17,7 +17,7 @@ from mani_skill.utils.structs import Actor, Pose
 from mani_skill.utils.structs.types import SimConfig
 
 from drivesim import maniskill_adapter as ms
-from drivesim.configtools import from_dict
+from scenes.configtools import from_dict
 from drivesim.envs.actions import ActionGate
 from drivesim.envs.kwargs import CONTROL_FREQ, check_maniskill_kwargs
 from drivesim.envs.world import ChaseCameraConfig, WorldConfig, build_ego, build_flat_world

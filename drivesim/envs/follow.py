@@ -7,7 +7,7 @@ import numpy as np
 import torch
 from mani_skill.utils.registration import register_env
 
-from drivesim.configtools import config_error
+from scenes.configtools import config_error
 from drivesim.envs.town_env import DriveSimTownEnv
 from drivesim.vehicle import SPEED
 

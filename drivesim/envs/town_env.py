@@ -16,7 +16,7 @@ from mani_skill.sensors.camera import CameraConfig
 from mani_skill.utils.structs import Pose
 
 from drivesim import maniskill_adapter as ms
-from drivesim.configtools import config_error, from_dict
+from scenes.configtools import config_error, from_dict
 from drivesim.envs.base import DriveSimBaseEnv
 from drivesim.geometry import obb_overlap, yaw_to_quat
 from drivesim.lane_tensors import LaneLocator, LaneTensors

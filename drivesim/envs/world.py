@@ -7,7 +7,7 @@ from typing import Any, Mapping
 
 import sapien
 
-from drivesim.configtools import config_error, from_dict, require
+from scenes.configtools import config_error, from_dict, require
 from drivesim.vehicle import VehicleConfig
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from drivesim.configtools import require
+from scenes.configtools import require
 from drivesim.sensors.ring import ring_vertical_tangents
 
 Vec3 = tuple[float, float, float]

@@ -13,7 +13,7 @@ from typing import Any, Mapping
 import drivesim.sensors.cameras  # noqa: F401
 import drivesim.sensors.lidar_sensor  # noqa: F401
 import drivesim.sensors.state  # noqa: F401
-from drivesim.configtools import config_error, from_dict
+from scenes.configtools import config_error, from_dict
 from drivesim.sensors.base import SENSOR_TYPES
 from drivesim.sensors.cameras import same_geometry
 

@@ -1,4 +1,5 @@
-"""Nested training configs: defaults, validated merging of user values, dotted overrides.
+"""Nested training configs: defaults and validated merging of user values (dotted overrides and
+the other helpers come from :mod:`scenes.configtools`, shared by every config).
 
 A config is a nested dict of plain values. :func:`merge` lays user values over the defaults and
 rejects unknown keys and wrong types with a ``ValueError`` naming the dotted key, so a typo on
@@ -10,7 +11,9 @@ import copy
 import math
 from typing import Any, Mapping
 
-import yaml
+from scenes.configtools import deep_update, parse_overrides, require
+
+__all__ = ["FREE_FORM", "merge", "parse_overrides", "deep_update", "require"]
 
 #: keys whose value is free-form: a sub-config validated by its owner (gym.make, the fusion config)
 FREE_FORM = {"kwargs", "fusion_overrides", "env_kwargs"}
@@ -67,40 +70,3 @@ def _merge_value(default: Any, value: Any, path: str) -> Any:
             raise ValueError(f"{path}: expected a list, got {value!r}")
         return list(value)
     return value
-
-
-def parse_overrides(items: list[str]) -> dict[str, Any]:
-    """``["algorithm.batch_size=64", "env.kwargs.town=Town02"]`` -> nested dict (values as YAML)."""
-    out: dict[str, Any] = {}
-    for item in items:
-        if "=" not in item:
-            raise ValueError(f"{item}: an override must look like key.path=value")
-        key, raw = item.split("=", 1)
-        parts = key.strip().split(".")
-        if not all(parts):
-            raise ValueError(f"{key}: empty component in the dotted key")
-        node = out
-        for part in parts[:-1]:
-            nxt = node.setdefault(part, {})
-            if not isinstance(nxt, dict):
-                raise ValueError(f"{key}: {part} is set both as a value and as a section")
-            node = nxt
-        node[parts[-1]] = yaml.safe_load(raw)
-    return out
-
-
-def deep_update(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
-    """Recursive dict update without validation (for combining a file and its overrides)."""
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
-            out[k] = deep_update(dict(out[k]), v)
-        else:
-            out[k] = copy.deepcopy(v)
-    return out
-
-
-def require(cond: bool, key: str, msg: str) -> None:
-    """Raise ``ValueError("key: msg")`` unless ``cond``."""
-    if not cond:
-        raise ValueError(f"{key}: {msg}")
