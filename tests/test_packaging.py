@@ -7,6 +7,7 @@ The full check — a wheel installed with its dependencies into a fresh venv, th
 """
 import ast
 import re
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -60,8 +61,12 @@ def test_every_third_party_import_is_declared():
 
 @pytest.mark.slow
 def test_the_wheel_carries_the_package_data(tmp_path):
+    # built from a copy: setuptools writes build/ and *.egg-info into the source tree
+    src = tmp_path / "src"
+    shutil.copytree(REPO, src, ignore=shutil.ignore_patterns(".git", ".venv", "runs", "outputs", "build", "dist",
+                                                             "*.egg-info", "__pycache__", "docs"))
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w",
-                    str(tmp_path), str(REPO)], check=True, capture_output=True)
+                    str(tmp_path), str(src)], check=True, capture_output=True)
     wheel = next(tmp_path.glob("drivesim-*.whl"))
     names = zipfile.ZipFile(wheel).namelist()
     shaders = {p.relative_to(REPO).as_posix() for p in (REPO / "drivesim/sensors/shaders").rglob("*") if p.is_file()}

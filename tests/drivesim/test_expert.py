@@ -18,7 +18,7 @@ def lanekeep():
     expert = evaluate_grid("DriveSim-LaneKeep-v0", list(PRESETS), STARTS, expert_policy,
                            env_kwargs={"sensors": NO_SENSORS}, workers=WORKERS)
     rand = evaluate_grid("DriveSim-LaneKeep-v0", list(PRESETS), [1], make_random_policy(0),
-                         env_kwargs={"sensors": NO_SENSORS})
+                         env_kwargs={"sensors": NO_SENSORS}, workers=WORKERS)
     print("\nLaneKeep\n" + summary_table({"expert": expert, "random": rand}))
     return expert, rand
 
