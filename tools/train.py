@@ -93,6 +93,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--resume", action="store_true", help="continue from the newest good checkpoint in the run dir")
     p.add_argument("--no-eval", action="store_true", help="skip the evaluation table at the end")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (log lines instead)")
+    p.add_argument("--print-config", action="store_true",
+                   help="print the resolved config (defaults <- file <- overrides) as YAML and exit")
     return p.parse_args(argv)
 
 
@@ -103,6 +105,9 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         print(f"drivesim-train: config error: {e}", file=sys.stderr)
         return 2
+    if args.print_config:
+        print(yaml.safe_dump(cfg, sort_keys=False), end="")
+        return 0
     exp = cfg["experiment"]
     os.environ.setdefault("OMP_NUM_THREADS", str(exp["torch_threads"]))
     import torch

@@ -9,6 +9,7 @@ import time
 
 import pytest
 import torch
+import yaml
 
 from policies.rl import checkpoint as ckpt
 from policies.rl.run_log import read_csv
@@ -28,6 +29,15 @@ def test_unknown_override_key_is_rejected_naming_it(tmp_path, capsys):
     assert "experiment.iterations" in capsys.readouterr().err
     with pytest.raises(ValueError, match="neither a file nor a shipped config"):
         train.resolve_config_path("no_such_config")
+
+
+def test_print_config_shows_the_resolved_config_and_builds_nothing(tmp_path, capsys):
+    cfg = pendulum_yaml(tmp_path / "p.yaml", 10)
+    assert train.main([cfg, "train.algorithm.batch_size=64", "--print-config", "--run-dir", str(tmp_path / "r")]) == 0
+    shown = yaml.safe_load(capsys.readouterr().out)
+    assert shown["train"]["algorithm"]["batch_size"] == 64 and shown["experiment"]["iterations"] == 10
+    assert shown["train"]["algorithm"]["gamma"] == 0.99  # a default filled in
+    assert not (tmp_path / "r").exists()
 
 
 def test_shipped_configs_validate():
