@@ -12,6 +12,8 @@ import math
 import numpy as np
 import torch
 
+from scenes.polyline import arc_length
+
 
 def wrap_angle(a: torch.Tensor) -> torch.Tensor:
     """Angles wrapped to [-pi, pi)."""
@@ -38,8 +40,7 @@ def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     if len(pts) < 2:
         return pts.copy()
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
+    s = arc_length(pts)
     targets = np.arange(0.0, s[-1] + 1e-9, spacing)
     return np.stack([np.interp(targets, s, pts[:, 0]), np.interp(targets, s, pts[:, 1])], axis=1)
 

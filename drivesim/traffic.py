@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from scenes.configtools import require
 from drivesim.lane_tensors import LaneTensors
+from scenes.configtools import require
 
 INF = 1e9
 

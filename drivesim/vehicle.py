@@ -17,8 +17,8 @@ from typing import Any, Mapping
 
 import torch
 
-from scenes.configtools import from_dict, require
 from drivesim.geometry import wrap_angle
+from scenes.configtools import from_dict, require
 
 # state columns of VehicleModel.state
 X, Y, YAW, SPEED, STEER, ACCEL = range(6)

@@ -17,7 +17,6 @@ from mani_skill.utils.structs import Actor, Pose
 from mani_skill.utils.structs.types import SimConfig
 
 from drivesim import maniskill_adapter as ms
-from scenes.configtools import from_dict
 from drivesim.envs.actions import ActionGate
 from drivesim.envs.kwargs import CONTROL_FREQ, check_maniskill_kwargs
 from drivesim.envs.world import ChaseCameraConfig, WorldConfig, build_ego, build_flat_world
@@ -28,6 +27,7 @@ from drivesim.sensors.rig import SensorRig
 from drivesim.sensors.shader_packs import camera_setup_scope
 from drivesim.sensors.suite import SensorSuiteConfig
 from drivesim.vehicle import ACCEL, SPEED, STATE_DIM, STEER, VehicleConfig, VehicleModel
+from scenes.configtools import from_dict
 
 
 class DriveSimBaseEnv(BaseEnv):

@@ -7,9 +7,9 @@ import numpy as np
 import torch
 from mani_skill.utils.registration import register_env
 
-from scenes.configtools import config_error
 from drivesim.envs.town_env import DriveSimTownEnv
 from drivesim.vehicle import SPEED
+from scenes.configtools import config_error
 
 SAFE_TIME_GAP = (1.0, 3.0)  # s, while the ego moves at >= 2 m/s
 SAFE_STOP_GAP = (2.0, 15.0)  # m, while the ego is (nearly) stopped

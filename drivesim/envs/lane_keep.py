@@ -6,9 +6,9 @@ from typing import Any
 import torch
 from mani_skill.utils.registration import register_env
 
-from scenes.configtools import config_error
 from drivesim.envs.town_env import DriveSimTownEnv
 from drivesim.vehicle import SPEED
+from scenes.configtools import config_error
 
 
 @register_env("DriveSim-LaneKeep-v0", max_episode_steps=3000)

@@ -16,7 +16,6 @@ from mani_skill.sensors.camera import CameraConfig
 from mani_skill.utils.structs import Pose
 
 from drivesim import maniskill_adapter as ms
-from scenes.configtools import config_error, from_dict
 from drivesim.envs.base import DriveSimBaseEnv
 from drivesim.geometry import obb_overlap, yaw_to_quat
 from drivesim.lane_tensors import LaneLocator, LaneTensors
@@ -25,6 +24,7 @@ from drivesim.town_builder import build_town, setup_lighting
 from drivesim.traffic import Traffic, TrafficConfig
 from drivesim.vehicle import SPEED, STEER
 from scenes import Town, load_town, resolve_spec
+from scenes.configtools import config_error, from_dict
 from scenes.scenery import CAR_COLOURS, CAR_HALF
 
 # CARLA leaderboard infraction coefficients (driving score = route completion x product).

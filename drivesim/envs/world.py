@@ -7,8 +7,8 @@ from typing import Any, Mapping
 
 import sapien
 
-from scenes.configtools import config_error, from_dict, require
 from drivesim.vehicle import VehicleConfig
+from scenes.configtools import config_error, from_dict, require
 
 
 @dataclass

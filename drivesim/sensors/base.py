@@ -14,6 +14,7 @@ while those render.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING, Any, ClassVar, Mapping, Sequence
 
 import gymnasium as gym
@@ -29,11 +30,12 @@ Pictures = Mapping[str, Mapping[str, torch.Tensor]]
 """raw pictures of one frame: camera uid -> texture name -> (B, H, W, C) tensor"""
 
 
-class Sensor:
+class Sensor(ABC):
     """One observation key: its cameras (if any), its space and how it reads a frame.
 
     Subclasses set ``Config`` (a dataclass with an ``enabled`` field) and implement
-    :meth:`space` and :meth:`read`; camera sensors also :meth:`camera_configs`."""
+    :meth:`space` and :meth:`read`; camera sensors also :meth:`camera_configs` and
+    :meth:`reads_cameras` (a sensor without cameras, like ``state``, keeps the defaults)."""
 
     Config: ClassVar[type]
     renders_first: ClassVar[bool] = False
@@ -47,20 +49,20 @@ class Sensor:
         return []
 
     def reads_cameras(self) -> Sequence[str]:
-        """Uids of the cameras whose pictures :meth:`read` needs."""
-        raise NotImplementedError
+        """Uids of the cameras whose pictures :meth:`read` needs (none by default)."""
+        return []
 
+    @abstractmethod
     def space(self) -> gym.Space:
         """The single-env observation space."""
-        raise NotImplementedError
 
     def during_render(self, env: Any, generator: torch.Generator | None) -> None:
         """Work that needs no pictures, done while a step's frame renders (random draws, the
         state vector); ``generator`` is the rig's noise stream, reseeded by ``reset(seed)``."""
 
+    @abstractmethod
     def read(self, pictures: Pictures, env: Any, generator: torch.Generator | None) -> torch.Tensor:
         """This step's observation (B, ...) from its cameras' pictures."""
-        raise NotImplementedError
 
 
 SENSOR_TYPES: dict[str, type[Sensor]] = {}

@@ -56,12 +56,12 @@ class DepthSensor(Sensor):
 
     Config = DepthConfig
 
-    @property
-    def _camera_uid(self) -> str:
-        return FRONT if self.suite.depth_shares_rgb_camera else FRONT_DEPTH
+    def __init__(self, cfg: DepthConfig, suite: Any, device: torch.device):
+        super().__init__(cfg, suite, device)
+        self._camera_uid = FRONT if suite.depth_shares_rgb_camera else FRONT_DEPTH
 
     def camera_configs(self, mount: Any) -> list[CameraConfig]:
-        if self.suite.depth_shares_rgb_camera:
+        if self._camera_uid == FRONT:
             return []
         return [_camera(FRONT_DEPTH, self.cfg, mount, depth_shader_config())]
 

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from scenes.configtools import require
 from drivesim.sensors.ring import ring_vertical_tangents
+from scenes.configtools import require
 
 Vec3 = tuple[float, float, float]
 

@@ -28,6 +28,7 @@ class LidarSensor(Sensor):
     def __init__(self, cfg: LidarConfig, suite: Any, device: torch.device):
         super().__init__(cfg, suite, device)
         self.sampler = LidarSampler(cfg, device)
+        self._uids = [f"lidar_{k}" for k in range(cfg.ring_cameras)]
         self._draws: LidarDraws | None = None
 
     def camera_configs(self, mount: Any) -> list[CameraConfig]:
@@ -36,10 +37,10 @@ class LidarSensor(Sensor):
         return [CameraConfig(uid, mount_pose(cfg.mount_xyz, (0, 0, math.degrees(yaw))), g.width, g.height,
                              intrinsic=intrinsic, near=0.05, far=cfg.range_m * 1.5, mount=mount,
                              shader_config=ring_shader_config())
-                for uid, yaw in zip(self.reads_cameras(), g.yaws)]
+                for uid, yaw in zip(self._uids, g.yaws)]
 
     def reads_cameras(self) -> Sequence[str]:
-        return [f"lidar_{k}" for k in range(self.cfg.ring_cameras)]
+        return self._uids
 
     def space(self) -> gym.Space:
         return gym.spaces.Box(-np.inf, np.inf, (self.cfg.num_points, 3), np.float32)
@@ -50,6 +51,6 @@ class LidarSensor(Sensor):
     def read(self, pictures: Pictures, env: Any, generator: torch.Generator | None) -> torch.Tensor:
         g = self.sampler.geometry  # (H, W) pictures on the CPU, (B, H, W, 1) from ManiSkill's GPU path
         ring = torch.stack([pictures[uid][INVERSE_DEPTH_MAP].reshape(-1, g.height, g.width)
-                            for uid in self.reads_cameras()], 1)
+                            for uid in self._uids], 1)
         draws, self._draws = self._draws, None  # drawn while a step's frame rendered; None after a reset
         return self.sampler(ring.to(self.device), generator, draws).points

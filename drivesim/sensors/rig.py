@@ -35,10 +35,13 @@ class SensorRig:
         self.cfg, self.device = cfg, device
         self.sensors: dict[str, Sensor] = {name: SENSOR_TYPES[name](getattr(cfg, name), cfg, device)
                                            for name in cfg.enabled}
+        self._first_wave = [s for s in self.sensors.values() if s.renders_first]
+        self._second_wave = [s for s in self.sensors.values() if not s.renders_first]
         self.timing: dict[str, float] = {"render_s": 0.0, "submit_s": 0.0, "sense_s": 0.0, "num_obs": 0,
                                          **{f"{name}_s": 0.0 for name in self.sensors}}
         self.noise_gen: torch.Generator | None = None
         self._cameras: dict[str, Any] = {}
+        self._textures: dict[str, list[str]] = {}
         self._first: list[str] = []
         self._rest: list[str] = []
         self._prepare_frame: Callable[[], None] = lambda: None
@@ -60,7 +63,8 @@ class SensorRig:
         for a frame (hides the ego body, updates the render state); ``direct_read``: CPU
         rendering, where pictures are wrapped without a copy."""
         self._cameras = dict(cameras)
-        first = [uid for s in self.sensors.values() if s.renders_first for uid in s.reads_cameras()]
+        self._textures = {uid: list(cam.config.shader_config.texture_names) for uid, cam in self._cameras.items()}
+        first = [uid for s in self._first_wave for uid in s.reads_cameras()]
         self._first = [uid for uid in self._cameras if uid in first]
         self._rest = [uid for uid in self._cameras if uid not in first]
         self._prepare_frame, self._direct_read = prepare_frame, direct_read
@@ -93,18 +97,17 @@ class SensorRig:
         t0 = time.perf_counter()
         self._take_submitted_frame()
         wait, out = 0.0, {}
-        first = [s for s in self.sensors.values() if s.renders_first]
         if self._first:
             t_w = time.perf_counter()
             pictures = self._collect(self._first)
             self._submit_rest()  # the other cameras render while the first wave is read
             wait += time.perf_counter() - t_w
-            self._read(first, pictures, env, out)
+            self._read(self._first_wave, pictures, env, out)
         t_w = time.perf_counter()
         self._submit_rest()  # a no-op when the first wave submitted them
         pictures = self._collect(self._rest)
         wait += time.perf_counter() - t_w
-        self._read([s for s in self.sensors.values() if not s.renders_first], pictures, env, out)
+        self._read(self._second_wave, pictures, env, out)
         self.timing["render_s"] += wait
         self.timing["sense_s"] += time.perf_counter() - t0
         self.timing["num_obs"] += 1
@@ -142,8 +145,7 @@ class SensorRig:
         """Wait for the submitted pictures of cameras ``uids``; raw pictures by camera and texture."""
         out = {}
         for uid in uids:
-            cam = self._cameras[uid]
-            textures = list(cam.config.shader_config.texture_names)
+            cam, textures = self._cameras[uid], self._textures[uid]
             if self._direct_read:
                 out[uid] = {t: torch.from_numpy(read_cpu_picture(cam, t))[None] for t in textures}
             else:

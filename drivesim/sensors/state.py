@@ -1,7 +1,7 @@
 """The ``state`` sensor: speed, steering, acceleration and (privileged) route waypoints."""
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -23,9 +23,6 @@ class StateSensor(Sensor):
     def __init__(self, cfg: StateConfig, suite: Any, device: torch.device):
         super().__init__(cfg, suite, device)
         self._prepared: torch.Tensor | None = None
-
-    def reads_cameras(self) -> Sequence[str]:
-        return []
 
     def space(self) -> gym.Space:
         return gym.spaces.Box(-np.inf, np.inf, (self.cfg.dim,), np.float32)

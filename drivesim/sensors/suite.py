@@ -13,9 +13,9 @@ from typing import Any, Mapping
 import drivesim.sensors.cameras  # noqa: F401
 import drivesim.sensors.lidar_sensor  # noqa: F401
 import drivesim.sensors.state  # noqa: F401
-from scenes.configtools import config_error, from_dict
 from drivesim.sensors.base import SENSOR_TYPES
 from drivesim.sensors.cameras import same_geometry
+from scenes.configtools import config_error, from_dict
 
 
 class SensorSuiteConfig:
