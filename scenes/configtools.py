@@ -45,7 +45,16 @@ def _coerce(key: str, value: Any, annotation: Any) -> Any:
         if value is None and type(None) in args:
             return None
         inner = [a for a in args if a is not type(None)]
-        return _coerce(key, value, inner[0])
+        errors = []
+        for alternative in inner:  # the first alternative that takes the value, in declared order
+            try:
+                return _coerce(key, value, alternative)
+            except ValueError as e:
+                errors.append(str(e).removeprefix(f"{key}: "))
+        if len(inner) == 1:
+            raise config_error(key, errors[0])
+        names = " or ".join(getattr(a, "__name__", str(a)) for a in inner)
+        raise config_error(key, f"expected {names}, got {type(value).__name__} {value!r}")
     if dataclasses.is_dataclass(annotation):
         return from_dict(annotation, value, key, validate=False)
     if annotation is bool:

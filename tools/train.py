@@ -10,7 +10,6 @@ The run directory (``experiment.run_dir``/``experiment.name`` or ``--run-dir``) 
 from __future__ import annotations
 
 import argparse
-import copy
 import os
 import sys
 import time
@@ -20,16 +19,6 @@ from typing import Any, Mapping
 import yaml
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
-
-DEFAULT_CONFIG: dict[str, Any] = {
-    "experiment": {"name": "run", "run_dir": "runs", "iterations": 1000, "max_minutes": 0.0,
-                   "device": "auto", "torch_threads": 1},  # max_minutes: wall-clock budget, 0 = none
-    "env": {"id": "DriveSim-LaneKeep-v0", "num_envs": 1, "kwargs": {}},
-    "train": None,  # filled from policies.rl.runner.DEFAULT_TRAIN_CFG
-    "eval": {"enabled": True, "towns": ["Town01"], "starts": [1, 2, 3, 4], "episodes": 1,
-             "max_episode_steps": 1200, "baselines": ["random", "expert"], "env_kwargs": {}},
-}
-
 
 def resolve_config_path(name: str) -> Path:
     """A path, or the name of a shipped config (``lanekeep_cpu`` -> tools/configs/lanekeep_cpu.yaml)."""
@@ -43,44 +32,25 @@ def resolve_config_path(name: str) -> Path:
     raise ValueError(f"config: {name!r} is neither a file nor a shipped config (shipped: {known})")
 
 
-def build_config(path: str | os.PathLike, overrides: list[str]) -> dict[str, Any]:
-    """Defaults <- YAML file <- overrides, validated; unknown keys raise ValueError naming the key."""
-    from policies.rl.config import deep_update, merge, parse_overrides, require
-    from policies.rl.runner import DEFAULT_TRAIN_CFG, train_config
+def build_config(path: str | os.PathLike, overrides: list[str]) -> Any:
+    """Defaults <- YAML file <- overrides, as a checked :class:`~policies.rl.config.RunConfig`;
+    a bad key, type or value raises ValueError naming the dotted key."""
+    from policies.rl.config import load_run_config
 
-    with open(path) as f:
-        data = yaml.safe_load(f) or {}
-    require(isinstance(data, dict), str(path), "the config file must hold a mapping")
-    data = deep_update(data, parse_overrides(overrides))
-    defaults = copy.deepcopy(DEFAULT_CONFIG)
-    defaults["train"] = copy.deepcopy(DEFAULT_TRAIN_CFG)
-    cfg = merge(defaults, data)
-    try:
-        cfg["train"] = train_config(cfg["train"])
-    except ValueError as e:
-        raise ValueError(f"train.{e}") from None
-    exp = cfg["experiment"]
-    require(isinstance(exp["iterations"], int) and exp["iterations"] >= 1, "experiment.iterations",
-            f"must be an integer >= 1, got {exp['iterations']!r}")
-    require(exp["max_minutes"] >= 0, "experiment.max_minutes", f"must be >= 0 (0 = no limit), got {exp['max_minutes']}")
-    require(exp["device"] in ("auto", "cpu", "cuda") or str(exp["device"]).startswith("cuda:"), "experiment.device",
-            f"must be auto, cpu, cuda or cuda:N, got {exp['device']!r}")
-    require(isinstance(cfg["env"]["num_envs"], int) and cfg["env"]["num_envs"] >= 1, "env.num_envs",
-            f"must be an integer >= 1, got {cfg['env']['num_envs']!r}")
-    return cfg
+    return load_run_config(path, overrides)
 
 
-def make_env(env_cfg: Mapping[str, Any], device: Any, seed: int) -> Any:
+def make_env(env_cfg: Any, device: Any, seed: int) -> Any:
     """DriveSim ids through the rsl_rl adapter; other gymnasium ids (Pendulum-v1) through GymnasiumVecEnv."""
-    env_id = env_cfg["id"]
+    env_id = env_cfg.id
     if env_id.startswith("DriveSim-"):
         import drivesim  # noqa: F401  (registers the ids)
         from drivesim.vec_env import RslRlVecEnv
 
-        return RslRlVecEnv(env_id, num_envs=env_cfg["num_envs"], device=device, **env_cfg["kwargs"])
+        return RslRlVecEnv(env_id, num_envs=env_cfg.num_envs, device=device, **env_cfg.kwargs)
     from policies.rl.gym_env import GymnasiumVecEnv
 
-    return GymnasiumVecEnv(env_id, num_envs=env_cfg["num_envs"], device=device, seed=seed, **env_cfg["kwargs"])
+    return GymnasiumVecEnv(env_id, num_envs=env_cfg.num_envs, device=device, seed=seed, **env_cfg.kwargs)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -105,36 +75,38 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         print(f"drivesim-train: config error: {e}", file=sys.stderr)
         return 2
+    from policies.rl.config import to_plain
+
     if args.print_config:
-        print(yaml.safe_dump(cfg, sort_keys=False), end="")
+        print(yaml.safe_dump(to_plain(cfg), sort_keys=False), end="")
         return 0
-    exp = cfg["experiment"]
-    os.environ.setdefault("OMP_NUM_THREADS", str(exp["torch_threads"]))
+    exp = cfg.experiment
+    os.environ.setdefault("OMP_NUM_THREADS", str(exp.torch_threads))
     import torch
 
-    torch.set_num_threads(int(exp["torch_threads"]))
+    torch.set_num_threads(int(exp.torch_threads))
     from policies.rl import distributed as dist_utils
     from policies.rl.runner import OffPolicyRunner
 
-    device = exp["device"]
+    device = exp.device
     if device == "auto":
         device = "cuda" if torch.cuda.is_available() else "cpu"
     device = dist_utils.init_from_env(device)
     rank = dist_utils.rank()
-    run_dir = Path(args.run_dir or Path(exp["run_dir"]) / exp["name"])
+    run_dir = Path(args.run_dir or Path(exp.run_dir) / exp.name)
     if rank == 0:
         run_dir.mkdir(parents=True, exist_ok=True)
         saved = run_dir / "config.yaml"
         if args.resume and saved.exists():
             old = yaml.safe_load(saved.read_text())
-            if old.get("train", {}).get("policy") != cfg["train"]["policy"]:
+            if old.get("train", {}).get("policy") != to_plain(cfg.train.policy):
                 print(f"drivesim-train: warning: {saved} has another policy config; the checkpoint decides",
                       file=sys.stderr)
-        saved.write_text(yaml.safe_dump(cfg, sort_keys=False))
+        saved.write_text(yaml.safe_dump(to_plain(cfg), sort_keys=False))
     env = None
-    try:  # values only the env / networks can check (sensor sizes, gamma range ...) fail here
-        env = make_env(cfg["env"], device, seed=cfg["train"]["seed"] + rank)
-        runner = OffPolicyRunner(env, cfg["train"], run_dir if rank == 0 else None, device)
+    try:  # what only the env / networks can check (fusion modalities against the sensors) fails here
+        env = make_env(cfg.env, device, seed=cfg.train.seed + rank)
+        runner = OffPolicyRunner(env, cfg.train, run_dir if rank == 0 else None, device)
     except ValueError as e:
         print(f"drivesim-train: config error: {e}", file=sys.stderr)
         if env is not None:
@@ -146,15 +118,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.resume and rank == 0:
         print(f"resumed from {resumed} (iteration {runner.iteration}, {runner.total_env_steps} env steps)"
               if resumed else "no usable checkpoint to resume from: starting fresh", flush=True)
-    remaining = exp["iterations"] - runner.iteration
+    remaining = exp.iterations - runner.iteration
     t0 = time.time()
     if remaining > 0:
-        deadline = t0 + 60 * exp["max_minutes"] if exp["max_minutes"] else None
-        runner.learn(remaining, callback=_progress(runner, exp["iterations"], not args.no_progress, deadline,
+        deadline = t0 + 60 * exp.max_minutes if exp.max_minutes else None
+        runner.learn(remaining, callback=_progress(runner, exp.iterations, not args.no_progress, deadline,
                                                    quiet=rank != 0))
     wall = time.time() - t0
     if rank == 0:
-        _summary(runner, cfg, run_dir, wall, evaluate=cfg["eval"]["enabled"] and not args.no_eval)
+        _summary(runner, cfg, run_dir, wall, evaluate=cfg.eval.enabled and not args.no_eval)
     runner.close()
     env.close()
     dist_utils.shutdown()
@@ -189,7 +161,7 @@ def _progress(runner: Any, total: int, bar: bool, deadline: float | None = None,
     return callback
 
 
-def _summary(runner: Any, cfg: Mapping[str, Any], run_dir: Path, wall: float, evaluate: bool) -> None:
+def _summary(runner: Any, cfg: Any, run_dir: Path, wall: float, evaluate: bool) -> None:
     row = runner.last_row
     lines = ["", "== drivesim-train summary ==",
              f"iterations {runner.iteration}, env steps {runner.total_env_steps}, updates {runner.alg.num_updates}, "
@@ -201,20 +173,21 @@ def _summary(runner: Any, cfg: Mapping[str, Any], run_dir: Path, wall: float, ev
         lines.append(f"last episodes: return {row['return_mean']:.1f}"
                      + (f", route completion {row['route_completion']:.1%}" if "route_completion" in row else ""))
     print("\n".join(lines), flush=True)
-    if evaluate and cfg["env"]["id"].startswith("DriveSim-"):
+    if evaluate and cfg.env.id.startswith("DriveSim-"):
         from drivesim.evaluation import evaluate_policies, write_tables
         from policies.evaluation import resolve_policy
 
-        ev = cfg["eval"]
-        env_kwargs = {k: v for k, v in cfg["env"]["kwargs"].items() if k not in ("town", "start")}
-        env_kwargs.update(ev["env_kwargs"])
-        if ev["max_episode_steps"]:
-            env_kwargs["max_episode_steps"] = ev["max_episode_steps"]
+        ev = cfg.eval
+        env_kwargs = {k: v for k, v in cfg.env.kwargs.items() if k not in ("town", "start")}
+        env_kwargs.update(ev.env_kwargs)
+        if ev.max_episode_steps:
+            env_kwargs["max_episode_steps"] = ev.max_episode_steps
         ckpts = sorted((run_dir / "checkpoints").glob("model_*.pt"))
-        specs = [("trained", str(ckpts[-1]))] + [(b, b) for b in ev["baselines"]] if ckpts else []
+        specs = [("trained", str(ckpts[-1]))] + [(b, b) for b in ev.baselines] if ckpts else []
         policies = {label: resolve_policy(spec, str(runner.device)) for label, spec in specs}
-        results = evaluate_policies(policies, cfg["env"]["id"], ev["towns"], ev["starts"], ev["episodes"], env_kwargs)
-        md, _csv = write_tables(results, ev["towns"], ev["starts"], run_dir / "eval")
+        results = evaluate_policies(policies, cfg.env.id, list(ev.towns), list(ev.starts), ev.episodes,
+                                    env_kwargs)
+        md, _csv = write_tables(results, list(ev.towns), list(ev.starts), run_dir / "eval")
         print("\n" + md.read_text(), flush=True)
     print(f"checkpoints: {run_dir / 'checkpoints'}\nTensorBoard: tensorboard --logdir {run_dir / 'tb'}\n"
           f"metrics CSV: {run_dir / 'metrics.csv'}\nlearning curve: {run_dir / 'learning_curve.png'}", flush=True)

@@ -1,72 +1,266 @@
-"""Nested training configs: defaults and validated merging of user values (dotted overrides and
-the other helpers come from :mod:`scenes.configtools`, shared by every config).
+"""Typed training configs: the runner's tree (:class:`TrainConfig` with its ``algorithm``,
+``policy`` and ``replay`` sections) and a training run's tree (:class:`RunConfig`: experiment,
+env, train, eval), built by :func:`scenes.configtools.from_dict` like every other config.
 
-A config is a nested dict of plain values. :func:`merge` lays user values over the defaults and
-rejects unknown keys and wrong types with a ``ValueError`` naming the dotted key, so a typo on
-the command line fails before anything is built.
+Types and unknown keys are checked by the builder; the range checks below run when a config is
+built, so ``train.algorithm.batch_size=-4`` is refused with its full dotted key before any env
+or network exists. :func:`to_plain` turns a config back into YAML-ready data (``config.yaml``,
+checkpoints, ``--print-config``).
 """
 from __future__ import annotations
 
-import copy
-import math
+import dataclasses
+import os
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from scenes.configtools import deep_update, parse_overrides, require
+import yaml
 
-__all__ = ["FREE_FORM", "merge", "parse_overrides", "deep_update", "require"]
+from scenes.configtools import config_error, deep_update, from_dict, parse_overrides, require
 
-#: keys whose value is free-form: a sub-config validated by its owner (gym.make, the fusion config)
-FREE_FORM = {"kwargs", "fusion_overrides", "env_kwargs"}
+__all__ = ["AlgorithmConfig", "PolicyConfig", "ReplayConfig", "TrainConfig", "ExperimentConfig", "EnvConfig",
+           "EvalConfig", "RunConfig", "train_config", "run_config", "load_run_config", "to_plain", "require",
+           "parse_overrides", "deep_update"]
 
-
-def merge(defaults: Mapping[str, Any], user: Mapping[str, Any], path: str = "") -> dict[str, Any]:
-    """``defaults`` with ``user`` laid over it; unknown keys or type mismatches raise ValueError."""
-    out = copy.deepcopy(dict(defaults))
-    for key, value in user.items():
-        full = f"{path}.{key}" if path else str(key)
-        if key not in out:
-            raise ValueError(f"{full}: unknown config key (known: {', '.join(sorted(out))})")
-        out[key] = _merge_value(out[key], value, full)
-    return out
+ACTIVATIONS = ("elu", "selu", "relu", "crelu", "lrelu", "tanh", "sigmoid", "softplus", "gelu", "swish", "mish",
+               "identity")  # rsl_rl.utils.resolve_nn_activation
+COMPACT_FLOATS = ("float16", "bfloat16", "float32")
 
 
-def _merge_value(default: Any, value: Any, path: str) -> Any:
-    if path.rsplit(".", 1)[-1] in FREE_FORM:
-        if value is not None and not isinstance(value, Mapping):
-            raise ValueError(f"{path}: expected a mapping, got {value!r}")
-        return copy.deepcopy(dict(value or {}))
-    if isinstance(default, Mapping):
-        if not isinstance(value, Mapping):
-            raise ValueError(f"{path}: expected a mapping, got {value!r}")
-        return merge(default, value, path)
-    if default is None or value is None:
-        return value  # optional values: any type, checked by the consumer
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ValueError(f"{path}: expected true/false, got {value!r}")
-        return value
-    if isinstance(default, int) and not isinstance(default, bool):
-        if isinstance(value, bool) or not isinstance(value, (int, str)) or (
-                isinstance(value, str) and value != "auto"):
-            if isinstance(value, float) and value.is_integer():
-                return int(value)
-            raise ValueError(f"{path}: expected an integer, got {value!r}")
-        return value
-    if isinstance(default, float):
-        if isinstance(value, str) and value == "auto":
-            return value
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ValueError(f"{path}: expected a finite number, got {value!r}")
-        return float(value)
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            # numbers are allowed where the default is a string like "auto"
-            if default == "auto" and isinstance(value, (int, float)) and not isinstance(value, bool):
-                return value
-            raise ValueError(f"{path}: expected a string, got {value!r}")
-        return value
-    if isinstance(default, (list, tuple)):
-        if not isinstance(value, (list, tuple)):
-            raise ValueError(f"{path}: expected a list, got {value!r}")
-        return list(value)
-    return value
+def _at_least(prefix: str, obj: Any, minimum: int, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        require(value >= minimum, f"{prefix}.{name}", f"must be >= {minimum}, got {value}")
+
+
+@dataclass
+class AlgorithmConfig:
+    """SAC's hyper-parameters (defaults: the paper's Table 4)."""
+
+    class_name: str = "SAC"
+    gamma: float = 0.99
+    tau: float = 0.005
+    actor_lr: float = 1e-4
+    critic_lr: float = 1e-4
+    alpha_lr: float = 1e-4
+    init_temperature: float = 0.1
+    target_entropy: float | str = "auto"  # "auto": -|A|
+    batch_size: int = 32
+    actor_update_freq: int = 1
+    target_update_freq: int = 1
+    random_shift_pad: int = 0  # DrQ image shift in pixels, 0 = off
+    max_grad_norm: float = 0.0  # 0 = no clipping
+    max_consecutive_nan: int = 20
+    adam_betas: tuple[float, float] = (0.9, 0.999)
+
+    def validate(self, prefix: str = "algorithm") -> None:
+        require(0.0 <= self.gamma <= 1.0, f"{prefix}.gamma", f"must be in [0, 1], got {self.gamma}")
+        require(0.0 < self.tau <= 1.0, f"{prefix}.tau", f"must be in (0, 1], got {self.tau}")
+        for name in ("actor_lr", "critic_lr", "alpha_lr", "init_temperature"):
+            require(getattr(self, name) > 0, f"{prefix}.{name}", f"must be > 0, got {getattr(self, name)}")
+        if isinstance(self.target_entropy, str):
+            require(self.target_entropy == "auto", f"{prefix}.target_entropy",
+                    f"a number or 'auto', got {self.target_entropy!r}")
+        _at_least(prefix, self, 1, "batch_size", "actor_update_freq", "target_update_freq", "max_consecutive_nan")
+        _at_least(prefix, self, 0, "random_shift_pad")
+        require(self.max_grad_norm >= 0, f"{prefix}.max_grad_norm", f"must be >= 0 (0 = off), got {self.max_grad_norm}")
+        for i, beta in enumerate(self.adam_betas):
+            require(0.0 <= beta < 1.0, f"{prefix}.adam_betas[{i}]", f"must be in [0, 1), got {beta}")
+
+
+@dataclass
+class PolicyConfig:
+    """The actor-critic: the fusion encoder (a named config plus overrides, a config mapping, or
+    none) and the MLP heads."""
+
+    class_name: str = "SACActorCritic"
+    fusion: str | dict | None = "cpu"
+    fusion_overrides: dict = field(default_factory=dict)
+    latent_dim: int = 64  # projection of the fused features, 0 = none
+    actor_hidden_dims: tuple[int, ...] = (256, 256)
+    critic_hidden_dims: tuple[int, ...] = (256, 256)
+    activation: str = "relu"
+    log_std_min: float = -5.0
+    log_std_max: float = 2.0
+    state_key: str | None = "state"
+
+    def validate(self, prefix: str = "policy") -> None:
+        from policies.configs import config_from_dict, get_config
+
+        _at_least(prefix, self, 0, "latent_dim")
+        require(self.log_std_min < self.log_std_max, f"{prefix}.log_std_min",
+                f"must be < log_std_max ({self.log_std_max}), got {self.log_std_min}")
+        require(self.activation in ACTIVATIONS, f"{prefix}.activation",
+                f"must be one of {', '.join(ACTIVATIONS)}, got {self.activation!r}")
+        for name in ("actor_hidden_dims", "critic_hidden_dims"):
+            for i, width in enumerate(getattr(self, name)):
+                require(width >= 1, f"{prefix}.{name}[{i}]", f"must be >= 1, got {width}")
+        try:  # the fusion model's own checks, without building it
+            if isinstance(self.fusion, str):
+                get_config(self.fusion, self.fusion_overrides)
+            elif self.fusion is not None:
+                config_from_dict(self.fusion)
+        except ValueError as e:
+            where = "fusion" if isinstance(self.fusion, dict) or str(e).startswith("config:") else "fusion_overrides"
+            raise config_error(f"{prefix}.{where}", str(e)) from None
+
+
+@dataclass
+class ReplayConfig:
+    """The replay buffer: its capacity (``auto``: what fits ``memory_budget_gb``) and storage."""
+
+    class_name: str = "ReplayBuffer"
+    capacity: int | str = "auto"
+    memory_budget_gb: float = 2.0
+    compact_float: str = "float16"  # storage type of large float observations
+    compact_min_elements: int = 256  # groups at least this large per step are stored compact
+
+    def validate(self, prefix: str = "replay") -> None:
+        if isinstance(self.capacity, str):
+            require(self.capacity == "auto", f"{prefix}.capacity", f"an integer or 'auto', got {self.capacity!r}")
+        else:
+            _at_least(prefix, self, 1, "capacity")
+        require(self.memory_budget_gb > 0, f"{prefix}.memory_budget_gb", f"must be > 0, got {self.memory_budget_gb}")
+        require(self.compact_float in COMPACT_FLOATS, f"{prefix}.compact_float",
+                f"must be one of {', '.join(COMPACT_FLOATS)}, got {self.compact_float!r}")
+        _at_least(prefix, self, 0, "compact_min_elements")
+
+
+@dataclass
+class TrainConfig:
+    """The off-policy runner: one iteration collects ``num_steps_per_env`` steps of every env, then
+    takes ``updates_per_step`` gradient steps per collected transition."""
+
+    class_name: str = "OffPolicyRunner"
+    seed: int = 0
+    num_steps_per_env: int = 1
+    updates_per_step: float = 1.0
+    random_steps: int = 1000  # uniform random actions for the first env steps (all envs)
+    learning_starts: int = 1000  # transitions in the buffer before updating (also after a resume)
+    save_interval: int = 100  # iterations between checkpoints
+    keep_checkpoints: int = 3
+    save_replay: bool = False  # also write checkpoints/replay.pt so a resume can update at once
+    log_interval: int = 10  # iterations between metric rows
+    stats_window: int = 10  # episodes averaged for return_mean / route completion
+    check_sync: bool = False  # distributed: assert identical parameters on all ranks after every update
+    algorithm: AlgorithmConfig = field(default_factory=AlgorithmConfig)
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    replay: ReplayConfig = field(default_factory=ReplayConfig)
+
+    def validate(self, prefix: str = "") -> None:
+        at = f"{prefix}." if prefix else ""
+        _at_least(prefix or "train", self, 1, "num_steps_per_env", "save_interval", "log_interval", "stats_window")
+        _at_least(prefix or "train", self, 0, "random_steps", "learning_starts", "keep_checkpoints", "seed")
+        require(self.updates_per_step >= 0, f"{at}updates_per_step", f"must be >= 0, got {self.updates_per_step}")
+        self.algorithm.validate(f"{at}algorithm")
+        self.policy.validate(f"{at}policy")
+        self.replay.validate(f"{at}replay")
+
+
+def _fix_top_level_keys(error: ValueError, prefix: str) -> ValueError:
+    """``train.x`` keys when the runner config sits at the top (``prefix`` empty)."""
+    return error if prefix else ValueError(str(error).removeprefix("train."))
+
+
+def train_config(data: Mapping[str, Any] | TrainConfig | None, prefix: str = "") -> TrainConfig:
+    """The runner config from plain data (unknown keys, types and ranges checked, keys named
+    under ``prefix``)."""
+    try:
+        return from_dict(TrainConfig, data, prefix)
+    except ValueError as e:
+        raise _fix_top_level_keys(e, prefix) from None
+
+
+@dataclass
+class ExperimentConfig:
+    """Where the run goes and how long it runs (in iterations; ``max_minutes`` is a safety stop)."""
+
+    name: str = "run"
+    run_dir: str = "runs"
+    iterations: int = 1000
+    max_minutes: float = 0.0  # wall-clock cap, 0 = none
+    device: str = "auto"
+    torch_threads: int = 1
+
+    def validate(self, prefix: str = "experiment") -> None:
+        _at_least(prefix, self, 1, "iterations", "torch_threads")
+        require(self.max_minutes >= 0, f"{prefix}.max_minutes", f"must be >= 0 (0 = no limit), got {self.max_minutes}")
+        require(self.device in ("auto", "cpu", "cuda") or self.device.startswith("cuda:"), f"{prefix}.device",
+                f"must be auto, cpu, cuda or cuda:N, got {self.device!r}")
+
+
+@dataclass
+class EnvConfig:
+    """The environment: a gymnasium id and its kwargs (checked by the env before it builds a scene)."""
+
+    id: str = "DriveSim-LaneKeep-v0"
+    num_envs: int = 1
+    kwargs: dict = field(default_factory=dict)
+
+    def validate(self, prefix: str = "env") -> None:
+        _at_least(prefix, self, 1, "num_envs")
+
+
+@dataclass
+class EvalConfig:
+    """The evaluation table at the end of a run: the trained policy beside the baselines."""
+
+    enabled: bool = True
+    towns: tuple[str, ...] = ("Town01",)
+    starts: tuple[int, ...] = (1, 2, 3, 4)
+    episodes: int = 1
+    max_episode_steps: int = 1200  # 0 = the env's own limit
+    baselines: tuple[str, ...] = ("random", "expert")
+    env_kwargs: dict = field(default_factory=dict)
+
+    def validate(self, prefix: str = "eval") -> None:
+        _at_least(prefix, self, 1, "episodes")
+        _at_least(prefix, self, 0, "max_episode_steps")
+        for i, start in enumerate(self.starts):
+            require(1 <= start <= 4, f"{prefix}.starts[{i}]", f"must be 1-4, got {start}")
+
+
+@dataclass
+class RunConfig:
+    """A training run, as ``drivesim-train`` reads it from YAML."""
+
+    experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+
+    def validate(self, prefix: str = "") -> None:
+        self.experiment.validate("experiment")
+        self.env.validate("env")
+        self.train.validate("train")
+        self.eval.validate("eval")
+
+
+def run_config(data: Mapping[str, Any] | RunConfig | None) -> RunConfig:
+    """A run config from plain data; every error names its dotted key (``train.algorithm.tau``)."""
+    return from_dict(RunConfig, data)
+
+
+def load_run_config(path: str | os.PathLike, overrides: list[str] | None = None) -> RunConfig:
+    """Defaults <- the YAML file at ``path`` <- dotted ``overrides``, checked."""
+    with open(path) as f:
+        data = yaml.safe_load(f) or {}
+    require(isinstance(data, dict), str(path), "the config file must hold a mapping")
+    return run_config(deep_update(data, parse_overrides(overrides or [])))
+
+
+def to_plain(cfg: Any) -> Any:
+    """A config (or part of one) as YAML-ready dicts, lists and scalars."""
+    if dataclasses.is_dataclass(cfg) and not isinstance(cfg, type):
+        return {f.name: to_plain(getattr(cfg, f.name)) for f in dataclasses.fields(cfg)}
+    if isinstance(cfg, Mapping):
+        return {k: to_plain(v) for k, v in cfg.items()}
+    if isinstance(cfg, (list, tuple)):
+        return [to_plain(v) for v in cfg]
+    return cfg
+
+
+def section_kwargs(section: Any) -> tuple[str, dict[str, Any]]:
+    """``(class_name, constructor kwargs)`` of an ``algorithm`` / ``policy`` / ``replay`` section."""
+    kwargs = to_plain(section)
+    return kwargs.pop("class_name"), kwargs

@@ -14,7 +14,8 @@ import torch
 import torch.nn as nn
 from rsl_rl.utils import resolve_nn_activation
 
-from policies.rl.config import require
+from policies.rl.config import PolicyConfig, require
+from scenes.configtools import from_dict
 
 #: observation spec: group name -> (per-env shape, dtype)
 ObsSpec = dict[str, tuple[tuple[int, ...], torch.dtype]]
@@ -133,13 +134,11 @@ class SACActorCritic(nn.Module):
                  activation: str = "relu", log_std_min: float = -5.0, log_std_max: float = 2.0,
                  state_key: str | None = "state") -> None:
         super().__init__()
-        require(latent_dim >= 0, "policy.latent_dim", f"must be >= 0, got {latent_dim}")
-        require(log_std_min < log_std_max, "policy.log_std_min", f"must be < log_std_max ({log_std_max})")
         actor_hidden_dims = list(actor_hidden_dims or [256, 256])
         critic_hidden_dims = list(critic_hidden_dims or [256, 256])
-        for key, dims in (("actor_hidden_dims", actor_hidden_dims), ("critic_hidden_dims", critic_hidden_dims)):
-            require(all(isinstance(d, int) and d > 0 for d in dims), f"policy.{key}",
-                    f"need positive integers, got {dims}")
+        from_dict(PolicyConfig, dict(fusion=None, latent_dim=latent_dim, actor_hidden_dims=actor_hidden_dims,
+                                     critic_hidden_dims=critic_hidden_dims, activation=activation,
+                                     log_std_min=log_std_min, log_std_max=log_std_max), "policy")
         self.num_actions = num_actions
         self.encoder = ObservationEncoder(obs_spec, fusion, fusion_overrides, latent_dim, state_key)
         d = self.encoder.out_dim

@@ -13,7 +13,8 @@ from typing import Any, Mapping
 
 import torch
 
-from policies.rl.config import require
+from policies.rl.config import ReplayConfig, require
+from scenes.configtools import from_dict
 from policies.rl.networks import ObsSpec
 
 GiB = 1024 ** 3
@@ -45,9 +46,8 @@ class ReplayBuffer:
     def __init__(self, obs_spec: ObsSpec, num_actions: int, device: str | torch.device = "cpu",
                  capacity: int | str = "auto", memory_budget_gb: float = 2.0, compact_float: str = "float16",
                  compact_min_elements: int = 256) -> None:
-        require(memory_budget_gb > 0, "replay.memory_budget_gb", f"must be > 0, got {memory_budget_gb}")
-        require(compact_float in ("float16", "bfloat16", "float32"), "replay.compact_float",
-                f"must be float16, bfloat16 or float32, got {compact_float!r}")
+        from_dict(ReplayConfig, dict(capacity=capacity, memory_budget_gb=memory_budget_gb, compact_float=compact_float,
+                                     compact_min_elements=compact_min_elements), "replay")
         self.device = torch.device(device)
         self.spec = dict(obs_spec)
         compact = getattr(torch, compact_float)
@@ -62,8 +62,6 @@ class ReplayBuffer:
             capacity = budget // self.bytes_per_transition
             require(capacity >= 1, "replay.memory_budget_gb",
                     f"{memory_budget_gb} GiB holds no transition of {self.bytes_per_transition} bytes")
-        require(isinstance(capacity, int) and not isinstance(capacity, bool) and capacity > 0, "replay.capacity",
-                f"must be a positive integer or 'auto', got {capacity!r}")
         need = capacity * self.bytes_per_transition
         require(need <= budget, "replay.capacity",
                 f"{capacity} transitions x {self.bytes_per_transition} B = {need / GiB:.2f} GiB exceeds "

@@ -2,8 +2,9 @@
 
 ``OffPolicyRunner(env, train_cfg, log_dir, device)`` takes any rsl_rl ``VecEnv`` whose
 observations are a TensorDict of groups (DriveSim's ``RslRlVecEnv``, or ``GymnasiumVecEnv``)
-and a nested ``train_cfg`` whose ``algorithm`` / ``policy`` / ``replay`` sections name their
-class in ``class_name`` (resolved like rsl_rl does). One learning iteration collects
+and a ``train_cfg`` (a :class:`~policies.rl.config.TrainConfig`, or plain data for one) whose
+``algorithm`` / ``policy`` / ``replay`` sections name their class in ``class_name`` (resolved like
+rsl_rl does). One learning iteration collects
 ``num_steps_per_env`` steps of every env, then takes ``updates_per_step`` gradient steps per
 collected transition.
 """
@@ -25,62 +26,27 @@ from rsl_rl.utils import resolve_callable
 
 from policies.rl import checkpoint as ckpt
 from policies.rl import distributed as dist_utils
-from policies.rl.config import merge, require
+from policies.rl.config import PolicyConfig, TrainConfig, section_kwargs, to_plain, train_config
 from policies.rl.networks import obs_spec
 from policies.rl.run_log import RunLogger
+from scenes.configtools import from_dict
 
 #: short class names resolvable in ``class_name`` besides rsl_rl's and qualified names
 KNOWN_CLASSES = {"SAC": "policies.rl.sac:SAC", "SACActorCritic": "policies.rl.networks:SACActorCritic",
                  "ReplayBuffer": "policies.rl.replay:ReplayBuffer"}
-
-DEFAULT_TRAIN_CFG: dict[str, Any] = {
-    "class_name": "OffPolicyRunner",
-    "seed": 0,
-    "num_steps_per_env": 1,  # env steps per env and iteration
-    "updates_per_step": 1.0,  # gradient steps per collected transition
-    "random_steps": 1000,  # uniform random actions for the first env steps (all envs)
-    "learning_starts": 1000,  # transitions in the buffer before updating (also after a resume)
-    "save_interval": 100,  # iterations between checkpoints
-    "keep_checkpoints": 3,
-    "save_replay": False,  # also write the replay buffer (checkpoints/replay.pt) so a resume can update at once
-    "log_interval": 10,  # iterations between metric rows
-    "stats_window": 10,  # episodes averaged for return_mean / route completion
-    "check_sync": False,  # distributed: assert identical parameters on all ranks after every update
-    "algorithm": {"class_name": "SAC", "gamma": 0.99, "tau": 0.005, "actor_lr": 1e-4, "critic_lr": 1e-4,
-                  "alpha_lr": 1e-4, "init_temperature": 0.1, "target_entropy": "auto", "batch_size": 32,
-                  "actor_update_freq": 1, "target_update_freq": 1, "random_shift_pad": 0, "max_grad_norm": 0.0,
-                  "max_consecutive_nan": 20, "adam_betas": [0.9, 0.999]},
-    "policy": {"class_name": "SACActorCritic", "fusion": "cpu", "fusion_overrides": {}, "latent_dim": 64,
-               "actor_hidden_dims": [256, 256], "critic_hidden_dims": [256, 256], "activation": "relu",
-               "log_std_min": -5.0, "log_std_max": 2.0, "state_key": "state"},
-    "replay": {"class_name": "ReplayBuffer", "capacity": "auto", "memory_budget_gb": 2.0,
-               "compact_float": "float16", "compact_min_elements": 256},
-}
 
 REPLAY_FILE = "replay.pt"
 
 EPISODE_KEYS = {"/episode/route_completion": "route_completion", "/episode/driving_score": "driving_score"}
 
 
-def train_config(user: Mapping[str, Any] | None) -> dict[str, Any]:
-    """The defaults with ``user`` laid over them, validated (unknown keys name themselves)."""
-    cfg = merge(DEFAULT_TRAIN_CFG, user or {})
-    for key in ("num_steps_per_env", "save_interval", "log_interval", "stats_window"):
-        require(isinstance(cfg[key], int) and cfg[key] >= 1, key, f"must be an integer >= 1, got {cfg[key]!r}")
-    for key in ("random_steps", "learning_starts", "keep_checkpoints"):
-        require(isinstance(cfg[key], int) and cfg[key] >= 0, key, f"must be an integer >= 0, got {cfg[key]!r}")
-    require(cfg["updates_per_step"] >= 0, "updates_per_step", f"must be >= 0, got {cfg['updates_per_step']}")
-    require(isinstance(cfg["save_replay"], bool), "save_replay", f"must be true or false, got {cfg['save_replay']!r}")
-    return cfg
-
-
 def _resolve(name: str) -> Callable:
     return resolve_callable(KNOWN_CLASSES.get(name, name))
 
 
-def _build(section: Mapping[str, Any], key: str, *args: Any, **extra: Any) -> Any:
-    kwargs = copy.deepcopy(dict(section))
-    cls = _resolve(kwargs.pop("class_name"))
+def _build(section: Any, key: str, *args: Any, **extra: Any) -> Any:
+    name, kwargs = section_kwargs(section)
+    cls = _resolve(name)
     try:
         return cls(*args, **extra, **kwargs)
     except TypeError as e:  # an argument the class does not take
@@ -90,20 +56,20 @@ def _build(section: Mapping[str, Any], key: str, *args: Any, **extra: Any) -> An
 class OffPolicyRunner:
     """Train SAC on a VecEnv; ``learn``, ``save``/``load``, ``get_inference_policy``."""
 
-    def __init__(self, env: Any, train_cfg: Mapping[str, Any] | None, log_dir: str | os.PathLike | None = None,
+    def __init__(self, env: Any, train_cfg: Mapping[str, Any] | TrainConfig | None, log_dir: str | os.PathLike | None = None,
                  device: str | torch.device = "cpu") -> None:
         self.cfg = train_config(train_cfg)
         self.device = torch.device(device)
         self.env = env
         self.rank, self.world_size = dist_utils.rank(), dist_utils.world_size()
-        seed = int(self.cfg["seed"]) + self.rank
+        seed = int(self.cfg.seed) + self.rank
         random.seed(seed), np.random.seed(seed), torch.manual_seed(seed)
         obs = env.reset(seed=seed) if hasattr(env, "reset") else env.get_observations()
         self.obs_spec = obs_spec(obs)
         self.num_actions = int(env.num_actions)
-        self.policy = _build(self.cfg["policy"], "policy", self.obs_spec, self.num_actions)
-        self.alg = _build(self.cfg["algorithm"], "algorithm", self.policy, self.device)
-        self.replay = _build(self.cfg["replay"], "replay", self.obs_spec, self.num_actions, self.device)
+        self.policy = _build(self.cfg.policy, "policy", self.obs_spec, self.num_actions)
+        self.alg = _build(self.cfg.algorithm, "algorithm", self.policy, self.device)
+        self.replay = _build(self.cfg.replay, "replay", self.obs_spec, self.num_actions, self.device)
         self.log_dir = Path(log_dir) if log_dir is not None else None
         self.ckpt_dir = self.log_dir / "checkpoints" if self.log_dir is not None else None
         self.iteration = 0
@@ -111,7 +77,7 @@ class OffPolicyRunner:
         self.episodes = 0
         self._update_debt = 0.0  # fractional updates carried to the next iteration
         self._stats: dict[str, collections.deque] = collections.defaultdict(
-            lambda: collections.deque(maxlen=self.cfg["stats_window"]))
+            lambda: collections.deque(maxlen=self.cfg.stats_window))
         self._ep_return = torch.zeros(env.num_envs, device=self.device)
         self._ep_len = torch.zeros(env.num_envs, device=self.device)
         self.logger: RunLogger | None = None
@@ -135,26 +101,26 @@ class OffPolicyRunner:
         end = self.iteration + num_learning_iterations
         while self.iteration < end:
             t0 = time.time()
-            for _ in range(cfg["num_steps_per_env"]):
+            for _ in range(cfg.num_steps_per_env):
                 obs = self._collect_step(obs)
-            new = cfg["num_steps_per_env"] * self.env.num_envs
+            new = cfg.num_steps_per_env * self.env.num_envs
             window_steps += new * self.world_size
             t1 = time.time()
             env_time += t1 - t0
-            if len(self.replay) >= max(cfg["learning_starts"], 1):
-                self._update_debt += cfg["updates_per_step"] * new
+            if len(self.replay) >= max(cfg.learning_starts, 1):
+                self._update_debt += cfg.updates_per_step * new
                 n_upd = int(self._update_debt)
                 self._update_debt -= n_upd
                 for _ in range(n_upd):
                     out = self.alg.update(self.replay.sample(self.alg.batch_size))
                     for k, v in out.items():
                         losses[k].append(v)
-                    if cfg["check_sync"]:
+                    if cfg.check_sync:
                         self._check_sync()
                 window_updates += n_upd
             upd_time += time.time() - t1
             self.iteration += 1
-            if self.iteration % cfg["log_interval"] == 0 or self.iteration == end:
+            if self.iteration % cfg.log_interval == 0 or self.iteration == end:
                 row = self._row(losses, window_steps, window_updates, env_time, upd_time, time.time() - start_wall)
                 self.last_row = row
                 if self.logger is not None:
@@ -166,7 +132,7 @@ class OffPolicyRunner:
                     end = self.iteration
                 losses.clear()
                 window_steps, window_updates, env_time, upd_time = 0, 0, 0.0, 0.0
-            if self.ckpt_dir is not None and (self.iteration % cfg["save_interval"] == 0 or self.iteration == end):
+            if self.ckpt_dir is not None and (self.iteration % cfg.save_interval == 0 or self.iteration == end):
                 self.save(ckpt.checkpoint_path(self.ckpt_dir, self.iteration))
                 if self.logger is not None:
                     self.logger.plot()  # the curve on disk stays current while a long run goes on
@@ -175,7 +141,7 @@ class OffPolicyRunner:
 
     def _collect_step(self, obs: Any) -> Any:
         """One env step for all envs: act, step, store the true next observation, track episodes."""
-        if self.total_env_steps < self.cfg["random_steps"]:
+        if self.total_env_steps < self.cfg.random_steps:
             actions = torch.rand(self.env.num_envs, self.num_actions, device=self.device) * 2 - 1
         else:
             self.policy.eval()
@@ -241,17 +207,17 @@ class OffPolicyRunner:
             return None
         payload = {"format": ckpt.FORMAT, "algorithm": self.alg.state_dict(), "iteration": self.iteration,
                    "total_env_steps": self.total_env_steps, "episodes": self.episodes,
-                   "update_debt": self._update_debt, "config": copy.deepcopy(self.cfg),
+                   "update_debt": self._update_debt, "config": to_plain(self.cfg),
                    "obs_spec": ckpt.spec_to_plain(self.obs_spec), "num_actions": self.num_actions,
                    "rng": ckpt.rng_state(), "stats": {k: list(v) for k, v in self._stats.items()},
                    "env_cfg": copy.deepcopy(dict(getattr(self.env, "cfg", {}) or {})), "infos": dict(infos or {})}
         path = ckpt.save_atomic(payload, path)
-        if self.cfg["save_replay"]:
+        if self.cfg.save_replay:
             # one file, replaced atomically after the checkpoint it belongs to: a crash in between
             # leaves the previous pair, which resume detects by the iteration
             ckpt.save_atomic({"iteration": self.iteration, "replay": self.replay.state_dict()},
                              path.parent / REPLAY_FILE)
-        ckpt.prune(path.parent, self.cfg["keep_checkpoints"])
+        ckpt.prune(path.parent, self.cfg.keep_checkpoints)
         return path
 
     def load(self, path: str | os.PathLike, load_optimizer: bool = True) -> dict[str, Any]:
@@ -269,7 +235,7 @@ class OffPolicyRunner:
             return None
         path, payload = found
         self._restore(payload, True)
-        if self.cfg["save_replay"]:
+        if self.cfg.save_replay:
             self._load_replay(path.parent / REPLAY_FILE)
         return path
 
@@ -323,7 +289,11 @@ def load_inference_policy(path: str | os.PathLike, device: str | torch.device = 
     """A checkpoint's deterministic policy without an env: ``(policy(obs) -> action, payload)``."""
     payload = ckpt.load(path, map_location=device)
     spec = {k: (tuple(shape), getattr(torch, dtype)) for k, (shape, dtype) in payload["obs_spec"].items()}
-    policy = _build(payload["config"]["policy"], "policy", spec, int(payload["num_actions"]))
+    try:
+        policy_cfg = from_dict(PolicyConfig, payload["config"]["policy"], "policy")
+    except ValueError as e:
+        raise ckpt.CheckpointError(f"{path}: its policy config is not one this version builds ({e})") from None
+    policy = _build(policy_cfg, "policy", spec, int(payload["num_actions"]))
     try:
         policy.load_state_dict(payload["algorithm"]["policy"])
     except RuntimeError as e:

@@ -23,8 +23,9 @@ import torch.nn.functional as F
 
 from policies.rl import distributed as dist_utils
 from policies.rl.augment import augment_images
-from policies.rl.config import require
+from policies.rl.config import AlgorithmConfig
 from policies.rl.networks import SACActorCritic
+from scenes.configtools import from_dict
 
 
 class NonFiniteLossError(RuntimeError):
@@ -34,39 +35,26 @@ class NonFiniteLossError(RuntimeError):
 class SAC:
     """SAC learner over a :class:`SACActorCritic`; defaults follow the paper's Table 4."""
 
-    def __init__(self, policy: SACActorCritic, device: str | torch.device = "cpu", gamma: float = 0.99,
-                 tau: float = 0.005, actor_lr: float = 1e-4, critic_lr: float = 1e-4, alpha_lr: float = 1e-4,
-                 init_temperature: float = 0.1, target_entropy: float | str = "auto", batch_size: int = 32,
-                 actor_update_freq: int = 1, target_update_freq: int = 1, random_shift_pad: int = 0,
-                 max_grad_norm: float = 0.0, max_consecutive_nan: int = 20, adam_betas: list[float] | None = None
-                 ) -> None:
-        require(0.0 <= gamma <= 1.0, "algorithm.gamma", f"must be in [0, 1], got {gamma}")
-        require(0.0 < tau <= 1.0, "algorithm.tau", f"must be in (0, 1], got {tau}")
-        for key, v in (("actor_lr", actor_lr), ("critic_lr", critic_lr), ("alpha_lr", alpha_lr),
-                       ("init_temperature", init_temperature)):
-            require(v > 0, f"algorithm.{key}", f"must be > 0, got {v}")
-        require(isinstance(batch_size, int) and batch_size > 0, "algorithm.batch_size", f"must be a positive integer, got {batch_size}")
-        require(actor_update_freq >= 1, "algorithm.actor_update_freq", f"must be >= 1, got {actor_update_freq}")
-        require(target_update_freq >= 1, "algorithm.target_update_freq", f"must be >= 1, got {target_update_freq}")
-        require(random_shift_pad >= 0, "algorithm.random_shift_pad", f"must be >= 0, got {random_shift_pad}")
-        require(max_grad_norm >= 0, "algorithm.max_grad_norm", f"must be >= 0 (0 = off), got {max_grad_norm}")
-        require(max_consecutive_nan >= 1, "algorithm.max_consecutive_nan", f"must be >= 1, got {max_consecutive_nan}")
-        if isinstance(target_entropy, str):
-            require(target_entropy == "auto", "algorithm.target_entropy", f"a number or 'auto', got {target_entropy!r}")
-            target_entropy = -float(policy.num_actions)
+    def __init__(self, policy: SACActorCritic, device: str | torch.device = "cpu", **hyper: Any) -> None:
+        """``hyper``: fields of :class:`AlgorithmConfig` (unknown keys and bad values are refused
+        with their ``algorithm.`` key)."""
+        hyper.pop("class_name", None)
+        cfg = from_dict(AlgorithmConfig, hyper, "algorithm")
+        self.cfg = cfg
+        target_entropy = -float(policy.num_actions) if cfg.target_entropy == "auto" else cfg.target_entropy
         self.device = torch.device(device)
         self.policy = policy.to(self.device)
-        self.gamma, self.tau, self.batch_size = gamma, tau, batch_size
-        self.actor_update_freq, self.target_update_freq = actor_update_freq, target_update_freq
-        self.random_shift_pad, self.max_grad_norm = random_shift_pad, max_grad_norm
-        self.max_consecutive_nan = max_consecutive_nan
+        self.gamma, self.tau, self.batch_size = cfg.gamma, cfg.tau, cfg.batch_size
+        self.actor_update_freq, self.target_update_freq = cfg.actor_update_freq, cfg.target_update_freq
+        self.random_shift_pad, self.max_grad_norm = cfg.random_shift_pad, cfg.max_grad_norm
+        self.max_consecutive_nan = cfg.max_consecutive_nan
         self.target_entropy = float(target_entropy)
-        betas = tuple(adam_betas or (0.9, 0.999))
-        self.log_alpha = torch.tensor(float(torch.log(torch.tensor(init_temperature))), device=self.device,
+        betas = cfg.adam_betas
+        self.log_alpha = torch.tensor(float(torch.log(torch.tensor(cfg.init_temperature))), device=self.device,
                                       requires_grad=True)
-        self.critic_optimizer = torch.optim.Adam(policy.critic_parameters(), lr=critic_lr, betas=betas)
-        self.actor_optimizer = torch.optim.Adam(policy.actor.parameters(), lr=actor_lr, betas=betas)
-        self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=alpha_lr, betas=betas)
+        self.critic_optimizer = torch.optim.Adam(policy.critic_parameters(), lr=cfg.critic_lr, betas=betas)
+        self.actor_optimizer = torch.optim.Adam(policy.actor.parameters(), lr=cfg.actor_lr, betas=betas)
+        self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=cfg.alpha_lr, betas=betas)
         self.num_updates = 0  # gradient steps taken (skipped ones excluded)
         self.nan_skips = {"critic": 0, "actor": 0}
         self.consecutive_nan = 0

@@ -6,7 +6,7 @@ import torch
 
 from policies.rl.augment import augment_images, random_shift
 from policies.rl.networks import SACActorCritic
-from policies.rl.runner import train_config
+from policies.rl.config import train_config
 from policies.rl.sac import SAC
 from tests.rl.helpers import TINY_FUSION
 
@@ -82,8 +82,8 @@ def test_bad_algorithm_values_name_the_key(over, key):
 
 @pytest.mark.parametrize("over,key", [({"replay": {"capacty": 5}}, "replay.capacty: unknown"),
                                       ({"num_steps_per_env": 0}, "num_steps_per_env"),
-                                      ({"algorithm": {"gamma": "x"}}, "algorithm.gamma: expected a finite number"),
-                                      ({"policy": {"latent_dim": 1.5}}, "policy.latent_dim: expected an integer")])
+                                      ({"algorithm": {"gamma": "x"}}, "algorithm.gamma: expected a number"),
+                                      ({"policy": {"latent_dim": 1.5}}, "policy.latent_dim: expected an int")])
 def test_bad_train_config_names_the_key(over, key):
     with pytest.raises(ValueError, match=key):
         train_config(over)

@@ -20,11 +20,14 @@ from tools import train
 def test_unknown_override_key_is_rejected_naming_it(tmp_path, capsys):
     cfg = pendulum_yaml(tmp_path / "p.yaml", 10)
     assert train.main([cfg, "train.algorithm.batchsize=64", "--run-dir", str(tmp_path / "r")]) == 2
-    assert "train.algorithm.batchsize: unknown config key" in capsys.readouterr().err
+    assert "train.algorithm.batchsize: unknown key" in capsys.readouterr().err
     assert train.main([cfg, "train.algorithm.gamma=high", "--run-dir", str(tmp_path / "r")]) == 2
-    assert "train.algorithm.gamma: expected a finite number" in capsys.readouterr().err
+    assert "train.algorithm.gamma: expected a number" in capsys.readouterr().err
     assert train.main([cfg, "train.algorithm.gamma=1.5", "--run-dir", str(tmp_path / "r")]) == 2
-    assert "algorithm.gamma: must be in [0, 1]" in capsys.readouterr().err
+    assert "train.algorithm.gamma: must be in [0, 1]" in capsys.readouterr().err
+    assert train.main([cfg, "train.algorithm.batch_size=-4", "--run-dir", str(tmp_path / "r")]) == 2
+    assert "train.algorithm.batch_size: must be >= 1, got -4" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()  # refused before the run directory (or any env) exists
     assert train.main([cfg, "experiment.iterations=0", "--run-dir", str(tmp_path / "r")]) == 2
     assert "experiment.iterations" in capsys.readouterr().err
     with pytest.raises(ValueError, match="neither a file nor a shipped config"):
@@ -43,10 +46,10 @@ def test_print_config_shows_the_resolved_config_and_builds_nothing(tmp_path, cap
 def test_shipped_configs_validate():
     for name in ("lanekeep_cpu", "follow_cpu", "lanekeep_paper"):
         cfg = train.build_config(train.resolve_config_path(name), [])
-        assert cfg["env"]["id"].startswith("DriveSim-")
-        assert cfg["train"]["algorithm"]["batch_size"] == 32 and cfg["train"]["algorithm"]["critic_lr"] == 1e-4
+        assert cfg.env.id.startswith("DriveSim-")
+        assert cfg.train.algorithm.batch_size == 32 and cfg.train.algorithm.critic_lr == 1e-4
     cpu = train.build_config(train.resolve_config_path("lanekeep_cpu"), ["env.kwargs.town=Town02"])
-    assert cpu["env"]["kwargs"]["town"] == "Town02" and cpu["train"]["policy"]["fusion"] == "cpu"
+    assert cpu.env.kwargs["town"] == "Town02" and cpu.train.policy.fusion == "cpu"
 
 
 def test_pendulum_run_directory_and_resume(tmp_path, capsys):
