@@ -18,6 +18,8 @@ from drivesim.route_tensors import RouteTensors
 from scenes.polyline import arc_length
 
 WAYPOINT_WINDOW = 32  # waypoints searched ahead of the last one per step
+#: CARLA's high-level route commands, in the order of the ``state`` sensor's one-hot
+COMMANDS = ("follow", "left", "straight", "right")
 
 
 class Polyline:
@@ -43,6 +45,9 @@ class RouteTracker(RouteTensors):
         self._routes: list[Any] = [None] * num_envs
         self._waypoints: torch.Tensor | None = None  # (B, W, 2) padded with the last point
         self._waypoint_idx = torch.zeros(num_envs, dtype=torch.long, device=self.device)
+        # junctions along each route: (B, J, 2) entry/exit arc length (padded with +inf), (B, J) turn
+        self._junction_s = torch.full((num_envs, 1, 2), float("inf"), device=self.device)
+        self._junction_turn = torch.zeros((num_envs, 1), dtype=torch.long, device=self.device)
 
     def reserve(self, max_points: int) -> None:
         """Make room for routes of up to ``max_points`` points (re-laying the routes already set)."""
@@ -67,6 +72,7 @@ class RouteTracker(RouteTensors):
             self.set(env, route)
         self.s[env_idx] = 0.0
         self._set_waypoints(env_idx, [resample_polyline(r.points, self.waypoint_spacing) for r in routes])
+        self._set_junctions(env_idx, [r.junctions() if hasattr(r, "junctions") else [] for r in routes])
 
     def advance(self, xy: torch.Tensor, back: float, ahead: float) -> tuple[torch.Tensor, torch.Tensor]:
         """Project points ``xy`` (B, 2) onto the routes within [s - back, s + ahead] and move ``s``
@@ -90,6 +96,37 @@ class RouteTracker(RouteTensors):
         yaw = vehicle_state[:, 2:3]
         c, sn = torch.cos(yaw), torch.sin(yaw)
         return torch.stack([c * pts[..., 0] + sn * pts[..., 1], -sn * pts[..., 0] + c * pts[..., 1]], -1)
+
+    def command(self, horizon: float) -> tuple[torch.Tensor, torch.Tensor]:
+        """The high-level command of the next junction (CARLA's): ``(command (B,) long, distance
+        (B,))``. The command is :data:`COMMANDS`' index of the junction's turn once its entry is
+        within ``horizon`` metres (and while the ego is inside it), else ``follow``; the distance
+        is to the entry, 0 inside the junction, capped at ``horizon``."""
+        upcoming = self._junction_s[..., 1] > self.s[:, None]
+        dist = torch.where(upcoming, (self._junction_s[..., 0] - self.s[:, None]).clamp(min=0.0),
+                           torch.full_like(self._junction_s[..., 0], float("inf")))
+        nearest, j = dist.min(dim=1)
+        turn = self._junction_turn.gather(1, j[:, None])[:, 0]
+        command = torch.where(nearest <= horizon, turn, torch.zeros_like(turn))
+        return command, nearest.clamp(max=horizon)
+
+    def _set_junctions(self, env_idx: torch.Tensor, junctions: list[list[tuple[float, float, str]]]) -> None:
+        need = max(1, max(len(j) for j in junctions))
+        if need > self._junction_s.shape[1]:  # grow, padding every route with "no junction"
+            extra = need - self._junction_s.shape[1]
+            self._junction_s = torch.cat([self._junction_s, self._junction_s.new_full(
+                (len(self.s), extra, 2), float("inf"))], dim=1)
+            self._junction_turn = torch.cat([self._junction_turn, self._junction_turn.new_zeros(
+                (len(self.s), extra))], dim=1)
+        width = self._junction_s.shape[1]
+        spans = np.full((len(junctions), width, 2), np.inf, dtype=np.float32)
+        turns = np.zeros((len(junctions), width), dtype=np.int64)
+        for row, route_junctions in enumerate(junctions):
+            for i, (s_in, s_out, turn) in enumerate(route_junctions):
+                spans[row, i] = (s_in, s_out)
+                turns[row, i] = COMMANDS.index(turn)
+        self._junction_s[env_idx] = torch.as_tensor(spans, device=self.device)
+        self._junction_turn[env_idx] = torch.as_tensor(turns, device=self.device)
 
     def _set_waypoints(self, env_idx: torch.Tensor, dense: list[np.ndarray]) -> None:
         m = max(len(d) for d in dense)

@@ -193,6 +193,7 @@ class Route:
 
     def __init__(self, lanes: list[int], graph: LaneGraph, start_s: float = 0.0):
         self.lanes = list(lanes)
+        self.start_s = float(start_s)
         pts = [graph.lanes[lanes[0]].points]
         for k in lanes[1:]:
             p = graph.lanes[k].points
@@ -223,6 +224,20 @@ class Route:
 
     def turns(self) -> list[str]:
         return [self.graph.lanes[k].turn for k in self.lanes if self.graph.lanes[k].is_junction]
+
+    def junctions(self) -> list[tuple[float, float, str]]:
+        """``(s_entry, s_exit, turn)`` along the route for each junction it crosses (connectors
+        whose turn is left, straight or right; the bends of degree-2 corners are no junctions)."""
+        out = []
+        offset = -self.start_s  # the route starts start_s metres into its first lane
+        for prev, k in zip([None, *self.lanes[:-1]], self.lanes):
+            lane = self.graph.lanes[k]
+            if prev is not None:  # a gap between lanes (a lane change) adds its length
+                offset += float(np.linalg.norm(lane.points[0] - self.graph.lanes[prev].points[-1]))
+            if lane.turn in ("left", "straight", "right"):
+                out.append((max(offset, 0.0), offset + lane.length, lane.turn))
+            offset += lane.length
+        return out
 
     def project(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Arc length along the route and signed lateral offset (+ left) for B points."""

@@ -16,6 +16,9 @@ from dataclasses import dataclass
 from drivesim.sensors.ring import ring_vertical_tangents
 from scenes.configtools import require
 
+#: route signals of the ``state`` sensor (``waypoints`` is privileged: it hands over the geometry)
+ROUTE_SIGNALS = ("waypoints", "command", "none")
+
 Vec3 = tuple[float, float, float]
 
 
@@ -132,18 +135,43 @@ class LidarConfig:
 
 @dataclass
 class StateConfig:
-    """Ego state vector: [speed m/s, steering rad, acceleration m/s², then the next
-    ``num_waypoints`` route waypoints (x, y) in the ego frame, ``waypoint_spacing_m`` apart]."""
+    """Ego state vector: [speed m/s, steering rad, acceleration m/s², then the route signal].
+
+    ``route`` picks the route signal: ``waypoints`` (the next ``num_waypoints`` route points
+    (x, y) in the ego frame, ``waypoint_spacing_m`` apart: the route's geometry, a *privileged*
+    signal), ``command`` (CARLA's high-level command at the next junction, one-hot
+    follow / left / straight / right, and the distance to it in metres, capped at
+    ``command_horizon_m``: no geometry) or ``none``. See :meth:`layout`."""
 
     enabled: bool = True
+    route: str = "waypoints"
     num_waypoints: int = 10
     waypoint_spacing_m: float = 2.0
+    command_horizon_m: float = 50.0
+
+    def layout(self) -> list[str]:
+        """The name of each entry of the vector, in order."""
+        names = ["speed", "steering", "acceleration"]
+        if self.route == "waypoints":
+            names += [f"waypoint{i}_{axis}" for i in range(self.num_waypoints) for axis in ("x", "y")]
+        elif self.route == "command":
+            names += ["command_follow", "command_left", "command_straight", "command_right", "junction_distance"]
+        return names
 
     @property
     def dim(self) -> int:
-        return 3 + 2 * self.num_waypoints
+        return len(self.layout())
+
+    @property
+    def privileged(self) -> bool:
+        """Whether the vector holds route geometry the sensors should perceive."""
+        return self.route == "waypoints" and self.num_waypoints > 0
 
     def validate(self, prefix: str) -> None:
+        require(self.route in ROUTE_SIGNALS, f"{prefix}.route",
+                f"must be one of {', '.join(ROUTE_SIGNALS)}, got {self.route!r}")
         require(self.num_waypoints >= 0, f"{prefix}.num_waypoints", f"must be >= 0, got {self.num_waypoints}")
         require(self.waypoint_spacing_m > 0.0, f"{prefix}.waypoint_spacing_m",
                 f"must be > 0, got {self.waypoint_spacing_m}")
+        require(self.command_horizon_m > 0.0, f"{prefix}.command_horizon_m",
+                f"must be > 0, got {self.command_horizon_m}")

@@ -1,4 +1,5 @@
-"""The ``state`` sensor: speed, steering, acceleration and (privileged) route waypoints."""
+"""The ``state`` sensor: speed, steering, acceleration and a route signal (privileged waypoints,
+or the junction command)."""
 from __future__ import annotations
 
 from typing import Any
@@ -6,7 +7,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
+import torch.nn.functional as F
 
+from drivesim.route_tracker import COMMANDS
 from drivesim.sensors.base import Pictures, Sensor, register_sensor
 from drivesim.sensors.config import StateConfig
 from drivesim.vehicle import ACCEL, SPEED, STEER
@@ -14,9 +17,12 @@ from drivesim.vehicle import ACCEL, SPEED, STEER
 
 @register_sensor("state")
 class StateSensor(Sensor):
-    """float32 (B, 3 + 2K): [speed, steering, acceleration, then the next K route waypoints (x, y)
-    in the ego frame]. The waypoints hand the agent the route's geometry: a privileged signal.
-    Computed from the simulator state while the frame renders; after a reset, when it is read."""
+    """float32 (B, D): [speed, steering, acceleration, then the route signal] laid out as
+    :meth:`StateConfig.layout` names it. ``route: waypoints`` appends the next K route waypoints
+    (x, y) in the ego frame (2K values: the route's geometry, a privileged signal); ``route:
+    command`` appends the next junction's command one-hot (follow, left, straight, right) and the
+    distance to its entry (5 values, no geometry). Computed from the simulator state while the
+    frame renders; after a reset, when it is read."""
 
     Config = StateConfig
 
@@ -31,8 +37,11 @@ class StateSensor(Sensor):
         s = env.vehicle.state
         k = self.cfg.num_waypoints
         parts = [s[:, SPEED:SPEED + 1], s[:, STEER:STEER + 1], s[:, ACCEL:ACCEL + 1]]
-        if k > 0:
+        if self.cfg.route == "waypoints" and k > 0:
             parts.append(env.route.next_waypoints_ego(k, s).reshape(env.num_envs, 2 * k))
+        elif self.cfg.route == "command":
+            command, distance = env.route.command(self.cfg.command_horizon_m)
+            parts += [F.one_hot(command, len(COMMANDS)).to(s.dtype), distance[:, None].to(s.dtype)]
         return torch.cat(parts, dim=1)
 
     def during_render(self, env: Any, generator: torch.Generator | None) -> None:

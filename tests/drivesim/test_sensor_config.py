@@ -52,6 +52,8 @@ def test_overrides_and_disabling():
     ({"depth": {"mount_xyz": [0, 0]}}, "sensors.depth.mount_xyz"),
     ({"depth": {"mount_xyz": [0, 0, "up"]}}, "sensors.depth.mount_xyz[2]"),
     ({"state": {"num_waypoints": -1}}, "sensors.state.num_waypoints"),
+    ({"state": {"route": "gps"}}, "sensors.state.route"),
+    ({"state": {"command_horizon_m": 0}}, "sensors.state.command_horizon_m"),
     ({"rgb": "yes"}, "sensors.rgb"),
     ("all", "sensors"),
 ])
