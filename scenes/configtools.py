@@ -119,6 +119,17 @@ def from_dict(cls: type[T], data: Mapping[str, Any] | T | None, prefix: str = ""
     return obj
 
 
+def to_plain(cfg: Any) -> Any:
+    """A config (or part of one) as YAML-ready dicts, lists and scalars."""
+    if dataclasses.is_dataclass(cfg) and not isinstance(cfg, type):
+        return {f.name: to_plain(getattr(cfg, f.name)) for f in dataclasses.fields(cfg)}
+    if isinstance(cfg, Mapping):
+        return {k: to_plain(v) for k, v in cfg.items()}
+    if isinstance(cfg, (list, tuple)):
+        return [to_plain(v) for v in cfg]
+    return cfg
+
+
 def parse_overrides(items: list[str]) -> dict[str, Any]:
     """``["algorithm.batch_size=64", "env.kwargs.town=Town02"]`` -> nested dict (values as YAML)."""
     import yaml

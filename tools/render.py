@@ -7,6 +7,7 @@ forward camera's RGB and a colour-mapped depth image with its range in the legen
     drivesim-render --town random:42 --start 2    # a random town, one start
     drivesim-render --town my_town.yaml --out pics
     drivesim-render --town Town01 --start 1 --sensors   # + the env's RGB / depth / LiDAR (PNG, PLY)
+    drivesim-render dataset --out data/lk      # expert episodes with the sensors (drivesim-render dataset -h)
 """
 from __future__ import annotations
 
@@ -117,6 +118,11 @@ def render_sensors(town: str, start: int, prefix: Path) -> list[Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "dataset":  # the sub-command: expert datasets (tools/dataset.py)
+        from tools import dataset
+
+        return dataset.main(argv[1:])
     args = _parse(argv)
     import imageio.v2 as imageio
 

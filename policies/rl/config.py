@@ -9,14 +9,13 @@ checkpoints, ``--print-config``).
 """
 from __future__ import annotations
 
-import dataclasses
 import os
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import yaml
 
-from scenes.configtools import config_error, deep_update, from_dict, parse_overrides, require
+from scenes.configtools import config_error, deep_update, from_dict, parse_overrides, require, to_plain
 
 __all__ = ["AlgorithmConfig", "PolicyConfig", "ReplayConfig", "TrainConfig", "ExperimentConfig", "EnvConfig",
            "EvalConfig", "RunConfig", "train_config", "run_config", "load_run_config", "to_plain", "require",
@@ -247,17 +246,6 @@ def load_run_config(path: str | os.PathLike, overrides: list[str] | None = None)
         data = yaml.safe_load(f) or {}
     require(isinstance(data, dict), str(path), "the config file must hold a mapping")
     return run_config(deep_update(data, parse_overrides(overrides or [])))
-
-
-def to_plain(cfg: Any) -> Any:
-    """A config (or part of one) as YAML-ready dicts, lists and scalars."""
-    if dataclasses.is_dataclass(cfg) and not isinstance(cfg, type):
-        return {f.name: to_plain(getattr(cfg, f.name)) for f in dataclasses.fields(cfg)}
-    if isinstance(cfg, Mapping):
-        return {k: to_plain(v) for k, v in cfg.items()}
-    if isinstance(cfg, (list, tuple)):
-        return [to_plain(v) for v in cfg]
-    return cfg
 
 
 def section_kwargs(section: Any) -> tuple[str, dict[str, Any]]:

@@ -74,6 +74,7 @@ def test_command_and_distance_along_a_route(town01):
     assert int(command) == 0 and float(distance) == HORIZON
 
 
+@pytest.mark.slow
 def test_expert_drive_sees_left_then_straight_in_the_command_state(town01):
     """Driving Town01 Start 4, the state's one-hot announces the left turn, its distance falls to 0
     in the junction, then the straight crossing follows."""

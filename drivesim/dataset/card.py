@@ -1,0 +1,55 @@
+"""The dataset card: what a dataset holds and what it cost, written beside its shards."""
+from __future__ import annotations
+
+import json
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from drivesim.dataset.shards import list_episodes, read_meta
+
+
+def dataset_summary(root: str | Path) -> dict[str, Any]:
+    """Frames, episodes, tasks, towns, bytes and collection throughput of the shards under ``root``."""
+    paths = list_episodes(root)
+    metas = [read_meta(p) for p in paths]
+    frames = sum(m["steps"] for m in metas)
+    seconds = sum(m["collection_seconds"] for m in metas)
+    size = sum(p.stat().st_size for p in paths)
+    noisy = sum(m["noisy_fraction"] * m["steps"] for m in metas)
+    return {"episodes": len(metas), "frames": frames, "bytes_on_disk": size,
+            "bytes_per_frame": size / frames if frames else 0.0,
+            "tasks": dict(Counter(m["task"] for m in metas)), "towns": dict(Counter(m["town"] for m in metas)),
+            "noisy_frame_fraction": noisy / frames if frames else 0.0,
+            "mean_route_completion": sum(m["route_completion"] for m in metas) / len(metas) if metas else 0.0,
+            "episodes_with_collision": sum(m["collisions"] > 0 for m in metas),
+            "frames_per_s_per_worker": frames / seconds if seconds else 0.0,
+            "state_layout": metas[0]["state_layout"] if metas else []}
+
+
+def write_card(root: str | Path, wall_seconds: float, new_episodes: list[Path]) -> dict[str, Any]:
+    """``card.json`` and ``card.md`` under ``root``; ``wall_seconds`` is the last collection run's
+    wall time, which wrote ``new_episodes`` (its frames/s covers those)."""
+    root = Path(root)
+    card = dataset_summary(root)
+    episodes_this_run = len(new_episodes)
+    new_frames = sum(read_meta(p)["steps"] for p in new_episodes)
+    card["last_run"] = {"episodes": episodes_this_run, "wall_seconds": wall_seconds,
+                        "frames_per_s": new_frames / wall_seconds if wall_seconds and episodes_this_run else 0.0}
+    (root / "card.json").write_text(json.dumps(card, indent=2))
+    lines = [f"# Dataset card: {root.name}", "",
+             "| | |", "|---|---|",
+             f"| episodes | {card['episodes']} |", f"| frames | {card['frames']} |",
+             f"| bytes on disk | {card['bytes_on_disk'] / 2**20:.1f} MiB ({card['bytes_per_frame'] / 1024:.1f} KiB/frame) |",
+             f"| tasks | {', '.join(f'{k} ({v})' for k, v in card['tasks'].items())} |",
+             f"| towns | {', '.join(f'{k} ({v})' for k, v in card['towns'].items())} |",
+             f"| frames in a noise burst | {card['noisy_frame_fraction']:.1%} |",
+             f"| mean route completion | {card['mean_route_completion']:.1%} |",
+             f"| episodes with a collision | {card['episodes_with_collision']} |",
+             f"| collection, per worker | {card['frames_per_s_per_worker']:.1f} frames/s |",
+             f"| last run | {episodes_this_run} episodes in {wall_seconds:.0f} s, "
+             f"{card['last_run']['frames_per_s']:.1f} frames/s overall |",
+             f"| state layout | {', '.join(card['state_layout'])} |", "",
+             "Config: `dataset.yaml`. Shard layout: `drivesim/dataset/shards.py`."]
+    (root / "card.md").write_text("\n".join(lines) + "\n")
+    return card

@@ -1,0 +1,232 @@
+"""Expert datasets: roll the scripted expert over tasks × towns × starts × traffic seeds with the
+env's own sensors, noise bursts injected into the executed action, the clean action recorded as
+the label, one shard per episode (:mod:`drivesim.dataset.shards`).
+
+Parallel over spawned processes (one (task, town, start) cell per task, its env built once);
+resumable: episodes whose shard exists are skipped, so an interrupted collection continues
+without duplicating or losing one. A ``dataset.yaml`` (the resolved config) and a dataset card
+(``card.json`` / ``card.md``) are written beside the shards.
+"""
+from __future__ import annotations
+
+import multiprocessing
+import time
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import yaml
+
+from drivesim.dataset.noise import BurstNoise, NoiseConfig
+from drivesim.dataset.shards import SUFFIX, list_episodes, remove_partial, write_episode
+from scenes.configtools import config_error, deep_update, from_dict, require, to_plain
+
+#: the sensors of the ``*_cmd_cpu`` training configs: small cameras, a 512-point LiDAR, no waypoints
+DATASET_SENSORS = {"rgb": {"width": 64, "height": 64}, "depth": {"width": 64, "height": 64},
+                   "lidar": {"num_points": 512, "channels": 16, "horizontal_resolution_deg": 2.0,
+                             "ring_width": 64, "ring_height": 20},
+                   "state": {"route": "command"}}
+TASKS = ("DriveSim-LaneKeep-v0", "DriveSim-Follow-v0")
+COMPACT_FLOATS = ("float16", "float32")
+
+
+@dataclass
+class DatasetConfig:
+    """What to collect. Episodes are the product ``tasks × towns × starts × seeds`` (the seed is
+    the traffic seed of the env's reset and of the noise)."""
+
+    tasks: tuple[str, ...] = ("DriveSim-LaneKeep-v0",)
+    towns: tuple[str, ...] = ("Town01",)
+    starts: tuple[int, ...] = (1, 2, 3, 4)
+    seeds: tuple[int, ...] = (0, 1)
+    max_episode_steps: int = 1500
+    sensors: dict = field(default_factory=lambda: dict(DATASET_SENSORS))
+    env_kwargs: dict = field(default_factory=dict)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    compact_float: str = "float16"  # storage of large float groups (depth, LiDAR), as the replay stores them
+    compression: str = "gzip"
+
+    def validate(self, prefix: str = "") -> None:
+        at = f"{prefix}." if prefix else ""
+        for i, task in enumerate(self.tasks):
+            require(task in TASKS, f"{at}tasks[{i}]", f"must be one of {', '.join(TASKS)}, got {task!r}")
+        for i, start in enumerate(self.starts):
+            require(1 <= start <= 4, f"{at}starts[{i}]", f"must be 1-4, got {start}")
+        for name in ("tasks", "towns", "starts", "seeds"):
+            require(len(getattr(self, name)) > 0, f"{at}{name}", "must not be empty")
+        require(self.max_episode_steps >= 1, f"{at}max_episode_steps", f"must be >= 1, got {self.max_episode_steps}")
+        require(self.compact_float in COMPACT_FLOATS, f"{at}compact_float",
+                f"must be one of {', '.join(COMPACT_FLOATS)}, got {self.compact_float!r}")
+        require(self.compression in ("gzip", "lzf", "none"), f"{at}compression",
+                f"must be gzip, lzf or none, got {self.compression!r}")
+        for key in ("town", "start", "num_envs", "sensors", "max_episode_steps"):
+            require(key not in self.env_kwargs, f"{at}env_kwargs.{key}", "is set by the dataset config itself")
+        self.noise.validate(f"{at}noise")
+        from drivesim.sensors.suite import SensorSuiteConfig
+
+        suite = SensorSuiteConfig.from_dict(self.sensors, prefix=f"{at}sensors")
+        require(not suite.state.enabled or not suite.state.privileged, f"{at}sensors.state.route",
+                "a dataset records what the sensors see: use route 'command' or 'none', not the waypoints")
+
+    def episode_keys(self) -> list[tuple[str, str, int, int]]:
+        return [(t, town, s, seed) for t in self.tasks for town in self.towns for s in self.starts for seed in self.seeds]
+
+
+def dataset_config(data: Any) -> DatasetConfig:
+    """A checked config from plain data; ``sensors`` is laid over :data:`DATASET_SENSORS`."""
+    if isinstance(data, dict) and isinstance(data.get("sensors"), dict):
+        data = {**data, "sensors": deep_update(DATASET_SENSORS, data["sensors"])}
+    return from_dict(DatasetConfig, data)
+
+
+def episode_name(task: str, town: str, start: int, seed: int) -> str:
+    short = task.removeprefix("DriveSim-").split("-v")[0]
+    return f"{short}_{town}_start{start}_seed{seed}"
+
+
+def _numpy_obs(obs: Any, compact: np.dtype) -> dict[str, np.ndarray]:
+    out = {}
+    for k, v in obs.items():
+        a = v[0].cpu().numpy()
+        if a.dtype.kind == "f" and a.size >= 256:  # images and point clouds, as the replay compacts them
+            a = a.astype(compact)
+        out[k] = a
+    return out
+
+
+def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, int]) -> dict[str, Any]:
+    """One noise-injected expert episode in ``env`` (num_envs 1): the arrays of its shard."""
+    import torch
+
+    from drivesim.dataset.labels import step_labels
+    from drivesim.expert import ScriptedExpert
+
+    task, town, start, seed = key
+    base = env.unwrapped
+    noise = BurstNoise(cfg.noise, np.random.SeedSequence([seed, start, zlib.crc32(f"{task}/{town}".encode())]))
+    compact = np.dtype(cfg.compact_float)
+    t0 = time.time()
+    obs, _ = env.reset(seed=seed)
+    expert = ScriptedExpert(base)
+    frames: list[dict[str, np.ndarray]] = []
+    labels: list[dict[str, np.ndarray]] = []
+    clean, applied, noisy, rewards = [], [], [], []
+    while True:
+        frames.append(_numpy_obs(obs, compact))
+        labels.append({k: v[0].cpu().numpy() for k, v in step_labels(base).items()})
+        action = expert.act()
+        delta, in_burst = noise()
+        executed = (action + torch.as_tensor(delta, dtype=action.dtype)).clamp(-1.0, 1.0)
+        clean.append(action[0].cpu().numpy())
+        applied.append(executed[0].cpu().numpy())
+        noisy.append(in_burst)
+        obs, reward, terminated, truncated, info = env.step(executed)
+        rewards.append(float(reward[0]))
+        if bool(terminated[0]) or bool(truncated[0]):
+            break
+    seconds = time.time() - t0
+
+    def scalar(name: str) -> Any:
+        return info[name][0].item()
+
+    meta = {"task": task, "town": town, "start": start, "seed": seed, "steps": len(frames),
+            "route_completion": scalar("route_completion"), "driving_score": scalar("driving_score"),
+            "success": bool(scalar("success")), "collisions": int(scalar("num_collisions_vehicle"))
+            + int(scalar("num_collisions_static")), "noisy_fraction": float(np.mean(noisy)),
+            "terminated": bool(terminated[0]), "collection_seconds": seconds,
+            "state_layout": base.sensor_cfg.state.layout() if base.sensor_cfg.state.enabled else []}
+    return {"obs": {k: np.stack([f[k] for f in frames]) for k in frames[0]},
+            "arrays": {"action": np.stack(clean).astype(np.float32), "applied_action": np.stack(applied).astype(np.float32),
+                       "noisy": np.asarray(noisy, dtype=bool), "reward": np.asarray(rewards, dtype=np.float32)},
+            "labels": {k: np.stack([l[k] for l in labels]) for k in labels[0]}, "meta": meta}
+
+
+def collect_cell(root: str, cfg_data: dict, task: str, town: str, start: int, seeds: list[int]) -> int:
+    """Collect the missing episodes of one (task, town, start) cell; returns how many it wrote."""
+    import gymnasium as gym
+    import torch
+
+    import drivesim  # noqa: F401  (a spawned worker registers the envs itself)
+
+    torch.set_num_threads(1)
+    cfg = dataset_config(cfg_data)
+    out = Path(root) / "episodes"
+    todo = [s for s in seeds if not (out / (episode_name(task, town, start, s) + SUFFIX)).exists()]
+    if not todo:
+        return 0
+    env = gym.make(task, town=town, start=start, num_envs=1, sensors=cfg.sensors,
+                   max_episode_steps=cfg.max_episode_steps, **cfg.env_kwargs)
+    try:
+        for seed in todo:
+            ep = run_expert_episode(env, cfg, (task, town, start, seed))
+            write_episode(out / (episode_name(task, town, start, seed) + SUFFIX), ep["obs"], ep["arrays"],
+                          ep["labels"], ep["meta"], compression=None if cfg.compression == "none" else cfg.compression)
+    finally:
+        env.close()
+    return len(todo)
+
+
+def prepare_root(root: str | Path, cfg: DatasetConfig) -> Path:
+    """Make ``root`` for ``cfg``: a dataset of another config there is refused (naming the file),
+    leftovers of an interrupted save are removed."""
+    root = Path(root)
+    (root / "episodes").mkdir(parents=True, exist_ok=True)
+    saved = root / "dataset.yaml"
+    plain = to_plain(cfg)
+    if saved.exists():
+        old = yaml.safe_load(saved.read_text())
+        if old != plain:
+            raise config_error(str(saved), "holds another dataset config; collect into a new --out, or delete it")
+    else:
+        saved.write_text(yaml.safe_dump(plain, sort_keys=False))
+    remove_partial(root)
+    return root
+
+
+def collect(root: str | Path, cfg: DatasetConfig, workers: int = 1, show_progress: bool = True,
+            on_cell: Callable[[int], None] | None = None) -> dict[str, Any]:
+    """Collect every missing episode of ``cfg`` into ``root`` and write the card; returns it."""
+    from tqdm import tqdm
+
+    from drivesim.dataset.card import write_card
+
+    root = prepare_root(root, cfg)
+    keys = cfg.episode_keys()
+    cells: dict[tuple[str, str, int], list[int]] = {}
+    for task, town, start, seed in keys:
+        cells.setdefault((task, town, start), []).append(seed)
+    plain = to_plain(cfg)
+    jobs = [(str(root), plain, task, town, start, seeds) for (task, town, start), seeds in cells.items()]
+    wanted = {episode_name(*k) + SUFFIX for k in keys}
+
+    def done() -> int:
+        return sum(p.name in wanted for p in list_episodes(root))
+
+    existing = {p.name for p in list_episodes(root)}
+    before = done()
+    bar = tqdm(total=len(keys), initial=before, unit="ep", desc="dataset", disable=not show_progress,
+               dynamic_ncols=True)
+    t0 = time.time()
+    if workers <= 1 or len(jobs) <= 1:
+        for job in jobs:
+            written = collect_cell(*job)
+            bar.update(done() - bar.n)
+            if on_cell is not None:
+                on_cell(written)
+    else:
+        with multiprocessing.get_context("spawn").Pool(min(workers, len(jobs))) as pool:
+            pending = [pool.apply_async(collect_cell, job) for job in jobs]
+            while pending:
+                time.sleep(1.0)
+                bar.update(done() - bar.n)
+                for r in [r for r in pending if r.ready()]:
+                    pending.remove(r)
+                    written = r.get()  # a worker's exception surfaces here
+                    if on_cell is not None:
+                        on_cell(written)
+    bar.update(done() - bar.n)
+    bar.close()
+    new = [p for p in list_episodes(root) if p.name not in existing]
+    return write_card(root, wall_seconds=time.time() - t0, new_episodes=new)

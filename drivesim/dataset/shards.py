@@ -1,0 +1,88 @@
+"""Episode shards on disk: one HDF5 file per episode, written whole and renamed into place.
+
+HDF5 (h5py) because it is already the package's and ManiSkill's trajectory format (h5py is a
+declared dependency, no new codec library), gives chunked, gzip-compressed datasets readable by
+slice without loading an episode, and one file per episode makes an interrupted collection
+trivially safe: a file either exists complete under its final name or not at all.
+
+Layout of ``<name>.h5``: ``obs/<group>`` (T, ...) per sensor group, ``action`` (T, 2) the
+expert's clean action (the label), ``applied_action`` (T, 2) what was executed (expert + noise),
+``noisy`` (T,) bool, ``reward`` (T,), ``labels/<name>`` (T,), and the episode's metadata as
+attributes (task, town, start, seed, steps, route_completion, ...).
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, Mapping
+
+import h5py
+import numpy as np
+
+SUFFIX = ".h5"
+FORMAT = "drivesim-episode-1"
+CHUNK_STEPS = 32  # frames per chunk: one chunk per read of a short window, good gzip ratios
+
+
+class ShardError(ValueError):
+    """A file that is not a complete drivesim episode shard."""
+
+
+def _write_group(group: h5py.Group, arrays: Mapping[str, np.ndarray], compression: str | None) -> None:
+    for name, value in arrays.items():
+        value = np.ascontiguousarray(value)
+        chunks = (min(CHUNK_STEPS, len(value)), *value.shape[1:]) if value.ndim and len(value) else None
+        group.create_dataset(name, data=value, chunks=chunks, compression=compression if chunks else None,
+                             shuffle=bool(chunks and compression))
+
+
+def write_episode(path: str | os.PathLike, obs: Mapping[str, np.ndarray], arrays: Mapping[str, np.ndarray],
+                  labels: Mapping[str, np.ndarray], meta: Mapping[str, Any], compression: str | None = "gzip") -> Path:
+    """Write one episode to ``path`` atomically (a ``.tmp`` file renamed into place)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with h5py.File(tmp, "w") as f:
+        f.attrs["format"] = FORMAT
+        f.attrs["meta"] = json.dumps(dict(meta), sort_keys=True)
+        _write_group(f.create_group("obs"), obs, compression)
+        _write_group(f, arrays, compression)
+        _write_group(f.create_group("labels"), labels, compression)
+    os.replace(tmp, path)
+    return path
+
+
+def read_meta(path: str | os.PathLike) -> dict[str, Any]:
+    """The metadata of an episode shard; :class:`ShardError` names a file that is not one."""
+    try:
+        with h5py.File(path, "r") as f:
+            if f.attrs.get("format") != FORMAT:
+                raise ShardError(f"{path}: not a drivesim episode shard (format {f.attrs.get('format')!r})")
+            return json.loads(f.attrs["meta"])
+    except (OSError, KeyError, json.JSONDecodeError) as e:
+        raise ShardError(f"{path}: not a readable drivesim episode shard ({type(e).__name__}: {e})") from None
+
+
+def read_episode(path: str | os.PathLike) -> dict[str, Any]:
+    """A whole episode: ``{"obs": {...}, "labels": {...}, "action": ..., ..., "meta": {...}}``."""
+    meta = read_meta(path)
+    with h5py.File(path, "r") as f:
+        out: dict[str, Any] = {"meta": meta, "obs": {k: f["obs"][k][()] for k in f["obs"]},
+                               "labels": {k: f["labels"][k][()] for k in f["labels"]}}
+        for k in f:
+            if k not in ("obs", "labels"):
+                out[k] = f[k][()]
+    return out
+
+
+def list_episodes(root: str | os.PathLike) -> list[Path]:
+    """The complete episode shards under ``root`` (leftover ``.tmp`` files are not episodes)."""
+    return sorted(Path(root).glob(f"episodes/*{SUFFIX}"))
+
+
+def remove_partial(root: str | os.PathLike) -> int:
+    """Delete the ``.tmp`` files an interrupted collection left behind; returns how many."""
+    stale = list(Path(root).glob(f"episodes/*{SUFFIX}.tmp"))
+    for p in stale:
+        p.unlink(missing_ok=True)
+    return len(stale)

@@ -1,0 +1,87 @@
+"""A torch ``Dataset`` over drivesim expert datasets (``drivesim-render dataset``): frames with
+the expert's clean action and the per-step labels, batched with the same random-shift
+augmentation SAC's update uses (:func:`policies.rl.augment.augment_images`)."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from drivesim.dataset import list_episodes, read_episode, read_meta
+from policies.rl.augment import augment_images
+
+FLOAT_LABELS = ("lateral_error", "heading_error", "speed", "junction_distance", "lead_distance",
+                "lead_relative_speed", "curvature_ahead")
+
+
+def select_episodes(root: str | os.PathLike, towns: Iterable[str] | None = None, tasks: Iterable[str] | None = None,
+                    seeds: Iterable[int] | None = None) -> list[Path]:
+    """The episode shards under ``root`` whose town / task / seed is among the given ones."""
+    towns, tasks, seeds = (set(x) if x is not None else None for x in (towns, tasks, seeds))
+    out = []
+    for p in list_episodes(root):
+        m = read_meta(p)
+        if (towns is None or m["town"] in towns) and (tasks is None or m["task"] in tasks) and \
+                (seeds is None or m["seed"] in seeds):
+            out.append(p)
+    return out
+
+
+def split_episodes(paths: Sequence[Path], val_fraction: float, seed: int = 0) -> tuple[list[Path], list[Path]]:
+    """Whole episodes (never frames of one episode on both sides) into train / validation."""
+    order = np.random.default_rng(seed).permutation(len(paths))
+    n_val = int(round(val_fraction * len(paths))) if len(paths) > 1 else 0
+    n_val = min(max(n_val, 1 if val_fraction > 0 and len(paths) > 1 else 0), len(paths) - 1)
+    val = sorted(paths[i] for i in order[:n_val])
+    return sorted(p for p in paths if p not in val), val
+
+
+class DrivingDataset(Dataset):
+    """All frames of ``episodes`` in memory (decompressed once). An item is ``(obs, action,
+    labels)``: ``obs`` per sensor group in the env's layout (rgb (H, W, 3) uint8, depth (H, W),
+    lidar (N, 3), state (D,) float32), ``action`` (2,) the expert's clean action, ``labels`` the
+    per-step labels. :meth:`collate` stacks a batch and applies the SAC augmentation."""
+
+    def __init__(self, episodes: Sequence[str | os.PathLike], groups: Sequence[str] | None = None,
+                 random_shift_pad: int = 0):
+        if not episodes:
+            raise ValueError("DrivingDataset: no episodes (check the dataset folder and the town / task filters)")
+        self.random_shift_pad = int(random_shift_pad)
+        loaded = [read_episode(p) for p in episodes]
+        self.groups = tuple(groups) if groups is not None else tuple(sorted(loaded[0]["obs"]))
+        for p, ep in zip(episodes, loaded):
+            missing = [g for g in self.groups if g not in ep["obs"]]
+            if missing:
+                raise ValueError(f"{p}: has no sensor group {missing} (it holds {sorted(ep['obs'])})")
+        self.obs = {g: torch.from_numpy(np.concatenate([ep["obs"][g] for ep in loaded])) for g in self.groups}
+        for g, v in self.obs.items():  # float16 on disk; the encoders take float32
+            if v.is_floating_point():
+                self.obs[g] = v.float()
+        self.action = torch.from_numpy(np.concatenate([ep["action"] for ep in loaded])).float()
+        self.labels = {k: torch.from_numpy(np.concatenate([ep["labels"][k] for ep in loaded]))
+                       for k in loaded[0]["labels"]}
+        self.noisy = torch.from_numpy(np.concatenate([ep["noisy"] for ep in loaded]))
+        self.episode_index = torch.cat([torch.full((ep["meta"]["steps"],), i) for i, ep in enumerate(loaded)])
+        self.metas = [ep["meta"] for ep in loaded]
+
+    def __len__(self) -> int:
+        return len(self.action)
+
+    def __getitem__(self, i: int) -> tuple[dict[str, torch.Tensor], torch.Tensor, dict[str, torch.Tensor]]:
+        return ({g: v[i] for g, v in self.obs.items()}, self.action[i], {k: v[i] for k, v in self.labels.items()})
+
+    def batch(self, index: torch.Tensor) -> tuple[dict[str, torch.Tensor], torch.Tensor, dict[str, torch.Tensor]]:
+        """The frames at ``index`` as one augmented batch (faster than ``collate`` of items)."""
+        obs = {g: v[index] for g, v in self.obs.items()}
+        return (augment_images(obs, self.random_shift_pad), self.action[index],
+                {k: v[index] for k, v in self.labels.items()})
+
+    def collate(self, items: list[Any]) -> tuple[dict[str, torch.Tensor], torch.Tensor, dict[str, torch.Tensor]]:
+        """A ``DataLoader`` ``collate_fn``: stack the items, then the SAC augmentation."""
+        obs = {g: torch.stack([it[0][g] for it in items]) for g in self.groups}
+        labels = {k: torch.stack([it[2][k] for it in items]) for k in items[0][2]}
+        return augment_images(obs, self.random_shift_pad), torch.stack([it[1] for it in items]), labels

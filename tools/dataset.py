@@ -1,0 +1,78 @@
+"""drivesim-render dataset: record noise-injected expert episodes with the env's sensors.
+
+    drivesim-render dataset --out data/lanekeep_town01                      # the defaults
+    drivesim-render dataset "towns=[Town01,Town02]" "seeds=[0,1,2]" --out data/lk --workers 2
+    drivesim-render dataset my_dataset.yaml noise.probability=0.05 --out data/lk
+
+Tasks × towns × starts × seeds episodes, one HDF5 shard each under ``<out>/episodes/``, with
+``dataset.yaml`` (the resolved config) and ``card.md`` / ``card.json`` beside them. Run it again
+with the same arguments to continue an interrupted collection: finished episodes are skipped.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+import yaml
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="drivesim-render dataset", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    p.add_argument("items", nargs="*", metavar="CONFIG.yaml | key=value",
+                   help="an optional YAML file, then dotted overrides (values parsed as YAML)")
+    p.add_argument("--out", required=True, help="dataset folder (created; an existing one is continued)")
+    p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                   help="processes, one (task, town, start) cell each (default: min(2, cores))")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--print-config", action="store_true", help="print the resolved config and exit")
+    args = p.parse_intermixed_args(argv)
+    if args.workers < 1:
+        p.error("--workers must be >= 1")
+    return args
+
+
+def load_config(items: list[str]):  # -> DatasetConfig
+    """Defaults <- the YAML file (if the first item is one) <- dotted overrides."""
+    from drivesim.dataset import dataset_config
+    from scenes.configtools import config_error, deep_update, parse_overrides
+
+    data: dict = {}
+    if items and "=" not in items[0]:
+        path = Path(items[0])
+        if not path.is_file():
+            raise config_error(items[0], "no such config file (overrides look like key=value)")
+        data = yaml.safe_load(path.read_text()) or {}
+        if not isinstance(data, dict):
+            raise config_error(items[0], "the config file must hold a mapping")
+        items = items[1:]
+    return dataset_config(deep_update(data, parse_overrides(items)))
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        cfg = load_config(args.items)
+        if args.print_config:
+            from scenes.configtools import to_plain
+
+            print(yaml.safe_dump(to_plain(cfg), sort_keys=False), end="")
+            return 0
+        from drivesim.dataset.collect import prepare_root
+
+        prepare_root(args.out, cfg)
+    except (ValueError, OSError) as e:
+        print(f"drivesim-render dataset: {e}", file=sys.stderr)
+        return 2
+    from drivesim.dataset import collect
+
+    card = collect(args.out, cfg, workers=args.workers, show_progress=not args.no_progress)
+    print((Path(args.out) / "card.md").read_text(), end="")
+    print(f"\n{card['episodes']} episodes, {card['frames']} frames in {os.path.abspath(args.out)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
