@@ -1,4 +1,5 @@
-"""Policies for evaluation from a name: ``expert``, ``random``, a checkpoint file or a run directory.
+"""Policies for evaluation from a name: ``expert``, ``random``, a checkpoint file, a run directory
+or a BC file (``bc.pt`` of ``drivesim-pretrain --dataset drivesim``).
 
 :func:`resolve_policy` returns a :class:`drivesim.evaluation.PolicySpec` (the policy and the
 sensors it was trained with) that :func:`drivesim.evaluation.evaluate_policies` runs.
@@ -35,6 +36,9 @@ def resolve_policy(spec: str, device: str = "cpu", seed: int = 0) -> PolicySpec:
         return PolicySpec(expert_policy, {"sensors": NO_SENSORS}, "expert")
     if spec == "random":
         return PolicySpec(make_random_policy(seed), {"sensors": NO_SENSORS}, f"random (seed {seed})")
+    if Path(spec).is_file() and is_bc_file(spec):
+        bc = BCPolicy(Path(spec), device)
+        return PolicySpec(bc, {"sensors": bc.payload["sensors"]} if bc.payload.get("sensors") else {}, str(bc.path))
     policy = CheckpointPolicy(checkpoint_file(spec), device)
     env_cfg = dict(policy.payload.get("env_cfg", {}))
     return PolicySpec(policy, {"sensors": env_cfg["sensors"]} if "sensors" in env_cfg else {}, str(policy.path))
@@ -56,6 +60,32 @@ class CheckpointPolicy:
 
     def __reduce__(self):
         return CheckpointPolicy, (self.path, self.device)
+
+
+def is_bc_file(path: str | Path) -> bool:
+    from policies.rl.bc_file import FORMAT, BCFileError, read_bc_file
+
+    try:
+        return read_bc_file(path).get("format") == FORMAT
+    except BCFileError:
+        return False
+
+
+class BCPolicy:
+    """A BC model's deterministic action (tanh of the actor's mean) as ``policy(obs, env)``.
+    Picklable like :class:`CheckpointPolicy`."""
+
+    def __init__(self, path: Path, device: str = "cpu"):
+        from policies.pretrain.driving_model import load_bc_model
+
+        self.path, self.device = Path(path), device
+        self.model, self.payload = load_bc_model(self.path, device)
+
+    def __call__(self, obs: Mapping[str, Any], env: Any) -> Any:
+        return self.model.act_inference({k: v.to(self.device) for k, v in obs.items()}).to(env.unwrapped.device)
+
+    def __reduce__(self):
+        return BCPolicy, (self.path, self.device)
 
 
 def policy_label(item: str) -> tuple[str, str]:

@@ -28,7 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="drivesim-eval", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
     p.add_argument("--policy", nargs="+", default=["expert", "random"],
-                   help="expert, random, checkpoint file or run dir; label=spec to name a row")
+                   help="expert, random, a checkpoint file or run dir, a BC file (bc.pt); label=spec to name a row")
     p.add_argument("--env-id", default="DriveSim-LaneKeep-v0")
     p.add_argument("--towns", nargs="+", default=["Town01", "Town02"])
     p.add_argument("--starts", nargs="+", type=_start, default=[1, 2, 3, 4])

@@ -1,6 +1,7 @@
 """drivesim-pretrain: pre-train one fusion encoder as a classifier (paper section 4.2).
 
 Examples:
+  drivesim-pretrain --dataset drivesim --data data/lk --out runs/bc   # the whole model, by BC (see -h there)
   drivesim-pretrain --encoder pointnet2 --dataset synthetic --epochs 5 --out runs/pre/lidar
   drivesim-pretrain --encoder vit --dataset cifar100 --data ~/data/cifar-100-python --config paper
   drivesim-pretrain --encoder pointnet2 --dataset modelnet40 --data ~/data/modelnet40_ply_hdf5_2048
@@ -33,7 +34,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--encoder", required=True, choices=sorted(MODALITY_OF),
                    help="vit (RGB), densenet (depth) or pointnet2 (LiDAR)")
     p.add_argument("--dataset", default="synthetic", choices=sorted(DATASET_MODALITIES),
-                   help="synthetic needs no files; cifar100 / modelnet40 read --data (default synthetic)")
+                   help="synthetic needs no files; cifar100 / modelnet40 read --data (default synthetic); "
+                   "drivesim: the whole fusion model on an expert dataset (drivesim-pretrain --dataset drivesim -h)")
     p.add_argument("--data", help="local dataset folder (nothing is downloaded)")
     p.add_argument("--config", default="cpu", choices=sorted(NAMED_CONFIGS),
                    help="named model config giving the encoder's sizes (default cpu)")
@@ -58,7 +60,16 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _drivesim_dataset(argv: list[str]) -> bool:
+    return "--dataset=drivesim" in argv or any(a == "--dataset" and b == "drivesim" for a, b in zip(argv, argv[1:]))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if _drivesim_dataset(argv):
+        from tools import pretrain_driving  # the whole fusion model on an expert dataset
+
+        return pretrain_driving.main(argv)
     args = build_parser().parse_args(argv)
     torch.set_num_threads(args.threads)
     modality = MODALITY_OF[args.encoder]

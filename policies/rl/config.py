@@ -82,9 +82,16 @@ class PolicyConfig:
     log_std_min: float = -5.0
     log_std_max: float = 2.0
     state_key: str | None = "state"
+    pretrained: str | None = None  # a BC file (bc.pt): its encoder's weights are loaded by name
+    pretrained_actor: bool = False  # also start the actor from the BC file's actor
 
     def validate(self, prefix: str = "policy") -> None:
         from policies.configs import config_from_dict, get_config
+
+        if self.pretrained is not None:
+            require(os.path.isfile(self.pretrained), f"{prefix}.pretrained", f"no such file: {self.pretrained!r}")
+        require(self.pretrained is not None or not self.pretrained_actor, f"{prefix}.pretrained_actor",
+                "needs policy.pretrained (the BC file to take the actor from)")
 
         _at_least(prefix, self, 0, "latent_dim")
         require(self.log_std_min < self.log_std_max, f"{prefix}.log_std_min",

@@ -67,11 +67,15 @@ class ObservationEncoder(nn.Module):
     def modalities(self) -> tuple[str, ...]:
         return self.fusion.modalities if self.fusion is not None else ()
 
+    def sensor_features(self, obs: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """The fused (and projected) sensor feature, without the state vector."""
+        f = self.fusion({m: obs[m] for m in self.fusion.modalities})
+        return self.proj(f) if self.proj is not None else f
+
     def forward(self, obs: Mapping[str, torch.Tensor]) -> torch.Tensor:
         parts = []
         if self.fusion is not None:
-            f = self.fusion({m: obs[m] for m in self.fusion.modalities})
-            parts.append(self.proj(f) if self.proj is not None else f)
+            parts.append(self.sensor_features(obs))
         if self.state_key is not None:
             s = obs[self.state_key]
             parts.append(s.reshape(s.shape[0], -1).float())
@@ -125,14 +129,16 @@ class SACActorCritic(nn.Module):
     """Encoder + actor + twin critics, and Polyak targets of the encoder and critics.
 
     The encoder belongs to the critic: it is trained by the critic loss only; the actor reads its
-    output detached (image-RL practice, SAC-AE / DrQ).
+    output detached (image-RL practice, SAC-AE / DrQ). ``pretrained``: a BC file whose encoder
+    (and, with ``pretrained_actor``, actor) weights are loaded by parameter name.
     """
 
     def __init__(self, obs_spec: ObsSpec, num_actions: int, fusion: Any = "cpu",
                  fusion_overrides: Mapping[str, Any] | None = None, latent_dim: int = 64,
                  actor_hidden_dims: list[int] | None = None, critic_hidden_dims: list[int] | None = None,
                  activation: str = "relu", log_std_min: float = -5.0, log_std_max: float = 2.0,
-                 state_key: str | None = "state") -> None:
+                 state_key: str | None = "state", pretrained: str | None = None,
+                 pretrained_actor: bool = False) -> None:
         super().__init__()
         actor_hidden_dims = list(actor_hidden_dims or [256, 256])
         critic_hidden_dims = list(critic_hidden_dims or [256, 256])
@@ -148,6 +154,10 @@ class SACActorCritic(nn.Module):
         self.critic_target = copy.deepcopy(self.critic)
         for p in [*self.encoder_target.parameters(), *self.critic_target.parameters()]:
             p.requires_grad_(False)
+        if pretrained is not None:
+            from policies.rl.bc_file import load_pretrained_into
+
+            load_pretrained_into(self, pretrained, actor=pretrained_actor)
 
     def critic_parameters(self) -> list[nn.Parameter]:
         return [*self.encoder.parameters(), *self.critic.parameters()]

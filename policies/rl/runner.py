@@ -290,7 +290,8 @@ def load_inference_policy(path: str | os.PathLike, device: str | torch.device = 
     payload = ckpt.load(path, map_location=device)
     spec = {k: (tuple(shape), getattr(torch, dtype)) for k, (shape, dtype) in payload["obs_spec"].items()}
     try:
-        policy_cfg = from_dict(PolicyConfig, payload["config"]["policy"], "policy")
+        policy_cfg = from_dict(PolicyConfig, {**payload["config"]["policy"], "pretrained": None,
+                                              "pretrained_actor": False}, "policy")  # the checkpoint has the weights
     except ValueError as e:
         raise ckpt.CheckpointError(f"{path}: its policy config is not one this version builds ({e})") from None
     policy = _build(policy_cfg, "policy", spec, int(payload["num_actions"]))

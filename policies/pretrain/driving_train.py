@@ -1,0 +1,148 @@
+"""Pretraining the whole fusion model on an expert dataset: behaviour cloning of the expert's
+clean action plus auxiliary label regression, validated on held-out episodes and on towns it did
+not train on. The budget is in epochs (or updates); wall time is reported."""
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+import torch
+
+from policies.pretrain.driving import DrivingDataset
+from policies.pretrain.driving_model import AUX_LABELS, DrivingModel
+from policies.rl.config import PolicyConfig
+from scenes.configtools import require
+
+
+@dataclass
+class BCConfig:
+    """Optimisation of the BC model. ``max_updates`` > 0 stops after that many gradient steps."""
+
+    epochs: int = 10
+    max_updates: int = 0
+    batch_size: int = 32
+    lr: float = 3e-4
+    weight_decay: float = 1e-4
+    aux_weight: float = 0.5  # weight of the mean normalised label loss beside the action loss
+    random_shift_pad: int = 4  # as the SAC configs
+    val_fraction: float = 0.15  # held-out episodes of the training towns
+    seed: int = 0
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+
+    def validate(self, prefix: str = "") -> None:
+        at = f"{prefix}." if prefix else ""
+        for name in ("epochs", "batch_size"):
+            require(getattr(self, name) >= 1, f"{at}{name}", f"must be >= 1, got {getattr(self, name)}")
+        require(self.max_updates >= 0, f"{at}max_updates", f"must be >= 0 (0 = epochs only), got {self.max_updates}")
+        require(self.lr > 0, f"{at}lr", f"must be > 0, got {self.lr}")
+        require(self.weight_decay >= 0, f"{at}weight_decay", f"must be >= 0, got {self.weight_decay}")
+        require(self.aux_weight >= 0, f"{at}aux_weight", f"must be >= 0, got {self.aux_weight}")
+        require(self.random_shift_pad >= 0, f"{at}random_shift_pad", f"must be >= 0, got {self.random_shift_pad}")
+        require(0.0 <= self.val_fraction < 1.0, f"{at}val_fraction", f"must be in [0, 1), got {self.val_fraction}")
+        self.policy.validate(f"{at}policy")
+
+
+def label_stats(ds: DrivingDataset, names: tuple[str, ...]) -> dict[str, tuple[float, float]]:
+    return {k: (float(ds.labels[k].float().mean()), float(ds.labels[k].float().std())) for k in names}
+
+
+def losses(model: DrivingModel, obs: Mapping[str, torch.Tensor], action: torch.Tensor,
+           labels: Mapping[str, torch.Tensor], aux_weight: float) -> tuple[torch.Tensor, dict[str, float]]:
+    pred_action, preds = model(obs)
+    action_loss = torch.nn.functional.mse_loss(pred_action, action)
+    total = action_loss
+    parts = {"action_loss": float(action_loss.detach())}
+    if preds:
+        target = model.normalise(labels)
+        aux = torch.stack([torch.nn.functional.smooth_l1_loss(preds[k], target[k]) for k in preds]).mean()
+        total = total + aux_weight * aux
+        parts["aux_loss"] = float(aux.detach())
+    return total, parts
+
+
+@torch.no_grad()
+def evaluate(model: DrivingModel, ds: DrivingDataset, batch_size: int = 128) -> dict[str, float]:
+    """Mean absolute errors on ``ds`` (no augmentation): the action (steer, pedal) and each label
+    in its own units."""
+    model.eval()
+    pad, ds.random_shift_pad = ds.random_shift_pad, 0
+    err: dict[str, list[torch.Tensor]] = {"steer": [], "pedal": [], **{k: [] for k in model.aux_labels}}
+    try:
+        for i in range(0, len(ds), batch_size):
+            obs, action, labels = ds.batch(torch.arange(i, min(i + batch_size, len(ds))))
+            pred_action, preds = model(obs)
+            d = (pred_action - action).abs()
+            err["steer"].append(d[:, 0])
+            err["pedal"].append(d[:, 1])
+            for k, v in model.denormalise(preds).items():
+                err[k].append((v - labels[k].float()).abs())
+    finally:
+        ds.random_shift_pad = pad
+    return {f"mae_{k}": float(torch.cat(v).mean()) for k, v in err.items()}
+
+
+def train_bc(train: DrivingDataset, validations: Mapping[str, DrivingDataset], cfg: BCConfig, out: Path,
+             extra: Mapping[str, Any] | None = None, log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Train, evaluating after every epoch; writes ``metrics.csv`` and ``bc.pt`` (last epoch) under
+    ``out``. Returns the last metrics row."""
+    torch.manual_seed(cfg.seed)
+    np.random.seed(cfg.seed)
+    spec = {g: (tuple(v.shape[1:]), v.dtype) for g, v in train.obs.items()}
+    aux = AUX_LABELS if cfg.policy.fusion is not None else ()
+    model = DrivingModel(spec, cfg.policy, int(train.action.shape[1]), label_stats(train, aux))
+    params = [p for n, p in model.named_parameters() if not n.startswith(("policy.critic", "policy.encoder_target"))]
+    opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
+    per_epoch = math.ceil(len(train) / cfg.batch_size)
+    total = cfg.epochs * per_epoch if not cfg.max_updates else min(cfg.max_updates, cfg.epochs * per_epoch)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=total, pct_start=0.1)
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict[str, Any]] = []
+    updates, t0 = 0, time.time()
+    gen = torch.Generator().manual_seed(cfg.seed)
+    for epoch in range(1, cfg.epochs + 1):
+        model.train()
+        sums: dict[str, float] = {}
+        batches = 0
+        order = torch.randperm(len(train), generator=gen)
+        for i in range(0, len(order), cfg.batch_size):
+            if updates >= total:
+                break
+            obs, action, labels = train.batch(order[i:i + cfg.batch_size])
+            loss, parts = losses(model, obs, action, labels, cfg.aux_weight)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(params, 10.0)
+            opt.step()
+            sched.step()
+            updates += 1
+            batches += 1
+            for k, v in parts.items():
+                sums[k] = sums.get(k, 0.0) + v
+        row: dict[str, Any] = {"epoch": epoch, "updates": updates,
+                               **{f"train_{k}": v / max(batches, 1) for k, v in sums.items()}}
+        for name, ds in validations.items():
+            row.update({f"{name}_{k}": v for k, v in evaluate(model, ds).items()})
+        row["seconds"] = time.time() - t0
+        rows.append(row)
+        log(_row_line(row))
+        if updates >= total:
+            break
+    with open(out / "metrics.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[-1]))
+        writer.writeheader()
+        writer.writerows(rows)
+    model.save(out / "bc.pt", {**dict(extra or {}), "label_stats": label_stats(train, model.aux_labels),
+                               "metrics": rows[-1]})
+    return rows[-1]
+
+
+def _row_line(row: Mapping[str, Any]) -> str:
+    keys = [k for k in row if k.endswith(("action_loss", "aux_loss", "mae_steer", "mae_pedal", "mae_lateral_error",
+                                          "mae_lead_distance"))]
+    return f"epoch {row['epoch']:>3} updates {row['updates']:>6} " + " ".join(
+        f"{k} {row[k]:.4f}" for k in keys) + f" ({row['seconds']:.0f} s)"

@@ -1,0 +1,148 @@
+"""Behaviour cloning of the whole fusion model on an expert dataset: the loss falls on a tiny
+dataset, the BC file loads into SAC by parameter name, a foreign file is refused without running
+its code, and the BC model drives as an evaluation policy."""
+import csv
+import os
+import pickle
+
+import numpy as np
+import pytest
+import torch
+
+from drivesim.dataset import write_episode
+from policies.pretrain.driving import DrivingDataset, select_episodes, split_episodes
+from policies.pretrain.driving_model import AUX_LABELS, load_bc_model
+from policies.pretrain.driving_train import BCConfig, evaluate, train_bc
+from policies.rl.bc_file import BCFileError, read_bc_file
+from policies.rl.config import PolicyConfig, train_config
+from policies.rl.networks import SACActorCritic
+from tests.rl.helpers import TINY_FUSION
+
+POLICY = {"fusion": "cpu", "fusion_overrides": TINY_FUSION, "latent_dim": 16, "actor_hidden_dims": [32],
+          "critic_hidden_dims": [32]}
+
+
+def _episode(rng: np.random.Generator, steps: int) -> dict:
+    """Frames whose steering is readable from the image (brightness of the left half) and whose
+    lateral error from the depth: a task the fusion model can learn in a few hundred updates."""
+    b = rng.random(steps).astype(np.float32)
+    rgb = np.zeros((steps, 32, 32, 3), np.uint8)
+    rgb[:, :, :16] = (b * 255).astype(np.uint8)[:, None, None, None]
+    depth = np.repeat(rng.uniform(2, 20, steps).astype(np.float16)[:, None, None], 32, 1).repeat(32, 2)
+    lidar = rng.normal(0, 5, (steps, 128, 3)).astype(np.float16)
+    state = np.zeros((steps, 8), np.float32)
+    state[:, 3] = 1.0
+    labels = {k: rng.normal(0, 1, steps).astype(np.float32) for k in AUX_LABELS}
+    labels["lateral_error"] = (depth[:, 0, 0].astype(np.float32) - 11.0) / 9.0
+    labels.update(speed=np.zeros(steps, np.float32), command=np.zeros(steps, np.int64))
+    action = np.stack([2 * b - 1, np.full(steps, 0.3, np.float32)], 1)
+    arrays = {"action": action, "applied_action": action, "noisy": np.zeros(steps, bool),
+              "reward": np.zeros(steps, np.float32)}
+    return {"obs": {"rgb": rgb, "depth": depth, "lidar": lidar, "state": state}, "arrays": arrays, "labels": labels}
+
+
+@pytest.fixture(scope="module")
+def synthetic_dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bc_data")
+    (root / "episodes").mkdir()
+    rng = np.random.default_rng(0)
+    for i in range(4):
+        ep = _episode(rng, 96)
+        meta = {"task": "DriveSim-LaneKeep-v0", "town": "Town01" if i < 3 else "Town02", "start": 1, "seed": i,
+                "steps": 96, "state_layout": []}
+        write_episode(root / "episodes" / f"ep{i}.h5", ep["obs"], ep["arrays"], ep["labels"], meta)
+    return root
+
+
+@pytest.fixture(scope="module")
+def trained(synthetic_dataset, tmp_path_factory):
+    torch.set_num_threads(2)
+    paths = select_episodes(synthetic_dataset, towns=["Town01"])
+    train_paths, val_paths = split_episodes(paths, 0.34, seed=0)
+    assert len(train_paths) == 2 and len(val_paths) == 1 and not set(train_paths) & set(val_paths)
+    train = DrivingDataset(train_paths, random_shift_pad=1)
+    vals = {"val": DrivingDataset(val_paths), "town": DrivingDataset(select_episodes(synthetic_dataset, towns=["Town02"]))}
+    cfg = BCConfig(epochs=12, batch_size=16, lr=2e-3, policy=PolicyConfig(**POLICY))
+    out = tmp_path_factory.mktemp("bc_run")
+    torch.manual_seed(0)
+    from policies.pretrain.driving_model import DrivingModel
+
+    untrained = DrivingModel({g: (tuple(v.shape[1:]), v.dtype) for g, v in train.obs.items()}, cfg.policy)
+    before = evaluate(untrained, vals["val"])
+    last = train_bc(train, vals, cfg, out, extra={"sensors": {"rgb": {"width": 32}}}, log=lambda _: None)
+    return out, before, last
+
+
+@pytest.mark.slow
+def test_bc_loss_falls_and_errors_are_reported_per_label(trained):
+    out, before, last = trained
+    rows = list(csv.DictReader(open(out / "metrics.csv")))
+    print({k: [round(float(r[k]), 3) for r in rows] for k in ("train_action_loss", "train_aux_loss", "val_mae_steer",
+                                                              "town_mae_steer", "val_mae_lateral_error")}, before)
+    assert float(rows[-1]["train_action_loss"]) < 0.5 * float(rows[0]["train_action_loss"])
+    assert float(rows[-1]["train_aux_loss"]) < float(rows[0]["train_aux_loss"])
+    assert last["val_mae_steer"] < 0.7 * before["mae_steer"], (before, last)
+    assert last["town_mae_steer"] < 0.7 * before["mae_steer"], (before, last)
+    assert last["val_mae_lateral_error"] < before["mae_lateral_error"]
+    header = (out / "metrics.csv").read_text().splitlines()[0].split(",")
+    for key in ("train_action_loss", "train_aux_loss", "val_mae_pedal", "town_mae_steer", "seconds"):
+        assert key in header
+    assert all(f"val_mae_{k}" in header for k in AUX_LABELS)
+
+
+@pytest.mark.slow
+def test_bc_weights_load_into_sac_by_name(trained):
+    out, _, _ = trained
+    model, payload = load_bc_model(out / "bc.pt")
+    spec = model.spec
+    sac = SACActorCritic(spec, 2, **POLICY, pretrained=str(out / "bc.pt"))
+    bc = model.policy.state_dict()
+    for name, value in sac.state_dict().items():
+        if name.startswith("encoder."):
+            assert torch.equal(value, bc[name]), name
+            assert torch.equal(sac.state_dict()["encoder_target." + name[len("encoder."):]], value)
+    assert not torch.equal(sac.actor.net[0].weight, model.policy.actor.net[0].weight)
+    with_actor = SACActorCritic(spec, 2, **POLICY, pretrained=str(out / "bc.pt"), pretrained_actor=True)
+    assert torch.equal(with_actor.actor.net[0].weight, model.policy.actor.net[0].weight)
+    with pytest.raises(BCFileError, match=r"bc\.pt: encoder\.proj\.0\.weight"):
+        SACActorCritic(spec, 2, **{**POLICY, "latent_dim": 8}, pretrained=str(out / "bc.pt"))
+    assert payload["sensors"] == {"rgb": {"width": 32}}
+
+
+@pytest.mark.slow
+def test_bc_policy_acts_through_resolve_policy(trained, synthetic_dataset):
+    from policies.evaluation import BCPolicy, resolve_policy
+
+    out, _, _ = trained
+    spec = resolve_policy(str(out / "bc.pt"))
+    assert isinstance(spec.policy, BCPolicy) and spec.env_kwargs == {"sensors": {"rgb": {"width": 32}}}
+    obs, _, _ = DrivingDataset(select_episodes(synthetic_dataset)[:1]).batch(torch.arange(4))
+
+    class Env:
+        unwrapped = type("U", (), {"device": torch.device("cpu")})()
+
+    action = spec.policy(obs, Env())
+    assert action.shape == (4, 2) and action.abs().max() <= 1.0
+    assert pickle.loads(pickle.dumps(spec.policy)).path == spec.policy.path
+
+
+class _Exploit:
+    def __reduce__(self):
+        return (os.system, (f"touch {os.environ['BC_MARKER']}",))
+
+
+def test_a_crafted_bc_file_is_refused_without_running_code(tmp_path, monkeypatch):
+    marker = tmp_path / "ran"
+    monkeypatch.setenv("BC_MARKER", str(marker))
+    evil = tmp_path / "bc.pt"
+    torch.save({"format": "drivesim-bc/1", "payload": _Exploit()}, evil)
+    with pytest.raises(BCFileError, match="bc.pt: cannot be read"):
+        read_bc_file(evil)
+    assert not marker.exists()
+
+
+def test_pretrained_path_and_actor_flag_are_checked_at_load_time(tmp_path):
+    with pytest.raises(ValueError, match="policy.pretrained: no such file"):
+        train_config({"policy": {"pretrained": str(tmp_path / "none.pt")}})
+    with pytest.raises(ValueError, match="policy.pretrained_actor: needs policy.pretrained"):
+        train_config({"policy": {"pretrained_actor": True}})

@@ -1,0 +1,103 @@
+"""drivesim-pretrain --dataset drivesim: behaviour cloning of the whole fusion model on an expert
+dataset (``drivesim-render dataset``), with auxiliary label heads.
+
+    drivesim-pretrain --dataset drivesim --data data/lk --val-data data/lk_town02 --out runs/bc
+    drivesim-pretrain --dataset drivesim --data data/lk bc_cpu.yaml epochs=4 policy.fusion_overrides.fusion=baseline
+
+Positional items: an optional YAML file (a path or a shipped name under tools/configs, default
+``bc_cpu``), then dotted overrides of it. Trains on the episodes of ``--data`` (``--towns``
+filters them) less a held-out fraction, and validates after each epoch on those held-out
+episodes and on ``--val-data`` (a dataset of towns it does not train on). Writes
+``<out>/metrics.csv``, ``<out>/bc.pt`` (weights for ``train.policy.pretrained`` and
+``drivesim-eval --policy bc=<out>/bc.pt``) and ``<out>/pretrain.yaml``.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="drivesim-pretrain --dataset drivesim", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    p.add_argument("items", nargs="*", metavar="CONFIG.yaml | key=value")
+    p.add_argument("--dataset", choices=["drivesim"], default="drivesim")
+    p.add_argument("--data", required=True, type=Path, help="the expert dataset folder to train on")
+    p.add_argument("--towns", nargs="+", help="train on these towns of --data only (default: all)")
+    p.add_argument("--val-data", type=Path, help="a dataset of held-out towns, validated after every epoch")
+    p.add_argument("--out", type=Path, default=Path("runs/bc"))
+    p.add_argument("--threads", type=int, default=2, help="torch intra-op threads (default 2)")
+    return p.parse_intermixed_args(argv)
+
+
+def load_config(items: list[str]):  # -> BCConfig
+    from policies.pretrain.driving_train import BCConfig
+    from scenes.configtools import config_error, deep_update, from_dict, parse_overrides
+
+    name = "bc_cpu"
+    if items and "=" not in items[0]:
+        name, items = items[0], items[1:]
+    path = Path(name) if Path(name).is_file() else CONFIG_DIR / (name if name.endswith(".yaml") else f"{name}.yaml")
+    if not path.is_file():
+        raise config_error(name, "neither a file nor a shipped config (overrides look like key=value)")
+    data = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(data, dict):
+        raise config_error(str(path), "the config file must hold a mapping")
+    return from_dict(BCConfig, deep_update(data, parse_overrides(items)))
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        cfg = load_config(args.items)
+        from drivesim.dataset import ShardError
+        from policies.pretrain.driving import select_episodes, split_episodes
+
+        paths = select_episodes(args.data, towns=args.towns)
+        if not paths:
+            raise ValueError(f"--data: no episodes in {args.data}" + (f" for towns {args.towns}" if args.towns else ""))
+        val_paths = select_episodes(args.val_data) if args.val_data else []
+        if args.val_data and not val_paths:
+            raise ValueError(f"--val-data: no episodes in {args.val_data}")
+    except (ValueError, ShardError, OSError) as e:
+        print(f"drivesim-pretrain: error: {e}", file=sys.stderr)
+        return 2
+    import torch
+
+    from drivesim.dataset import read_meta
+    from policies.pretrain.driving import DrivingDataset
+    from policies.pretrain.driving_train import train_bc
+    from scenes.configtools import to_plain
+
+    torch.set_num_threads(args.threads)
+    train_paths, held_out = split_episodes(paths, cfg.val_fraction, cfg.seed)
+    t0 = time.time()
+    train = DrivingDataset(train_paths, random_shift_pad=cfg.random_shift_pad)
+    validations = {}
+    if held_out:
+        validations["val"] = DrivingDataset(held_out, groups=train.groups)
+    if val_paths:
+        validations["town"] = DrivingDataset(val_paths, groups=train.groups)
+    print(f"BC on {len(train)} frames of {len(train_paths)} episodes; validation: "
+          + ", ".join(f"{k} {len(v)} frames" for k, v in validations.items()) + f" (loaded in {time.time() - t0:.0f} s)",
+          flush=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    sensors = yaml.safe_load((args.data / "dataset.yaml").read_text()).get("sensors", {}) \
+        if (args.data / "dataset.yaml").exists() else {}
+    run = {"config": to_plain(cfg), "data": str(args.data), "towns": args.towns, "val_data": str(args.val_data or ""),
+           "train_episodes": [p.name for p in train_paths], "val_episodes": [p.name for p in held_out]}
+    (args.out / "pretrain.yaml").write_text(yaml.safe_dump(run, sort_keys=False))
+    row = train_bc(train, validations, cfg, args.out,
+                   extra={"sensors": sensors, "state_layout": read_meta(train_paths[0])["state_layout"]})
+    print(f"done: {row['updates']} updates in {row['seconds']:.0f} s; weights {args.out / 'bc.pt'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
