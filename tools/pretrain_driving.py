@@ -32,7 +32,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--towns", nargs="+", help="train on these towns of --data only (default: all)")
     p.add_argument("--val-data", type=Path, help="a dataset of held-out towns, validated after every epoch")
     p.add_argument("--out", type=Path, default=Path("runs/bc"))
-    p.add_argument("--threads", type=int, default=2, help="torch intra-op threads (default 2)")
+    p.add_argument("--threads", type=int, default=1,
+                   help="torch intra-op threads (default 1: on two shared cores one thread ran a BC update 1.7x faster than two)")
     return p.parse_intermixed_args(argv)
 
 

@@ -54,11 +54,9 @@ class DrivingModel(nn.Module):
 
     def forward(self, obs: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """``(deterministic action (B, A), {label: normalised prediction (B,)})``."""
-        enc = self.policy.encoder
-        h = enc(obs)
+        f, h = self.policy.encoder.features(obs)
         preds: dict[str, torch.Tensor] = {}
         if self.aux_labels:
-            f = enc.sensor_features(obs)
             preds = {k: self.aux[k](f)[:, 0] for k in self.aux_labels}
         return self.policy.actor.deterministic(h), preds
 

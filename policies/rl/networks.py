@@ -72,14 +72,19 @@ class ObservationEncoder(nn.Module):
         f = self.fusion({m: obs[m] for m in self.fusion.modalities})
         return self.proj(f) if self.proj is not None else f
 
-    def forward(self, obs: Mapping[str, torch.Tensor]) -> torch.Tensor:
+    def features(self, obs: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor | None, torch.Tensor]:
+        """``(sensor feature or None, encoder output)`` from one pass of the fusion model."""
         parts = []
-        if self.fusion is not None:
-            parts.append(self.sensor_features(obs))
+        sensor = self.sensor_features(obs) if self.fusion is not None else None
+        if sensor is not None:
+            parts.append(sensor)
         if self.state_key is not None:
             s = obs[self.state_key]
             parts.append(s.reshape(s.shape[0], -1).float())
-        return torch.cat(parts, dim=-1) if len(parts) > 1 else parts[0]
+        return sensor, (torch.cat(parts, dim=-1) if len(parts) > 1 else parts[0])
+
+    def forward(self, obs: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        return self.features(obs)[1]
 
 
 class Actor(nn.Module):

@@ -52,6 +52,16 @@ def test_shipped_configs_validate():
     assert cpu.env.kwargs["town"] == "Town02" and cpu.train.policy.fusion == "cpu"
 
 
+def test_command_configs_need_their_bc_file_and_hold_no_waypoints():
+    scratch = ["train.policy.pretrained=null", "train.policy.pretrained_actor=false"]
+    for name in ("lanekeep_cmd_cpu", "follow_cmd_cpu"):
+        cfg = train.build_config(train.resolve_config_path(name), scratch)
+        assert cfg.env.kwargs["sensors"]["state"] == {"route": "command"}
+        assert cfg.experiment.max_minutes == 0  # budgeted in steps, not minutes
+        with pytest.raises(ValueError, match=r"train.policy.pretrained: no such file: 'runs/bc_"):
+            train.build_config(train.resolve_config_path(name), ["experiment.name=x"])
+
+
 def test_pendulum_run_directory_and_resume(tmp_path, capsys):
     cfg = pendulum_yaml(tmp_path / "p.yaml", 60, random_steps=20, learning_starts=20, log_interval=10,
                         save_interval=20)

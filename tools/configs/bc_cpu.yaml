@@ -1,7 +1,7 @@
 # Behaviour cloning of the expert (drivesim-pretrain --dataset drivesim) with the policy network
 # of lanekeep_cmd_cpu / follow_cmd_cpu: the `cpu` fusion model at the dataset's sensor sizes
 # (64 px RGB / depth, 512 LiDAR points), so its weights load into those SAC configs by name.
-epochs: 8
+epochs: 6
 batch_size: 32
 lr: 3.0e-4
 aux_weight: 0.5
