@@ -3,13 +3,14 @@
     drivesim-bench render   # town frame cost vs a near-empty scene
     drivesim-bench env      # env steps/s, split into rendering and the rest
     drivesim-bench model    # encoder / fusion model parameters and milliseconds
+    drivesim-bench sac      # SAC updates/s of a training config, variants side by side
 """
 from __future__ import annotations
 
 import importlib
 import sys
 
-TARGETS = {"render": "tools.bench_render", "env": "tools.bench_env", "model": "tools.bench_model"}
+TARGETS = {"render": "tools.bench_render", "env": "tools.bench_env", "model": "tools.bench_model", "sac": "tools.bench_sac"}
 
 
 def main(argv: list[str] | None = None) -> int:

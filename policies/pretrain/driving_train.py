@@ -96,7 +96,7 @@ def train_bc(train: DrivingDataset, validations: Mapping[str, DrivingDataset], c
     aux = AUX_LABELS if cfg.policy.fusion is not None else ()
     model = DrivingModel(spec, cfg.policy, int(train.action.shape[1]), label_stats(train, aux))
     params = [p for n, p in model.named_parameters() if not n.startswith(("policy.critic", "policy.encoder_target"))]
-    opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
+    opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay, fused=True)
     per_epoch = math.ceil(len(train) / cfg.batch_size)
     total = cfg.epochs * per_epoch if not cfg.max_updates else min(cfg.max_updates, cfg.epochs * per_epoch)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=total, pct_start=0.1)

@@ -46,11 +46,13 @@ class AlgorithmConfig:
     target_entropy: float | str = "auto"  # "auto": -|A|
     batch_size: int = 32
     actor_update_freq: int = 1
+    actor_warmup_updates: int = 0  # critic-only updates first (a pretrained actor waits for a trained critic)
     target_update_freq: int = 1
     random_shift_pad: int = 0  # DrQ image shift in pixels, 0 = off
     max_grad_norm: float = 0.0  # 0 = no clipping
     max_consecutive_nan: int = 20
     adam_betas: tuple[float, float] = (0.9, 0.999)
+    fused_adam: bool = True  # torch's fused Adam kernel: the same update, 4-5x cheaper on the CPU than the loop
 
     def validate(self, prefix: str = "algorithm") -> None:
         require(0.0 <= self.gamma <= 1.0, f"{prefix}.gamma", f"must be in [0, 1], got {self.gamma}")
@@ -61,7 +63,7 @@ class AlgorithmConfig:
             require(self.target_entropy == "auto", f"{prefix}.target_entropy",
                     f"a number or 'auto', got {self.target_entropy!r}")
         _at_least(prefix, self, 1, "batch_size", "actor_update_freq", "target_update_freq", "max_consecutive_nan")
-        _at_least(prefix, self, 0, "random_shift_pad")
+        _at_least(prefix, self, 0, "random_shift_pad", "actor_warmup_updates")
         require(self.max_grad_norm >= 0, f"{prefix}.max_grad_norm", f"must be >= 0 (0 = off), got {self.max_grad_norm}")
         for i, beta in enumerate(self.adam_betas):
             require(0.0 <= beta < 1.0, f"{prefix}.adam_betas[{i}]", f"must be in [0, 1), got {beta}")
@@ -84,6 +86,7 @@ class PolicyConfig:
     state_key: str | None = "state"
     pretrained: str | None = None  # a BC file (bc.pt): its encoder's weights are loaded by name
     pretrained_actor: bool = False  # also start the actor from the BC file's actor
+    freeze_encoder: bool = False  # keep the (pretrained) encoder fixed: SAC trains the heads only
 
     def validate(self, prefix: str = "policy") -> None:
         from policies.configs import config_from_dict, get_config

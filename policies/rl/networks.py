@@ -20,6 +20,8 @@ from scenes.configtools import from_dict
 #: observation spec: group name -> (per-env shape, dtype)
 ObsSpec = dict[str, tuple[tuple[int, ...], torch.dtype]]
 SENSOR_KEYS = ("rgb", "depth", "lidar")
+#: the replay group holding a frozen encoder's output instead of the observations
+FEATURES = "features"
 
 
 def obs_spec(obs: Mapping[str, torch.Tensor]) -> ObsSpec:
@@ -136,6 +138,8 @@ class SACActorCritic(nn.Module):
     The encoder belongs to the critic: it is trained by the critic loss only; the actor reads its
     output detached (image-RL practice, SAC-AE / DrQ). ``pretrained``: a BC file whose encoder
     (and, with ``pretrained_actor``, actor) weights are loaded by parameter name.
+    ``freeze_encoder``: the encoder is a fixed feature map (no gradient, its own target), so an
+    update needs one gradient-free encoder pass over the current and next observations together.
     """
 
     def __init__(self, obs_spec: ObsSpec, num_actions: int, fusion: Any = "cpu",
@@ -143,7 +147,7 @@ class SACActorCritic(nn.Module):
                  actor_hidden_dims: list[int] | None = None, critic_hidden_dims: list[int] | None = None,
                  activation: str = "relu", log_std_min: float = -5.0, log_std_max: float = 2.0,
                  state_key: str | None = "state", pretrained: str | None = None,
-                 pretrained_actor: bool = False) -> None:
+                 pretrained_actor: bool = False, freeze_encoder: bool = False) -> None:
         super().__init__()
         actor_hidden_dims = list(actor_hidden_dims or [256, 256])
         critic_hidden_dims = list(critic_hidden_dims or [256, 256])
@@ -163,13 +167,28 @@ class SACActorCritic(nn.Module):
             from policies.rl.bc_file import load_pretrained_into
 
             load_pretrained_into(self, pretrained, actor=pretrained_actor)
+        self.freeze_encoder = bool(freeze_encoder)
+        if self.freeze_encoder:  # a fixed feature map: no gradient, BatchNorm statistics frozen too
+            self.encoder.requires_grad_(False)
+            self.encoder.eval()
+
+    def train(self, mode: bool = True) -> "SACActorCritic":
+        super().train(mode)
+        if self.freeze_encoder:
+            self.encoder.eval()
+        return self
 
     def critic_parameters(self) -> list[nn.Parameter]:
+        if self.freeze_encoder:
+            return list(self.critic.parameters())
         return [*self.encoder.parameters(), *self.critic.parameters()]
 
     @torch.no_grad()
     def soft_update(self, tau: float) -> None:
-        for src, dst in ((self.encoder, self.encoder_target), (self.critic, self.critic_target)):
+        pairs = [(self.critic, self.critic_target)]
+        if not self.freeze_encoder:  # a frozen encoder is its own target
+            pairs.insert(0, (self.encoder, self.encoder_target))
+        for src, dst in pairs:
             for p, tp in zip(src.parameters(), dst.parameters()):
                 tp.lerp_(p, tau)
             for b, tb in zip(src.buffers(), dst.buffers()):  # BatchNorm statistics follow exactly

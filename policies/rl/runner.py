@@ -27,7 +27,7 @@ from rsl_rl.utils import resolve_callable
 from policies.rl import checkpoint as ckpt
 from policies.rl import distributed as dist_utils
 from policies.rl.config import PolicyConfig, TrainConfig, section_kwargs, to_plain, train_config
-from policies.rl.networks import obs_spec
+from policies.rl.networks import FEATURES, obs_spec
 from policies.rl.run_log import RunLogger
 from scenes.configtools import from_dict
 
@@ -69,7 +69,12 @@ class OffPolicyRunner:
         self.num_actions = int(env.num_actions)
         self.policy = _build(self.cfg.policy, "policy", self.obs_spec, self.num_actions)
         self.alg = _build(self.cfg.algorithm, "algorithm", self.policy, self.device)
-        self.replay = _build(self.cfg.replay, "replay", self.obs_spec, self.num_actions, self.device)
+        # a frozen encoder's output is a fixed function of the observation: store it, not the images
+        self.feature_replay = bool(getattr(self.policy, "freeze_encoder", False))
+        replay_spec = {FEATURES: ((self.policy.encoder.out_dim,), torch.float32)} if self.feature_replay \
+            else self.obs_spec
+        self.replay = _build(self.cfg.replay, "replay", replay_spec, self.num_actions, self.device)
+        self._features: torch.Tensor | None = None  # features of the current observation (feature replay)
         self.log_dir = Path(log_dir) if log_dir is not None else None
         self.ckpt_dir = self.log_dir / "checkpoints" if self.log_dir is not None else None
         self.iteration = 0
@@ -93,6 +98,7 @@ class OffPolicyRunner:
         if self.log_dir is not None and self.rank == 0 and self.logger is None:
             self.logger = RunLogger(self.log_dir, resume_iteration=self.iteration if self.iteration else None)
         obs = self.env.get_observations().to(self.device)
+        self._features = None
         cfg = self.cfg
         window_steps, window_updates = 0, 0
         env_time = upd_time = 0.0
@@ -141,11 +147,18 @@ class OffPolicyRunner:
 
     def _collect_step(self, obs: Any) -> Any:
         """One env step for all envs: act, step, store the true next observation, track episodes."""
+        feats = None
+        if self.feature_replay:
+            feats = self._features if self._features is not None else self._encode(obs)
         if self.total_env_steps < self.cfg.random_steps:
             actions = torch.rand(self.env.num_envs, self.num_actions, device=self.device) * 2 - 1
         else:
             self.policy.eval()
-            actions = self.policy.act(obs)
+            if feats is not None:
+                with torch.no_grad():
+                    actions = self.policy.actor.sample(feats)[0]
+            else:
+                actions = self.policy.act(obs)
         next_obs, rewards, dones, extras = self.env.step(actions)
         next_obs = next_obs.to(self.device)
         rewards, dones = rewards.to(self.device).float(), dones.to(self.device).bool()
@@ -156,7 +169,16 @@ class OffPolicyRunner:
             mask = extras["final_mask"].to(self.device).bool()
             stored_next = next_obs.clone()
             stored_next[mask] = extras["final_observation"].to(self.device)[mask]
-        self.replay.add(obs, actions, rewards, stored_next, terminated)
+        if feats is not None:
+            next_feats = self._encode(next_obs)
+            stored = next_feats
+            if "final_observation" in extras:
+                stored = next_feats.clone()
+                stored[mask] = self._encode(stored_next)[mask]
+            self.replay.add({FEATURES: feats}, actions, rewards, {FEATURES: stored}, terminated)
+            self._features = next_feats
+        else:
+            self.replay.add(obs, actions, rewards, stored_next, terminated)
         self.total_env_steps += self.env.num_envs * self.world_size
         self._ep_return += rewards
         self._ep_len += 1
@@ -175,6 +197,11 @@ class OffPolicyRunner:
                 coll = float(log["/episode/num_collisions_vehicle"]) + float(log.get("/episode/num_collisions_static", 0.0))
                 self._stats["collision_free"].append(float(coll == 0.0))
         return next_obs
+
+    @torch.no_grad()
+    def _encode(self, obs: Any) -> torch.Tensor:
+        self.policy.encoder.eval()
+        return self.policy.encoder(obs)
 
     def _row(self, losses: Mapping[str, list[float]], steps: int, updates: int, env_time: float, upd_time: float,
              wall: float) -> dict[str, Any]:

@@ -24,7 +24,7 @@ import torch.nn.functional as F
 from policies.rl import distributed as dist_utils
 from policies.rl.augment import augment_images
 from policies.rl.config import AlgorithmConfig
-from policies.rl.networks import SACActorCritic
+from policies.rl.networks import FEATURES, SACActorCritic
 from scenes.configtools import from_dict
 
 
@@ -46,15 +46,17 @@ class SAC:
         self.policy = policy.to(self.device)
         self.gamma, self.tau, self.batch_size = cfg.gamma, cfg.tau, cfg.batch_size
         self.actor_update_freq, self.target_update_freq = cfg.actor_update_freq, cfg.target_update_freq
+        self.actor_warmup_updates = cfg.actor_warmup_updates
         self.random_shift_pad, self.max_grad_norm = cfg.random_shift_pad, cfg.max_grad_norm
         self.max_consecutive_nan = cfg.max_consecutive_nan
         self.target_entropy = float(target_entropy)
         betas = cfg.adam_betas
         self.log_alpha = torch.tensor(float(torch.log(torch.tensor(cfg.init_temperature))), device=self.device,
                                       requires_grad=True)
-        self.critic_optimizer = torch.optim.Adam(policy.critic_parameters(), lr=cfg.critic_lr, betas=betas)
-        self.actor_optimizer = torch.optim.Adam(policy.actor.parameters(), lr=cfg.actor_lr, betas=betas)
-        self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=cfg.alpha_lr, betas=betas)
+        fused = {"fused": True} if cfg.fused_adam else {}
+        self.critic_optimizer = torch.optim.Adam(policy.critic_parameters(), lr=cfg.critic_lr, betas=betas, **fused)
+        self.actor_optimizer = torch.optim.Adam(policy.actor.parameters(), lr=cfg.actor_lr, betas=betas, **fused)
+        self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=cfg.alpha_lr, betas=betas, **fused)
         self.num_updates = 0  # gradient steps taken (skipped ones excluded)
         self.nan_skips = {"critic": 0, "actor": 0}
         self.consecutive_nan = 0
@@ -78,9 +80,17 @@ class SAC:
         reward, terminated, action = batch["rewards"], batch["terminated"], batch["actions"]
         alpha = self.alpha.detach()
 
-        y = self.td_target(reward, terminated, next_obs)
-
-        h = pol.encoder(obs)
+        if pol.freeze_encoder:
+            if FEATURES in obs:  # the runner stored the fixed encoder's features (feature replay)
+                h, h_next = obs[FEATURES], next_obs[FEATURES]
+            else:  # one gradient-free pass over s and s' together
+                with torch.no_grad():
+                    h_both = pol.encoder({k: torch.cat([obs[k], next_obs[k]]) for k in obs})
+                h, h_next = h_both.split([len(action), len(action)])
+            y = self.td_target_from_features(reward, terminated, h_next)
+        else:
+            y = self.td_target(reward, terminated, next_obs)
+            h = pol.encoder(obs)
         q1, q2 = pol.critic(h, action)
         critic_loss = F.mse_loss(q1, y) + F.mse_loss(q2, y)
         if not self._finite(critic_loss):
@@ -90,7 +100,7 @@ class SAC:
         self._step(self.critic_optimizer, pol.critic_parameters())
         out = {"critic_loss": critic_loss.item(), "q": q1.mean().item(), "alpha": alpha.item()}
 
-        if self.num_updates % self.actor_update_freq == 0:
+        if self.num_updates >= self.actor_warmup_updates and self.num_updates % self.actor_update_freq == 0:
             h_d = h.detach()
             a, logp = pol.actor.sample(h_d)
             q1_pi, q2_pi = pol.critic(h_d, a)
@@ -117,9 +127,14 @@ class SAC:
     def td_target(self, reward: torch.Tensor, terminated: torch.Tensor, next_obs: Mapping[str, torch.Tensor]
                   ) -> torch.Tensor:
         """``r + γ (1 − terminated) (min Q̄(s', a') − α log π(a'|s'))``, a' ~ π(s'); (B, 1)."""
-        pol = self.policy
         # the target encoder's features also pick a': one encoder pass on s' instead of two
-        h_next = pol.encoder_target(next_obs)
+        return self.td_target_from_features(reward, terminated, self.policy.encoder_target(next_obs))
+
+    @torch.no_grad()
+    def td_target_from_features(self, reward: torch.Tensor, terminated: torch.Tensor, h_next: torch.Tensor
+                                ) -> torch.Tensor:
+        """The TD target from the next observations' encoder features ``h_next``."""
+        pol = self.policy
         a_next, logp_next = pol.actor.sample(h_next)
         q1_t, q2_t = pol.critic_target(h_next, a_next)
         target_v = torch.min(q1_t, q2_t) - self.alpha.detach() * logp_next

@@ -92,3 +92,52 @@ def test_bad_train_config_names_the_key(over, key):
 def test_fusion_modalities_missing_from_the_observation_are_named():
     with pytest.raises(ValueError, match=r"policy.fusion: fusion modalities \['lidar'\]"):
         SACActorCritic({k: v for k, v in SPEC.items() if k != "lidar"}, 2, fusion="cpu", fusion_overrides=TINY_FUSION)
+
+
+def test_a_frozen_encoder_stays_fixed_while_the_heads_learn():
+    torch.manual_seed(0)
+    pol = SACActorCritic(SPEC, 2, fusion="cpu", fusion_overrides=TINY_FUSION, latent_dim=16,
+                         actor_hidden_dims=[32], critic_hidden_dims=[32], freeze_encoder=True)
+    alg = SAC(pol, "cpu", actor_lr=1e-2, critic_lr=1e-2, random_shift_pad=2)
+    encoder = {k: v.clone() for k, v in pol.encoder.state_dict().items()}  # BatchNorm statistics too
+    actor, critic = _snap(pol.actor), _snap(pol.critic)
+    batch = _batch()
+    for _ in range(3):
+        out = alg.update(batch)
+    assert all(torch.equal(v, pol.encoder.state_dict()[k]) for k, v in encoder.items())
+    assert _changed(actor, pol.actor) and _changed(critic, pol.critic) and out["critic_loss"] > 0
+    assert not pol.encoder.training and pol.training  # the encoder stays in eval mode under train()
+    # its target is itself: the TD target from the shared pass equals the one through encoder_target
+    with torch.no_grad():
+        h_next = pol.encoder(batch["next_obs"])
+        torch.manual_seed(1)
+        a = alg.td_target_from_features(batch["rewards"], batch["terminated"], h_next)
+        torch.manual_seed(1)
+        b = alg.td_target(batch["rewards"], batch["terminated"], batch["next_obs"])
+    assert torch.allclose(a, b)
+
+
+def test_actor_warmup_updates_train_the_critic_alone_first():
+    alg = _alg(actor_warmup_updates=2)
+    actor = _snap(alg.policy.actor)
+    batch = _batch()
+    for _ in range(2):
+        assert "actor_loss" not in alg.update(batch)
+    assert not _changed(actor, alg.policy.actor)
+    assert "actor_loss" in alg.update(batch) and _changed(actor, alg.policy.actor)
+
+
+def test_fused_adam_takes_the_same_step_as_the_loop():
+    """One update from the same state and batch moves every parameter alike (to float rounding;
+    over several updates rounding differences grow through the hard top-k of SCP)."""
+    batch = _batch()
+    fused, loop = _alg(), _alg(fused_adam=False)
+    torch.manual_seed(5)
+    fused.update(batch)
+    torch.manual_seed(5)
+    loop.update(batch)
+    moved = 0
+    for (name, a), b, init in zip(fused.policy.named_parameters(), loop.policy.parameters(), _alg().policy.parameters()):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6, msg=name)
+        moved += not torch.equal(a, init)
+    assert moved > 10

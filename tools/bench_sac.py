@@ -1,0 +1,114 @@
+"""Benchmark one SAC update of a training config: updates/s of variants side by side.
+
+Builds the config's policy on its observation layout (from the sensor config; nothing is
+rendered), fills a synthetic replay batch, and times ``SAC.update`` for each variant in turn,
+interleaved over ``--rounds`` rounds so that machine noise hits every variant alike. Variants are
+dotted overrides of ``train.policy`` / ``train.algorithm`` (``base`` = the config as shipped).
+``drivesim-bench sac ...`` calls :func:`main`.
+
+    drivesim-bench sac lanekeep_cpu
+    drivesim-bench sac lanekeep_cmd_cpu --variant frozen=train.policy.freeze_encoder=true
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from typing import Any, Sequence
+
+import torch
+
+DEFAULT_VARIANTS = ["loop_adam=train.algorithm.fused_adam=false", "base=",
+                    "frozen_encoder=train.policy.freeze_encoder=true"]
+
+
+def observation_spec(sensors: dict[str, Any]) -> dict[str, tuple[tuple[int, ...], torch.dtype]]:
+    """Per-env observation shapes of a sensor config (the env's layout), without building an env."""
+    from drivesim.sensors.suite import SensorSuiteConfig
+
+    suite = SensorSuiteConfig.from_dict(sensors)
+    spec: dict[str, tuple[tuple[int, ...], torch.dtype]] = {}
+    if suite.rgb.enabled:
+        spec["rgb"] = ((suite.rgb.height, suite.rgb.width, 3), torch.uint8)
+    if suite.depth.enabled:
+        spec["depth"] = ((suite.depth.height, suite.depth.width), torch.float32)
+    if suite.lidar.enabled:
+        spec["lidar"] = ((suite.lidar.num_points, 3), torch.float32)
+    if suite.state.enabled:
+        spec["state"] = ((suite.state.dim,), torch.float32)
+    return spec
+
+
+def synthetic_batch(spec: dict[str, Any], batch: int, num_actions: int, seed: int = 0) -> dict[str, Any]:
+    g = torch.Generator().manual_seed(seed)
+
+    def obs() -> dict[str, torch.Tensor]:
+        out = {}
+        for k, (shape, dtype) in spec.items():
+            if dtype == torch.uint8:
+                out[k] = torch.randint(0, 256, (batch, *shape), dtype=dtype, generator=g)
+            else:
+                out[k] = torch.rand(batch, *shape, generator=g) * (40.0 if k == "depth" else 10.0)
+        return out
+
+    return {"obs": obs(), "next_obs": obs(), "actions": torch.rand(batch, num_actions, generator=g) * 2 - 1,
+            "rewards": torch.randn(batch, 1, generator=g), "terminated": torch.zeros(batch, 1)}
+
+
+def build(config: str, overrides: list[str]) -> Any:
+    from policies.rl.networks import SACActorCritic
+    from policies.rl.sac import SAC
+    from tools.train import build_config, resolve_config_path
+
+    cfg = build_config(resolve_config_path(config), overrides)
+    spec = observation_spec(cfg.env.kwargs.get("sensors", {}))
+    from policies.rl.config import section_kwargs
+
+    _, pkw = section_kwargs(cfg.train.policy)
+    _, akw = section_kwargs(cfg.train.algorithm)
+    policy = SACActorCritic(spec, 2, **pkw)
+    return SAC(policy, "cpu", **akw), spec
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="drivesim-bench sac", description=__doc__.split("\n\n")[0])
+    p.add_argument("config", help="a training config (file or shipped name)")
+    p.add_argument("--variant", action="append", metavar="NAME=OVERRIDE[,OVERRIDE]",
+                   help=f"a variant (repeatable); default: {' '.join(DEFAULT_VARIANTS)}")
+    p.add_argument("--rounds", type=int, default=5)
+    p.add_argument("--updates", type=int, default=5, help="updates timed per variant and round")
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--no-pretrained", action="store_true",
+                   help="ignore train.policy.pretrained (random weights: same cost)")
+    args = p.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    variants = {}
+    for item in args.variant or DEFAULT_VARIANTS:
+        name, _, over = item.partition("=")
+        overrides = [o for o in over.split(",") if o]
+        if args.no_pretrained:
+            overrides += ["train.policy.pretrained=null", "train.policy.pretrained_actor=false"]
+        variants[name] = build(args.config, overrides)
+    batches = {name: synthetic_batch(spec, alg.batch_size, 2) for name, (alg, spec) in variants.items()}
+    times: dict[str, list[float]] = {name: [] for name in variants}
+    for name, (alg, _) in variants.items():  # warm-up
+        alg.update(batches[name])
+    for _ in range(args.rounds):
+        for name, (alg, _) in variants.items():
+            t0 = time.perf_counter()
+            for _ in range(args.updates):
+                alg.update(batches[name])
+            times[name].append((time.perf_counter() - t0) / args.updates)
+    base = statistics.median(next(iter(times.values())))
+    print(f"SAC update of {args.config}, batch {next(iter(variants.values()))[0].batch_size}, {args.threads} thread(s), "
+          f"{args.rounds} interleaved rounds x {args.updates} updates")
+    print("| variant | ms / update (median) | min | updates/s | speed-up |\n|---|---|---|---|---|")
+    for name, ts in times.items():
+        med = statistics.median(ts)
+        print(f"| {name} | {1000 * med:.0f} | {1000 * min(ts):.0f} | {1 / med:.2f} | {base / med:.2f}x |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
