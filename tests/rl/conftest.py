@@ -30,6 +30,24 @@ def pendulum_cfg(**over: Any) -> dict[str, Any]:
     return cfg
 
 
+def record_steps(env: Any) -> tuple[list, list]:
+    """Wrap ``env.step`` to record each step's next states and the true final states of the
+    episodes that ended: ``(states, finals)``, filled as the env steps."""
+    states: list = []
+    finals: list = []
+    step = env.step
+
+    def spy(actions: Any) -> Any:
+        out = step(actions)
+        states.append(out[0]["state"].clone())
+        if "final_observation" in out[3]:
+            finals.append(out[3]["final_observation"]["state"].clone())
+        return out
+
+    env.step = spy
+    return states, finals
+
+
 @pytest.fixture(autouse=True)
 def _one_thread():
     torch.set_num_threads(1)

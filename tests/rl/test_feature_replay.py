@@ -6,7 +6,7 @@ from __future__ import annotations
 import torch
 
 from policies.rl import GymnasiumVecEnv, OffPolicyRunner
-from tests.rl.conftest import pendulum_cfg
+from tests.rl.conftest import pendulum_cfg, record_steps
 
 
 def test_a_frozen_encoder_fills_the_replay_with_features_of_the_true_transitions():
@@ -14,17 +14,7 @@ def test_a_frozen_encoder_fills_the_replay_with_features_of_the_true_transitions
     cfg = pendulum_cfg(learning_starts=300, random_steps=100, policy={"freeze_encoder": True})
     runner = OffPolicyRunner(env, cfg, None, "cpu")
     assert runner.feature_replay and set(runner.replay.spec) == {"features"}
-    finals, states = [], []
-    step = env.step
-
-    def spy(actions):
-        out = step(actions)
-        states.append(out[0]["state"].clone())
-        if "final_observation" in out[3]:
-            finals.append(out[3]["final_observation"]["state"].clone())
-        return out
-
-    env.step = spy
+    states, finals = record_steps(env)
     runner.learn(201)
     buf = runner.replay
     assert len(buf) == 402 and runner.alg.num_updates > 0

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from policies.rl import GymnasiumVecEnv, OffPolicyRunner
-from tests.rl.conftest import pendulum_cfg
+from tests.rl.conftest import pendulum_cfg, record_steps
 
 
 @pytest.mark.slow
@@ -29,16 +29,7 @@ def test_pendulum_reaches_minus_250_within_20k_steps():
 def test_truncation_is_stored_as_non_terminal_with_the_true_final_observation():
     env = GymnasiumVecEnv("Pendulum-v1", num_envs=2, seed=3)
     runner = OffPolicyRunner(env, pendulum_cfg(learning_starts=10**6, random_steps=10**6), None, "cpu")
-    finals = []
-    step = env.step
-
-    def spy(actions):
-        out = step(actions)
-        if "final_observation" in out[3]:
-            finals.append(out[3]["final_observation"]["state"].clone())
-        return out
-
-    env.step = spy
+    _, finals = record_steps(env)
     runner.learn(201)
     buf = runner.replay
     assert len(buf) == 402
