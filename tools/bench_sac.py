@@ -8,6 +8,9 @@ dotted overrides of ``train.policy`` / ``train.algorithm`` (``base`` = the confi
 
     drivesim-bench sac lanekeep_cpu
     drivesim-bench sac lanekeep_cmd_cpu --variant frozen=train.policy.freeze_encoder=true
+
+A frozen-encoder variant is timed twice: on observations (one gradient-free encoder pass over
+s and s') and on stored features (the runner's feature replay: the MLP heads only).
 """
 from __future__ import annotations
 
@@ -19,8 +22,10 @@ from typing import Any, Sequence
 
 import torch
 
-DEFAULT_VARIANTS = ["loop_adam=train.algorithm.fused_adam=false", "base=",
-                    "frozen_encoder=train.policy.freeze_encoder=true"]
+from policies.rl.networks import FEATURES
+
+DEFAULT_VARIANTS = ["train_encoder_loop_adam=train.policy.freeze_encoder=false,train.algorithm.fused_adam=false",
+                    "train_encoder=train.policy.freeze_encoder=false", "frozen_encoder=train.policy.freeze_encoder=true"]
 
 
 def observation_spec(sensors: dict[str, Any]) -> dict[str, tuple[tuple[int, ...], torch.dtype]]:
@@ -91,6 +96,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             overrides += ["train.policy.pretrained=null", "train.policy.pretrained_actor=false"]
         variants[name] = build(args.config, overrides)
     batches = {name: synthetic_batch(spec, alg.batch_size, 2) for name, (alg, spec) in variants.items()}
+    for name in [n for n, (alg, _) in variants.items() if alg.policy.freeze_encoder]:
+        # what the runner's feature replay hands the update: the frozen encoder's output
+        alg, spec = variants[name]
+        with torch.no_grad():
+            feats = {key: {FEATURES: alg.policy.encoder(batches[name][key])} for key in ("obs", "next_obs")}
+        variants[f"{name} (stored features)"] = (alg, spec)
+        batches[f"{name} (stored features)"] = {**batches[name], **feats}
     times: dict[str, list[float]] = {name: [] for name in variants}
     for name, (alg, _) in variants.items():  # warm-up
         alg.update(batches[name])

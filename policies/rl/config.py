@@ -52,6 +52,8 @@ class AlgorithmConfig:
     max_grad_norm: float = 0.0  # 0 = no clipping
     max_consecutive_nan: int = 20
     adam_betas: tuple[float, float] = (0.9, 0.999)
+    bc_weight: float = 0.0  # pull the actor towards its starting (BC) actions, scaled by mean |Q| (TD3+BC)
+    bc_decay_updates: int = 0  # the pull falls linearly to 0 over this many updates (0: constant)
     fused_adam: bool = True  # torch's fused Adam kernel: the same update, 4-5x cheaper on the CPU than the loop
 
     def validate(self, prefix: str = "algorithm") -> None:
@@ -63,7 +65,8 @@ class AlgorithmConfig:
             require(self.target_entropy == "auto", f"{prefix}.target_entropy",
                     f"a number or 'auto', got {self.target_entropy!r}")
         _at_least(prefix, self, 1, "batch_size", "actor_update_freq", "target_update_freq", "max_consecutive_nan")
-        _at_least(prefix, self, 0, "random_shift_pad", "actor_warmup_updates")
+        _at_least(prefix, self, 0, "random_shift_pad", "actor_warmup_updates", "bc_decay_updates")
+        require(self.bc_weight >= 0, f"{prefix}.bc_weight", f"must be >= 0 (0 = off), got {self.bc_weight}")
         require(self.max_grad_norm >= 0, f"{prefix}.max_grad_norm", f"must be >= 0 (0 = off), got {self.max_grad_norm}")
         for i, beta in enumerate(self.adam_betas):
             require(0.0 <= beta < 1.0, f"{prefix}.adam_betas[{i}]", f"must be in [0, 1), got {beta}")
@@ -221,9 +224,11 @@ class EvalConfig:
     max_episode_steps: int = 1200  # 0 = the env's own limit
     baselines: tuple[str, ...] = ("random", "expert")
     env_kwargs: dict = field(default_factory=dict)
+    video: bool = False  # an MP4 (chase camera) of the trained policy's first episode per cell, in <run>/videos
+    workers: int = 1  # cells in this many processes (videos run in one)
 
     def validate(self, prefix: str = "eval") -> None:
-        _at_least(prefix, self, 1, "episodes")
+        _at_least(prefix, self, 1, "episodes", "workers")
         _at_least(prefix, self, 0, "max_episode_steps")
         for i, start in enumerate(self.starts):
             require(1 <= start <= 4, f"{prefix}.starts[{i}]", f"must be 1-4, got {start}")

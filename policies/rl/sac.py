@@ -16,6 +16,7 @@ over the ranks before every optimiser step and skip decisions are agreed on by a
 """
 from __future__ import annotations
 
+import copy
 from typing import Any, Mapping
 
 import torch
@@ -57,6 +58,9 @@ class SAC:
         self.critic_optimizer = torch.optim.Adam(policy.critic_parameters(), lr=cfg.critic_lr, betas=betas, **fused)
         self.actor_optimizer = torch.optim.Adam(policy.actor.parameters(), lr=cfg.actor_lr, betas=betas, **fused)
         self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=cfg.alpha_lr, betas=betas, **fused)
+        self.bc_weight, self.bc_decay_updates = cfg.bc_weight, cfg.bc_decay_updates
+        # the actor as it starts (the BC actor of a pretrained policy): the reference of the BC term
+        self.bc_actor = copy.deepcopy(policy.actor).requires_grad_(False) if cfg.bc_weight > 0 else None
         self.num_updates = 0  # gradient steps taken (skipped ones excluded)
         self.nan_skips = {"critic": 0, "actor": 0}
         self.consecutive_nan = 0
@@ -104,7 +108,11 @@ class SAC:
             h_d = h.detach()
             a, logp = pol.actor.sample(h_d)
             q1_pi, q2_pi = pol.critic(h_d, a)
-            actor_loss = (alpha * logp - torch.min(q1_pi, q2_pi)).mean()
+            q_pi = torch.min(q1_pi, q2_pi)
+            actor_loss = (alpha * logp - q_pi).mean()
+            bc = self._bc_term(h_d, q_pi)
+            if bc is not None:
+                actor_loss = actor_loss + bc
             alpha_loss = -(self.log_alpha * (logp.detach() + self.target_entropy)).mean()
             if not self._finite(actor_loss + alpha_loss):
                 # the critic already stepped; count it, but the step is not fully skipped
@@ -122,6 +130,23 @@ class SAC:
         self.num_updates += 1
         self.consecutive_nan = 0
         return out
+
+    def bc_scale(self) -> float:
+        """The BC term's weight at this update (linear decay to 0 over ``bc_decay_updates``)."""
+        if self.bc_actor is None:
+            return 0.0
+        if self.bc_decay_updates <= 0:
+            return self.bc_weight
+        return self.bc_weight * max(0.0, 1.0 - self.num_updates / self.bc_decay_updates)
+
+    def _bc_term(self, h: torch.Tensor, q_pi: torch.Tensor) -> torch.Tensor | None:
+        """``w · mean|Q| · ‖tanh(μ(h)) − a_BC(h)‖²``: TD3+BC's balance of value and imitation."""
+        w = self.bc_scale()
+        if w <= 0:
+            return None
+        with torch.no_grad():
+            reference = self.bc_actor.deterministic(h)
+        return w * q_pi.detach().abs().mean() * F.mse_loss(self.policy.actor.deterministic(h), reference)
 
     @torch.no_grad()
     def td_target(self, reward: torch.Tensor, terminated: torch.Tensor, next_obs: Mapping[str, torch.Tensor]
@@ -169,7 +194,8 @@ class SAC:
                 "critic_optimizer": self.critic_optimizer.state_dict(),
                 "actor_optimizer": self.actor_optimizer.state_dict(),
                 "alpha_optimizer": self.alpha_optimizer.state_dict(),
-                "num_updates": self.num_updates, "nan_skips": dict(self.nan_skips)}
+                "num_updates": self.num_updates, "nan_skips": dict(self.nan_skips),
+                **({"bc_actor": self.bc_actor.state_dict()} if self.bc_actor is not None else {})}
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         self.policy.load_state_dict(state["policy"])
@@ -180,6 +206,8 @@ class SAC:
         self.alpha_optimizer.load_state_dict(state["alpha_optimizer"])
         self.num_updates = int(state["num_updates"])
         self.nan_skips = dict(state["nan_skips"])
+        if self.bc_actor is not None and "bc_actor" in state:  # the reference of the run, not the new start
+            self.bc_actor.load_state_dict(state["bc_actor"])
 
 
 def describe_nonfinite(batch: Mapping[str, Any], alg: SAC) -> str:

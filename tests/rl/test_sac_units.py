@@ -141,3 +141,18 @@ def test_fused_adam_takes_the_same_step_as_the_loop():
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6, msg=name)
         moved += not torch.equal(a, init)
     assert moved > 10
+
+
+def test_the_bc_term_holds_the_actor_near_its_start_and_decays():
+    batch = _batch()
+    free, held = _alg(), _alg(bc_weight=50.0, bc_decay_updates=10)
+    start = held.bc_actor.deterministic(held.policy.encoder(batch["obs"])).detach()
+    for _ in range(4):
+        free.update(batch)
+        held.update(batch)
+    with torch.no_grad():
+        def drift(alg):
+            return (alg.policy.actor.deterministic(alg.policy.encoder(batch["obs"])) - start).abs().mean()
+        assert drift(held) < 0.5 * drift(free)
+    assert held.bc_scale() == pytest.approx(50.0 * (1 - 4 / 10)) and free.bc_actor is None
+    assert "bc_actor" in held.state_dict()

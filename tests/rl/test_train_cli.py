@@ -53,7 +53,7 @@ def test_shipped_configs_validate():
 
 
 def test_command_configs_need_their_bc_file_and_hold_no_waypoints():
-    scratch = ["train.policy.pretrained=null", "train.policy.pretrained_actor=false"]
+    scratch = ["train.policy.pretrained=null", "train.policy.pretrained_actor=false", "train.policy.freeze_encoder=false"]
     for name in ("lanekeep_cmd_cpu", "follow_cmd_cpu"):
         cfg = train.build_config(train.resolve_config_path(name), scratch)
         assert cfg.env.kwargs["sensors"]["state"] == {"route": "command"}

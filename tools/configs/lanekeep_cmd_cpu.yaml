@@ -5,7 +5,8 @@
 #   drivesim-pretrain --dataset drivesim --data data/lanekeep_town01 --out runs/bc_lanekeep
 #   drivesim-train lanekeep_cmd_cpu                                    # this config
 # For SAC from scratch at the same budget: train.policy.pretrained=null train.policy.pretrained_actor=false
-# train.random_steps=1000. The budget is in env steps (iterations) and updates (updates_per_step).
+# train.policy.freeze_encoder=false train.random_steps=1000 train.algorithm.actor_warmup_updates=0.
+# The budget is in env steps (iterations) and updates (updates_per_step).
 experiment:
   name: lanekeep_cmd_cpu
   run_dir: runs
@@ -28,7 +29,7 @@ env:
 train:
   seed: 0
   num_steps_per_env: 1
-  updates_per_step: 0.5
+  updates_per_step: 1.0      # cheap: with the encoder frozen an update trains the MLP heads on stored features
   random_steps: 0            # the pretrained actor explores from the first step
   learning_starts: 1000
   save_interval: 500
@@ -40,7 +41,8 @@ train:
     critic_lr: 1.0e-4
     alpha_lr: 1.0e-4
     batch_size: 32
-    random_shift_pad: 4
+    random_shift_pad: 4        # images only: no effect on stored features
+    actor_warmup_updates: 1000 # the critic learns the BC actor's values before the actor moves
   policy:
     fusion: cpu
     fusion_overrides:
@@ -52,6 +54,7 @@ train:
     critic_hidden_dims: [256, 256]
     pretrained: runs/bc_lanekeep/bc.pt
     pretrained_actor: true
+    freeze_encoder: true       # the BC-pretrained encoder as a fixed feature map (feature replay)
   replay:
     capacity: auto
     memory_budget_gb: 1.5
