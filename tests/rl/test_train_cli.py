@@ -52,7 +52,8 @@ def test_shipped_configs_validate():
     assert cpu.env.kwargs["town"] == "Town02" and cpu.train.policy.fusion == "cpu"
 
 
-def test_command_configs_need_their_bc_file_and_hold_no_waypoints():
+def test_command_configs_need_their_bc_file_and_hold_no_waypoints(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the configs name runs/bc_*/bc.pt relative to where one runs them
     scratch = ["train.policy.pretrained=null", "train.policy.pretrained_actor=false", "train.policy.freeze_encoder=false"]
     for name in ("lanekeep_cmd_cpu", "follow_cmd_cpu"):
         cfg = train.build_config(train.resolve_config_path(name), scratch)
