@@ -11,19 +11,19 @@ setup:
 	bash tools/setup.sh
 
 # The main job, the fast path to a driver that sees: render Town01 (map, camera, sensors), record
-# expert demonstrations with the sensors (Town01, Start 1-4), pretrain the fusion model on them by
-# behaviour cloning, fine-tune it with SAC in command mode (no route waypoints: the junction
-# command only), then the evaluation table on Town01 beside the random policy and the scripted
-# expert, and MP4s of the trained policy (runs/lanekeep_cmd_short/videos). Budgeted in episodes,
-# epochs and env steps; about 20 minutes on two cores.
+# expert demonstrations with the sensors (Town01, Start 1-4), pretrain the whole fusion model on
+# them by behaviour cloning, then drive Town01 with it in command mode (no route waypoints: the
+# junction command only) beside the random policy and the scripted expert: the table
+# (runs/make_run/eval.md) and MP4s (runs/make_run/videos). Budgeted in episodes and epochs,
+# about 15 minutes on two cores. SAC fine-tuning is not in it: from the BC start it lowered the
+# driving so far (README, "Learning from the sensors").
 run: setup
 	$(VENV)/bin/drivesim-render --town Town01 --start 1 --sensors --out outputs/render
-	$(VENV)/bin/drivesim-render dataset "seeds=[0]" --out outputs/data/lanekeep_town01_short --workers 2
-	$(VENV)/bin/drivesim-pretrain --dataset drivesim --data outputs/data/lanekeep_town01_short epochs=3 \
-		--out runs/bc_lanekeep_short
-	$(VENV)/bin/drivesim-train lanekeep_cmd_cpu experiment.name=lanekeep_cmd_short experiment.iterations=2000 \
-		train.policy.pretrained=runs/bc_lanekeep_short/bc.pt "eval.towns=[Town01]" eval.episodes=1 \
-		eval.video=true eval.workers=2
+	$(VENV)/bin/drivesim-render dataset "seeds=[0]" --out outputs/data/lanekeep_town01_seed0 --workers 2
+	$(VENV)/bin/drivesim-pretrain --dataset drivesim --data outputs/data/lanekeep_town01_seed0 epochs=5 \
+		--out runs/make_run/bc
+	$(VENV)/bin/drivesim-eval --policy bc=runs/make_run/bc/bc.pt random expert --towns Town01 \
+		--starts 1 2 3 4 --seed 100 --max-episode-steps 3000 --video --out runs/make_run/eval
 
 test: setup
 	$(PY) -m pytest tests -q -p no:dash -p no:cacheprovider
