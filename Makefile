@@ -23,7 +23,8 @@ run: setup
 	$(VENV)/bin/drivesim-render dataset "seeds=[0,1]" --out outputs/data/lanekeep_town01 --workers 2
 	$(VENV)/bin/drivesim-pretrain --dataset drivesim --data outputs/data/lanekeep_town01 --out runs/make_run/bc
 	$(VENV)/bin/drivesim-eval --policy bc=runs/make_run/bc/bc.pt random expert --towns Town01 \
-		--starts 1 2 3 4 --seed 100 --max-episode-steps 3000 --video --out runs/make_run/eval
+		--starts 1 2 3 4 --seed 100 --max-episode-steps 3000 --video --video-policy bc --workers 2 \
+		--out runs/make_run/eval
 
 test: setup
 	$(PY) -m pytest tests -q -p no:dash -p no:cacheprovider

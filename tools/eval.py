@@ -40,10 +40,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=1, help="cells run in this many processes (one core each)")
     p.add_argument("--out", default="eval/eval", help="output stem: writes <out>.md and <out>.csv")
     p.add_argument("--video", action="store_true", help="MP4 of the first episode of each cell (chase camera)")
+    p.add_argument("--video-policy", action="append", metavar="LABEL",
+                   help="with --video: record only this policy (repeatable; default: all)")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error("--episodes must be >= 1")
+    if args.video_policy and not args.video:
+        p.error("--video-policy needs --video")
     import torch
 
     import drivesim  # noqa: F401  (registers the envs)
@@ -65,7 +69,8 @@ def main(argv: list[str] | None = None) -> int:
         policies = {label: resolve_policy(spec, args.device, args.seed) for label, spec in labelled}
         results = evaluate_policies(policies, args.env_id, args.towns, args.starts, args.episodes, env_kwargs,
                                     args.seed, out.parent / "videos" if args.video else None,
-                                    show_progress=not args.no_progress, workers=args.workers)
+                                    show_progress=not args.no_progress, workers=args.workers,
+                                    video_policies=args.video_policy)
     except (ValueError, CheckpointError) as e:
         print(f"drivesim-eval: {e}", file=sys.stderr)
         return 2

@@ -185,15 +185,9 @@ def _summary(runner: Any, cfg: Any, run_dir: Path, wall: float, evaluate: bool) 
         ckpts = sorted((run_dir / "checkpoints").glob("model_*.pt"))
         specs = [("trained", str(ckpts[-1]))] + [(b, b) for b in ev.baselines] if ckpts else []
         policies = {label: resolve_policy(spec, str(runner.device)) for label, spec in specs}
-        results = {}
-        for group in ({k: v for k, v in policies.items() if k == "trained"},
-                      {k: v for k, v in policies.items() if k != "trained"}):
-            if not group:
-                continue
-            video = ev.video and "trained" in group  # a video of the trained policy only
-            results.update(evaluate_policies(group, cfg.env.id, list(ev.towns), list(ev.starts), ev.episodes,
-                                             env_kwargs, video_dir=run_dir / "videos" if video else None,
-                                             workers=ev.workers))
+        results = evaluate_policies(policies, cfg.env.id, list(ev.towns), list(ev.starts), ev.episodes,
+                                    env_kwargs, video_dir=run_dir / "videos" if ev.video else None,
+                                    workers=ev.workers, video_policies=["trained"])
         md, _csv = write_tables(results, list(ev.towns), list(ev.starts), run_dir / "eval")
         print("\n" + md.read_text(), flush=True)
     print(f"checkpoints: {run_dir / 'checkpoints'}\nTensorBoard: tensorboard --logdir {run_dir / 'tb'}\n"

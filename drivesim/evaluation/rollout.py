@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Collection, Mapping
 
 import gymnasium as gym
 import numpy as np
@@ -162,13 +162,15 @@ def evaluate_grid(env_id: str, towns: list[str], starts: list[Any], policy: Poli
 def evaluate_policies(policies: Mapping[str, PolicySpec], env_id: str, towns: list[str], starts: list[Any],
                       episodes: int = 1, env_kwargs: Mapping[str, Any] | None = None, seed: int = 0,
                       video_dir: Path | None = None, show_progress: bool = True,
-                      workers: int = 1) -> dict[str, list[EpisodeResult]]:
+                      workers: int = 1, video_policies: Collection[str] | None = None
+                      ) -> dict[str, list[EpisodeResult]]:
     """Run every labelled policy over the grid: ``{label: [EpisodeResult, ...]}``.
 
     A bad env kwarg fails at once (``ValueError`` naming it); a policy that breaks after some
     episodes is reported on stderr and keeps the results it had, so one broken policy does not
-    lose the others'. ``video_dir``: an MP4 of the first episode of each cell per policy (in this
-    process: videos run with one worker). ``workers``: see :func:`evaluate_grid`."""
+    lose the others'. ``video_dir``: an MP4 of the first episode of each cell per policy (those
+    labelled in ``video_policies``, all when None; in this process: videos run with one worker).
+    ``workers``: see :func:`evaluate_grid`."""
     from tqdm import tqdm
 
     from drivesim.evaluation.video import EpisodeRecorder
@@ -180,7 +182,7 @@ def evaluate_policies(policies: Mapping[str, PolicySpec], env_id: str, towns: li
         kwargs = {**dict(env_kwargs or {}), **spec.env_kwargs}
         policy: Policy = spec.policy
         recorder = None
-        if video_dir is not None:
+        if video_dir is not None and (video_policies is None or label in video_policies):
             recorder = EpisodeRecorder(policy, Path(video_dir), label)
             kwargs["render_mode"] = "rgb_array"
             policy = recorder
