@@ -200,8 +200,7 @@ class OffPolicyRunner:
 
     @torch.no_grad()
     def _encode(self, obs: Any) -> torch.Tensor:
-        self.policy.encoder.eval()
-        return self.policy.encoder(obs)
+        return self.policy.encoder(obs)  # a frozen encoder stays in eval mode (SACActorCritic.train)
 
     def _row(self, losses: Mapping[str, list[float]], steps: int, updates: int, env_time: float, upd_time: float,
              wall: float) -> dict[str, Any]:

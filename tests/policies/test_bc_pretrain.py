@@ -3,7 +3,6 @@ dataset, the BC file loads into SAC by parameter name, a foreign file is refused
 its code, and the BC model drives as an evaluation policy."""
 import csv
 import os
-import pickle
 
 import numpy as np
 import pytest
@@ -123,7 +122,8 @@ def test_bc_policy_acts_through_resolve_policy(trained, synthetic_dataset):
 
     action = spec.policy(obs, Env())
     assert action.shape == (4, 2) and action.abs().max() <= 1.0
-    assert pickle.loads(pickle.dumps(spec.policy)).path == spec.policy.path
+    rebuild, args = spec.policy.__reduce__()  # what a spawned worker gets: the path, loaded again safely
+    assert rebuild(*args).path == spec.policy.path
 
 
 class _Exploit:
