@@ -88,6 +88,22 @@ class BCPolicy:
         return BCPolicy, (self.path, self.device)
 
 
+def driver_policy(spec: str, sensors: Mapping[str, Any] | None = None) -> Any:
+    """The policy of a BC file or checkpoint that drives a DAgger collection
+    (``drivesim-render dataset driver.policy=...``); with ``sensors`` (the dataset's), a policy
+    trained with other sensors is refused, naming the file. Picklable: spawned workers call it."""
+    from drivesim.sensors.suite import SensorSuiteConfig
+
+    if spec in BASELINES:
+        raise ValueError(f"driver.policy: {spec!r} needs no DAgger; leave driver.policy empty for the expert")
+    resolved = resolve_policy(spec)
+    if sensors is not None:
+        own = SensorSuiteConfig.from_dict(resolved.env_kwargs.get("sensors")).to_dict()
+        if own != SensorSuiteConfig.from_dict(sensors).to_dict():
+            raise ValueError(f"driver.policy: {resolved.source} was trained with other sensors than this dataset's")
+    return resolved.policy
+
+
 def policy_label(item: str) -> tuple[str, str]:
     """``(label, spec)`` from a command-line item: ``label=spec``, or the spec named by itself
     (a baseline's name, a checkpoint's file stem, a run directory's name)."""

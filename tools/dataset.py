@@ -3,6 +3,11 @@
     drivesim-render dataset --out data/lanekeep_town01                      # the defaults
     drivesim-render dataset "towns=[Town01,Town02]" "seeds=[0,1,2]" --out data/lk --workers 2
     drivesim-render dataset my_dataset.yaml noise.probability=0.05 --out data/lk
+    drivesim-render dataset driver.policy=runs/bc/bc.pt driver.expert_probability=0.3 "seeds=[2,3]" --out data/lk_dagger1
+
+With ``driver.policy`` (a ``bc.pt`` or a SAC checkpoint / run directory) that policy drives,
+mixed per step with the expert, and the expert labels every frame (DAgger): train the next BC
+on the old and the new folders together (``drivesim-pretrain --data A B``).
 
 Tasks × towns × starts × seeds episodes, one HDF5 shard each under ``<out>/episodes/``, with
 ``dataset.yaml`` (the resolved config) and ``card.md`` / ``card.json`` beside them. Run it again
@@ -62,13 +67,22 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         from drivesim.dataset.collect import prepare_root
 
+        driver_loader = None
+        if cfg.driver.policy:
+            from functools import partial
+
+            from policies.evaluation import driver_policy
+
+            driver_policy(cfg.driver.policy, cfg.sensors)  # refused here, before any scene is built
+            driver_loader = partial(driver_policy, sensors=cfg.sensors)
         prepare_root(args.out, cfg)
     except (ValueError, OSError) as e:
         print(f"drivesim-render dataset: {e}", file=sys.stderr)
         return 2
     from drivesim.dataset import collect
 
-    card = collect(args.out, cfg, workers=args.workers, show_progress=not args.no_progress)
+    card = collect(args.out, cfg, workers=args.workers, show_progress=not args.no_progress,
+                   driver_loader=driver_loader)
     print((Path(args.out) / "card.md").read_text(), end="")
     print(f"\n{card['episodes']} episodes, {card['frames']} frames in {os.path.abspath(args.out)}")
     return 0

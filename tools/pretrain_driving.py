@@ -3,10 +3,12 @@ dataset (``drivesim-render dataset``), with auxiliary label heads.
 
     drivesim-pretrain --dataset drivesim --data data/lk --val-data data/lk_town02 --out runs/bc
     drivesim-pretrain --dataset drivesim --data data/lk bc_cpu.yaml epochs=4 policy.fusion_overrides.fusion=baseline
+    drivesim-pretrain --dataset drivesim --data data/lk data/lk_dagger1 --out runs/bc_dagger1   # DAgger: aggregated
 
 Positional items: an optional YAML file (a path or a shipped name under tools/configs, default
 ``bc_cpu``), then dotted overrides of it. Trains on the episodes of ``--data`` (``--towns``
-filters them) less a held-out fraction, and validates after each epoch on those held-out
+filters them; several folders of one sensor config are aggregated, as DAgger's rounds are) less a
+held-out fraction, and validates after each epoch on those held-out
 episodes and on ``--val-data`` (a dataset of towns it does not train on). Writes
 ``<out>/metrics.csv``, ``<out>/bc.pt`` (weights for ``train.policy.pretrained`` and
 ``drivesim-eval --policy bc=<out>/bc.pt``) and ``<out>/pretrain.yaml``.
@@ -28,13 +30,21 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     p.add_argument("items", nargs="*", metavar="CONFIG.yaml | key=value")
     p.add_argument("--dataset", choices=["drivesim"], default="drivesim")
-    p.add_argument("--data", required=True, type=Path, help="the expert dataset folder to train on")
+    p.add_argument("--data", required=True, type=Path, nargs="+",
+                   help="the expert dataset folder(s) to train on (one sensor config)")
     p.add_argument("--towns", nargs="+", help="train on these towns of --data only (default: all)")
     p.add_argument("--val-data", type=Path, help="a dataset of held-out towns, validated after every epoch")
     p.add_argument("--out", type=Path, default=Path("runs/bc"))
     p.add_argument("--threads", type=int, default=1,
                    help="torch intra-op threads (default 1: on two shared cores one thread ran a BC update 1.7x faster than two)")
-    return p.parse_intermixed_args(argv)
+    args = p.parse_intermixed_args(argv)
+    # ``--data A B epochs=4``: the greedy --data list took the config items that followed it
+    taken = [d for d in args.data if not d.is_dir() and ("=" in str(d) or d.suffix == ".yaml")]
+    args.data = [d for d in args.data if d not in taken]
+    args.items = [str(d) for d in taken if d.suffix == ".yaml"] + args.items + [str(d) for d in taken if d.suffix != ".yaml"]
+    if not args.data:
+        p.error("--data: name at least one dataset folder")
+    return args
 
 
 def load_config(items: list[str]):  # -> BCConfig
@@ -53,6 +63,19 @@ def load_config(items: list[str]):  # -> BCConfig
     return from_dict(BCConfig, deep_update(data, parse_overrides(items)))
 
 
+def dataset_sensors(roots: list[Path]) -> dict:
+    """The sensor config the dataset folders share (from their ``dataset.yaml``); folders recorded
+    with different sensors are refused, naming the folder."""
+    found: dict = {}
+    for i, root in enumerate(roots):
+        saved = root / "dataset.yaml"
+        sensors = (yaml.safe_load(saved.read_text()) or {}).get("sensors", {}) if saved.is_file() else {}
+        if i and sensors != found:
+            raise ValueError(f"--data: {root} was recorded with other sensors than {roots[0]}")
+        found = sensors
+    return found
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
@@ -60,9 +83,11 @@ def main(argv: list[str] | None = None) -> int:
         from drivesim.dataset import ShardError
         from policies.pretrain.driving import select_episodes, split_episodes
 
-        paths = select_episodes(args.data, towns=args.towns)
+        sensors = dataset_sensors(args.data)
+        paths = [p for root in args.data for p in select_episodes(root, towns=args.towns)]
         if not paths:
-            raise ValueError(f"--data: no episodes in {args.data}" + (f" for towns {args.towns}" if args.towns else ""))
+            raise ValueError(f"--data: no episodes in {' '.join(map(str, args.data))}"
+                             + (f" for towns {args.towns}" if args.towns else ""))
         val_paths = select_episodes(args.val_data) if args.val_data else []
         if args.val_data and not val_paths:
             raise ValueError(f"--val-data: no episodes in {args.val_data}")
@@ -89,10 +114,8 @@ def main(argv: list[str] | None = None) -> int:
           + ", ".join(f"{k} {len(v)} frames" for k, v in validations.items()) + f" (loaded in {time.time() - t0:.0f} s)",
           flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
-    sensors = yaml.safe_load((args.data / "dataset.yaml").read_text()).get("sensors", {}) \
-        if (args.data / "dataset.yaml").exists() else {}
-    run = {"config": to_plain(cfg), "data": str(args.data), "towns": args.towns, "val_data": str(args.val_data or ""),
-           "train_episodes": [p.name for p in train_paths], "val_episodes": [p.name for p in held_out]}
+    run = {"config": to_plain(cfg), "data": [str(d) for d in args.data], "towns": args.towns, "val_data": str(args.val_data or ""),
+           "train_episodes": [str(p) for p in train_paths], "val_episodes": [str(p) for p in held_out]}
     (args.out / "pretrain.yaml").write_text(yaml.safe_dump(run, sort_keys=False))
     row = train_bc(train, validations, cfg, args.out,
                    extra={"sensors": sensors, "state_layout": read_meta(train_paths[0])["state_layout"]})

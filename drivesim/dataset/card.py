@@ -17,10 +17,13 @@ def dataset_summary(root: str | Path) -> dict[str, Any]:
     seconds = sum(m["collection_seconds"] for m in metas)
     size = sum(p.stat().st_size for p in paths)
     noisy = sum(m["noisy_fraction"] * m["steps"] for m in metas)
+    by_expert = sum(m.get("expert_driven_fraction", 1.0) * m["steps"] for m in metas)
     return {"episodes": len(metas), "frames": frames, "bytes_on_disk": size,
             "bytes_per_frame": size / frames if frames else 0.0,
             "tasks": dict(Counter(m["task"] for m in metas)), "towns": dict(Counter(m["town"] for m in metas)),
             "noisy_frame_fraction": noisy / frames if frames else 0.0,
+            "drivers": dict(Counter(m.get("driver", "expert") for m in metas)),
+            "expert_driven_frame_fraction": by_expert / frames if frames else 0.0,
             "mean_route_completion": sum(m["route_completion"] for m in metas) / len(metas) if metas else 0.0,
             "episodes_with_collision": sum(m["collisions"] > 0 for m in metas),
             "frames_per_s_per_worker": frames / seconds if seconds else 0.0,
@@ -44,6 +47,8 @@ def write_card(root: str | Path, wall_seconds: float, new_episodes: list[Path]) 
              f"| tasks | {', '.join(f'{k} ({v})' for k, v in card['tasks'].items())} |",
              f"| towns | {', '.join(f'{k} ({v})' for k, v in card['towns'].items())} |",
              f"| frames in a noise burst | {card['noisy_frame_fraction']:.1%} |",
+             f"| driven by | {', '.join(f'{k} ({v})' for k, v in card['drivers'].items())}; "
+             f"the expert's action executed on {card['expert_driven_frame_fraction']:.1%} of the frames |",
              f"| mean route completion | {card['mean_route_completion']:.1%} |",
              f"| episodes with a collision | {card['episodes_with_collision']} |",
              f"| collection, per worker | {card['frames_per_s_per_worker']:.1f} frames/s |",

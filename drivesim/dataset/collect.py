@@ -2,6 +2,12 @@
 env's own sensors, noise bursts injected into the executed action, the clean action recorded as
 the label, one shard per episode (:mod:`drivesim.dataset.shards`).
 
+With ``driver.policy`` set, a learned policy drives instead and the expert only labels (DAgger,
+Ross et al. 2011): each step the expert's action is executed with ``driver.expert_probability``
+(DAgger's beta), the policy's otherwise, so the data holds the states the policy itself reaches,
+each with the expert's clean action. The policy is loaded by a ``driver_loader`` the caller
+passes (drivesim does not import the learning code).
+
 Parallel over spawned processes (one (task, town, start) cell per task, its env built once);
 resumable: episodes whose shard exists are skipped, so an interrupted collection continues
 without duplicating or losing one. A ``dataset.yaml`` (the resolved config) and a dataset card
@@ -30,6 +36,21 @@ DATASET_SENSORS = {"rgb": {"width": 64, "height": 64}, "depth": {"width": 64, "h
                    "state": {"route": "command"}}
 TASKS = ("DriveSim-LaneKeep-v0", "DriveSim-Follow-v0")
 COMPACT_FLOATS = ("float16", "float32")
+#: ``driver_loader(path) -> policy``; ``policy(obs, env) -> action (num_envs, 2)``; picklable (spawned workers load it)
+DriverLoader = Callable[[str], Callable[[Any, Any], Any]]
+
+
+@dataclass
+class DriverConfig:
+    """Who drives while the expert labels: the expert itself (``policy`` empty), or a policy file
+    (``drivesim-pretrain``'s ``bc.pt``) mixed per step with the expert (DAgger)."""
+
+    policy: str = ""
+    expert_probability: float = 0.5  # DAgger's beta: the chance per step that the expert's action is executed
+
+    def validate(self, prefix: str = "driver") -> None:
+        require(0.0 <= self.expert_probability <= 1.0, f"{prefix}.expert_probability",
+                f"must be in [0, 1], got {self.expert_probability}")
 
 
 @dataclass
@@ -45,6 +66,7 @@ class DatasetConfig:
     sensors: dict = field(default_factory=lambda: dict(DATASET_SENSORS))
     env_kwargs: dict = field(default_factory=dict)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
+    driver: DriverConfig = field(default_factory=DriverConfig)
     compact_float: str = "float16"  # storage of large float groups (depth, LiDAR), as the replay stores them
     compression: str = "gzip"
 
@@ -64,6 +86,7 @@ class DatasetConfig:
         for key in ("town", "start", "num_envs", "sensors", "max_episode_steps"):
             require(key not in self.env_kwargs, f"{at}env_kwargs.{key}", "is set by the dataset config itself")
         self.noise.validate(f"{at}noise")
+        self.driver.validate(f"{at}driver")
         from drivesim.sensors.suite import SensorSuiteConfig
 
         suite = SensorSuiteConfig.from_dict(self.sensors, prefix=f"{at}sensors")
@@ -96,8 +119,10 @@ def _numpy_obs(obs: Any, compact: np.dtype) -> dict[str, np.ndarray]:
     return out
 
 
-def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, int]) -> dict[str, Any]:
-    """One noise-injected expert episode in ``env`` (num_envs 1): the arrays of its shard."""
+def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, int],
+                       driver: Callable[[Any, Any], Any] | None = None) -> dict[str, Any]:
+    """One noise-injected episode in ``env`` (num_envs 1), labelled by the expert and driven by it
+    or, per step with ``1 - cfg.driver.expert_probability``, by ``driver``: the arrays of its shard."""
     import torch
 
     from drivesim.dataset.labels import step_labels
@@ -105,23 +130,31 @@ def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, i
 
     task, town, start, seed = key
     base = env.unwrapped
-    noise = BurstNoise(cfg.noise, np.random.SeedSequence([seed, start, zlib.crc32(f"{task}/{town}".encode())]))
+    entropy = [seed, start, zlib.crc32(f"{task}/{town}".encode())]
+    noise = BurstNoise(cfg.noise, np.random.SeedSequence(entropy))
+    mixing = np.random.default_rng(np.random.SeedSequence(entropy + [1]))
     compact = np.dtype(cfg.compact_float)
     t0 = time.time()
     obs, _ = env.reset(seed=seed)
     expert = ScriptedExpert(base)
     frames: list[dict[str, np.ndarray]] = []
     labels: list[dict[str, np.ndarray]] = []
-    clean, applied, noisy, rewards = [], [], [], []
+    clean, applied, noisy, by_expert, rewards = [], [], [], [], []
     while True:
         frames.append(_numpy_obs(obs, compact))
         labels.append({k: v[0].cpu().numpy() for k, v in step_labels(base).items()})
         action = expert.act()
+        drive = action
+        expert_drives = driver is None or mixing.random() < cfg.driver.expert_probability
+        if not expert_drives:
+            with torch.no_grad():
+                drive = driver(obs, env).to(action.device, action.dtype).reshape(action.shape)
         delta, in_burst = noise()
-        executed = (action + torch.as_tensor(delta, dtype=action.dtype)).clamp(-1.0, 1.0)
+        executed = (drive + torch.as_tensor(delta, dtype=action.dtype)).clamp(-1.0, 1.0)
         clean.append(action[0].cpu().numpy())
         applied.append(executed[0].cpu().numpy())
         noisy.append(in_burst)
+        by_expert.append(expert_drives)
         obs, reward, terminated, truncated, info = env.step(executed)
         rewards.append(float(reward[0]))
         if bool(terminated[0]) or bool(truncated[0]):
@@ -135,15 +168,18 @@ def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, i
             "route_completion": scalar("route_completion"), "driving_score": scalar("driving_score"),
             "success": bool(scalar("success")), "collisions": int(scalar("num_collisions_vehicle"))
             + int(scalar("num_collisions_static")), "noisy_fraction": float(np.mean(noisy)),
+            "driver": cfg.driver.policy or "expert", "expert_driven_fraction": float(np.mean(by_expert)),
             "terminated": bool(terminated[0]), "collection_seconds": seconds,
             "state_layout": base.sensor_cfg.state.layout() if base.sensor_cfg.state.enabled else []}
     return {"obs": {k: np.stack([f[k] for f in frames]) for k in frames[0]},
             "arrays": {"action": np.stack(clean).astype(np.float32), "applied_action": np.stack(applied).astype(np.float32),
-                       "noisy": np.asarray(noisy, dtype=bool), "reward": np.asarray(rewards, dtype=np.float32)},
+                       "noisy": np.asarray(noisy, dtype=bool),
+                       "expert_driven": np.asarray(by_expert, dtype=bool), "reward": np.asarray(rewards, dtype=np.float32)},
             "labels": {k: np.stack([l[k] for l in labels]) for k in labels[0]}, "meta": meta}
 
 
-def collect_cell(root: str, cfg_data: dict, task: str, town: str, start: int, seeds: list[int]) -> int:
+def collect_cell(root: str, cfg_data: dict, task: str, town: str, start: int, seeds: list[int],
+                 driver_loader: DriverLoader | None = None) -> int:
     """Collect the missing episodes of one (task, town, start) cell; returns how many it wrote."""
     import gymnasium as gym
     import torch
@@ -156,11 +192,16 @@ def collect_cell(root: str, cfg_data: dict, task: str, town: str, start: int, se
     todo = [s for s in seeds if not (out / (episode_name(task, town, start, s) + SUFFIX)).exists()]
     if not todo:
         return 0
+    driver = None
+    if cfg.driver.policy:
+        if driver_loader is None:
+            raise ValueError("driver.policy: set, but no driver_loader was given to load it")
+        driver = driver_loader(cfg.driver.policy)
     env = gym.make(task, town=town, start=start, num_envs=1, sensors=cfg.sensors,
                    max_episode_steps=cfg.max_episode_steps, **cfg.env_kwargs)
     try:
         for seed in todo:
-            ep = run_expert_episode(env, cfg, (task, town, start, seed))
+            ep = run_expert_episode(env, cfg, (task, town, start, seed), driver)
             write_episode(out / (episode_name(task, town, start, seed) + SUFFIX), ep["obs"], ep["arrays"],
                           ep["labels"], ep["meta"], compression=None if cfg.compression == "none" else cfg.compression)
     finally:
@@ -176,7 +217,10 @@ def prepare_root(root: str | Path, cfg: DatasetConfig) -> Path:
     saved = root / "dataset.yaml"
     plain = to_plain(cfg)
     if saved.exists():
-        old = yaml.safe_load(saved.read_text())
+        try:  # compared with defaults filled in, so a folder written before a new key was added continues
+            old = to_plain(dataset_config(yaml.safe_load(saved.read_text())))
+        except ValueError:
+            old = None
         if old != plain:
             raise config_error(str(saved), "holds another dataset config; collect into a new --out, or delete it")
     else:
@@ -186,8 +230,9 @@ def prepare_root(root: str | Path, cfg: DatasetConfig) -> Path:
 
 
 def collect(root: str | Path, cfg: DatasetConfig, workers: int = 1, show_progress: bool = True,
-            on_cell: Callable[[int], None] | None = None) -> dict[str, Any]:
-    """Collect every missing episode of ``cfg`` into ``root`` and write the card; returns it."""
+            on_cell: Callable[[int], None] | None = None, driver_loader: DriverLoader | None = None) -> dict[str, Any]:
+    """Collect every missing episode of ``cfg`` into ``root`` and write the card; returns it.
+    ``driver_loader`` loads ``cfg.driver.policy`` (required when it is set)."""
     from tqdm import tqdm
 
     from drivesim.dataset.card import write_card
@@ -198,7 +243,9 @@ def collect(root: str | Path, cfg: DatasetConfig, workers: int = 1, show_progres
     for task, town, start, seed in keys:
         cells.setdefault((task, town, start), []).append(seed)
     plain = to_plain(cfg)
-    jobs = [(str(root), plain, task, town, start, seeds) for (task, town, start), seeds in cells.items()]
+    if cfg.driver.policy and driver_loader is None:
+        raise ValueError("driver.policy: set, but no driver_loader was given to load it")
+    jobs = [(str(root), plain, task, town, start, seeds, driver_loader) for (task, town, start), seeds in cells.items()]
     wanted = {episode_name(*k) + SUFFIX for k in keys}
 
     def done() -> int:

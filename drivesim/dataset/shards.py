@@ -6,8 +6,8 @@ slice without loading an episode, and one file per episode makes an interrupted 
 trivially safe: a file either exists complete under its final name or not at all.
 
 Layout of ``<name>.h5``: ``obs/<group>`` (T, ...) per sensor group, ``action`` (T, 2) the
-expert's clean action (the label), ``applied_action`` (T, 2) what was executed (expert + noise),
-``noisy`` (T,) bool, ``reward`` (T,), ``labels/<name>`` (T,), and the episode's metadata as
+expert's clean action (the label), ``applied_action`` (T, 2) what was executed (expert or DAgger
+driver, plus noise), ``noisy`` (T,) bool, ``expert_driven`` (T,) bool, ``reward`` (T,), ``labels/<name>`` (T,), and the episode's metadata as
 attributes (task, town, start, seed, steps, route_completion, ...).
 """
 from __future__ import annotations

@@ -154,3 +154,38 @@ def test_collection_resumes_after_sigkill_without_duplicates_or_losses(tmp_path)
     assert sorted(read_meta(p)["seed"] for p in episodes) == [0, 1, 2]
     assert first <= {p.name for p in episodes} and not list((out / "episodes").glob("*.tmp"))
     assert "| episodes | 3 |" in (out / "card.md").read_text()
+
+
+def weaving_driver(path: str):
+    """A stand-in for a learned policy (``driver_loader``): full pedal and a constant left steer."""
+    return lambda obs, env: torch.tensor([[0.6, 0.5]])
+
+
+@pytest.mark.slow
+def test_dagger_collection_labels_the_drivers_states_with_the_expert(tmp_path):
+    """With ``driver.policy`` the driver's action is executed on about 1 - expert_probability of the
+    steps, the expert's elsewhere; the label is the expert's clean action at the states the mixture
+    reached (checked by replaying the executed actions in a fresh env)."""
+    cfg = tiny_config(noise={"probability": 0.0}, driver={"policy": "weaver", "expert_probability": 0.4})
+    with pytest.raises(ValueError, match="driver.policy: set, but no driver_loader"):
+        collect(tmp_path, cfg, workers=1, show_progress=False)
+    collect(tmp_path, cfg, workers=1, show_progress=False, driver_loader=weaving_driver)
+    ep = read_episode(list_episodes(tmp_path)[0])
+    by_expert = ep["expert_driven"]
+    assert ep["meta"]["driver"] == "weaver" and 0.2 < by_expert.mean() < 0.6
+    assert np.allclose(ep["applied_action"][~by_expert], [0.6, 0.5])
+    assert np.array_equal(ep["applied_action"][by_expert], ep["action"][by_expert])
+    env = gym.make("DriveSim-LaneKeep-v0", town="Town01", start=1, num_envs=1, sensors=cfg.sensors,
+                   max_episode_steps=STEPS)
+    env.reset(seed=0)
+    expert = ScriptedExpert(env.unwrapped)
+    for t in range(len(by_expert)):
+        assert np.array_equal(expert.act()[0].numpy(), ep["action"][t]), t
+        env.step(torch.as_tensor(ep["applied_action"][t:t + 1]))
+    env.close()
+    assert np.abs(ep["action"][~by_expert, 0] - 0.6).mean() > 0.1  # the expert steers against the weave
+
+
+def test_dagger_driver_config_is_checked():
+    with pytest.raises(ValueError, match="driver.expert_probability"):
+        dataset_config({"driver": {"policy": "x.pt", "expert_probability": 1.5}})

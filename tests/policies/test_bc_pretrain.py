@@ -146,3 +146,28 @@ def test_pretrained_path_and_actor_flag_are_checked_at_load_time(tmp_path):
         train_config({"policy": {"pretrained": str(tmp_path / "none.pt")}})
     with pytest.raises(ValueError, match="policy.pretrained_actor: needs policy.pretrained"):
         train_config({"policy": {"pretrained_actor": True}})
+
+
+@pytest.mark.slow
+def test_a_dagger_driver_with_other_sensors_is_refused_before_collection(trained, tmp_path, capsys):
+    from policies.evaluation import BCPolicy, driver_policy
+    from tools import dataset as dataset_cli
+
+    bc = str(trained[0] / "bc.pt")
+    assert isinstance(driver_policy(bc, {"rgb": {"width": 32}}), BCPolicy)
+    with pytest.raises(ValueError, match="bc.pt was trained with other sensors"):
+        driver_policy(bc, {"rgb": {"width": 64}})
+    with pytest.raises(ValueError, match="needs no DAgger"):
+        driver_policy("expert")
+    assert dataset_cli.main([f"driver.policy={bc}", "--out", str(tmp_path / "ds")]) == 2
+    assert "trained with other sensors" in capsys.readouterr().err
+    assert not (tmp_path / "ds").exists()  # refused before the folder (or any scene) was made
+
+
+def test_pretrain_takes_several_dataset_folders_and_keeps_config_items(tmp_path):
+    from tools.pretrain_driving import parse_args
+
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    args = parse_args(["--data", str(tmp_path / "a"), str(tmp_path / "b"), "epochs=2", "--out", str(tmp_path / "o")])
+    assert args.data == [tmp_path / "a", tmp_path / "b"] and args.items == ["epochs=2"]
