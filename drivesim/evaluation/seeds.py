@@ -1,0 +1,87 @@
+"""Results over training seeds: the per-seed table and the mean and spread across seeds.
+
+Input is the per-cell CSV ``drivesim-eval --out`` writes (one row per policy × town × start),
+one file per training seed (or one file holding several seeds as separately labelled
+policies). A *run* is one (file, policy label) pair: one trained policy. Per run and town the
+route completion is the mean over the starts, collision-free the episode-weighted fraction;
+across runs of one group (runs sharing a group label) the table gives mean, sample standard
+deviation and the worst run, so "3 of 3 seeds reach the target" can be read off directly.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import pandas as pd
+
+REQUIRED = ("policy", "town", "start", "episodes", "route_completion", "collision_free", "driving_score")
+
+
+def read_runs(files: Sequence[str | Path], group: str | None = None, policies: Sequence[str] | None = None
+              ) -> pd.DataFrame:
+    """The cells of every run in ``files``: columns ``group``, ``run`` (``file:policy``) and the CSV's.
+    ``group`` names all runs (e.g. ``"SAC from BC"``; default: each run's policy label);
+    ``policies`` keeps only those labels."""
+    frames = []
+    for f in files:
+        df = pd.read_csv(f)
+        missing = [c for c in REQUIRED if c not in df.columns]
+        if missing:
+            raise ValueError(f"{f}: not a drivesim-eval cell table (no column {', '.join(missing)})")
+        if policies is not None:
+            df = df[df.policy.isin(policies)]
+        df = df.assign(run=Path(f).stem + ":" + df.policy, group=group if group else df.policy)
+        frames.append(df)
+    cells = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=[*REQUIRED, "run", "group"])
+    if cells.empty:
+        raise ValueError("no evaluation rows in " + ", ".join(map(str, files)) +
+                         (f" for policies {list(policies)}" if policies is not None else ""))
+    return cells
+
+
+def per_run(cells: pd.DataFrame) -> pd.DataFrame:
+    """One row per (group, run, town): route completion per start and over the starts,
+    collision-free fraction and driving score (episode-weighted), episodes."""
+    rows = []
+    for (group, run, town), c in cells.groupby(["group", "run", "town"], sort=False):
+        w = c.episodes.astype(float)
+        row = {"group": group, "run": run, "town": town}
+        row.update({f"start{int(s)}": float(rc) for s, rc in zip(c.start, c.route_completion)})
+        row.update(route_completion=float((c.route_completion * w).sum() / w.sum()),
+                   collision_free=float((c.collision_free * w).sum() / w.sum()),
+                   driving_score=float((c.driving_score * w).sum() / w.sum()), episodes=int(w.sum()))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def across_runs(runs: pd.DataFrame) -> pd.DataFrame:
+    """One row per (group, town): runs, mean / std / min of route completion, collision-free and
+    driving score over the runs (std is 0 for a single run)."""
+    rows = []
+    for (group, town), r in runs.groupby(["group", "town"], sort=False):
+        row = {"group": group, "town": town, "runs": len(r)}
+        for k in ("route_completion", "collision_free", "driving_score"):
+            row.update({f"{k}_mean": r[k].mean(), f"{k}_std": r[k].std(ddof=1) if len(r) > 1 else 0.0,
+                        f"{k}_min": r[k].min()})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def seed_tables_markdown(runs: pd.DataFrame, summary: pd.DataFrame) -> str:
+    """Both tables as Markdown."""
+    starts = sorted(c for c in runs.columns if c.startswith("start"))
+    lines = ["| policy | run | town | " + " | ".join(s.replace("start", "Start ") for s in starts) +
+             " | mean | collision-free | driving score |",
+             "|---|---|---|" + "---|" * (len(starts) + 3)]
+    for r in runs.itertuples(index=False):
+        d = r._asdict()
+        cells = " | ".join("" if pd.isna(d[s]) else f"{d[s]:.2f}" for s in starts)
+        lines.append(f"| {r.group} | {r.run} | {r.town} | {cells} | {r.route_completion:.1%} | "
+                     f"{r.collision_free:.0%} of {r.episodes} | {r.driving_score:.2f} |")
+    lines += ["", "| policy | town | runs | route completion (mean ± std, worst) | collision-free (mean ± std, worst) "
+              "| driving score (mean ± std) |", "|---|---|---|---|---|---|"]
+    for s in summary.itertuples(index=False):
+        lines.append(f"| {s.group} | {s.town} | {s.runs} | {s.route_completion_mean:.1%} ± {s.route_completion_std:.1%}, "
+                     f"{s.route_completion_min:.1%} | {s.collision_free_mean:.0%} ± {s.collision_free_std:.0%}, "
+                     f"{s.collision_free_min:.0%} | {s.driving_score_mean:.2f} ± {s.driving_score_std:.2f} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,39 @@
+"""The seed table: per-run town means are episode-weighted over the starts, the spread across runs
+is the sample standard deviation with the worst run beside it, and foreign files are named."""
+import pandas as pd
+import pytest
+
+from drivesim.evaluation.seeds import across_runs, per_run, read_runs, seed_tables_markdown
+from tools import seed_table
+
+
+def _cells(path, policy: str, completions: list[float], collision_free: list[float], episodes: int = 2):
+    rows = [{"policy": policy, "town": "Town01", "start": s + 1, "episodes": episodes, "route_completion": rc,
+             "collision_free": cf, "driving_score": rc * cf} for s, (rc, cf) in enumerate(zip(completions, collision_free))]
+    pd.DataFrame(rows).to_csv(path, index=False)
+    return path
+
+
+def test_runs_and_spread_over_seeds(tmp_path):
+    a = _cells(tmp_path / "s0.csv", "sac", [1.0, 0.8, 0.6, 0.4], [1.0, 1.0, 0.5, 0.0])
+    b = _cells(tmp_path / "s1.csv", "sac", [0.5, 0.5, 0.5, 0.5], [1.0, 1.0, 1.0, 1.0])
+    runs = per_run(read_runs([a, b], group="SAC"))
+    assert list(runs.run) == ["s0:sac", "s1:sac"] and list(runs.start2) == [0.8, 0.5]
+    assert runs.route_completion.tolist() == pytest.approx([0.7, 0.5])
+    assert runs.collision_free.tolist() == pytest.approx([0.625, 1.0]) and runs.episodes.tolist() == [8, 8]
+    s = across_runs(runs).iloc[0]
+    assert s.runs == 2 and s.route_completion_mean == pytest.approx(0.6)
+    assert s.route_completion_std == pytest.approx(pd.Series([0.7, 0.5]).std()) and s.route_completion_min == 0.5
+    text = seed_tables_markdown(runs, across_runs(runs))
+    assert "| SAC | Town01 | 2 | 60.0% ± 14.1%, 50.0% |" in text
+
+
+def test_cli_filters_policies_and_names_foreign_files(tmp_path, capsys):
+    a = _cells(tmp_path / "s0.csv", "sac", [1.0] * 4, [1.0] * 4)
+    (tmp_path / "other.csv").write_text("x,y\n1,2\n")
+    assert seed_table.main([str(a), "--policy", "sac", "--out", str(tmp_path / "t")]) == 0
+    assert (tmp_path / "t.md").read_text().count("| sac |") == 2
+    assert seed_table.main([str(a), "--policy", "bc"]) == 2
+    assert "no evaluation rows" in capsys.readouterr().err
+    assert seed_table.main([str(tmp_path / "other.csv")]) == 2
+    assert "other.csv: not a drivesim-eval cell table" in capsys.readouterr().err
