@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -125,6 +126,14 @@ def main(argv: list[str] | None = None) -> int:
         runner.learn(remaining, callback=_progress(runner, exp.iterations, not args.no_progress, deadline,
                                                    quiet=rank != 0))
     wall = time.time() - t0
+    if runner.stop_signal:
+        if rank == 0:
+            print(f"stopped by {runner.stop_signal} at iteration {runner.iteration} ({runner.total_env_steps} env steps);"
+                  f" checkpoint saved in {run_dir / 'checkpoints'}; continue with --resume", flush=True)
+        runner.close()
+        env.close()
+        dist_utils.shutdown()
+        return 128 + int(getattr(signal, runner.stop_signal))  # the shell's code for a signalled stop
     if rank == 0:
         _summary(runner, cfg, run_dir, wall, evaluate=cfg.eval.enabled and not args.no_eval)
     runner.close()

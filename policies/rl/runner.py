@@ -29,6 +29,7 @@ from policies.rl import distributed as dist_utils
 from policies.rl.config import PolicyConfig, TrainConfig, section_kwargs, to_plain, train_config
 from policies.rl.networks import FEATURES, obs_spec
 from policies.rl.run_log import RunLogger
+from policies.rl.stop_signals import StopSignals
 from scenes.configtools import from_dict
 
 #: short class names resolvable in ``class_name`` besides rsl_rl's and qualified names
@@ -88,13 +89,22 @@ class OffPolicyRunner:
         self.logger: RunLogger | None = None
         self.last_row: dict[str, Any] = {}
         self.max_param_spread = 0.0
+        self.stop_signal = ""  # the signal that stopped the last learn(), if one did
 
     # ------------------------------------------------------------------------------------------
     def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False,
               callback: Callable[[dict[str, Any]], bool | None] | None = None) -> None:
         """Run ``num_learning_iterations`` iterations (after the resumed ones). ``callback(row)`` gets each
-        metrics row; returning True stops early (after a checkpoint)."""
+        metrics row; returning True stops early (after a checkpoint). SIGTERM / SIGINT stop the same
+        way after the current iteration (:attr:`stop_signal` then names the signal); a second one
+        stops at once."""
         del init_at_random_ep_len  # rsl_rl signature; off-policy needs no staggered starts
+        with StopSignals() as stops:
+            self._learn(num_learning_iterations, callback, stops)
+        self.stop_signal = stops.name
+
+    def _learn(self, num_learning_iterations: int, callback: Callable[[dict[str, Any]], bool | None] | None,
+               stops: StopSignals) -> None:
         if self.log_dir is not None and self.rank == 0 and self.logger is None:
             self.logger = RunLogger(self.log_dir, resume_iteration=self.iteration if self.iteration else None)
         obs = self.env.get_observations().to(self.device)
@@ -126,12 +136,15 @@ class OffPolicyRunner:
                 window_updates += n_upd
             upd_time += time.time() - t1
             self.iteration += 1
+            if stops.received is not None and not dist_utils.is_distributed():
+                end = self.iteration  # log, checkpoint and return below
             if self.iteration % cfg.log_interval == 0 or self.iteration == end:
                 row = self._row(losses, window_steps, window_updates, env_time, upd_time, time.time() - start_wall)
                 self.last_row = row
                 if self.logger is not None:
                     self.logger.log(row)
                 stop = bool(callback(row)) if callback is not None else False
+                stop = stop or stops.received is not None
                 if dist_utils.is_distributed():  # every rank must stop at the same iteration
                     stop = bool(dist_utils.all_sum(torch.tensor([float(stop)], device=self.device)).item() > 0)
                 if stop:

@@ -132,3 +132,35 @@ def test_sigkill_at_random_moments_then_resume(tmp_path):
     iters = [int(r["iteration"]) for r in rows]
     assert iters == sorted(set(iters)) and iters[-1] == 800  # rows after a lost checkpoint were dropped
     assert not list((run / "checkpoints").glob(".model_*"))  # temp files of killed saves cleaned up
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_stop_signal_saves_and_exits_cleanly(tmp_path, sig):
+    """SIGTERM (a scheduler's notice) or SIGINT (Ctrl-C) mid-run: the iteration finishes, a
+    checkpoint of exactly the last logged iteration is saved, the exit code is 128 + the signal,
+    and --resume continues from there to the end."""
+    cfg = pendulum_yaml(tmp_path / "p.yaml", 100000, random_steps=20, learning_starts=20, log_interval=5,
+                        save_interval=100000)
+    run = tmp_path / "run"
+    base = [cfg, "--run-dir", str(run), "--no-progress", "--no-eval"]
+    with open(tmp_path / "log.txt", "wb") as log:
+        proc = _spawn(base, log)
+        try:
+            t0 = time.time()
+            while time.time() - t0 < 120 and proc.poll() is None:
+                if (run / "metrics.csv").exists() and len(read_csv(run / "metrics.csv")) >= 3:
+                    break
+                time.sleep(0.05)
+            proc.send_signal(sig)
+            assert proc.wait(timeout=120) == 128 + sig
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    assert f"stopped by {signal.Signals(sig).name}" in (tmp_path / "log.txt").read_text()
+    saved = ckpt.load(ckpt.list_checkpoints(run / "checkpoints")[-1])
+    assert saved["iteration"] == int(read_csv(run / "metrics.csv")[-1]["iteration"]) < 100000
+    stop_at = saved["iteration"]
+    assert train.main([cfg, f"experiment.iterations={stop_at + 10}", "--run-dir", str(run), "--resume",
+                       "--no-progress", "--no-eval"]) == 0
+    assert ckpt.load(ckpt.list_checkpoints(run / "checkpoints")[-1])["iteration"] == stop_at + 10
