@@ -15,6 +15,7 @@ from typing import Any, Mapping
 
 import yaml
 
+from policies.rl.prior_data import PriorDataConfig
 from scenes.configtools import config_error, deep_update, from_dict, parse_overrides, require, to_plain
 
 __all__ = ["AlgorithmConfig", "PolicyConfig", "ReplayConfig", "TrainConfig", "ExperimentConfig", "EnvConfig",
@@ -158,6 +159,7 @@ class TrainConfig:
     algorithm: AlgorithmConfig = field(default_factory=AlgorithmConfig)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     replay: ReplayConfig = field(default_factory=ReplayConfig)
+    prior_data: PriorDataConfig = field(default_factory=PriorDataConfig)
 
     def validate(self, prefix: str = "") -> None:
         at = f"{prefix}." if prefix else ""
@@ -167,6 +169,9 @@ class TrainConfig:
         self.algorithm.validate(f"{at}algorithm")
         self.policy.validate(f"{at}policy")
         self.replay.validate(f"{at}replay")
+        self.prior_data.validate(f"{at}prior_data")
+        require(not self.prior_data.paths or self.policy.freeze_encoder, f"{at}prior_data.paths",
+                "needs policy.freeze_encoder (prior transitions are stored as the frozen encoder's features)")
 
 
 def _fix_top_level_keys(error: ValueError, prefix: str) -> ValueError:

@@ -90,6 +90,8 @@ class OffPolicyRunner:
         self.last_row: dict[str, Any] = {}
         self.max_param_spread = 0.0
         self.stop_signal = ""  # the signal that stopped the last learn(), if one did
+        self._prior_loaded = False
+        self.prior_report: dict[str, Any] = {}
 
     # ------------------------------------------------------------------------------------------
     def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False,
@@ -99,6 +101,8 @@ class OffPolicyRunner:
         way after the current iteration (:attr:`stop_signal` then names the signal); a second one
         stops at once."""
         del init_at_random_ep_len  # rsl_rl signature; off-policy needs no staggered starts
+        if self.cfg.prior_data.paths and not self._prior_loaded:
+            self.load_prior_data()
         with StopSignals() as stops:
             self._learn(num_learning_iterations, callback, stops)
         self.stop_signal = stops.name
@@ -157,6 +161,33 @@ class OffPolicyRunner:
                     self.logger.plot()  # the curve on disk stays current while a long run goes on
         if self.logger is not None:
             self.logger.writer.flush()
+
+    def load_prior_data(self) -> dict[str, Any]:
+        """``train.prior_data``: encode the datasets' transitions into an empty replay (a resume
+        with a saved replay has them already) and, before the first update, fit the critic to
+        their returns-to-go. Returns (and keeps in :attr:`prior_report`) what was done."""
+        from policies.rl.prior_data import add_to_replay, fit_critic, load_prior_transitions
+
+        cfg, t0 = self.cfg.prior_data, time.time()
+        report: dict[str, Any] = {}
+        if len(self.replay) == 0:
+            prior = load_prior_transitions(cfg.paths, self.policy.encoder, self.obs_spec, self.alg.gamma, cfg,
+                                           self.device)
+            add_to_replay(self.replay, prior, FEATURES)
+            report.update(transitions=len(prior["rewards"]), encode_seconds=time.time() - t0)
+            if cfg.critic_updates and self.alg.num_updates == 0:
+                gen = torch.Generator().manual_seed(int(self.cfg.seed))
+                report["critic_fit"] = fit_critic(self.alg, prior, cfg.critic_updates, cfg.batch_size, gen)
+        self._prior_loaded = True
+        self.prior_report = report
+        if self.rank == 0 and report:
+            fit = report.get("critic_fit")
+            print(f"prior data: {report['transitions']} transitions from {len(cfg.paths)} dataset(s) in the replay"
+                  f" (encoded in {report['encode_seconds']:.0f} s)" + (
+                      f"; critic fitted to their returns-to-go in {cfg.critic_updates} updates: loss "
+                      f"{fit['first_loss']:.1f} -> {fit['last_loss']:.2f}, mean Q {fit['q_mean']:.1f} "
+                      f"(mean return {fit['return_mean']:.1f})" if fit else ""), flush=True)
+        return report
 
     def _collect_step(self, obs: Any) -> Any:
         """One env step for all envs: act, step, store the true next observation, track episodes."""
