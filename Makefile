@@ -10,18 +10,24 @@ export OMP_WAIT_POLICY ?= PASSIVE
 setup:
 	bash tools/setup.sh
 
-# The main job, the fast path to a driver that sees: render Town01 (map, camera, sensors), record
-# expert demonstrations with the sensors (Town01, Start 1-4, two traffic seeds), pretrain the whole fusion model on
-# them by behaviour cloning, then drive Town01 with it in command mode (no route waypoints: the
-# junction command only) beside the random policy and the scripted expert: the table
-# (runs/make_run/eval.md) and MP4s (runs/make_run/videos). Budgeted in episodes and epochs
-# (8 episodes, 6 epochs: with 4 episodes and 5 epochs BC drove 5-19 % of the routes), about 25
-# minutes on two cores. SAC fine-tuning is not in it: from the BC start it lowered the
-# driving so far (README, "Learning from the sensors").
+# The main job, the fast path to a driver that sees, in command mode (no route waypoints: the
+# junction command only): render Town01 (map, camera, sensors); record expert demonstrations
+# with the sensors (Town01, Start 1-4, traffic seeds 0, 1); a first BC model (600 updates) that
+# only has to drive well enough for one DAgger round: it drives (mixed half and half with the
+# expert) over new traffic seeds while the expert labels every frame; the BC model trained on
+# both (2,000 updates) then drives Town01 beside the random policy and the scripted expert: the
+# table (runs/make_run/eval.md) and MP4s (runs/make_run/videos). Budgeted in episodes and
+# updates. SAC fine-tuning is not in it: from the BC start it lowered the driving so far
+# (README, "Learning from the sensors").
 run: setup
 	$(VENV)/bin/drivesim-render --town Town01 --start 1 --sensors --out outputs/render
 	$(VENV)/bin/drivesim-render dataset "seeds=[0,1]" --out outputs/data/lanekeep_town01 --workers 2
-	$(VENV)/bin/drivesim-pretrain --dataset drivesim --data outputs/data/lanekeep_town01 --out runs/make_run/bc
+	$(VENV)/bin/drivesim-pretrain --dataset drivesim --data outputs/data/lanekeep_town01 --out runs/make_run/bc0 \
+		max_updates=600
+	$(VENV)/bin/drivesim-render dataset driver.policy=runs/make_run/bc0/bc.pt driver.expert_probability=0.5 \
+		"seeds=[2,3]" --out outputs/data/lanekeep_town01_dagger --workers 2
+	$(VENV)/bin/drivesim-pretrain --dataset drivesim --data outputs/data/lanekeep_town01 \
+		outputs/data/lanekeep_town01_dagger --out runs/make_run/bc max_updates=2000
 	$(VENV)/bin/drivesim-eval --policy bc=runs/make_run/bc/bc.pt random expert --towns Town01 \
 		--starts 1 2 3 4 --seed 100 --max-episode-steps 3000 --video --video-policy bc --workers 2 \
 		--out runs/make_run/eval

@@ -134,6 +134,7 @@ def test_sigkill_at_random_moments_then_resume(tmp_path):
     assert not list((run / "checkpoints").glob(".model_*"))  # temp files of killed saves cleaned up
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_stop_signal_saves_and_exits_cleanly(tmp_path, sig):
     """SIGTERM (a scheduler's notice) or SIGINT (Ctrl-C) mid-run: the iteration finishes, a
