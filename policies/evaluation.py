@@ -41,7 +41,9 @@ def resolve_policy(spec: str, device: str = "cpu", seed: int = 0) -> PolicySpec:
         return PolicySpec(bc, {"sensors": bc.payload["sensors"]} if bc.payload.get("sensors") else {}, str(bc.path))
     policy = CheckpointPolicy(checkpoint_file(spec), device)
     env_cfg = dict(policy.payload.get("env_cfg", {}))
-    return PolicySpec(policy, {"sensors": env_cfg["sensors"]} if "sensors" in env_cfg else {}, str(policy.path))
+    source = f"{policy.path} (iteration {policy.payload.get('iteration', '?')}, " \
+             f"{policy.payload.get('total_env_steps', '?')} env steps)"
+    return PolicySpec(policy, {"sensors": env_cfg["sensors"]} if "sensors" in env_cfg else {}, source)
 
 
 class CheckpointPolicy:

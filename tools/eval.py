@@ -67,6 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     try:
         policies = {label: resolve_policy(spec, args.device, args.seed) for label, spec in labelled}
+        for label, resolved in policies.items():
+            print(f"policy {label}: {resolved.source}", flush=True)  # which file (and iteration) runs
         results = evaluate_policies(policies, args.env_id, args.towns, args.starts, args.episodes, env_kwargs,
                                     args.seed, out.parent / "videos" if args.video else None,
                                     show_progress=not args.no_progress, workers=args.workers,

@@ -47,6 +47,8 @@ def test_tiny_lanekeep_train_then_eval(tmp_path, capsys):
     stem = tmp_path / "ev" / "table"
     assert eval_cli.main(["--policy", f"fusion={run}", "expert", "--towns", "Town01", "--starts", "1",
                           "--max-episode-steps", "15", "--out", str(stem), "--video", "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert f"policy fusion: {newest} (iteration {ckpt.load(newest)['iteration']}," in printed  # which file runs
     with open(stem.with_suffix(".csv")) as f:
         cells = {r["policy"]: r for r in csv.DictReader(f)}
     assert set(cells) == {"fusion", "expert"}
