@@ -17,7 +17,7 @@ setup:
 # expert) over new traffic seeds while the expert labels every frame; the BC model trained on
 # both (2,000 updates) then drives Town01 beside the random policy and the scripted expert: the
 # table (runs/make_run/eval.md) and MP4s (runs/make_run/videos). Budgeted in episodes and
-# updates. SAC fine-tuning is not in it: from the BC start it lowered the driving so far
+# updates; 44 minutes on the slow two-core machine (README). SAC fine-tuning is not in it: from the BC start it lowered the driving so far
 # (README, "Learning from the sensors").
 run: setup
 	$(VENV)/bin/drivesim-render --town Town01 --start 1 --sensors --out outputs/render
