@@ -66,11 +66,14 @@ def load_config(items: list[str]):  # -> BCConfig
 def dataset_sensors(roots: list[Path]) -> dict:
     """The sensor config the dataset folders share (from their ``dataset.yaml``); folders recorded
     with different sensors are refused, naming the folder."""
+    from drivesim.sensors.suite import SensorSuiteConfig
+
     found: dict = {}
     for i, root in enumerate(roots):
         saved = root / "dataset.yaml"
         sensors = (yaml.safe_load(saved.read_text()) or {}).get("sensors", {}) if saved.is_file() else {}
-        if i and sensors != found:
+        same = SensorSuiteConfig.from_dict(sensors).to_dict() == SensorSuiteConfig.from_dict(found).to_dict()
+        if i and not same:  # compared with defaults filled in, as the DAgger driver's sensors are
             raise ValueError(f"--data: {root} was recorded with other sensors than {roots[0]}")
         found = sensors
     return found

@@ -178,6 +178,17 @@ def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, i
             "labels": {k: np.stack([l[k] for l in labels]) for k in labels[0]}, "meta": meta}
 
 
+def _require_loader(cfg: DatasetConfig, driver_loader: DriverLoader | None) -> None:
+    if cfg.driver.policy and driver_loader is None:
+        raise ValueError("driver.policy: set, but no driver_loader was given to load it")
+
+
+def _driver(cfg: DatasetConfig, driver_loader: DriverLoader | None) -> Callable[[Any, Any], Any] | None:
+    """The DAgger driver of ``cfg`` (None: the expert drives)."""
+    _require_loader(cfg, driver_loader)
+    return driver_loader(cfg.driver.policy) if cfg.driver.policy else None
+
+
 def collect_cell(root: str, cfg_data: dict, task: str, town: str, start: int, seeds: list[int],
                  driver_loader: DriverLoader | None = None) -> int:
     """Collect the missing episodes of one (task, town, start) cell; returns how many it wrote."""
@@ -192,11 +203,7 @@ def collect_cell(root: str, cfg_data: dict, task: str, town: str, start: int, se
     todo = [s for s in seeds if not (out / (episode_name(task, town, start, s) + SUFFIX)).exists()]
     if not todo:
         return 0
-    driver = None
-    if cfg.driver.policy:
-        if driver_loader is None:
-            raise ValueError("driver.policy: set, but no driver_loader was given to load it")
-        driver = driver_loader(cfg.driver.policy)
+    driver = _driver(cfg, driver_loader)
     env = gym.make(task, town=town, start=start, num_envs=1, sensors=cfg.sensors,
                    max_episode_steps=cfg.max_episode_steps, **cfg.env_kwargs)
     try:
@@ -243,8 +250,7 @@ def collect(root: str | Path, cfg: DatasetConfig, workers: int = 1, show_progres
     for task, town, start, seed in keys:
         cells.setdefault((task, town, start), []).append(seed)
     plain = to_plain(cfg)
-    if cfg.driver.policy and driver_loader is None:
-        raise ValueError("driver.policy: set, but no driver_loader was given to load it")
+    _require_loader(cfg, driver_loader)  # before any worker starts
     jobs = [(str(root), plain, task, town, start, seeds, driver_loader) for (task, town, start), seeds in cells.items()]
     wanted = {episode_name(*k) + SUFFIX for k in keys}
 

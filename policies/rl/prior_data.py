@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import numpy as np
 import torch
@@ -62,8 +62,8 @@ def returns_to_go(rewards: np.ndarray, gamma: float, terminated: bool, tail_step
 @torch.no_grad()
 def encode_frames(encoder: torch.nn.Module, obs: Mapping[str, np.ndarray], batch: int,
                   device: torch.device) -> torch.Tensor:
-    """The frozen encoder's features (T, D) of one episode's frames."""
-    encoder.eval()
+    """The frozen encoder's features (T, D) of one episode's frames (a frozen encoder is always in
+    eval mode: :meth:`SACActorCritic.train`)."""
     n = len(next(iter(obs.values())))
     out = []
     for i in range(0, n, batch):
@@ -75,17 +75,17 @@ def encode_frames(encoder: torch.nn.Module, obs: Mapping[str, np.ndarray], batch
     return torch.cat(out)
 
 
-def load_prior_transitions(paths: Sequence[str | os.PathLike], encoder: torch.nn.Module,
+def load_prior_transitions(cfg: PriorDataConfig, encoder: torch.nn.Module,
                            obs_spec: Mapping[str, tuple[tuple[int, ...], Any]], gamma: float,
-                           cfg: PriorDataConfig, device: torch.device) -> dict[str, torch.Tensor]:
-    """All transitions of the dataset folders as features: ``features``, ``next_features`` (N, D),
+                           device: torch.device) -> dict[str, torch.Tensor]:
+    """All transitions of the ``cfg.paths`` dataset folders as features: ``features``, ``next_features`` (N, D),
     ``actions`` (N, A), ``rewards``, ``terminated``, ``returns`` (N,). A folder recorded with other
     sensors than ``obs_spec`` is refused, naming the episode file."""
     from drivesim.dataset import list_episodes, read_episode
 
     parts: dict[str, list[torch.Tensor]] = {k: [] for k in ("features", "next_features", "actions", "rewards",
                                                             "terminated", "returns")}
-    for root in paths:
+    for root in cfg.paths:
         episodes = list_episodes(root)
         if not episodes:
             raise ValueError(f"prior_data.paths: no episodes in {root}")
@@ -120,8 +120,8 @@ def fit_critic(alg: Any, prior: Mapping[str, torch.Tensor], updates: int, batch_
     critic = alg.policy.critic
     opt = torch.optim.Adam(critic.parameters(), lr=alg.critic_optimizer.param_groups[0]["lr"])
     n = len(prior["returns"])
-    first = last = float("nan")
-    for i in range(updates):
+    losses = []
+    for _ in range(updates):
         idx = torch.randint(0, n, (batch_size,), generator=generator).to(prior["returns"].device)
         q1, q2 = critic(prior["features"][idx], prior["actions"][idx])
         target = prior["returns"][idx].unsqueeze(-1)
@@ -129,11 +129,11 @@ def fit_critic(alg: Any, prior: Mapping[str, torch.Tensor], updates: int, batch_
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
-        last = float(loss.detach())
-        first = last if i == 0 else first
+        losses.append(float(loss.detach()))
     alg.policy.critic_target.load_state_dict(critic.state_dict())
     with torch.no_grad():
         q = torch.min(*critic(prior["features"], prior["actions"])).mean()
+    first, last = (losses[0], losses[-1]) if losses else (float("nan"), float("nan"))
     return {"first_loss": first, "last_loss": last, "q_mean": float(q), "return_mean": float(prior["returns"].mean()),
             "transitions": n}
 
