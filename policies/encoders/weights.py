@@ -10,6 +10,8 @@ from typing import Any
 import torch
 import torch.nn as nn
 
+from policies.safe_files import UnsafeFileError, load_torch_data
+
 FORMAT = "drivesim-encoder-v1"
 
 
@@ -36,7 +38,9 @@ def save_encoder(encoder: nn.Module, path: str | os.PathLike, extra: dict[str, A
 def read_encoder_file(path: str | os.PathLike) -> dict[str, Any]:
     """The contents of an encoder file, with a clear error for anything else."""
     try:
-        blob = torch.load(path, map_location="cpu", weights_only=True)
+        blob = load_torch_data(path)
+    except UnsafeFileError:
+        raise
     except Exception as e:  # corrupt or not a torch file
         raise ValueError(f"{path}: not a readable encoder weight file ({e})") from e
     if not isinstance(blob, dict) or blob.get("format") != FORMAT:

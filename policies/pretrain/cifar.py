@@ -1,11 +1,13 @@
-"""CIFAR-100 from its standard python-pickle files (``cifar-100-python/{train,test,meta}``)."""
+"""CIFAR-100 from its standard python-pickle files (``cifar-100-python/{train,test,meta}``), read
+with an unpickler that can build numpy arrays and nothing else."""
 from __future__ import annotations
 
 import os
-import pickle
 from pathlib import Path
 
 import numpy as np
+
+from policies.safe_files import load_numpy_pickle
 
 
 def _find_root(root: str | os.PathLike) -> Path:
@@ -20,7 +22,7 @@ def _find_root(root: str | os.PathLike) -> Path:
 def _unpickle(path: Path) -> dict:
     try:
         with path.open("rb") as fh:
-            return pickle.load(fh, encoding="bytes")
+            return load_numpy_pickle(fh)
     except Exception as e:
         raise ValueError(f"{path}: not a CIFAR-100 pickle file ({e})") from e
 

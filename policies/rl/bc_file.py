@@ -1,7 +1,7 @@
 """BC files (``bc.pt``, written by ``drivesim-pretrain --dataset drivesim``): reading one safely
 and loading its encoder (and actor) into a SAC policy by parameter name.
 
-A BC file holds plain data and tensors only and is read with ``torch.load(weights_only=True)``,
+A BC file holds plain data and tensors only and is read with :func:`policies.safe_files.load_torch_data`,
 so loading one never runs code from it.
 """
 from __future__ import annotations
@@ -10,6 +10,8 @@ import os
 from typing import Any
 
 import torch
+
+from policies.safe_files import UnsafeFileError, load_torch_data
 
 FORMAT = "drivesim-bc/1"
 
@@ -21,8 +23,10 @@ class BCFileError(ValueError):
 def read_bc_file(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> dict[str, Any]:
     """The checked contents of a BC file (never unpickles code: ``weights_only=True``)."""
     try:
-        payload = torch.load(path, map_location=map_location, weights_only=True)
-    except Exception as e:  # missing, truncated, foreign pickle ...
+        payload = load_torch_data(path, map_location=map_location)
+    except UnsafeFileError as e:
+        raise BCFileError(str(e)) from None
+    except Exception as e:  # missing, truncated, not a torch file ...
         raise BCFileError(f"{path}: cannot be read as a BC model ({type(e).__name__}: {str(e)[:200]})") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise BCFileError(f"{path}: not a {FORMAT} file")

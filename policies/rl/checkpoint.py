@@ -6,6 +6,8 @@ name and the directory fsynced, so a crash (even SIGKILL mid-write) leaves eithe
 of checkpoints or the new one, never a half file under a final name. On load, a file that does
 not unpickle, lacks fields, or was made for other observation/action spaces is refused with a
 :class:`CheckpointError` naming it; :func:`load_latest_good` then falls back to the previous one.
+A checkpoint holds tensors and plain data only and is read without running code from it
+(:mod:`policies.safe_files`): a file whose pickle would call code is refused before it can.
 """
 from __future__ import annotations
 
@@ -16,6 +18,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import torch
+
+from policies.safe_files import UnsafeFileError, load_torch_data, plain_data
 
 FORMAT = "drivesim-sac/1"
 REQUIRED = ("format", "algorithm", "iteration", "total_env_steps", "config", "obs_spec", "num_actions", "rng")
@@ -33,11 +37,12 @@ def spec_to_plain(spec: Mapping[str, tuple[tuple[int, ...], torch.dtype]]) -> di
 def save_atomic(payload: Mapping[str, Any], path: str | os.PathLike) -> Path:
     """``torch.save`` to a temp file, fsync, rename to ``path``, fsync the directory."""
     path = Path(path)
+    payload = plain_data(dict(payload), path.name)  # what is written must load with weights_only
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     try:
         with open(tmp, "wb") as f:
-            torch.save(dict(payload), f)
+            torch.save(payload, f)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
@@ -94,7 +99,9 @@ def load(path: str | os.PathLike, obs_spec: Mapping[str, Any] | None = None, num
     """Read and check one checkpoint; :class:`CheckpointError` (naming the file) if unusable."""
     path = Path(path)
     try:
-        payload = torch.load(path, map_location=map_location, weights_only=False)
+        payload = load_torch_data(path, map_location=map_location)
+    except UnsafeFileError as e:
+        raise CheckpointError(str(e)) from None
     except Exception as e:  # truncated zip, garbage bytes, missing file ...
         raise CheckpointError(f"{path}: cannot be read as a checkpoint ({type(e).__name__}: {e})") from e
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
@@ -128,7 +135,7 @@ def rng_state() -> dict[str, Any]:
 
     import numpy as np
 
-    state = {"python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state()}
+    state = {"python": random.getstate(), "numpy": np.random.get_state(legacy=False), "torch": torch.get_rng_state()}
     if torch.cuda.is_available() and torch.cuda.is_initialized():
         state["cuda"] = torch.cuda.get_rng_state_all()
     return state
@@ -140,7 +147,11 @@ def set_rng_state(state: Mapping[str, Any]) -> None:
     import numpy as np
 
     random.setstate(state["python"])
-    np.random.set_state(state["numpy"])
+    numpy_state = state["numpy"]
+    if isinstance(numpy_state, Mapping):  # saved as plain data: the key array came back as a tensor
+        numpy_state = {**numpy_state, "state": {**numpy_state["state"],
+                                                "key": np.asarray(numpy_state["state"]["key"], dtype=np.uint32)}}
+    np.random.set_state(numpy_state)
     torch.set_rng_state(state["torch"].cpu())
     if "cuda" in state and torch.cuda.is_available():
         torch.cuda.set_rng_state_all([s.cpu() for s in state["cuda"]])

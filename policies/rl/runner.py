@@ -30,6 +30,7 @@ from policies.rl.config import PolicyConfig, TrainConfig, section_kwargs, to_pla
 from policies.rl.networks import FEATURES, obs_spec
 from policies.rl.run_log import RunLogger
 from policies.rl.stop_signals import StopSignals
+from policies.safe_files import load_torch_data
 from scenes.configtools import from_dict
 
 #: short class names resolvable in ``class_name`` besides rsl_rl's and qualified names
@@ -313,7 +314,7 @@ class OffPolicyRunner:
         if not path.exists():
             return False
         try:
-            saved = torch.load(path, map_location="cpu", weights_only=False)
+            saved = load_torch_data(path)
             if int(saved["iteration"]) != self.iteration:
                 warnings.warn(f"{path}: replay of iteration {saved['iteration']}, checkpoint {self.iteration}: "
                               "starting with an empty replay", RuntimeWarning, stacklevel=2)
@@ -363,6 +364,10 @@ def load_inference_policy(path: str | os.PathLike, device: str | torch.device = 
                                               "pretrained_actor": False}, "policy")  # the checkpoint has the weights
     except ValueError as e:
         raise ckpt.CheckpointError(f"{path}: its policy config is not one this version builds ({e})") from None
+    if policy_cfg.class_name not in KNOWN_CLASSES and policy_cfg.class_name not in KNOWN_CLASSES.values():
+        # a class named by a file would be imported and called: only drivesim's own are built from one
+        raise ckpt.CheckpointError(f"{path}: refused: its policy.class_name {policy_cfg.class_name!r} is not one of "
+                                   f"drivesim's ({', '.join(KNOWN_CLASSES)})")
     policy = _build(policy_cfg, "policy", spec, int(payload["num_actions"]))
     try:
         policy.load_state_dict(payload["algorithm"]["policy"])

@@ -136,7 +136,7 @@ def test_a_crafted_bc_file_is_refused_without_running_code(tmp_path, monkeypatch
     monkeypatch.setenv("BC_MARKER", str(marker))
     evil = tmp_path / "bc.pt"
     torch.save({"format": "drivesim-bc/1", "payload": _Exploit()}, evil)
-    with pytest.raises(BCFileError, match="bc.pt: cannot be read"):
+    with pytest.raises(BCFileError, match=r"bc.pt: refused: loading it would call posix.system"):
         read_bc_file(evil)
     assert not marker.exists()
 

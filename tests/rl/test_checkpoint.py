@@ -114,7 +114,7 @@ def test_replay_of_another_iteration_is_not_used(tmp_path):
     r = _runner(tmp_path, save_replay=True)
     r.learn(120)
     path = tmp_path / "checkpoints" / "replay.pt"
-    saved = torch.load(path, weights_only=False)
+    saved = torch.load(path, weights_only=True)  # plain data: loads without trusting the file
     saved["iteration"] = 80  # as if the run died between the checkpoint and its replay
     torch.save(saved, path)
     fresh = _runner(tmp_path, save_replay=True)
