@@ -6,6 +6,8 @@ documents for task authors (``_load_scene``, ``_initialize_episode``, ``_hidden_
 """
 from __future__ import annotations
 
+import os
+import sys
 from typing import Any
 
 import numpy as np
@@ -57,3 +59,17 @@ def set_elapsed_steps(env: Any, value: torch.Tensor) -> None:
     """Overwrite the per-env step counters (rsl_rl randomises episode starts by writing its
     ``episode_length_buf``); ``elapsed_steps`` is a read-only property."""
     env._elapsed_steps[:] = value.to(env.device)
+
+
+def requested_max_episode_steps() -> Any:
+    """The ``max_episode_steps`` passed to the ``gym.make`` call that is building this env, or
+    None. gymnasium hands it to the ``TimeLimit`` wrapper after the env is built, so a bad value
+    would only fail after the whole scene; ManiSkill's own ``TimeLimitWrapper`` reads it from the
+    caller's frame the same way, for want of any other channel."""
+    frame = sys._getframe(1)
+    while frame is not None:
+        code = frame.f_code
+        if code.co_name == "make" and code.co_filename.endswith(os.path.join("gymnasium", "envs", "registration.py")):
+            return frame.f_locals.get("max_episode_steps")
+        frame = frame.f_back
+    return None

@@ -6,6 +6,7 @@ sensors it was trained with) that :func:`drivesim.evaluation.evaluate_policies` 
 """
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -16,17 +17,36 @@ from drivesim.evaluation import NO_SENSORS, PolicySpec, expert_policy, make_rand
 BASELINES = ("expert", "random")
 
 
-def checkpoint_file(spec: str) -> Path:
-    """The checkpoint a policy spec names: the file itself, or a run directory's newest one."""
+def checkpoint_files(spec: str) -> list[Path]:
+    """The checkpoints a policy spec names, to try in order: the file itself, or a run
+    directory's, newest first."""
+    from policies.rl import checkpoint as ckpt
+
     p = Path(spec)
     if p.is_dir():
-        ckpts = sorted((p / "checkpoints").glob("model_*.pt")) or sorted(p.glob("model_*.pt"))
+        ckpts = ckpt.list_checkpoints(p / "checkpoints") or ckpt.list_checkpoints(p)
         if not ckpts:
             raise ValueError(f"policy: no checkpoints in {p}")
-        return ckpts[-1]
+        return ckpts[::-1]
     if not p.is_file():
         raise ValueError(f"policy: {spec!r} is not 'expert', 'random', a checkpoint file or a run directory")
-    return p
+    return [p]
+
+
+def _newest_usable(spec: str, device: str) -> tuple[CheckpointPolicy, list[str]]:
+    """The first checkpoint of :func:`checkpoint_files` that loads, and why each newer one did not."""
+    from policies.rl.checkpoint import CheckpointError
+
+    skipped: list[str] = []
+    for path in checkpoint_files(spec):
+        try:
+            return CheckpointPolicy(path, device), skipped
+        except CheckpointError as e:
+            if not Path(spec).is_dir():
+                raise
+            skipped.append(str(e))
+            print(f"policy: skipping {e}", file=sys.stderr, flush=True)
+    raise CheckpointError(f"{spec}: no usable checkpoint ({'; '.join(skipped)})")
 
 
 def resolve_policy(spec: str, device: str = "cpu", seed: int = 0) -> PolicySpec:
@@ -39,10 +59,12 @@ def resolve_policy(spec: str, device: str = "cpu", seed: int = 0) -> PolicySpec:
     if Path(spec).is_file() and is_bc_file(spec):
         bc = BCPolicy(Path(spec), device)
         return PolicySpec(bc, {"sensors": bc.payload["sensors"]} if bc.payload.get("sensors") else {}, str(bc.path))
-    policy = CheckpointPolicy(checkpoint_file(spec), device)
+    policy, skipped = _newest_usable(spec, device)
     env_cfg = dict(policy.payload.get("env_cfg", {}))
     source = f"{policy.path} (iteration {policy.payload.get('iteration', '?')}, " \
              f"{policy.payload.get('total_env_steps', '?')} env steps)"
+    if skipped:
+        source += f"; {len(skipped)} newer checkpoint(s) unusable, named above"
     return PolicySpec(policy, {"sensors": env_cfg["sensors"]} if "sensors" in env_cfg else {}, source)
 
 

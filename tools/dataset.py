@@ -22,6 +22,8 @@ from pathlib import Path
 
 import yaml
 
+from tools.output_paths import require_writable
+
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="drivesim-render dataset", description=__doc__.split("\n\n")[0],
@@ -58,6 +60,7 @@ def load_config(items: list[str]):  # -> DatasetConfig
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    require_writable("drivesim-render dataset", "--out", args.out)
     try:
         cfg = load_config(args.items)
         if args.print_config:

@@ -14,6 +14,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from tools.output_paths import require_writable
+
 
 def _start(value: str) -> Any:
     if value == "random":
@@ -44,14 +46,18 @@ def main(argv: list[str] | None = None) -> int:
                    help="with --video: record only this policy (repeatable; default: all)")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
-    if args.episodes < 1:
-        p.error("--episodes must be >= 1")
+    for flag, value in (("--episodes", args.episodes), ("--workers", args.workers),
+                        ("--max-episode-steps", args.max_episode_steps)):
+        if value is not None and value < 1:
+            p.error(f"{flag} must be >= 1")
     if args.video_policy and not args.video:
         p.error("--video-policy needs --video")
+    require_writable("drivesim-eval", "--out", Path(args.out).parent)
     import torch
 
     import drivesim  # noqa: F401  (registers the envs)
     from drivesim.evaluation import evaluate_policies, write_tables
+    from drivesim.evaluation.rollout import EvaluationInterrupted, check_grid
     from policies.evaluation import policy_label, resolve_policy
     from policies.rl.checkpoint import CheckpointError
 
@@ -66,6 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs["traffic_density"] = args.traffic_density
     out = Path(args.out)
     try:
+        check_grid(args.towns, args.starts)
         policies = {label: resolve_policy(spec, args.device, args.seed) for label, spec in labelled}
         for label, resolved in policies.items():
             print(f"policy {label}: {resolved.source}", flush=True)  # which file (and iteration) runs
@@ -76,9 +83,21 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, CheckpointError) as e:
         print(f"drivesim-eval: {e}", file=sys.stderr)
         return 2
+    except EvaluationInterrupted as stop:
+        if stop.results:
+            md, path_csv = write_tables(stop.results, args.towns, args.starts, out)
+            print(f"\ninterrupted: tables of the finished episodes: {md}, {path_csv}", file=sys.stderr)
+        else:
+            print("\ninterrupted before any episode finished: no tables written", file=sys.stderr)
+        return 130
     md, path_csv = write_tables(results, args.towns, args.starts, out)
     print(md.read_text())
     print(f"tables: {md}, {path_csv}" + (f"\nvideos: {out.parent / 'videos'}" if args.video else ""))
+    expected = len(args.towns) * len(args.starts) * args.episodes
+    incomplete = [label for label in policies if len(results.get(label, [])) < expected]
+    if incomplete:  # a policy that broke mid-way: its rows are partial (the error is above)
+        print(f"drivesim-eval: incomplete: {', '.join(incomplete)} did not finish every episode", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -24,6 +24,7 @@ from policies.configs import ENCODER_FOR, NAMED_CONFIGS, get_config, parse_overr
 from policies.encoders import build_encoder
 from policies.pretrain.datasets import DATASET_MODALITIES, load_dataset
 from policies.pretrain.train import TrainConfig, train_encoder
+from tools.output_paths import require_writable
 
 MODALITY_OF = {enc: m for m, enc in ENCODER_FOR.items()}
 
@@ -71,6 +72,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         return pretrain_driving.main(argv)
     args = build_parser().parse_args(argv)
+    require_writable("drivesim-pretrain", "--out", args.out)
     torch.set_num_threads(args.threads)
     modality = MODALITY_OF[args.encoder]
     try:

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import yaml
 
+from tools.output_paths import require_writable
+
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
 
@@ -81,6 +83,7 @@ def dataset_sensors(roots: list[Path]) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    require_writable("drivesim-pretrain", "--out", args.out)
     try:
         cfg = load_config(args.items)
         from drivesim.dataset import ShardError

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tools.output_paths import require_writable
+
 
 def _parse(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="drivesim-render", description=__doc__.split("\n\n")[0],
@@ -124,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
 
         return dataset.main(argv[1:])
     args = _parse(argv)
+    require_writable("drivesim-render", "--out", args.out)
     import imageio.v2 as imageio
 
     from drivesim.offline import OfflineRenderer

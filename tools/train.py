@@ -19,6 +19,8 @@ from typing import Any, Mapping
 
 import yaml
 
+from tools.output_paths import require_writable
+
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
 def resolve_config_path(name: str) -> Path:
@@ -66,7 +68,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--no-progress", action="store_true", help="no progress bar (log lines instead)")
     p.add_argument("--print-config", action="store_true",
                    help="print the resolved config (defaults <- file <- overrides) as YAML and exit")
-    return p.parse_args(argv)
+    return p.parse_intermixed_args(argv)  # overrides may come after the flags
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -95,6 +97,17 @@ def main(argv: list[str] | None = None) -> int:
     device = dist_utils.init_from_env(device)
     rank = dist_utils.rank()
     run_dir = Path(args.run_dir or Path(exp.run_dir) / exp.name)
+    require_writable("drivesim-train", "--run-dir" if args.run_dir else "experiment.run_dir", run_dir)
+    from policies.rl.checkpoint import CheckpointError
+
+    if args.resume:  # a checkpoint of another policy shape or sensor suite is refused before the env is built
+        from policies.rl.resume_check import check_resume
+
+        try:
+            check_resume(run_dir / "checkpoints", to_plain(cfg.train.policy), cfg.env.id, cfg.env.kwargs)
+        except CheckpointError as e:
+            print(f"drivesim-train: --resume: {e}", file=sys.stderr)
+            return 2
     if rank == 0:
         run_dir.mkdir(parents=True, exist_ok=True)
         saved = run_dir / "config.yaml"
@@ -115,7 +128,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if rank != 0:
         runner.ckpt_dir = run_dir / "checkpoints"  # every rank resumes from the same files
-    resumed = runner.resume() if args.resume else None
+    try:
+        resumed = runner.resume() if args.resume else None
+    except CheckpointError as e:  # what the pre-check could not see (weights of another shape)
+        print(f"drivesim-train: --resume: {e}", file=sys.stderr)
+        env.close()
+        return 2
     if args.resume and rank == 0:
         print(f"resumed from {resumed} (iteration {runner.iteration}, {runner.total_env_steps} env steps)"
               if resumed else "no usable checkpoint to resume from: starting fresh", flush=True)

@@ -159,6 +159,29 @@ def evaluate_grid(env_id: str, towns: list[str], starts: list[Any], policy: Poli
     return results
 
 
+class EvaluationInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`evaluate_policies`; ``results`` holds the episodes that finished."""
+
+    def __init__(self, results: dict[str, list[EpisodeResult]]):
+        super().__init__("evaluation interrupted")
+        self.results = results
+
+
+def check_grid(towns: list[str], starts: list[Any]) -> None:
+    """Every town and start of a grid resolves (``ValueError`` naming the first bad one), so a
+    typo is found before any episode runs."""
+    from scenes import resolve_spec
+
+    for town in towns:
+        try:
+            resolve_spec(town)
+        except (ValueError, OSError) as e:
+            raise ValueError(f"towns: {e}") from None
+    for start in starts:
+        if start != "random" and (isinstance(start, bool) or start not in (1, 2, 3, 4)):
+            raise ValueError(f"starts: {start!r} is not 1-4 or 'random'")
+
+
 def evaluate_policies(policies: Mapping[str, PolicySpec], env_id: str, towns: list[str], starts: list[Any],
                       episodes: int = 1, env_kwargs: Mapping[str, Any] | None = None, seed: int = 0,
                       video_dir: Path | None = None, show_progress: bool = True,
@@ -168,13 +191,15 @@ def evaluate_policies(policies: Mapping[str, PolicySpec], env_id: str, towns: li
 
     A bad env kwarg fails at once (``ValueError`` naming it); a policy that breaks after some
     episodes is reported on stderr and keeps the results it had, so one broken policy does not
-    lose the others'. ``video_dir``: an MP4 of the first episode of each cell per policy (those
+    lose the others'. Ctrl-C (``KeyboardInterrupt``) raises :class:`EvaluationInterrupted`
+    holding the finished episodes, so their tables can still be written. ``video_dir``: an MP4 of the first episode of each cell per policy (those
     labelled in ``video_policies``, all when None; in this process: videos run with one worker).
     ``workers``: see :func:`evaluate_grid`."""
     from tqdm import tqdm
 
     from drivesim.evaluation.video import EpisodeRecorder
 
+    check_grid(towns, starts)
     results: dict[str, list[EpisodeResult]] = {}
     bar = tqdm(total=len(policies) * len(towns) * len(starts) * episodes, unit="ep", desc="eval",
                disable=not show_progress, dynamic_ncols=True)
@@ -198,6 +223,9 @@ def evaluate_policies(policies: Mapping[str, PolicySpec], env_id: str, towns: li
         try:
             evaluate_grid(env_id, towns, starts, policy, episodes, seed, kwargs, progress=keep,
                           workers=1 if recorder is not None else workers)
+        except KeyboardInterrupt:
+            bar.close()
+            raise EvaluationInterrupted({**results, **({label: done} if done else {})}) from None
         except Exception as e:
             if isinstance(e, ValueError) and not done:
                 raise

@@ -75,7 +75,12 @@ def prune(directory: str | os.PathLike, keep: int) -> None:
     ckpts = list_checkpoints(directory)
     for p in ckpts[:-keep] if keep > 0 else []:
         p.unlink(missing_ok=True)
-    for p in Path(directory).glob(".model_*.pt.tmp*"):
+    remove_stale_temps(directory)
+
+
+def remove_stale_temps(directory: str | os.PathLike) -> None:
+    """Delete temp files of saves whose writer is gone (a kill mid-save)."""
+    for p in Path(directory).glob(".*.pt.tmp*"):
         if not _pid_alive(p):
             p.unlink(missing_ok=True)
 

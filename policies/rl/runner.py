@@ -300,11 +300,15 @@ class OffPolicyRunner:
         """Load the newest good checkpoint of this run (falling back past bad ones); None if none."""
         if self.ckpt_dir is None:
             return None
+        ckpt.remove_stale_temps(self.ckpt_dir)  # a kill during a save left them
         found = ckpt.load_latest_good(self.ckpt_dir, self.obs_spec, self.num_actions, map_location=self.device)
         if found is None:
             return None
         path, payload = found
-        self._restore(payload, True)
+        try:
+            self._restore(payload, True)
+        except (RuntimeError, KeyError, ValueError) as e:  # weights of another shape
+            raise ckpt.CheckpointError(f"{path}: does not fit this run's policy ({str(e).splitlines()[0][:300]})") from None
         if self.cfg.save_replay:
             self._load_replay(path.parent / REPLAY_FILE)
         return path

@@ -267,6 +267,11 @@ def test_bad_kwargs_fail_before_any_scene_is_built(monkeypatch):
         gym.make("DriveSim-Empty-v0", render_mode="human")
     with pytest.raises(ValueError, match=r"^sim_config\.control_freq:"):
         gym.make("DriveSim-Empty-v0", sim_config={"control_freq": 10})
+    for kwargs, key in (({"num_envs": 0}, "num_envs"), ({"num_envs": 1.5}, "num_envs"),
+                        ({"sim_backend": "bogus"}, "sim_backend"), ({"max_episode_steps": 0}, "max_episode_steps"),
+                        ({"max_episode_steps": -3}, "max_episode_steps")):
+        with pytest.raises(ValueError, match=rf"^{key}: must be"):
+            gym.make("DriveSim-LaneKeep-v0", **kwargs)
 
 
 def test_state_roundtrip_restores_vehicle_and_pose():

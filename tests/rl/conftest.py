@@ -30,6 +30,16 @@ def pendulum_cfg(**over: Any) -> dict[str, Any]:
     return cfg
 
 
+def pendulum_runner(run_dir: Any, **over: Any) -> Any:
+    """An OffPolicyRunner on Pendulum-v1 that saves every 40 steps and keeps 2 checkpoints."""
+    from policies.rl import GymnasiumVecEnv, OffPolicyRunner
+
+    env = GymnasiumVecEnv("Pendulum-v1", num_envs=1, seed=0)
+    base = dict(random_steps=50, learning_starts=50, log_interval=20, save_interval=40, keep_checkpoints=2,
+                algorithm={"batch_size": 16})
+    return OffPolicyRunner(env, pendulum_cfg(**{**base, **over}), run_dir, "cpu")
+
+
 def record_steps(env: Any) -> tuple[list, list]:
     """Wrap ``env.step`` to record each step's next states and the true final states of the
     episodes that ended: ``(states, finals)``, filled as the env steps."""

@@ -8,15 +8,10 @@ import torch
 
 from policies.rl import GymnasiumVecEnv, OffPolicyRunner
 from policies.rl import checkpoint as ckpt
-from tests.rl.conftest import pendulum_cfg
+from tests.rl.conftest import pendulum_cfg, pendulum_runner
 
 
-def _runner(tmp_path, **over):
-    env = GymnasiumVecEnv("Pendulum-v1", num_envs=1, seed=0)
-    base = dict(random_steps=50, learning_starts=50, log_interval=20, save_interval=40, keep_checkpoints=2,
-                algorithm={"batch_size": 16})
-    cfg = pendulum_cfg(**{**base, **over})
-    return OffPolicyRunner(env, cfg, tmp_path, "cpu")
+_runner = pendulum_runner
 
 
 def test_atomic_write_leaves_old_file_when_the_writer_dies(tmp_path, monkeypatch):

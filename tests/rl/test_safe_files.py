@@ -15,7 +15,7 @@ from policies.rl import checkpoint as ckpt
 from policies.rl.runner import load_inference_policy
 from policies.encoders.weights import read_encoder_file
 from policies.safe_files import UnsafeFileError, load_numpy_pickle, load_torch_data, plain_data
-from tests.rl.test_checkpoint import _runner
+from tests.rl.conftest import pendulum_runner as _runner
 
 
 class _Payload:

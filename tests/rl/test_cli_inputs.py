@@ -1,0 +1,133 @@
+"""Bad inputs named before work starts: unwritable outputs, unknown towns among several,
+overrides after flags, checkpoints of another policy size, a damaged newest checkpoint, Ctrl-C
+during evaluation."""
+from __future__ import annotations
+
+import pytest
+
+from drivesim.evaluation import rollout
+from policies.evaluation import resolve_policy
+from policies.rl import checkpoint as ckpt
+from tests.rl.conftest import pendulum_yaml
+from tools import dataset, eval as eval_cli, pretrain, render, train
+
+
+def _one_line_exit_2(capsys, call, *needles):
+    with pytest.raises(SystemExit) as stop:
+        call()
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    for needle in needles:
+        assert needle in err, err
+
+
+def test_unwritable_output_folders_are_refused_in_one_line(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    out = str(blocker / "sub")
+    _one_line_exit_2(capsys, lambda: render.main(["--out", out]), "drivesim-render: --out:", "is a file")
+    _one_line_exit_2(capsys, lambda: dataset.main(["--out", out]), "--out:")
+    _one_line_exit_2(capsys, lambda: eval_cli.main(["--policy", "expert", "--out", out + "/t"]), "drivesim-eval: --out:")
+    _one_line_exit_2(capsys, lambda: pretrain.main(["--dataset", "drivesim", "--data", str(tmp_path), "--out", out]),
+                     "drivesim-pretrain: --out:")
+    _one_line_exit_2(capsys, lambda: pretrain.main(["--encoder", "vit", "--out", out]), "drivesim-pretrain: --out:")
+    cfg = pendulum_yaml(tmp_path / "p.yaml", 10)
+    _one_line_exit_2(capsys, lambda: train.main([cfg, "--run-dir", out]), "drivesim-train: --run-dir:")
+    _one_line_exit_2(capsys, lambda: render.main(["--out", "/proc/drivesim"]), "kernel file system")
+    assert [p.name for p in tmp_path.iterdir()] == ["file", "p.yaml"]  # nothing written
+
+
+def test_unknown_town_or_start_among_several_exits_2_before_any_episode(tmp_path, capsys, monkeypatch):
+    def no_episode(*a, **k):
+        raise AssertionError("an episode ran")
+
+    monkeypatch.setattr(rollout, "_run_cell", no_episode)
+    out = str(tmp_path / "t")
+    assert eval_cli.main(["--policy", "expert", "--towns", "Town01", "Town99", "--out", out]) == 2
+    assert "towns: unknown town 'Town99'" in capsys.readouterr().err
+    assert eval_cli.main(["--policy", "expert", "--towns", "Town01", "bad.yaml", "--out", out]) == 2
+    assert "towns:" in capsys.readouterr().err
+    with pytest.raises(ValueError, match=r"starts: 5"):
+        rollout.check_grid(["Town01"], [1, 5])
+    assert not list(tmp_path.iterdir())
+
+
+def test_ctrl_c_during_evaluation_writes_the_finished_episodes(tmp_path, capsys, monkeypatch):
+    cells = []
+
+    def one_cell_then_ctrl_c(env_id, town, start, policy, episodes, seed, env_kwargs):
+        cells.append((town, start))
+        if len(cells) > 1:
+            raise KeyboardInterrupt
+        return [rollout.EpisodeResult(town, start, seed, 1.0, 5, 0.5, 0.5, 0, 0, 0, False, False)]
+
+    monkeypatch.setattr(rollout, "_run_cell", one_cell_then_ctrl_c)
+    out = tmp_path / "t"
+    assert eval_cli.main(["--policy", "expert", "--towns", "Town01", "--starts", "1", "2", "--out", str(out),
+                          "--no-progress"]) == 130
+    assert "interrupted: tables of the finished episodes" in capsys.readouterr().err
+    rows = (tmp_path / "t.csv").read_text().splitlines()
+    assert len(rows) == 2 and "Town01" in rows[1]  # header + the one finished episode
+
+
+def test_a_policy_that_breaks_midway_makes_eval_exit_1(tmp_path, capsys, monkeypatch):
+    def break_second(env_id, town, start, policy, episodes, seed, env_kwargs):
+        if start == 2:
+            raise RuntimeError("policy exploded")
+        return [rollout.EpisodeResult(town, start, seed, 1.0, 5, 0.5, 0.5, 0, 0, 0, False, False)]
+
+    monkeypatch.setattr(rollout, "_run_cell", break_second)
+    assert eval_cli.main(["--policy", "expert", "--towns", "Town01", "--starts", "1", "2", "--out",
+                          str(tmp_path / "t"), "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "policy exploded" in err and "incomplete: expert" in err
+
+
+def test_overrides_may_follow_flags():
+    args = train.parse_args(["lanekeep_cpu", "--no-eval", "train.seed=1", "--resume", "experiment.iterations=5"])
+    assert args.no_eval and args.resume and args.overrides == ["train.seed=1", "experiment.iterations=5"]
+
+
+def _pendulum_run(tmp_path, capsys, *over):
+    cfg = pendulum_yaml(tmp_path / "p.yaml", 40, random_steps=20, learning_starts=20, log_interval=10,
+                        save_interval=20)
+    run = tmp_path / "run"
+    assert train.main([cfg, "--run-dir", str(run), "--no-progress", *over]) == 0
+    capsys.readouterr()
+    return cfg, run
+
+
+def test_resume_with_another_policy_size_is_refused_before_the_env_is_built(tmp_path, capsys, monkeypatch):
+    cfg, run = _pendulum_run(tmp_path, capsys)
+    newest = ckpt.list_checkpoints(run / "checkpoints")[-1]
+
+    def no_env(*a, **k):
+        raise AssertionError("env built")
+
+    monkeypatch.setattr(train, "make_env", no_env)
+    assert train.main([cfg, "--run-dir", str(run), "--resume", "train.policy.latent_dim=32",
+                       "train.policy.critic_hidden_dims=[32]"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"drivesim-train: --resume: {newest}") and len(err.splitlines()) == 1
+    assert "train.policy.latent_dim" in err and "train.policy.critic_hidden_dims" in err
+    assert "train.policy.actor_hidden_dims" not in err
+
+
+def test_stale_temp_files_are_removed_at_resume(tmp_path, capsys):
+    cfg, run = _pendulum_run(tmp_path, capsys)
+    stale = run / "checkpoints" / ".model_00000060.pt.tmp999999999"
+    stale.write_bytes(b"half")
+    assert train.main([cfg, "--run-dir", str(run), "--resume", "--no-progress"]) == 0  # nothing left to do
+    assert not stale.exists()
+
+
+def test_eval_on_a_run_dir_falls_back_past_a_damaged_newest_checkpoint(tmp_path, capsys):
+    _, run = _pendulum_run(tmp_path, capsys)
+    older, newest = ckpt.list_checkpoints(run / "checkpoints")[-2:]
+    newest.write_bytes(newest.read_bytes()[:100])
+    spec = resolve_policy(str(run))
+    assert str(older) in spec.source and "1 newer checkpoint(s) unusable" in spec.source
+    assert f"skipping {newest}" in capsys.readouterr().err
+    with pytest.raises(ckpt.CheckpointError, match=newest.name):  # a file named directly is not replaced
+        resolve_policy(str(newest))
