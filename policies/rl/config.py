@@ -91,6 +91,7 @@ class PolicyConfig:
     pretrained: str | None = None  # a BC file (bc.pt): its encoder's weights are loaded by name
     pretrained_actor: bool = False  # also start the actor from the BC file's actor
     freeze_encoder: bool = False  # keep the (pretrained) encoder fixed: SAC trains the heads only
+    residual_scale: float = 0.0  # > 0: SAC learns a correction of the BC actor, at most this far (pre-tanh)
 
     def validate(self, prefix: str = "policy") -> None:
         from policies.configs import config_from_dict, get_config
@@ -101,6 +102,7 @@ class PolicyConfig:
                 "needs policy.pretrained (the BC file to take the actor from)")
 
         _at_least(prefix, self, 0, "latent_dim")
+        require(self.residual_scale >= 0, f"{prefix}.residual_scale", f"must be >= 0 (0 = off), got {self.residual_scale}")
         require(self.log_std_min < self.log_std_max, f"{prefix}.log_std_min",
                 f"must be < log_std_max ({self.log_std_max}), got {self.log_std_min}")
         require(self.activation in ACTIVATIONS, f"{prefix}.activation",
@@ -172,6 +174,8 @@ class TrainConfig:
         self.prior_data.validate(f"{at}prior_data")
         require(not self.prior_data.paths or self.policy.freeze_encoder, f"{at}prior_data.paths",
                 "needs policy.freeze_encoder (prior transitions are stored as the frozen encoder's features)")
+        require(self.policy.residual_scale == 0 or self.policy.pretrained_actor, f"{at}policy.residual_scale",
+                "needs policy.pretrained_actor (the BC actor is the base the residual corrects)")
 
 
 def _fix_top_level_keys(error: ValueError, prefix: str) -> ValueError:

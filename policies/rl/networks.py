@@ -119,6 +119,38 @@ class Actor(nn.Module):
         return torch.tanh(self(h)[0])
 
 
+class ResidualActor(nn.Module):
+    """A fixed base actor (the BC actor) plus a learned, bounded correction of its mean:
+    ``μ = μ_base(h) + scale · tanh(μ_res(h))`` in the pre-tanh space, ``log σ`` from the residual
+    network (Residual Policy Learning, Silver et al. 2018). The residual network starts as a copy
+    of the base with its output layer zeroed, so the policy starts exactly at the base's mean and
+    can never move further than ``scale`` from it, whatever the critic's gradient says."""
+
+    def __init__(self, base: Actor, residual: Actor, scale: float) -> None:
+        super().__init__()
+        self.base, self.residual, self.scale = base.requires_grad_(False), residual, float(scale)
+        self.log_std_min, self.log_std_max = residual.log_std_min, residual.log_std_max
+
+    def start_at_base(self) -> None:
+        """Copy the base into the residual network and zero its output layer."""
+        self.residual.load_state_dict(self.base.state_dict())
+        with torch.no_grad():
+            self.residual.net[-1].weight.zero_()
+            self.residual.net[-1].bias.zero_()
+
+    def forward(self, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        with torch.no_grad():
+            mu_base = self.base(h)[0]
+        mu_res, log_std = self.residual(h)
+        return mu_base + self.scale * torch.tanh(mu_res), log_std
+
+    sample = Actor.sample
+    deterministic = Actor.deterministic
+
+    def parameters(self, recurse: bool = True):  # what the actor optimiser trains: the residual only
+        return self.residual.parameters(recurse)
+
+
 class TwinQ(nn.Module):
     """Two independent Q heads on (features, action)."""
 
@@ -138,6 +170,7 @@ class SACActorCritic(nn.Module):
     The encoder belongs to the critic: it is trained by the critic loss only; the actor reads its
     output detached (image-RL practice, SAC-AE / DrQ). ``pretrained``: a BC file whose encoder
     (and, with ``pretrained_actor``, actor) weights are loaded by parameter name.
+    ``residual_scale > 0``: SAC learns a bounded correction of that actor (:class:`ResidualActor`).
     ``freeze_encoder``: the encoder is a fixed feature map (no gradient, its own target), so an
     update needs one gradient-free encoder pass over the current and next observations together.
     """
@@ -147,7 +180,7 @@ class SACActorCritic(nn.Module):
                  actor_hidden_dims: list[int] | None = None, critic_hidden_dims: list[int] | None = None,
                  activation: str = "relu", log_std_min: float = -5.0, log_std_max: float = 2.0,
                  state_key: str | None = "state", pretrained: str | None = None,
-                 pretrained_actor: bool = False, freeze_encoder: bool = False) -> None:
+                 pretrained_actor: bool = False, freeze_encoder: bool = False, residual_scale: float = 0.0) -> None:
         super().__init__()
         actor_hidden_dims = list(actor_hidden_dims or [256, 256])
         critic_hidden_dims = list(critic_hidden_dims or [256, 256])
@@ -167,6 +200,11 @@ class SACActorCritic(nn.Module):
             from policies.rl.bc_file import load_pretrained_into
 
             load_pretrained_into(self, pretrained, actor=pretrained_actor)
+        if residual_scale > 0:  # the (BC) actor just loaded becomes the fixed base
+            base = self.actor
+            self.actor = ResidualActor(base, Actor(d, num_actions, actor_hidden_dims, activation, log_std_min,
+                                                   log_std_max), residual_scale)
+            self.actor.start_at_base()
         self.freeze_encoder = bool(freeze_encoder)
         if self.freeze_encoder:  # a fixed feature map: no gradient, BatchNorm statistics frozen too
             self.encoder.requires_grad_(False)

@@ -10,7 +10,7 @@ from policies.rl import checkpoint as ckpt
 #: PolicyConfig keys that decide the parameters' names and shapes (the others only say where the
 #: starting weights come from, and a checkpoint's weights replace those)
 SHAPE_KEYS = ("class_name", "fusion", "fusion_overrides", "latent_dim", "actor_hidden_dims", "critic_hidden_dims",
-              "activation", "state_key")
+              "activation", "state_key", "residual_scale")
 
 
 def _sensors(env_kwargs: Mapping[str, Any]) -> Any:
