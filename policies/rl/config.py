@@ -55,6 +55,8 @@ class AlgorithmConfig:
     adam_betas: tuple[float, float] = (0.9, 0.999)
     bc_weight: float = 0.0  # pull the actor towards its starting (BC) actions, scaled by mean |Q| (TD3+BC)
     bc_decay_updates: int = 0  # the pull falls linearly to 0 over this many updates (0: constant)
+    actor_objective: str = "sac"  # "awac": advantage-weighted likelihood of the replay's actions
+    awac_lambda: float = 1.0  # AWAC's temperature: weights exp(A / lambda), normalised over the batch
     fused_adam: bool = True  # torch's fused Adam kernel: the same update, 4-5x cheaper on the CPU than the loop
 
     def validate(self, prefix: str = "algorithm") -> None:
@@ -67,6 +69,9 @@ class AlgorithmConfig:
                     f"a number or 'auto', got {self.target_entropy!r}")
         _at_least(prefix, self, 1, "batch_size", "actor_update_freq", "target_update_freq", "max_consecutive_nan")
         _at_least(prefix, self, 0, "random_shift_pad", "actor_warmup_updates", "bc_decay_updates")
+        require(self.actor_objective in ("sac", "awac"), f"{prefix}.actor_objective",
+                f"must be 'sac' or 'awac', got {self.actor_objective!r}")
+        require(self.awac_lambda > 0, f"{prefix}.awac_lambda", f"must be > 0, got {self.awac_lambda}")
         require(self.bc_weight >= 0, f"{prefix}.bc_weight", f"must be >= 0 (0 = off), got {self.bc_weight}")
         require(self.max_grad_norm >= 0, f"{prefix}.max_grad_norm", f"must be >= 0 (0 = off), got {self.max_grad_norm}")
         for i, beta in enumerate(self.adam_betas):

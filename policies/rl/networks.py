@@ -118,6 +118,14 @@ class Actor(nn.Module):
     def deterministic(self, h: torch.Tensor) -> torch.Tensor:
         return torch.tanh(self(h)[0])
 
+    def log_prob(self, h: torch.Tensor, a: torch.Tensor, eps: float = 1e-4) -> torch.Tensor:
+        """log π(a | h) of given actions in [-1, 1] (clamped inside by ``eps``), (B, 1)."""
+        mu, log_std = self(h)
+        a = a.clamp(-1 + eps, 1 - eps)
+        u = torch.atanh(a)
+        logp = (-0.5 * ((u - mu) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi)).sum(-1, keepdim=True)
+        return logp - torch.log1p(-a.pow(2)).sum(-1, keepdim=True)
+
 
 class ResidualActor(nn.Module):
     """A fixed base actor (the BC actor) plus a learned, bounded correction of its mean:
@@ -146,6 +154,7 @@ class ResidualActor(nn.Module):
 
     sample = Actor.sample
     deterministic = Actor.deterministic
+    log_prob = Actor.log_prob
 
     def parameters(self, recurse: bool = True):  # what the actor optimiser trains: the residual only
         return self.residual.parameters(recurse)

@@ -7,7 +7,9 @@ One :meth:`SAC.update` is one gradient step on critic, actor and temperature:
 - the encoder is trained by the critic loss only; the actor and temperature see its output
   detached;
 - temperature: ``α = exp(log α)`` tuned towards the target entropy (−|A| by default);
-- targets: Polyak averaging of the encoder and critics with rate ``tau``.
+- targets: Polyak averaging of the encoder and critics with rate ``tau``;
+- ``actor_objective="awac"``: the actor maximises the advantage-weighted likelihood of the
+  replay's actions instead (AWAC, for fine-tuning a pretrained actor), without entropy term.
 
 A non-finite loss skips the whole step (no optimiser moves) and is counted; more than
 ``max_consecutive_nan`` skips in a row raise :class:`NonFiniteLossError` naming the loss and
@@ -104,7 +106,16 @@ class SAC:
         self._step(self.critic_optimizer, pol.critic_parameters())
         out = {"critic_loss": critic_loss.item(), "q": q1.mean().item(), "alpha": alpha.item()}
 
-        if self.num_updates >= self.actor_warmup_updates and self.num_updates % self.actor_update_freq == 0:
+        if (self.num_updates >= self.actor_warmup_updates and self.num_updates % self.actor_update_freq == 0
+                and self.cfg.actor_objective == "awac"):
+            actor_loss = self._awac_loss(h.detach(), action)
+            if not self._finite(actor_loss):
+                return self._skip("actor", actor_loss, batch, partial=out)
+            self.actor_optimizer.zero_grad(set_to_none=True)
+            actor_loss.backward()
+            self._step(self.actor_optimizer, list(pol.actor.parameters()))
+            out.update(actor_loss=actor_loss.item())
+        elif self.num_updates >= self.actor_warmup_updates and self.num_updates % self.actor_update_freq == 0:
             h_d = h.detach()
             a, logp = pol.actor.sample(h_d)
             q1_pi, q2_pi = pol.critic(h_d, a)
@@ -130,6 +141,18 @@ class SAC:
         self.num_updates += 1
         self.consecutive_nan = 0
         return out
+
+    def _awac_loss(self, h: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """AWAC (Nair et al. 2020): ``−mean(w · log π(a|s))`` over the replay's actions, with
+        ``w = B · softmax(A / λ)``, ``A = min Q(s, a) − min Q(s, a'), a' ~ π``. The actor only
+        moves towards actions that were taken and scored better than its own: it never follows
+        the critic's gradient into actions the data does not hold."""
+        pol = self.policy
+        with torch.no_grad():
+            q_data = torch.min(*pol.critic(h, action))
+            q_pi = torch.min(*pol.critic(h, pol.actor.sample(h)[0]))
+            weights = torch.softmax((q_data - q_pi).squeeze(-1) / self.cfg.awac_lambda, 0) * len(h)
+        return -(weights.unsqueeze(-1) * pol.actor.log_prob(h, action)).mean()
 
     def bc_scale(self) -> float:
         """The BC term's weight at this update (linear decay to 0 over ``bc_decay_updates``)."""

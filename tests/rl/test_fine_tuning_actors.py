@@ -1,4 +1,5 @@
-"""The residual actor: SAC corrects a fixed (BC) actor within a bound, starting exactly at it."""
+"""Fine-tuning actors: the residual actor corrects a fixed (BC) actor within a bound, starting
+exactly at it; AWAC moves the actor towards better actions of the replay only."""
 from __future__ import annotations
 
 import pytest
@@ -48,3 +49,29 @@ def test_residual_needs_the_bc_actor_and_a_non_negative_scale():
         train_config({"policy": {"residual_scale": 0.3}}, "train")
     with pytest.raises(ValueError, match=r"residual_scale: must be >= 0"):
         train_config({"policy": {"residual_scale": -1}})
+
+
+def test_log_prob_of_a_sampled_action_is_the_sampled_log_prob():
+    pol = _policy(0.0)
+    h = pol.encoder({"state": torch.randn(16, 6)})
+    torch.manual_seed(3)
+    a, logp = pol.actor.sample(h)
+    assert torch.allclose(pol.actor.log_prob(h, a), logp, atol=1e-3)
+
+
+def test_awac_moves_towards_the_better_replay_actions_only():
+    pol = _policy(0.0)
+    alg = SAC(pol, batch_size=64, actor_lr=3e-3, critic_lr=1e-2, actor_objective="awac", awac_lambda=0.3)
+    gen = torch.Generator().manual_seed(2)
+    obs = {"state": torch.randn(256, 6, generator=gen)}
+    # the replay holds steering in [-0.5, 0.5] only; reward grows with it
+    actions = torch.stack([torch.rand(256, generator=gen) - 0.5, torch.zeros(256)], 1)
+    for _ in range(300):
+        i = torch.randint(0, 256, (64,), generator=gen)
+        batch = {"obs": {"state": obs["state"][i]}, "next_obs": {"state": obs["state"][i]}, "actions": actions[i],
+                 "rewards": actions[i, :1], "terminated": torch.ones(64, 1)}
+        out = alg.update(batch)
+    assert "actor_loss" in out and "entropy" not in out  # no entropy term: AWAC's actor is weighted likelihood
+    steer = pol.actor.deterministic(pol.encoder(obs))[:, 0]
+    assert steer.mean() > 0.2  # towards the best steering the data holds ...
+    assert steer.max() < 0.75  # ... not beyond it, where a critic's gradient would have taken it
