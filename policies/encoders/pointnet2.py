@@ -11,6 +11,14 @@ from policies.encoders.inputs import prepare_points
 from policies.encoders.point_ops import ball_query, farthest_point_sample, gather_points
 
 
+def max_pool(x: torch.Tensor, dim: int) -> torch.Tensor:
+    """Max over ``dim``. ``max`` rather than ``amax``: its backward scatters to the one arg-max
+    instead of comparing every element with the maximum (about 2x cheaper on the CPU). The
+    gradients agree: ties come from a point repeated in a group (ball-query padding) or from
+    ReLU zeros, and the repeated copies' gradients sum on that one point either way."""
+    return x.max(dim=dim).values
+
+
 class SharedMLP(nn.Module):
     """Per-point Linear-BN-ReLU layers on the last axis of ``(..., C)``."""
 
@@ -45,7 +53,7 @@ class SetAbstraction(nn.Module):
         local = (gather_points(xyz, groups) - centres.unsqueeze(2)) / self.radius
         if feats is not None:
             local = torch.cat([local, gather_points(feats, groups)], dim=-1)
-        return centres, self.mlp(local).amax(dim=2)
+        return centres, max_pool(self.mlp(local), dim=2)
 
 
 class PointNet2Encoder(nn.Module):
@@ -92,5 +100,5 @@ class PointNet2Encoder(nn.Module):
         for level in self.levels:
             xyz, feats = level(xyz, feats)
         # global level: every remaining point is one group around the origin
-        g = self.global_mlp(torch.cat([xyz, feats], dim=-1)).amax(dim=1)
+        g = max_pool(self.global_mlp(torch.cat([xyz, feats], dim=-1)), dim=1)
         return self.head(g)

@@ -98,3 +98,27 @@ def test_normalisation_modes() -> None:
         assert torch.allclose(unit(pts), unit(pts * 3 + 5), atol=1e-4)
         ego = PointNet2Encoder(tiny_pointnet2(normalize="ego")).eval()
         assert not torch.allclose(ego(pts), ego(pts + 5), atol=1e-3)
+
+
+def test_max_pool_gives_the_gradients_of_amax(monkeypatch) -> None:
+    """The cheaper max-with-indices pooling is the same maths: the same parameter gradients as
+    amax, on clouds with repeated points (ball-query padding) where the ties are."""
+    from policies.encoders import pointnet2
+
+    g = torch.Generator().manual_seed(5)
+    cloud = torch.randn(4, 96, 3, generator=g) * 5
+    cloud[:, 48:] = cloud[:, :48]  # every point twice
+
+    def grads() -> dict[str, torch.Tensor]:
+        torch.manual_seed(0)
+        enc = PointNet2Encoder(tiny_pointnet2()).train()
+        enc(cloud).square().sum().backward()
+        return {n: p.grad.clone() for n, p in enc.named_parameters() if p.grad is not None}
+
+    fast = grads()
+    monkeypatch.setattr(pointnet2, "max_pool", lambda x, dim: x.amax(dim=dim))
+    reference = grads()
+    assert fast.keys() == reference.keys() and fast
+    for name in fast:  # within float32 summation-order noise of each tensor's scale
+        err = (fast[name] - reference[name]).abs().max() / reference[name].abs().max()
+        assert err < 1e-4, (name, float(err))
