@@ -91,6 +91,7 @@ class OffPolicyRunner:
         self.last_row: dict[str, Any] = {}
         self.max_param_spread = 0.0
         self.stop_signal = ""  # the signal that stopped the last learn(), if one did
+        self.failed_saves = 0  # periodic checkpoints that could not be written (reported as warnings)
         self._prior_loaded = False
         self.prior_report: dict[str, Any] = {}
 
@@ -157,7 +158,7 @@ class OffPolicyRunner:
                 losses.clear()
                 window_steps, window_updates, env_time, upd_time = 0, 0, 0.0, 0.0
             if self.ckpt_dir is not None and (self.iteration % cfg.save_interval == 0 or self.iteration == end):
-                self.save(ckpt.checkpoint_path(self.ckpt_dir, self.iteration))
+                self._save_or_report(ckpt.checkpoint_path(self.ckpt_dir, self.iteration))
                 if self.logger is not None:
                     self.logger.plot()  # the curve on disk stays current while a long run goes on
         if self.logger is not None:
@@ -271,6 +272,18 @@ class OffPolicyRunner:
             raise RuntimeError(f"ranks disagree after update {self.alg.num_updates}: parameter spread {spread}")
 
     # ------------------------------------------------------------------------------------------
+    def _save_or_report(self, path: Path) -> None:
+        """A periodic save that cannot be written (a read-only or full disk) is reported and
+        training goes on: the newest good checkpoint stays what ``--resume`` uses, and nothing
+        half-written ever carries a final name (:func:`checkpoint.save_atomic`)."""
+        try:
+            self.save(path)
+        except OSError as e:
+            self.failed_saves += 1
+            good = ckpt.list_checkpoints(path.parent)
+            warnings.warn(f"checkpoint not written: {path}: {e.strerror or e}; the newest good one is "
+                          f"{good[-1] if good else 'none'}", RuntimeWarning, stacklevel=2)
+
     def save(self, path: str | os.PathLike, infos: Mapping[str, Any] | None = None) -> Path | None:
         """Atomically write a checkpoint (rank 0 only) and prune old ones."""
         if self.rank != 0:
