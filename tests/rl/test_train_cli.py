@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import os
-import random
 import signal
 import subprocess
 import time
@@ -15,6 +14,7 @@ from policies.rl import checkpoint as ckpt
 from policies.rl.run_log import read_csv
 from tests.rl.conftest import PYTHON, REPO, pendulum_yaml
 from tools import train
+from tools.soak_train import kill_and_resume
 
 
 def test_unknown_override_key_is_rejected_naming_it(tmp_path, capsys):
@@ -87,51 +87,21 @@ def _spawn(args, log):
 
 @pytest.mark.slow
 def test_sigkill_at_random_moments_then_resume(tmp_path):
-    save_interval = 5  # saves every ~20 ms of training: many kills land inside a save
-    cfg = pendulum_yaml(tmp_path / "p.yaml", 800, random_steps=20, learning_starts=20, log_interval=5,
-                        save_interval=save_interval, keep_checkpoints=3, algorithm={"batch_size": 32})
-    run = tmp_path / "run"
-    rng = random.Random(1234)
-    base = [cfg, "--run-dir", str(run), "--no-progress", "--resume"]
-    resumed_at = []
-    with open(tmp_path / "log.txt", "wb") as log:
-        for _ in range(4):
-            proc = _spawn(base, log)
-            # wait until this process has written progress, then kill it at a random moment
-            start_rows = len(read_csv(run / "metrics.csv")) if (run / "metrics.csv").exists() else 0
-            t0 = time.time()
-            while time.time() - t0 < 60 and proc.poll() is None:
-                if (run / "metrics.csv").exists() and len(read_csv(run / "metrics.csv")) > start_rows + 2:
-                    break
-                time.sleep(0.05)
-            time.sleep(rng.uniform(0.0, 1.0))
-            proc.send_signal(signal.SIGKILL)
-            proc.wait()
-            rows = read_csv(run / "metrics.csv")
-            reached = int(rows[-1]["iteration"])
-            found = ckpt.load_latest_good(run / "checkpoints")
-            assert found is not None
-            # at most one checkpoint interval lost (plus the rows not yet logged at the kill)
-            assert found[1]["iteration"] >= reached - save_interval
-            resumed_at.append(found[1]["iteration"])
-        proc = _spawn(base, log)
-        try:
-            assert proc.wait(timeout=300) == 0
-        finally:
-            if proc.poll() is None:  # never leave a training process behind
-                proc.kill()
-                proc.wait()
+    """tools.soak_train: saves every 5 iterations (~20 ms of training), so many kills land
+    inside a save; every resume loses at most one save interval."""
+    report = kill_and_resume(tmp_path, kills=4, seed=1234, iterations=800, save_interval=5)
+    assert report["survived"] == report["kills"] == 4 and report["max_lost"] <= 5
+    assert report["resumes"] == 4 and report["final_exit_code"] == 0
+    resumed_at = [r["checkpoint"] for r in report["rounds"]]
+    assert resumed_at == sorted(resumed_at) and resumed_at[-1] > resumed_at[0]
     text = (tmp_path / "log.txt").read_text()
-    assert text.count("resumed from") == 4
     for it in resumed_at:
         assert f"(iteration {it}," in text
-    assert resumed_at == sorted(resumed_at) and resumed_at[-1] > resumed_at[0]
+    run = tmp_path / "run"
     final = ckpt.load(ckpt.list_checkpoints(run / "checkpoints")[-1])
     assert final["iteration"] == 800 and final["total_env_steps"] == 800
-    rows = read_csv(run / "metrics.csv")
-    iters = [int(r["iteration"]) for r in rows]
-    assert iters == sorted(set(iters)) and iters[-1] == 800  # rows after a lost checkpoint were dropped
-    assert not list((run / "checkpoints").glob(".model_*"))  # temp files of killed saves cleaned up
+    assert report["rows_unique"] and report["final_iteration"] == 800  # rows after a lost checkpoint dropped
+    assert report["temp_files_left"] == 0  # temp files of killed saves cleaned up
 
 
 @pytest.mark.slow
