@@ -13,9 +13,12 @@ class LaneTensors:
 
     ``points`` (L, P, 2), ``cum`` (L, P), ``length`` (L,), ``succ`` (L, S) successor ids padded with −1,
     ``n_succ`` (L,), ``node`` (L,) junction of a connector (−1 for road lanes), ``pred`` (L,) the single
-    predecessor of a connector (−1 for road lanes), ``speed_limit`` (L,), ``is_junction`` (L,)."""
+    predecessor of a connector (−1 for road lanes), ``speed_limit`` (L,), ``is_junction`` (L,),
+    ``shared_start`` (L, L): for two connectors leaving the same lane (a turn and the straight
+    on), the arc length along which their centre lines stay closer than ``part_distance`` — a car
+    there still occupies the other's path; 0 for every other pair."""
 
-    def __init__(self, graph: LaneGraph, device: torch.device | str = "cpu"):
+    def __init__(self, graph: LaneGraph, device: torch.device | str = "cpu", part_distance: float = 2.5):
         lanes = graph.lanes
         p_max = max(len(l.points) for l in lanes)
         s_max = max(1, max(len(l.successors) for l in lanes))
@@ -44,6 +47,25 @@ class LaneTensors:
                                  device=self.device)
         self.speed_limit = torch.tensor([l.speed_limit for l in lanes], dtype=torch.float32, device=self.device)
         self.is_junction = torch.tensor([l.is_junction for l in lanes], dtype=torch.bool, device=self.device)
+        self.shared_start = self._shared_starts(graph, part_distance)
+
+    def _shared_starts(self, graph: LaneGraph, part_distance: float) -> torch.Tensor:
+        out = torch.zeros(len(graph.lanes), len(graph.lanes), device=self.device)
+        by_pred: dict[int, list[int]] = {}
+        for lane in graph.lanes:
+            if lane.is_junction:
+                by_pred.setdefault(lane.predecessors[0], []).append(lane.index)
+        for group in by_pred.values():
+            for a in group:
+                for b in group:
+                    if a == b:
+                        continue
+                    s = torch.arange(0.0, float(min(self.length[a], self.length[b])), 0.25, device=self.device)
+                    xa, _ = self.pose(torch.full_like(s, a, dtype=torch.long), s)
+                    xb, _ = self.pose(torch.full_like(s, b, dtype=torch.long), s)
+                    apart = torch.nonzero((xa - xb).norm(dim=-1) > part_distance)
+                    out[a, b] = float(s[apart[0, 0]]) if len(apart) else float(s[-1])
+        return out
 
     def pose(self, lane: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """xy (..., 2) and yaw (...) at arc length ``s`` along ``lane`` (any matching shapes)."""

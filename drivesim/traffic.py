@@ -176,6 +176,12 @@ class Traffic:
         d = torch.where((lj == li) & (sj > si), sj - si, d)
         d = torch.where(lj == n1[:, :, None], rem[:, :, None] + sj, d)
         d = torch.where(lj == n2[:, :, None], rem[:, :, None] + L.length[n1][:, :, None] + sj, d)
+        # a car on a connector that leaves the same lane (turning where i goes straight on) leads i
+        # while it is still on the stretch the two paths share
+        shared = L.shared_start[li, lj]
+        d = torch.where((shared > 0) & (sj > si) & (sj < shared), sj - si, d)
+        shared_next = L.shared_start[n1[:, :, None], lj]
+        d = torch.where((shared_next > 0) & (sj < shared_next), rem[:, :, None] + sj, d)
         eye = torch.eye(M, M + 1, dtype=torch.bool, device=self.device)[None]
         d = torch.where(eye | ~act_j[:, None, :], torch.full_like(d, INF), d)
         dist, lead = d.min(-1)

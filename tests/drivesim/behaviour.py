@@ -6,8 +6,10 @@ crosses lane markings and the waypoints swing) for 200 steps with a reset half-w
 returns one SHA-256 per key. ``python -m tests.drivesim.behaviour --write`` records the
 fixture that ``test_behaviour_digests.py`` compares against.
 
-Rendered keys (rgb, depth, lidar) also keep per-block means: lavapipe's JIT may round
-differently on another CPU, so there they are compared within a tolerance instead of by digest.
+Every key also keeps per-block means (20 steps a block): on another CPU lavapipe's JIT
+rounds the pictures differently, and torch's vector kernels round some rewards in the last
+bit (AMD EPYC against Intel Xeon: ``info.reward_gap`` of Follow). There the means are compared
+within a tolerance instead of the digests.
 """
 from __future__ import annotations
 
@@ -22,7 +24,6 @@ import numpy as np
 
 FIXTURE = Path(__file__).resolve().parent / "fixtures" / "behaviour_digests.json"
 STEPS, RESET_AT, BLOCK = 200, 100, 20
-RENDERED = ("rgb", "depth", "lidar")
 SENSORS = {"rgb": {"width": 64, "height": 48}, "depth": {"width": 64, "height": 48},
            "lidar": {"num_points": 512, "ring_width": 48, "ring_height": 16, "horizontal_resolution_deg": 3.0,
                      "noise_std_m": 0.02, "dropoff_prob": 0.1}}
@@ -63,14 +64,21 @@ def record(task: str) -> dict:
     env_id, kwargs = TASKS[task]
     env = gym.make(env_id, sensors=SENSORS, **kwargs)
     hashes: dict[str, "hashlib._Hash"] = {}
-    means: dict[str, list[float]] = {k: [] for k in RENDERED}
-    block: dict[str, float] = {k: 0.0 for k in RENDERED}
+    means: dict[str, list[float]] = {}
+    block: dict[str, list[float]] = {}
 
     def feed(prefix: str, values: dict) -> None:
         for key in sorted(values):
             arr = _to_numpy(values[key])
             hashes.setdefault(f"{prefix}{key}", hashlib.sha256()).update(
                 str(arr.dtype).encode() + str(arr.shape).encode() + arr.tobytes())
+            if arr.dtype.kind in "biuf":
+                block.setdefault(f"{prefix}{key}", []).append(float(arr.astype(np.float64).mean()))
+
+    def close_blocks() -> None:
+        for key, values in block.items():
+            means.setdefault(key, []).append(float(np.mean(values)))
+        block.clear()
 
     obs, info = env.reset(seed=3)
     feed("obs.", obs)
@@ -86,12 +94,8 @@ def record(task: str) -> dict:
         feed("obs.", obs)
         feed("", {"reward": reward, "terminated": terminated, "truncated": truncated})
         feed("info.", info)
-        for k in RENDERED:
-            block[k] += float(_to_numpy(obs[k]).astype(np.float64).mean())
         if (t + 1) % BLOCK == 0:
-            for k in RENDERED:
-                means[k].append(block[k] / BLOCK)
-                block[k] = 0.0
+            close_blocks()
     env.close()
     del torch
     return {"digests": {k: h.hexdigest() for k, h in sorted(hashes.items())}, "block_means": means}

@@ -48,3 +48,19 @@ def test_env_soak_holds_memory_and_descriptors():
     assert r["rss_growth_steps_mb"] < 20  # stepping does not leak
     assert r["rss_growth_rebuilds_mb"] < 150  # a rebuild frees its scene (the two towns stay cached)
     assert r["step_time_late"]["p99_ms"] > 0 and r["step_time_early"]["p50_ms"] > 0
+
+
+def test_dense_traffic_has_no_npc_collisions_where_connectors_share_a_start():
+    """Town01 at 12 NPCs per km: a car going straight on used to run into the car ahead turning
+    off the same lane (two connectors, one start), 20 s in; the shared stretch now counts."""
+    out = soak.soak_traffic(["Town01"], density=12.0, seconds=40.0, max_vehicles=48)["Town01"]
+    assert out["vehicles"] == 47 and out["collision_steps"] == 0 and out["gridlocks"] == 0
+
+
+def test_connectors_leaving_one_lane_share_their_first_metres():
+    town = load_town("Town01")
+    lt = LaneTensors(town.lanes)
+    straight, turn = 116, 118  # both leave lane 14
+    assert int(lt.pred[straight]) == int(lt.pred[turn]) == 14
+    assert 1.0 < float(lt.shared_start[straight, turn]) < 10.0
+    assert float(lt.shared_start[straight, straight]) == 0.0 and float(lt.shared_start[straight, 14]) == 0.0
