@@ -388,7 +388,9 @@ def load_inference_policy(path: str | os.PathLike, device: str | torch.device = 
     policy = _build(policy_cfg, "policy", spec, int(payload["num_actions"]))
     try:
         policy.load_state_dict(payload["algorithm"]["policy"])
-    except RuntimeError as e:
-        raise ckpt.CheckpointError(f"{path}: weights do not fit the policy its config builds ({e})") from e
+    except RuntimeError as e:  # torch lists every mismatching tensor, one per line
+        lines = [ln.strip() for ln in str(e).splitlines()[1:] if ln.strip()]
+        raise ckpt.CheckpointError(f"{path}: weights do not fit the policy its config builds: "
+                                   f"{'; '.join(lines[:3]) or e}") from None
     policy.to(device).eval()
     return policy.act_inference, payload

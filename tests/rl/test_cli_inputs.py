@@ -4,6 +4,7 @@ during evaluation."""
 from __future__ import annotations
 
 import pytest
+import torch
 
 from drivesim.evaluation import rollout
 from policies.evaluation import resolve_policy
@@ -131,3 +132,20 @@ def test_eval_on_a_run_dir_falls_back_past_a_damaged_newest_checkpoint(tmp_path,
     assert f"skipping {newest}" in capsys.readouterr().err
     with pytest.raises(ckpt.CheckpointError, match=newest.name):  # a file named directly is not replaced
         resolve_policy(str(newest))
+
+
+def test_eval_refuses_a_checkpoint_whose_weights_do_not_fit_its_config(tmp_path, capsys, monkeypatch):
+    _, run = _pendulum_run(tmp_path, capsys)
+    newest = ckpt.list_checkpoints(run / "checkpoints")[-1]
+    payload = ckpt.load(newest)
+    payload["config"]["policy"]["actor_hidden_dims"] = [32]  # the weights are [64, 64]
+    torch.save(payload, newest)
+
+    def no_episode(*a, **k):
+        raise AssertionError("an episode ran")
+
+    monkeypatch.setattr(rollout, "_run_cell", no_episode)
+    assert eval_cli.main(["--policy", str(newest), "--towns", "Town01", "--out", str(tmp_path / "t")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"drivesim-eval: {newest}: weights do not fit") and len(err.splitlines()) == 1
+    assert "actor.net.0.weight" in err
