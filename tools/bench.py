@@ -21,7 +21,13 @@ def main(argv: list[str] | None = None) -> int:
         print(__doc__)
         return 0 if argv and argv[0] in ("-h", "--help") else 2
     module = importlib.import_module(TARGETS[argv[0]])
-    return int(module.main(argv[1:]) or 0)
+    from gymnasium.error import Error as GymError
+
+    try:
+        return int(module.main(argv[1:]) or 0)
+    except (ValueError, GymError) as e:  # a bad config, town, env id or variant: one line, not a traceback
+        print(f"drivesim-bench {argv[0]}: {e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ from policies.configs import NAMED_CONFIGS, FusionConfig, get_config
 from policies.encoders import build_encoder
 from policies.encoders.point_ops import farthest_point_sample
 from policies.fusion.model import FusionModel
+from tools.output_paths import require_writable
 
 def make_obs(cfg: FusionConfig, batch: int, seed: int = 0) -> dict[str, torch.Tensor]:
     """A synthetic observation batch in the env's layout (uint8 HWC RGB, metres, xyz), at the
@@ -131,6 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    for flag, path in (("--csv", args.csv), ("--json", args.json)):
+        if path is not None:
+            require_writable("drivesim-bench model", flag, path.parent)
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     gauge = machine_gauge()

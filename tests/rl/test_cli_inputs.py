@@ -149,3 +149,14 @@ def test_eval_refuses_a_checkpoint_whose_weights_do_not_fit_its_config(tmp_path,
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"drivesim-eval: {newest}: weights do not fit") and len(err.splitlines()) == 1
     assert "actor.net.0.weight" in err
+
+
+def test_bench_user_errors_are_one_line_and_exit_2(capsys):
+    from tools import bench
+
+    for argv, needle in ((["sac", "nosuchconfig"], "drivesim-bench sac: config: 'nosuchconfig'"),
+                         (["render", "--town", "Town99"], "drivesim-bench render: unknown town 'Town99'"),
+                         (["env", "--env-id", "Bogus-v0", "--steps", "5"], "drivesim-bench env:")):
+        assert bench.main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith(needle) and len(err.splitlines()) == 1 and "Traceback" not in err, err
