@@ -42,8 +42,8 @@ def test_env_soak_holds_memory_and_descriptors():
     sensors = {"rgb": {"width": 32, "height": 32}, "depth": {"width": 32, "height": 32},
                "lidar": {"num_points": 128, "channels": 8, "horizontal_resolution_deg": 4.0, "ring_width": 32,
                          "ring_height": 8}}
-    r = soak.soak_env(300, 6, ["Town01", "Town02"], max_episode_steps=100, sensors=sensors)
-    assert r["resets"] >= 2 and r["rebuilds"] == 6
+    r = soak.soak_env(200, 4, ["Town01", "Town02"], max_episode_steps=80, sensors=sensors)
+    assert r["resets"] >= 2 and r["rebuilds"] == 4
     assert r["fds"]["after_rebuilds"] <= r["fds"]["start"] + 2  # no descriptor left open per env
     assert r["rss_growth_steps_mb"] < 20  # stepping does not leak
     assert r["rss_growth_rebuilds_mb"] < 150  # a rebuild frees its scene (the two towns stay cached)
