@@ -73,7 +73,7 @@ class CheckpointPolicy:
     process that receives it loads the checkpoint again."""
 
     def __init__(self, path: Path, device: str = "cpu"):
-        from policies.rl.runner import load_inference_policy
+        from policies.rl.builders import load_inference_policy
 
         self.path, self.device = Path(path), device
         self._act, self.payload = load_inference_policy(self.path, device)

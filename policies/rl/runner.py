@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import collections
 import copy
-import math
 import os
 import random
 import time
@@ -22,37 +21,19 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 import torch
-from rsl_rl.utils import resolve_callable
 
 from policies.rl import checkpoint as ckpt
 from policies.rl import distributed as dist_utils
-from policies.rl.config import PolicyConfig, TrainConfig, section_kwargs, to_plain, train_config
+from policies.rl.builders import build_section
+from policies.rl.config import TrainConfig, to_plain, train_config
 from policies.rl.networks import FEATURES, obs_spec
 from policies.rl.run_log import RunLogger
 from policies.rl.stop_signals import StopSignals
 from policies.safe_files import load_torch_data
-from scenes.configtools import from_dict
-
-#: short class names resolvable in ``class_name`` besides rsl_rl's and qualified names
-KNOWN_CLASSES = {"SAC": "policies.rl.sac:SAC", "SACActorCritic": "policies.rl.networks:SACActorCritic",
-                 "ReplayBuffer": "policies.rl.replay:ReplayBuffer"}
 
 REPLAY_FILE = "replay.pt"
 
 EPISODE_KEYS = {"/episode/route_completion": "route_completion", "/episode/driving_score": "driving_score"}
-
-
-def _resolve(name: str) -> Callable:
-    return resolve_callable(KNOWN_CLASSES.get(name, name))
-
-
-def _build(section: Any, key: str, *args: Any, **extra: Any) -> Any:
-    name, kwargs = section_kwargs(section)
-    cls = _resolve(name)
-    try:
-        return cls(*args, **extra, **kwargs)
-    except TypeError as e:  # an argument the class does not take
-        raise ValueError(f"{key}: {e}") from e
 
 
 class OffPolicyRunner:
@@ -69,13 +50,13 @@ class OffPolicyRunner:
         obs = env.reset(seed=seed) if hasattr(env, "reset") else env.get_observations()
         self.obs_spec = obs_spec(obs)
         self.num_actions = int(env.num_actions)
-        self.policy = _build(self.cfg.policy, "policy", self.obs_spec, self.num_actions)
-        self.alg = _build(self.cfg.algorithm, "algorithm", self.policy, self.device)
+        self.policy = build_section(self.cfg.policy, "policy", self.obs_spec, self.num_actions)
+        self.alg = build_section(self.cfg.algorithm, "algorithm", self.policy, self.device)
         # a frozen encoder's output is a fixed function of the observation: store it, not the images
         self.feature_replay = bool(getattr(self.policy, "freeze_encoder", False))
         replay_spec = {FEATURES: ((self.policy.encoder.out_dim,), torch.float32)} if self.feature_replay \
             else self.obs_spec
-        self.replay = _build(self.cfg.replay, "replay", replay_spec, self.num_actions, self.device)
+        self.replay = build_section(self.cfg.replay, "replay", replay_spec, self.num_actions, self.device)
         self._features: torch.Tensor | None = None  # features of the current observation (feature replay)
         self.log_dir = Path(log_dir) if log_dir is not None else None
         self.ckpt_dir = self.log_dir / "checkpoints" if self.log_dir is not None else None
@@ -369,28 +350,3 @@ class OffPolicyRunner:
         if self.logger is not None:
             self.logger.close()
             self.logger = None
-
-
-def load_inference_policy(path: str | os.PathLike, device: str | torch.device = "cpu"
-                          ) -> tuple[Callable[[Any], torch.Tensor], dict[str, Any]]:
-    """A checkpoint's deterministic policy without an env: ``(policy(obs) -> action, payload)``."""
-    payload = ckpt.load(path, map_location=device)
-    spec = {k: (tuple(shape), getattr(torch, dtype)) for k, (shape, dtype) in payload["obs_spec"].items()}
-    try:
-        policy_cfg = from_dict(PolicyConfig, {**payload["config"]["policy"], "pretrained": None,
-                                              "pretrained_actor": False}, "policy")  # the checkpoint has the weights
-    except ValueError as e:
-        raise ckpt.CheckpointError(f"{path}: its policy config is not one this version builds ({e})") from None
-    if policy_cfg.class_name not in KNOWN_CLASSES and policy_cfg.class_name not in KNOWN_CLASSES.values():
-        # a class named by a file would be imported and called: only drivesim's own are built from one
-        raise ckpt.CheckpointError(f"{path}: refused: its policy.class_name {policy_cfg.class_name!r} is not one of "
-                                   f"drivesim's ({', '.join(KNOWN_CLASSES)})")
-    policy = _build(policy_cfg, "policy", spec, int(payload["num_actions"]))
-    try:
-        policy.load_state_dict(payload["algorithm"]["policy"])
-    except RuntimeError as e:  # torch lists every mismatching tensor, one per line
-        lines = [ln.strip() for ln in str(e).splitlines()[1:] if ln.strip()]
-        raise ckpt.CheckpointError(f"{path}: weights do not fit the policy its config builds: "
-                                   f"{'; '.join(lines[:3]) or e}") from None
-    policy.to(device).eval()
-    return policy.act_inference, payload

@@ -12,7 +12,7 @@ import torch
 
 from policies.pretrain.cifar import load_cifar100
 from policies.rl import checkpoint as ckpt
-from policies.rl.runner import load_inference_policy
+from policies.rl.builders import load_inference_policy
 from policies.encoders.weights import read_encoder_file
 from policies.safe_files import UnsafeFileError, load_numpy_pickle, load_torch_data, plain_data
 from tests.rl.conftest import pendulum_runner as _runner
