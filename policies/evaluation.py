@@ -35,18 +35,21 @@ def checkpoint_files(spec: str) -> list[Path]:
 
 def _newest_usable(spec: str, device: str) -> tuple[CheckpointPolicy, list[str]]:
     """The first checkpoint of :func:`checkpoint_files` that loads, and why each newer one did not."""
-    from policies.rl.checkpoint import CheckpointError
+    from policies.rl.checkpoint import CheckpointError, first_usable
 
+    files = checkpoint_files(spec)
+    if not Path(spec).is_dir():  # a file named directly is used or refused, never replaced
+        return CheckpointPolicy(files[0], device), []
     skipped: list[str] = []
-    for path in checkpoint_files(spec):
-        try:
-            return CheckpointPolicy(path, device), skipped
-        except CheckpointError as e:
-            if not Path(spec).is_dir():
-                raise
-            skipped.append(str(e))
-            print(f"policy: skipping {e}", file=sys.stderr, flush=True)
-    raise CheckpointError(f"{spec}: no usable checkpoint ({'; '.join(skipped)})")
+
+    def skip(e: CheckpointError) -> None:
+        skipped.append(str(e))
+        print(f"policy: skipping {e}", file=sys.stderr, flush=True)
+
+    found = first_usable(files, lambda path: CheckpointPolicy(path, device), skip)
+    if found is None:
+        raise CheckpointError(f"{spec}: no usable checkpoint ({'; '.join(skipped)})")
+    return found[1], skipped
 
 
 def resolve_policy(spec: str, device: str = "cpu", seed: int = 0) -> PolicySpec:

@@ -100,11 +100,12 @@ def main(argv: list[str] | None = None) -> int:
     require_writable("drivesim-train", "--run-dir" if args.run_dir else "experiment.run_dir", run_dir)
     from policies.rl.checkpoint import CheckpointError
 
+    found = None
     if args.resume:  # a checkpoint of another policy shape or sensor suite is refused before the env is built
         from policies.rl.resume_check import check_resume
 
         try:
-            check_resume(run_dir / "checkpoints", to_plain(cfg.train.policy), cfg.env.id, cfg.env.kwargs)
+            found = check_resume(run_dir / "checkpoints", to_plain(cfg.train.policy), cfg.env.id, cfg.env.kwargs)
         except CheckpointError as e:
             print(f"drivesim-train: --resume: {e}", file=sys.stderr)
             return 2
@@ -129,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     if rank != 0:
         runner.ckpt_dir = run_dir / "checkpoints"  # every rank resumes from the same files
     try:
-        resumed = runner.resume() if args.resume else None
+        resumed = runner.resume(found) if args.resume else None
     except CheckpointError as e:  # what the pre-check could not see (weights of another shape)
         print(f"drivesim-train: --resume: {e}", file=sys.stderr)
         env.close()

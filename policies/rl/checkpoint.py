@@ -15,7 +15,7 @@ import os
 import re
 import warnings
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Iterable, Mapping
 
 import torch
 
@@ -114,25 +114,40 @@ def load(path: str | os.PathLike, obs_spec: Mapping[str, Any] | None = None, num
     missing = [k for k in REQUIRED if k not in payload]
     if missing:
         raise CheckpointError(f"{path}: checkpoint lacks {missing}")
+    check_spaces(payload, path, obs_spec, num_actions)
+    return payload
+
+
+def check_spaces(payload: Mapping[str, Any], path: str | os.PathLike, obs_spec: Mapping[str, Any] | None = None,
+                 num_actions: int | None = None) -> None:
+    """:class:`CheckpointError` (naming ``path``) if the checkpoint was made for other spaces."""
     if obs_spec is not None:
         want = spec_to_plain(obs_spec)
         if payload["obs_spec"] != want:
             raise CheckpointError(f"{path}: made for observations {payload['obs_spec']}, but this env gives {want}")
     if num_actions is not None and payload["num_actions"] != num_actions:
         raise CheckpointError(f"{path}: made for {payload['num_actions']} actions, but this env has {num_actions}")
-    return payload
+
+
+def first_usable(paths: Iterable[Path], load_one: Callable[[Path], Any],
+                 report: Callable[[CheckpointError], None]) -> tuple[Path, Any] | None:
+    """``(path, load_one(path))`` for the first path whose load does not raise a
+    :class:`CheckpointError`; each refused one goes to ``report``. None if none loads."""
+    for path in paths:
+        try:
+            return path, load_one(path)
+        except CheckpointError as e:
+            report(e)
+    return None
 
 
 def load_latest_good(directory: str | os.PathLike, obs_spec: Mapping[str, Any] | None = None,
                      num_actions: int | None = None, map_location: str | torch.device = "cpu"
                      ) -> tuple[Path, dict[str, Any]] | None:
     """The newest checkpoint that loads and matches; each refused one is reported as a warning."""
-    for path in reversed(list_checkpoints(directory)):
-        try:
-            return path, load(path, obs_spec, num_actions, map_location)
-        except CheckpointError as e:
-            warnings.warn(f"skipping checkpoint: {e}", RuntimeWarning, stacklevel=2)
-    return None
+    return first_usable(reversed(list_checkpoints(directory)),
+                        lambda path: load(path, obs_spec, num_actions, map_location),
+                        lambda e: warnings.warn(f"skipping checkpoint: {e}", RuntimeWarning, stacklevel=4))
 
 
 def rng_state() -> dict[str, Any]:

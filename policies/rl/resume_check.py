@@ -27,8 +27,6 @@ def mismatched_keys(payload: Mapping[str, Any], policy: Mapping[str, Any], env_i
     out = []
     for key in SHAPE_KEYS:
         old, new = saved_policy.get(key), policy.get(key)
-        if isinstance(old, (list, tuple)) and isinstance(new, (list, tuple)):
-            old, new = list(old), list(new)
         if old != new:
             out.append(f"train.policy.{key} ({old!r} != {new!r})")
     saved_env = dict(payload.get("env_cfg", {}))
@@ -44,8 +42,9 @@ def mismatched_keys(payload: Mapping[str, Any], policy: Mapping[str, Any], env_i
 
 
 def check_resume(ckpt_dir: str | Path, policy: Mapping[str, Any], env_id: str,
-                 env_kwargs: Mapping[str, Any]) -> Path | None:
-    """The checkpoint ``--resume`` will use (None if there is none); a
+                 env_kwargs: Mapping[str, Any]) -> tuple[Path, dict[str, Any]] | None:
+    """The checkpoint ``--resume`` will use, ``(path, payload)`` for
+    :meth:`OffPolicyRunner.resume` (None if there is none); a
     :class:`~policies.rl.checkpoint.CheckpointError` naming it and the mismatching keys if it
     does not fit the config."""
     found = ckpt.load_latest_good(ckpt_dir)
@@ -56,4 +55,4 @@ def check_resume(ckpt_dir: str | Path, policy: Mapping[str, Any], env_id: str,
     if bad:
         raise ckpt.CheckpointError(f"{path}: made with another config: {'; '.join(bad)} "
                                    "(resume with the run's own config.yaml, or start a new run dir)")
-    return path
+    return found

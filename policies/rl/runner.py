@@ -290,12 +290,16 @@ class OffPolicyRunner:
         self._restore(payload, load_optimizer)
         return payload.get("infos", {})
 
-    def resume(self) -> Path | None:
-        """Load the newest good checkpoint of this run (falling back past bad ones); None if none."""
+    def resume(self, found: tuple[Path, Mapping[str, Any]] | None = None) -> Path | None:
+        """Load the newest good checkpoint of this run (falling back past bad ones); None if none.
+        ``found``: that checkpoint already read (``resume_check.check_resume``), not read again."""
         if self.ckpt_dir is None:
             return None
         ckpt.remove_stale_temps(self.ckpt_dir)  # a kill during a save left them
-        found = ckpt.load_latest_good(self.ckpt_dir, self.obs_spec, self.num_actions, map_location=self.device)
+        if found is not None:
+            ckpt.check_spaces(found[1], found[0], self.obs_spec, self.num_actions)
+        else:
+            found = ckpt.load_latest_good(self.ckpt_dir, self.obs_spec, self.num_actions, map_location=self.device)
         if found is None:
             return None
         path, payload = found

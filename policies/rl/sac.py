@@ -106,8 +106,8 @@ class SAC:
         self._step(self.critic_optimizer, pol.critic_parameters())
         out = {"critic_loss": critic_loss.item(), "q": q1.mean().item(), "alpha": alpha.item()}
 
-        if (self.num_updates >= self.actor_warmup_updates and self.num_updates % self.actor_update_freq == 0
-                and self.cfg.actor_objective == "awac"):
+        actor_step = self.num_updates >= self.actor_warmup_updates and self.num_updates % self.actor_update_freq == 0
+        if actor_step and self.cfg.actor_objective == "awac":
             actor_loss = self._awac_loss(h.detach(), action)
             if not self._finite(actor_loss):
                 return self._skip("actor", actor_loss, batch, partial=out)
@@ -115,7 +115,7 @@ class SAC:
             actor_loss.backward()
             self._step(self.actor_optimizer, list(pol.actor.parameters()))
             out.update(actor_loss=actor_loss.item())
-        elif self.num_updates >= self.actor_warmup_updates and self.num_updates % self.actor_update_freq == 0:
+        elif actor_step:
             h_d = h.detach()
             a, logp = pol.actor.sample(h_d)
             q1_pi, q2_pi = pol.critic(h_d, a)
