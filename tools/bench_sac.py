@@ -10,7 +10,9 @@ dotted overrides of ``train.policy`` / ``train.algorithm`` (``base`` = the confi
     drivesim-bench sac lanekeep_cmd_cpu --variant frozen=train.policy.freeze_encoder=true
 
 A frozen-encoder variant is timed twice: on observations (one gradient-free encoder pass over
-s and s') and on stored features (the runner's feature replay: the MLP heads only).
+s and s') and on stored features (the runner's feature replay: the MLP heads only). A trained
+encoder with LiDAR is timed twice too: computing the clouds' sampling and grouping in the
+update, and reading them from the batch (the runner's replay stores them).
 """
 from __future__ import annotations
 
@@ -103,6 +105,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             feats = {key: {FEATURES: alg.policy.encoder(batches[name][key])} for key in ("obs", "next_obs")}
         variants[f"{name} (stored features)"] = (alg, spec)
         batches[f"{name} (stored features)"] = {**batches[name], **feats}
+    for name in [n for n, (alg, _) in variants.items() if not alg.policy.freeze_encoder]:
+        # what the runner's replay hands the update: the clouds' sampling and grouping stored
+        alg, spec = variants[name]
+        extra = alg.policy.encoder.precomputable(spec)
+        if extra:
+            variants[f"{name} (stored geometry)"] = (alg, spec)
+            batches[f"{name} (stored geometry)"] = {
+                **batches[name], **{key: {**batches[name][key], **alg.policy.encoder.precompute(batches[name][key])}
+                                    for key in ("obs", "next_obs")}}
+
     times: dict[str, list[float]] = {name: [] for name in variants}
     for name, (alg, _) in variants.items():  # warm-up
         alg.update(batches[name])

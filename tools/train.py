@@ -88,6 +88,10 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(int(exp.torch_threads))
+    if cfg.train.update_threads > 1 and os.environ.get("OMP_WAIT_POLICY", "").upper() == "PASSIVE":
+        print(f"drivesim-train: warning: train.update_threads={cfg.train.update_threads} under "
+              "OMP_WAIT_POLICY=PASSIVE: sleeping OpenMP workers make multi-threaded updates slower than "
+              "one thread (docs/architecture.md); unset it for training", file=sys.stderr)
     from policies.rl import distributed as dist_utils
     from policies.rl.runner import OffPolicyRunner
 
@@ -121,6 +125,7 @@ def main(argv: list[str] | None = None) -> int:
     env = None
     try:  # what only the env / networks can check (fusion modalities against the sensors) fails here
         env = make_env(cfg.env, device, seed=cfg.train.seed + rank)
+        torch.set_num_threads(int(exp.torch_threads))  # the env set its own count (its torch_threads kwarg)
         runner = OffPolicyRunner(env, cfg.train, run_dir if rank == 0 else None, device)
     except ValueError as e:
         print(f"drivesim-train: config error: {e}", file=sys.stderr)

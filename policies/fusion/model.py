@@ -9,6 +9,7 @@ import torch.nn as nn
 
 from policies.configs import FusionConfig, config_from_dict, get_config
 from policies.encoders import build_encoder
+from policies.encoders.pointnet2 import GEOMETRY_DTYPE, GEOMETRY_KEY
 from policies.encoders.weights import load_encoder_weights, read_encoder_file
 from policies.fusion.rta import ResidualTripletAttention
 from policies.fusion.scp import SparseChannelPooling
@@ -24,6 +25,7 @@ class FusionModel(nn.Module):
       ``uint8`` or float in [0, 1]; resized to ``vit.image_size`` and normalised inside.
     - ``"depth"``: ``(B, H, W)`` or ``(B, 1, H, W)`` float metres (inf / NaN = no hit).
     - ``"lidar"``: ``(B, N, 3+)`` float, any N (resampled to ``pointnet2.num_points``).
+    - ``"lidar_geometry"`` (optional): the clouds' sampling and grouping from :meth:`precompute`.
 
     ``feature_dim``: ``len(modalities) * rta.dim`` with RTA ("rta", "full"), otherwise the sum
     of the encoders' ``out_dim`` (SCP keeps all C positions and zeroes the dropped ones).
@@ -63,12 +65,32 @@ class FusionModel(nn.Module):
             raise ValueError(f"{path}: modality {modality!r} is not in this model's {self.modalities}")
         load_encoder_weights(self.encoders[modality], path)
 
+    def precomputable(self, spec: Mapping[str, tuple[tuple[int, ...], torch.dtype]]
+                      ) -> dict[str, tuple[tuple[int, ...], torch.dtype]]:
+        """The weight-independent inputs that :meth:`precompute` can derive from observations of
+        ``spec`` (group -> (per-env shape, dtype)): today the LiDAR clouds' sampling and grouping
+        when the clouds are not resampled. A replay stores them so that updates skip that work."""
+        if "lidar" not in self.encoders or "lidar" not in spec:
+            return {}
+        width = self.encoders["lidar"].geometry_width(spec["lidar"][0][0])
+        return {GEOMETRY_KEY: ((width,), GEOMETRY_DTYPE)} if width is not None else {}
+
+    @torch.no_grad()
+    def precompute(self, obs: Mapping[str, Any]) -> dict[str, torch.Tensor]:
+        """The groups of :meth:`precomputable` for a batch of observations."""
+        if "lidar" not in self.encoders or self.encoders["lidar"].geometry_width(obs["lidar"].shape[-2]) is None:
+            return {}
+        return {GEOMETRY_KEY: self.encoders["lidar"].geometry(obs["lidar"])}
+
     def encode(self, obs: Mapping[str, Any]) -> dict[str, torch.Tensor]:
         """Raw per-modality features ``{modality: (B, C_m)}``."""
         missing = [m for m in self.modalities if m not in obs]
         if missing:
             raise KeyError(f"observation lacks {missing}; got keys {sorted(obs)}")
-        return {m: self.encoders[m](obs[m]) for m in self.modalities}
+        feats = {m: self.encoders[m](obs[m]) for m in self.modalities if m != "lidar"}
+        if "lidar" in self.encoders:
+            feats["lidar"] = self.encoders["lidar"](obs["lidar"], geometry=obs[GEOMETRY_KEY] if GEOMETRY_KEY in obs else None)
+        return feats
 
     def forward(self, obs: Mapping[str, Any]) -> torch.Tensor:
         feats = self.encode(obs)

@@ -163,6 +163,9 @@ class TrainConfig:
     log_interval: int = 10  # iterations between metric rows
     stats_window: int = 10  # episodes averaged for return_mean / route completion
     check_sync: bool = False  # distributed: assert identical parameters on all ranks after every update
+    # torch intra-op threads while updating (0: keep the process's count). The env steps with its
+    # own count (its torch_threads kwarg, 1 by default, as more threads fight the renderer's)
+    update_threads: int = 0
     algorithm: AlgorithmConfig = field(default_factory=AlgorithmConfig)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     replay: ReplayConfig = field(default_factory=ReplayConfig)
@@ -171,7 +174,8 @@ class TrainConfig:
     def validate(self, prefix: str = "") -> None:
         at = f"{prefix}." if prefix else ""
         _at_least(prefix or "train", self, 1, "num_steps_per_env", "save_interval", "log_interval", "stats_window")
-        _at_least(prefix or "train", self, 0, "random_steps", "learning_starts", "keep_checkpoints", "seed")
+        _at_least(prefix or "train", self, 0, "random_steps", "learning_starts", "keep_checkpoints", "seed",
+                  "update_threads")
         require(self.updates_per_step >= 0, f"{at}updates_per_step", f"must be >= 0, got {self.updates_per_step}")
         self.algorithm.validate(f"{at}algorithm")
         self.policy.validate(f"{at}policy")

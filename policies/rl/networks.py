@@ -14,6 +14,7 @@ import torch
 import torch.nn as nn
 from rsl_rl.utils import resolve_nn_activation
 
+from policies.encoders.pointnet2 import GEOMETRY_KEY
 from policies.rl.config import PolicyConfig, require
 from scenes.configtools import from_dict
 
@@ -69,9 +70,17 @@ class ObservationEncoder(nn.Module):
     def modalities(self) -> tuple[str, ...]:
         return self.fusion.modalities if self.fusion is not None else ()
 
+    def precomputable(self, spec: ObsSpec) -> ObsSpec:
+        """Groups a replay can store beside observations of ``spec`` to make encoding cheaper
+        (:meth:`FusionModel.precomputable`); ``precompute(obs)`` computes them."""
+        return self.fusion.precomputable(spec) if self.fusion is not None else {}
+
+    def precompute(self, obs: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        return self.fusion.precompute(obs) if self.fusion is not None else {}
+
     def sensor_features(self, obs: Mapping[str, torch.Tensor]) -> torch.Tensor:
         """The fused (and projected) sensor feature, without the state vector."""
-        f = self.fusion({m: obs[m] for m in self.fusion.modalities})
+        f = self.fusion({k: obs[k] for k in (*self.fusion.modalities, GEOMETRY_KEY) if k in obs})
         return self.proj(f) if self.proj is not None else f
 
     def features(self, obs: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor | None, torch.Tensor]:

@@ -103,6 +103,10 @@ class ReplayBuffer:
         self.ptr = int((self.ptr + b) % self.capacity)
         self.size = min(self.size + b, self.capacity)
 
+    def as_stored(self, key: str, x: torch.Tensor) -> torch.Tensor:
+        """``x`` as :meth:`sample` would give it back after storing it in group ``key``."""
+        return x.to(self.device, self.store_dtype[key]).to(self.spec[key][1])
+
     def sample(self, batch_size: int) -> dict[str, Any]:
         """Uniform batch; compact groups come back in their original dtype (float32)."""
         if self.size == 0:

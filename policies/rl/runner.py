@@ -11,13 +11,14 @@ collected transition.
 from __future__ import annotations
 
 import collections
+import contextlib
 import copy
 import os
 import random
 import time
 import warnings
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 import numpy as np
 import torch
@@ -34,6 +35,19 @@ from policies.safe_files import load_torch_data
 REPLAY_FILE = "replay.pt"
 
 EPISODE_KEYS = {"/episode/route_completion": "route_completion", "/episode/driving_score": "driving_score"}
+
+
+@contextlib.contextmanager
+def torch_threads(n: int) -> Iterator[None]:
+    """Run the block with ``n`` torch intra-op threads (0: as they are), then restore the count."""
+    before = torch.get_num_threads()
+    if n and n != before:
+        torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        if torch.get_num_threads() != before:
+            torch.set_num_threads(before)
 
 
 class OffPolicyRunner:
@@ -54,10 +68,13 @@ class OffPolicyRunner:
         self.alg = build_section(self.cfg.algorithm, "algorithm", self.policy, self.device)
         # a frozen encoder's output is a fixed function of the observation: store it, not the images
         self.feature_replay = bool(getattr(self.policy, "freeze_encoder", False))
+        # otherwise the replay also keeps what the encoder derives from an observation without its
+        # weights (the LiDAR clouds' sampling and grouping), so that updates do not redo it
+        self.precomputed = {} if self.feature_replay else self.policy.encoder.precomputable(self.obs_spec)
         replay_spec = {FEATURES: ((self.policy.encoder.out_dim,), torch.float32)} if self.feature_replay \
-            else self.obs_spec
+            else {**self.obs_spec, **self.precomputed}
         self.replay = build_section(self.cfg.replay, "replay", replay_spec, self.num_actions, self.device)
-        self._features: torch.Tensor | None = None  # features of the current observation (feature replay)
+        self._current: Any = None  # the replay's form of the current observation (see _stored_form)
         self.log_dir = Path(log_dir) if log_dir is not None else None
         self.ckpt_dir = self.log_dir / "checkpoints" if self.log_dir is not None else None
         self.iteration = 0
@@ -95,7 +112,7 @@ class OffPolicyRunner:
         if self.log_dir is not None and self.rank == 0 and self.logger is None:
             self.logger = RunLogger(self.log_dir, resume_iteration=self.iteration if self.iteration else None)
         obs = self.env.get_observations().to(self.device)
-        self._features = None
+        self._current = None
         cfg = self.cfg
         window_steps, window_updates = 0, 0
         env_time = upd_time = 0.0
@@ -114,12 +131,13 @@ class OffPolicyRunner:
                 self._update_debt += cfg.updates_per_step * new
                 n_upd = int(self._update_debt)
                 self._update_debt -= n_upd
-                for _ in range(n_upd):
-                    out = self.alg.update(self.replay.sample(self.alg.batch_size))
-                    for k, v in out.items():
-                        losses[k].append(v)
-                    if cfg.check_sync:
-                        self._check_sync()
+                with torch_threads(cfg.update_threads if n_upd else 0):
+                    for _ in range(n_upd):
+                        out = self.alg.update(self.replay.sample(self.alg.batch_size))
+                        for k, v in out.items():
+                            losses[k].append(v)
+                        if cfg.check_sync:
+                            self._check_sync()
                 window_updates += n_upd
             upd_time += time.time() - t1
             self.iteration += 1
@@ -173,16 +191,14 @@ class OffPolicyRunner:
 
     def _collect_step(self, obs: Any) -> Any:
         """One env step for all envs: act, step, store the true next observation, track episodes."""
-        feats = None
-        if self.feature_replay:
-            feats = self._features if self._features is not None else self._encode(obs)
+        current = self._current if self._current is not None else self._stored_form(obs)
         if self.total_env_steps < self.cfg.random_steps:
             actions = torch.rand(self.env.num_envs, self.num_actions, device=self.device) * 2 - 1
         else:
             self.policy.eval()
-            if feats is not None:
+            if self.feature_replay:
                 with torch.no_grad():
-                    actions = self.policy.actor.sample(feats)[0]
+                    actions = self.policy.actor.sample(current[FEATURES])[0]
             else:
                 actions = self.policy.act(obs)
         next_obs, rewards, dones, extras = self.env.step(actions)
@@ -190,21 +206,15 @@ class OffPolicyRunner:
         rewards, dones = rewards.to(self.device).float(), dones.to(self.device).bool()
         time_outs = extras.get("time_outs", torch.zeros_like(dones)).to(self.device).bool()
         terminated = dones & ~time_outs  # truncation is not a terminal state: it bootstraps
-        stored_next = next_obs
-        if "final_observation" in extras:
+        next_form = self._stored_form(next_obs)
+        stored = next_form
+        if "final_observation" in extras:  # a reset env: store its last observation, act on the new one
             mask = extras["final_mask"].to(self.device).bool()
             stored_next = next_obs.clone()
             stored_next[mask] = extras["final_observation"].to(self.device)[mask]
-        if feats is not None:
-            next_feats = self._encode(next_obs)
-            stored = next_feats
-            if "final_observation" in extras:
-                stored = next_feats.clone()
-                stored[mask] = self._encode(stored_next)[mask]
-            self.replay.add({FEATURES: feats}, actions, rewards, {FEATURES: stored}, terminated)
-            self._features = next_feats
-        else:
-            self.replay.add(obs, actions, rewards, stored_next, terminated)
+            stored = self._stored_form(stored_next)
+        self.replay.add(current, actions, rewards, stored, terminated)
+        self._current = next_form
         self.total_env_steps += self.env.num_envs * self.world_size
         self._ep_return += rewards
         self._ep_len += 1
@@ -224,9 +234,17 @@ class OffPolicyRunner:
                 self._stats["collision_free"].append(float(coll == 0.0))
         return next_obs
 
-    @torch.no_grad()
-    def _encode(self, obs: Any) -> torch.Tensor:
-        return self.policy.encoder(obs)  # a frozen encoder stays in eval mode (SACActorCritic.train)
+    def _stored_form(self, obs: Any) -> Any:
+        """What the replay keeps of an observation: the frozen encoder's features (feature
+        replay), or the observation with the groups the encoder can precompute (derived from it
+        as the replay will give it back: LiDAR points rounded to the stored dtype)."""
+        if self.feature_replay:
+            with torch.no_grad():  # a frozen encoder stays in eval mode (SACActorCritic.train)
+                return {FEATURES: self.policy.encoder(obs)}
+        if not self.precomputed:
+            return obs
+        stored = {k: self.replay.as_stored(k, obs[k]) for k in self.obs_spec}
+        return {**stored, **self.policy.encoder.precompute(stored)}
 
     def _row(self, losses: Mapping[str, list[float]], steps: int, updates: int, env_time: float, upd_time: float,
              wall: float) -> dict[str, Any]:

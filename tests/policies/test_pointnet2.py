@@ -1,6 +1,7 @@
 """PointNet++: FPS and ball query against brute force, permutation invariance, any N."""
 from __future__ import annotations
 
+import pytest
 import torch
 
 from policies.configs import cpu_config
@@ -122,3 +123,33 @@ def test_max_pool_gives_the_gradients_of_amax(monkeypatch) -> None:
     for name in fast:  # within float32 summation-order noise of each tensor's scale
         err = (fast[name] - reference[name]).abs().max() / reference[name].abs().max()
         assert err < 1e-4, (name, float(err))
+
+
+def test_stored_geometry_gives_the_same_features_and_gradients() -> None:
+    g = torch.Generator().manual_seed(7)
+    cloud = torch.randn(4, 256, 3, generator=g) * 8
+    enc = PointNet2Encoder(tiny_pointnet2()).train()
+    assert enc.geometry_width(256) == 32 * 17 + 8 * 9 and enc.geometry_width(300) is None
+    geometry = enc.geometry(cloud)
+    assert geometry.shape == (4, enc.geometry_width(256)) and geometry.dtype == torch.int16
+    # one cloud at a time gives the rows of the batch (a replay computes them one step at a time)
+    assert torch.equal(torch.cat([enc.geometry(c.unsqueeze(0)) for c in cloud]), geometry)
+    grads = []
+    for geo in (None, geometry):
+        enc.zero_grad()
+        out = enc(cloud, geometry=geo)
+        out.square().sum().backward()
+        grads.append((out.detach(), [p.grad.clone() for p in enc.parameters()]))
+    torch.testing.assert_close(grads[0][0], grads[1][0], rtol=0, atol=0)
+    for a, b in zip(grads[0][1], grads[1][1]):
+        torch.testing.assert_close(a, b)
+
+
+def test_geometry_of_resampled_or_misshapen_clouds_is_refused() -> None:
+    enc = PointNet2Encoder(tiny_pointnet2()).train()
+    with pytest.raises(ValueError, match="clouds of 300 points are resampled to 256"):
+        enc.geometry(torch.randn(2, 300, 3))
+    with pytest.raises(ValueError, match="lidar_geometry given for clouds that are resampled"):
+        enc(torch.randn(2, 300, 3), geometry=torch.zeros(2, 616, dtype=torch.int16))
+    with pytest.raises(ValueError, match=r"lidar_geometry: expected \(B, 616\), got shape \(2, 10\)"):
+        enc(torch.randn(2, 256, 3), geometry=torch.zeros(2, 10, dtype=torch.int16))
