@@ -57,6 +57,7 @@ class AlgorithmConfig:
     bc_decay_updates: int = 0  # the pull falls linearly to 0 over this many updates (0: constant)
     actor_objective: str = "sac"  # "awac": advantage-weighted likelihood of the replay's actions
     awac_lambda: float = 1.0  # AWAC's temperature: weights exp(A / lambda), normalised over the batch
+    n_step: int = 1  # TD targets over n rewards along the episode (the replay stops at its end)
     fused_adam: bool = True  # torch's fused Adam kernel: the same update, 4-5x cheaper on the CPU than the loop
 
     def validate(self, prefix: str = "algorithm") -> None:
@@ -67,7 +68,8 @@ class AlgorithmConfig:
         if isinstance(self.target_entropy, str):
             require(self.target_entropy == "auto", f"{prefix}.target_entropy",
                     f"a number or 'auto', got {self.target_entropy!r}")
-        _at_least(prefix, self, 1, "batch_size", "actor_update_freq", "target_update_freq", "max_consecutive_nan")
+        _at_least(prefix, self, 1, "batch_size", "actor_update_freq", "target_update_freq", "max_consecutive_nan",
+                  "n_step")
         _at_least(prefix, self, 0, "random_shift_pad", "actor_warmup_updates", "bc_decay_updates")
         require(self.actor_objective in ("sac", "awac"), f"{prefix}.actor_objective",
                 f"must be 'sac' or 'awac', got {self.actor_objective!r}")

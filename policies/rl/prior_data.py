@@ -79,12 +79,13 @@ def load_prior_transitions(cfg: PriorDataConfig, encoder: torch.nn.Module,
                            obs_spec: Mapping[str, tuple[tuple[int, ...], Any]], gamma: float,
                            device: torch.device) -> dict[str, torch.Tensor]:
     """All transitions of the ``cfg.paths`` dataset folders as features: ``features``, ``next_features`` (N, D),
-    ``actions`` (N, A), ``rewards``, ``terminated``, ``returns`` (N,). A folder recorded with other
+    ``actions`` (N, A), ``rewards``, ``terminated``, ``ended`` (the last kept step of each
+    episode), ``returns`` (N,). A folder recorded with other
     sensors than ``obs_spec`` is refused, naming the episode file."""
     from drivesim.dataset import list_episodes, read_episode
 
     parts: dict[str, list[torch.Tensor]] = {k: [] for k in ("features", "next_features", "actions", "rewards",
-                                                            "terminated", "returns")}
+                                                            "terminated", "ended", "returns")}
     for root in cfg.paths:
         episodes = list_episodes(root)
         if not episodes:
@@ -109,6 +110,9 @@ def load_prior_transitions(cfg: PriorDataConfig, encoder: torch.nn.Module,
             parts["actions"].append(torch.from_numpy(ep["applied_action"][:keep]).float().to(device))
             parts["rewards"].append(torch.from_numpy(ep["reward"][:keep]).float().to(device))
             parts["terminated"].append(term[:keep].to(device))
+            last = torch.zeros(keep)
+            last[-1:] = 1.0  # the episode's last kept transition: n-step returns stop there
+            parts["ended"].append(last.to(device))
             parts["returns"].append(torch.from_numpy(g[:keep]).to(device))
     return {k: torch.cat(v) for k, v in parts.items()}
 
@@ -144,4 +148,5 @@ def add_to_replay(replay: Any, prior: Mapping[str, torch.Tensor], features_key: 
     for i in range(0, n, chunk):
         s = slice(i, min(i + chunk, n))
         replay.add({features_key: prior["features"][s]}, prior["actions"][s], prior["rewards"][s],
-                   {features_key: prior["next_features"][s]}, prior["terminated"][s])
+                   {features_key: prior["next_features"][s]}, prior["terminated"][s], ended=prior["ended"][s],
+                   stride=1)  # consecutive steps of recorded episodes

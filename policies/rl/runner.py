@@ -133,7 +133,7 @@ class OffPolicyRunner:
                 self._update_debt -= n_upd
                 with torch_threads(cfg.update_threads if n_upd else 0):
                     for _ in range(n_upd):
-                        out = self.alg.update(self.replay.sample(self.alg.batch_size))
+                        out = self.alg.update(self.replay.sample(self.alg.batch_size, self.alg.cfg.n_step, self.alg.gamma))
                         for k, v in out.items():
                             losses[k].append(v)
                         if cfg.check_sync:
@@ -213,7 +213,7 @@ class OffPolicyRunner:
             stored_next = next_obs.clone()
             stored_next[mask] = extras["final_observation"].to(self.device)[mask]
             stored = self._stored_form(stored_next)
-        self.replay.add(current, actions, rewards, stored, terminated)
+        self.replay.add(current, actions, rewards, stored, terminated, ended=dones)
         self._current = next_form
         self.total_env_steps += self.env.num_envs * self.world_size
         self._ep_return += rewards

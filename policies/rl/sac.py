@@ -3,7 +3,9 @@
 One :meth:`SAC.update` is one gradient step on critic, actor and temperature:
 
 - critic: ``y = r + γ (1 − terminated) (min Q̄(s', a') − α log π(a'|s'))``; truncated transitions
-  are stored with ``terminated = 0``, so they bootstrap;
+  are stored with ``terminated = 0``, so they bootstrap. With ``n_step > 1`` the replay's batch
+  holds the n-step reward sum, the n-th next observation and its ``discount`` γ^m, which
+  replaces γ;
 - the encoder is trained by the critic loss only; the actor and temperature see its output
   detached;
 - temperature: ``α = exp(log α)`` tuned towards the target entropy (−|A| by default);
@@ -84,6 +86,7 @@ class SAC:
             obs = augment_images(obs, self.random_shift_pad)
             next_obs = augment_images(next_obs, self.random_shift_pad)
         reward, terminated, action = batch["rewards"], batch["terminated"], batch["actions"]
+        discount = batch.get("discount")  # n-step batches: γ^m per sample
         alpha = self.alpha.detach()
 
         if pol.freeze_encoder:
@@ -93,9 +96,9 @@ class SAC:
                 with torch.no_grad():
                     h_both = pol.encoder({k: torch.cat([obs[k], next_obs[k]]) for k in obs})
                 h, h_next = h_both.split([len(action), len(action)])
-            y = self.td_target_from_features(reward, terminated, h_next)
+            y = self.td_target_from_features(reward, terminated, h_next, discount)
         else:
-            y = self.td_target(reward, terminated, next_obs)
+            y = self.td_target(reward, terminated, next_obs, discount)
             h = pol.encoder(obs)
         q1, q2 = pol.critic(h, action)
         critic_loss = F.mse_loss(q1, y) + F.mse_loss(q2, y)
@@ -172,21 +175,22 @@ class SAC:
         return w * q_pi.detach().abs().mean() * F.mse_loss(self.policy.actor.deterministic(h), reference)
 
     @torch.no_grad()
-    def td_target(self, reward: torch.Tensor, terminated: torch.Tensor, next_obs: Mapping[str, torch.Tensor]
-                  ) -> torch.Tensor:
-        """``r + γ (1 − terminated) (min Q̄(s', a') − α log π(a'|s'))``, a' ~ π(s'); (B, 1)."""
+    def td_target(self, reward: torch.Tensor, terminated: torch.Tensor, next_obs: Mapping[str, torch.Tensor],
+                  discount: torch.Tensor | None = None) -> torch.Tensor:
+        """``r + γ (1 − terminated) (min Q̄(s', a') − α log π(a'|s'))``, a' ~ π(s'); (B, 1).
+        ``discount``: the bootstrap's factor per sample instead of γ (n-step batches)."""
         # the target encoder's features also pick a': one encoder pass on s' instead of two
-        return self.td_target_from_features(reward, terminated, self.policy.encoder_target(next_obs))
+        return self.td_target_from_features(reward, terminated, self.policy.encoder_target(next_obs), discount)
 
     @torch.no_grad()
-    def td_target_from_features(self, reward: torch.Tensor, terminated: torch.Tensor, h_next: torch.Tensor
-                                ) -> torch.Tensor:
+    def td_target_from_features(self, reward: torch.Tensor, terminated: torch.Tensor, h_next: torch.Tensor,
+                                discount: torch.Tensor | None = None) -> torch.Tensor:
         """The TD target from the next observations' encoder features ``h_next``."""
         pol = self.policy
         a_next, logp_next = pol.actor.sample(h_next)
         q1_t, q2_t = pol.critic_target(h_next, a_next)
         target_v = torch.min(q1_t, q2_t) - self.alpha.detach() * logp_next
-        return reward + self.gamma * (1.0 - terminated) * target_v
+        return reward + (self.gamma if discount is None else discount) * (1.0 - terminated) * target_v
 
     # ------------------------------------------------------------------------------------------
     def _finite(self, loss: torch.Tensor) -> bool:

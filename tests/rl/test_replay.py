@@ -23,8 +23,8 @@ def test_compact_storage_and_round_trip():
     assert buf.obs["rgb"].dtype == torch.uint8
     assert buf.obs["depth"].dtype == torch.float16 and buf.obs["lidar"].dtype == torch.float16
     assert buf.obs["state"].dtype == torch.float32  # small group keeps full precision
-    # 2 x (192 + 256*2 + 384*2 + 5*4) + 4 x (2 + 2)
-    assert buf.bytes_per_transition == 2 * (192 + 512 + 768 + 20) + 16
+    # 2 x (192 + 256*2 + 384*2 + 5*4) + 4 x (2 actions + reward, terminated, ended, stride)
+    assert buf.bytes_per_transition == 2 * (192 + 512 + 768 + 20) + 24
     buf.add(_obs(3, 7.0), torch.ones(3, 2), torch.arange(3.0), _obs(3, 8.0), torch.tensor([0, 1, 0]))
     batch = buf.sample(50)
     assert batch["obs"]["depth"].dtype == torch.float32 and batch["obs"]["rgb"].dtype == torch.uint8
