@@ -89,7 +89,8 @@ class FusionModel(nn.Module):
             raise KeyError(f"observation lacks {missing}; got keys {sorted(obs)}")
         feats = {m: self.encoders[m](obs[m]) for m in self.modalities if m != "lidar"}
         if "lidar" in self.encoders:
-            feats["lidar"] = self.encoders["lidar"](obs["lidar"], geometry=obs[GEOMETRY_KEY] if GEOMETRY_KEY in obs else None)
+            geometry = obs[GEOMETRY_KEY] if GEOMETRY_KEY in obs else None
+            feats["lidar"] = self.encoders["lidar"](obs["lidar"], geometry=geometry)
         return feats
 
     def forward(self, obs: Mapping[str, Any]) -> torch.Tensor:

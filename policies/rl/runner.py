@@ -133,7 +133,8 @@ class OffPolicyRunner:
                 self._update_debt -= n_upd
                 with torch_threads(cfg.update_threads if n_upd else 0):
                     for _ in range(n_upd):
-                        out = self.alg.update(self.replay.sample(self.alg.batch_size, self.alg.cfg.n_step, self.alg.gamma))
+                        batch = self.replay.sample(self.alg.batch_size, self.alg.cfg.n_step, self.alg.gamma)
+                        out = self.alg.update(batch)
                         for k, v in out.items():
                             losses[k].append(v)
                         if cfg.check_sync:
