@@ -30,6 +30,15 @@ GRID_SECTIONS = (
     ("Lane invasions per episode (mean)", "lane_invasions", "mean"),
 )
 
+#: per-episode metrics that only some tasks report (``EpisodeResult.extra``): their grid title
+EXTRA_SECTIONS = {
+    "safe_band_fraction": "Steps in the safe gap (Follow: 1-3 s moving, 2-15 m stopped; share of the episode's steps)",
+}
+
+
+def _extras(df: pd.DataFrame) -> list[str]:
+    return [k for k in EXTRA_SECTIONS if k in df.columns]
+
 
 def episode_frame(results: Mapping[str, Sequence[EpisodeResult]]) -> pd.DataFrame:
     """One row per episode: ``policy`` plus every EpisodeResult field, its ``extra`` metrics and
@@ -49,8 +58,9 @@ def cell_table(results: Mapping[str, Sequence[EpisodeResult]]) -> pd.DataFrame:
     if df.empty:
         return pd.DataFrame(columns=["policy", "town", "start", "episodes", *CELL_COLUMNS])
     g = df.groupby(["policy", "town", "start"], sort=False)
-    out = g.agg(episodes=("seed", "size"), **{k: (col, red) for k, (col, red) in CELL_COLUMNS.items()})
-    out = out.astype({k: float for k in CELL_COLUMNS}).reset_index()
+    columns = {**CELL_COLUMNS, **{k: (k, "mean") for k in _extras(df)}}
+    out = g.agg(episodes=("seed", "size"), **{k: (col, red) for k, (col, red) in columns.items()})
+    out = out.astype({k: float for k in columns}).reset_index()
     # policies and towns in the order they ran, starts ascending
     rank = {c: {v: i for i, v in enumerate(df[c].drop_duplicates())} for c in ("policy", "town")}
     order = out.assign(_p=out.policy.map(rank["policy"]), _t=out.town.map(rank["town"]))
@@ -77,14 +87,18 @@ def summary_table(results: Mapping[str, Sequence[EpisodeResult]]) -> str:
     """Markdown: per policy, episodes, mean route completion, collision-free and infraction-free
     rates, lane invasions per episode, driving score and return."""
     df = episode_frame(results)
+    gap = "safe_band_fraction" in df.columns
     lines = ["| policy | episodes | route completion | collision-free | infraction-free | lane invasions / episode "
-             "| driving score | return |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| driving score | return |" + (" steps in the safe gap |" if gap else ""),
+             "|---|---|---|---|---|---|---|---|" + ("---|" if gap else "")]
     for label in results:
         d = df[df["policy"] == label]
-        lines.append(f"| {label} | {len(d)} | {d.route_completion.mean():.1%} | {d.collision_free.mean():.0%} | "
-                     f"{d.infraction_free.mean():.0%} | {d.lane_invasions.mean():.1f} | "
-                     f"{d.driving_score.mean():.3f} | {d.episode_return.mean():.1f} |")
+        line = (f"| {label} | {len(d)} | {d.route_completion.mean():.1%} | {d.collision_free.mean():.0%} | "
+                f"{d.infraction_free.mean():.0%} | {d.lane_invasions.mean():.1f} | "
+                f"{d.driving_score.mean():.3f} | {d.episode_return.mean():.1f} |")
+        if gap:  # the share of all the policy's steps, not the mean of the episodes' shares
+            line += f" {(d.safe_band_fraction * d.steps).sum() / max(d.steps.sum(), 1):.1%} |"
+        lines.append(line)
     return "\n".join(lines)
 
 
@@ -96,7 +110,8 @@ def write_tables(results: Mapping[str, Sequence[EpisodeResult]], towns: Sequence
     out.parent.mkdir(parents=True, exist_ok=True)
     grid_starts = sorted({r.start for res in results.values() for r in res}) or list(starts)
     parts = []
-    for title, value, reduce in GRID_SECTIONS:
+    extras = _extras(episode_frame(results))
+    for title, value, reduce in (*GRID_SECTIONS, *((EXTRA_SECTIONS[k], k, "mean") for k in extras)):
         parts += [f"## {title}", grid_table(results, towns, grid_starts, value, reduce)]
     parts += ["## Summary", summary_table(results)]
     md = out.with_suffix(".md")

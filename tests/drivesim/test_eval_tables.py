@@ -1,0 +1,32 @@
+"""Evaluation tables: a task's extra per-episode metric (Follow's safe-gap share) gets its own
+grid section, a CSV column, and a step-weighted share in the summary."""
+from __future__ import annotations
+
+import pandas as pd
+
+from drivesim.evaluation.rollout import EpisodeResult
+from drivesim.evaluation.tables import write_tables
+
+
+def _episode(start: int, steps: int, share: float | None) -> EpisodeResult:
+    return EpisodeResult(town="Town01", start=start, seed=0, episode_return=1.0, steps=steps, route_completion=0.5,
+                         driving_score=0.5, collisions_vehicle=0, collisions_static=0, lane_invasions=0,
+                         off_road=False, success=False,
+                         extra={} if share is None else {"safe_band_fraction": share})
+
+
+def test_follow_safe_gap_share_is_tabulated_per_cell_and_weighted_by_steps(tmp_path):
+    results = {"bc": [_episode(1, 100, 0.9), _episode(1, 300, 0.5), _episode(2, 200, 1.0)]}
+    md, csv = write_tables(results, ["Town01"], [1, 2], tmp_path / "follow")
+    text = md.read_text()
+    assert "## Steps in the safe gap" in text
+    assert "| bc | Town01 | 0.70 | 1.00 |" in text  # cell means of the episodes' shares
+    # the summary: (0.9*100 + 0.5*300 + 1.0*200) / 600 steps = 73.3 %
+    assert text.splitlines()[-1].endswith(" 73.3% |")
+    cells = pd.read_csv(csv)
+    assert cells.safe_band_fraction.tolist() == [0.7, 1.0]
+
+
+def test_tasks_without_the_metric_keep_the_plain_tables(tmp_path):
+    md, csv = write_tables({"expert": [_episode(1, 100, None)]}, ["Town01"], [1], tmp_path / "lanekeep")
+    assert "safe gap" not in md.read_text() and "safe_band_fraction" not in pd.read_csv(csv).columns
