@@ -108,11 +108,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name in [n for n, (alg, _) in variants.items() if not alg.policy.freeze_encoder]:
         # what the runner's replay hands the update: the clouds' sampling and grouping stored
         alg, spec = variants[name]
-        extra = alg.policy.encoder.precomputable(spec)
-        if extra:
+        if alg.policy.encoder.precomputable(spec):
             variants[f"{name} (stored geometry)"] = (alg, spec)
             batches[f"{name} (stored geometry)"] = {
-                **batches[name], **{key: {**batches[name][key], **alg.policy.encoder.precompute(batches[name][key])}
+                **batches[name], **{key: alg.policy.encoder.with_precomputed(batches[name][key])
                                     for key in ("obs", "next_obs")}}
 
     times: dict[str, list[float]] = {name: [] for name in variants}

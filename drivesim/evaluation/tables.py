@@ -30,9 +30,11 @@ GRID_SECTIONS = (
     ("Lane invasions per episode (mean)", "lane_invasions", "mean"),
 )
 
-#: per-episode metrics that only some tasks report (``EpisodeResult.extra``): their grid title
+#: per-episode shares of steps that only some tasks report (``EpisodeResult.extra``):
+#: (grid title, summary column); the summary weights each episode by its steps
 EXTRA_SECTIONS = {
-    "safe_band_fraction": "Steps in the safe gap (Follow: 1-3 s moving, 2-15 m stopped; share of the episode's steps)",
+    "safe_band_fraction": ("Steps in the safe gap (Follow: 1-3 s moving, 2-15 m stopped; share of the episode's "
+                           "steps)", "steps in the safe gap"),
 }
 
 
@@ -87,18 +89,17 @@ def summary_table(results: Mapping[str, Sequence[EpisodeResult]]) -> str:
     """Markdown: per policy, episodes, mean route completion, collision-free and infraction-free
     rates, lane invasions per episode, driving score and return."""
     df = episode_frame(results)
-    gap = "safe_band_fraction" in df.columns
+    extras = _extras(df)
     lines = ["| policy | episodes | route completion | collision-free | infraction-free | lane invasions / episode "
-             "| driving score | return |" + (" steps in the safe gap |" if gap else ""),
-             "|---|---|---|---|---|---|---|---|" + ("---|" if gap else "")]
+             "| driving score | return |" + "".join(f" {EXTRA_SECTIONS[k][1]} |" for k in extras),
+             "|---|---|---|---|---|---|---|---|" + "---|" * len(extras)]
     for label in results:
         d = df[df["policy"] == label]
-        line = (f"| {label} | {len(d)} | {d.route_completion.mean():.1%} | {d.collision_free.mean():.0%} | "
-                f"{d.infraction_free.mean():.0%} | {d.lane_invasions.mean():.1f} | "
-                f"{d.driving_score.mean():.3f} | {d.episode_return.mean():.1f} |")
-        if gap:  # the share of all the policy's steps, not the mean of the episodes' shares
-            line += f" {(d.safe_band_fraction * d.steps).sum() / max(d.steps.sum(), 1):.1%} |"
-        lines.append(line)
+        # an extra is the share of all the policy's steps, not the mean of the episodes' shares
+        shares = "".join(f" {(d[k] * d.steps).sum() / max(d.steps.sum(), 1):.1%} |" for k in extras)
+        lines.append(f"| {label} | {len(d)} | {d.route_completion.mean():.1%} | {d.collision_free.mean():.0%} | "
+                     f"{d.infraction_free.mean():.0%} | {d.lane_invasions.mean():.1f} | "
+                     f"{d.driving_score.mean():.3f} | {d.episode_return.mean():.1f} |" + shares)
     return "\n".join(lines)
 
 
@@ -111,7 +112,7 @@ def write_tables(results: Mapping[str, Sequence[EpisodeResult]], towns: Sequence
     grid_starts = sorted({r.start for res in results.values() for r in res}) or list(starts)
     parts = []
     extras = _extras(episode_frame(results))
-    for title, value, reduce in (*GRID_SECTIONS, *((EXTRA_SECTIONS[k], k, "mean") for k in extras)):
+    for title, value, reduce in (*GRID_SECTIONS, *((EXTRA_SECTIONS[k][0], k, "mean") for k in extras)):
         parts += [f"## {title}", grid_table(results, towns, grid_starts, value, reduce)]
     parts += ["## Summary", summary_table(results)]
     md = out.with_suffix(".md")

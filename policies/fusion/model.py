@@ -70,17 +70,18 @@ class FusionModel(nn.Module):
         """The weight-independent inputs that :meth:`precompute` can derive from observations of
         ``spec`` (group -> (per-env shape, dtype)): today the LiDAR clouds' sampling and grouping
         when the clouds are not resampled. A replay stores them so that updates skip that work."""
-        if "lidar" not in self.encoders or "lidar" not in spec:
-            return {}
-        width = self.encoders["lidar"].geometry_width(spec["lidar"][0][0])
+        width = self._geometry_width(spec["lidar"][0][0]) if "lidar" in spec else None
         return {GEOMETRY_KEY: ((width,), GEOMETRY_DTYPE)} if width is not None else {}
 
     @torch.no_grad()
     def precompute(self, obs: Mapping[str, Any]) -> dict[str, torch.Tensor]:
         """The groups of :meth:`precomputable` for a batch of observations."""
-        if "lidar" not in self.encoders or self.encoders["lidar"].geometry_width(obs["lidar"].shape[-2]) is None:
+        if "lidar" not in obs or self._geometry_width(obs["lidar"].shape[-2]) is None:
             return {}
         return {GEOMETRY_KEY: self.encoders["lidar"].geometry(obs["lidar"])}
+
+    def _geometry_width(self, cloud_points: int) -> int | None:
+        return self.encoders["lidar"].geometry_width(cloud_points) if "lidar" in self.encoders else None
 
     def encode(self, obs: Mapping[str, Any]) -> dict[str, torch.Tensor]:
         """Raw per-modality features ``{modality: (B, C_m)}``."""

@@ -78,6 +78,10 @@ class ObservationEncoder(nn.Module):
     def precompute(self, obs: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         return self.fusion.precompute(obs) if self.fusion is not None else {}
 
+    def with_precomputed(self, obs: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """``obs`` plus its :meth:`precompute` groups (what a replay stores and samples)."""
+        return {**obs, **self.precompute(obs)}
+
     def sensor_features(self, obs: Mapping[str, torch.Tensor]) -> torch.Tensor:
         """The fused (and projected) sensor feature, without the state vector."""
         f = self.fusion({k: obs[k] for k in (*self.fusion.modalities, GEOMETRY_KEY) if k in obs})

@@ -244,8 +244,7 @@ class OffPolicyRunner:
                 return {FEATURES: self.policy.encoder(obs)}
         if not self.precomputed:
             return obs
-        stored = {k: self.replay.as_stored(k, obs[k]) for k in self.obs_spec}
-        return {**stored, **self.policy.encoder.precompute(stored)}
+        return self.policy.encoder.with_precomputed({k: self.replay.as_stored(k, obs[k]) for k in self.obs_spec})
 
     def _row(self, losses: Mapping[str, list[float]], steps: int, updates: int, env_time: float, upd_time: float,
              wall: float) -> dict[str, Any]:

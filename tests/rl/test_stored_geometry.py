@@ -98,7 +98,7 @@ def test_an_update_on_stored_geometry_moves_the_weights_as_one_that_computes_it(
              "rewards": torch.randn(8, 1, generator=g), "terminated": torch.zeros(8, 1)}
     computing, reading = _alg(), _alg()
     enc = reading.policy.encoder
-    stored = {**batch, **{k: {**batch[k], **enc.precompute(batch[k])} for k in ("obs", "next_obs")}}
+    stored = {**batch, **{k: enc.with_precomputed(batch[k]) for k in ("obs", "next_obs")}}
     assert GEOMETRY_KEY in stored["obs"]
     for seed in range(3):  # critic, actor and temperature steps, targets included
         torch.manual_seed(seed)
