@@ -52,7 +52,8 @@ class FollowEnv(DriveSimTownEnv):
       - ``lost``: −1 when the lead is lost.
 
     Extra info: ``time_gap`` (s), ``distance_gap`` (m, bumper to bumper), ``lead_speed``,
-    ``in_safe_band`` (bool), ``safe_band_fraction`` (share of this episode's steps in the band).
+    ``in_safe_band`` / ``gap_too_close`` (bool), ``safe_band_fraction`` (share of this episode's steps in the band),
+    ``too_close_fraction`` / ``too_far_fraction`` (the shares under and over it: the three add to 1).
     """
 
     DEFAULT_REWARDS = {"gap": 1.0, "too_close": 1.0, "progress": 0.3, "lateral": 0.3, "heading": 0.2,
@@ -82,6 +83,7 @@ class FollowEnv(DriveSimTownEnv):
         z = lambda: torch.zeros(self.num_envs, self.PHASES, device=self.device)  # noqa: E731
         self._profile_speed, self._profile_end = z(), z()
         self._band_steps = torch.zeros(self.num_envs, device=self.device)
+        self._close_steps = torch.zeros(self.num_envs, device=self.device)
         self._stepped = torch.zeros(self.num_envs, device=self.device)
 
     def _reset_task(self, env_idx: torch.Tensor, starts: list, rng: np.random.Generator) -> None:
@@ -130,16 +132,22 @@ class FollowEnv(DriveSimTownEnv):
         v = self.vehicle.state[:, SPEED]
         time_gap = gap / v.clamp_min(0.1)
         moving = v >= 2.0
-        in_band = torch.where(moving, (time_gap >= SAFE_TIME_GAP[0]) & (time_gap <= SAFE_TIME_GAP[1]),
-                              (gap >= SAFE_STOP_GAP[0]) & (gap <= SAFE_STOP_GAP[1]))
+        too_close = torch.where(moving, time_gap < SAFE_TIME_GAP[0], gap < SAFE_STOP_GAP[0])
+        too_far = torch.where(moving, time_gap > SAFE_TIME_GAP[1], gap > SAFE_STOP_GAP[1])
+        in_band = ~(too_close | too_far)
         if first is None:  # count stepped frames only, not the start pose
             self._band_steps = self._band_steps + in_band.float()
+            self._close_steps = self._close_steps + too_close.float()
             self._stepped = self._stepped + 1
         else:
             self._band_steps[first] = 0.0
+            self._close_steps[first] = 0.0
             self._stepped[first] = 0.0
+        stepped = self._stepped.clamp_min(1.0)
+        band, close = self._band_steps / stepped, self._close_steps / stepped
         self._follow = {"distance_gap": gap, "time_gap": time_gap, "lead_speed": v_lead, "in_safe_band": in_band,
-                        "safe_band_fraction": self._band_steps / self._stepped.clamp_min(1.0),
+                        "gap_too_close": too_close, "safe_band_fraction": band, "too_close_fraction": close,
+                        "too_far_fraction": (self._stepped > 0).float() - band - close,
                         "lead_lost": gap > LOST_GAP}
 
     def _task_info(self) -> dict:
@@ -156,10 +164,9 @@ class FollowEnv(DriveSimTownEnv):
         gap, tg = info["distance_gap"], info["time_gap"]
         moving = v >= 2.0
         closeness = torch.where(moving, torch.exp(-((tg - 1.8) / 0.8) ** 2), torch.exp(-((gap - 5.0) / 3.0) ** 2))
-        too_close = torch.where(moving, tg < SAFE_TIME_GAP[0], gap < SAFE_STOP_GAP[0])
         return {
             "gap": w["gap"] * closeness,
-            "too_close": -w["too_close"] * too_close.float(),
+            "too_close": -w["too_close"] * info["gap_too_close"].float(),
             "progress": w["progress"] * self.progress_rate(self.m["speed_limit"].clamp_min(1.0)),
             **self.driving_terms(),
             "lost": -w["lost"] * info["lead_lost"].float(),

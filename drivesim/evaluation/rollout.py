@@ -62,6 +62,10 @@ class PolicySpec:
     """what it was made from (a checkpoint path, "expert", ...), for the report"""
 
 
+#: per-episode metrics from ``info`` that only some tasks report (Follow's safe-gap shares)
+EXTRA_METRICS = ("safe_band_fraction", "too_close_fraction", "too_far_fraction")
+
+
 @dataclass
 class EpisodeResult:
     town: str
@@ -77,6 +81,7 @@ class EpisodeResult:
     off_road: bool
     success: bool
     extra: dict = field(default_factory=dict)
+    """the :data:`EXTRA_METRICS` the task reports"""
 
     @property
     def collision_free(self) -> bool:
@@ -103,7 +108,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int) -> EpisodeResult:
         steps += 1
         if bool(_scalar(terminated)) or bool(_scalar(truncated)):
             break
-    extra = {k: _scalar(info[k]) for k in ("safe_band_fraction",) if k in info}
+    extra = {k: _scalar(info[k]) for k in EXTRA_METRICS if k in info}
     base = env.unwrapped
     return EpisodeResult(
         town=base.town.name, start=int(_scalar(info["start"])), seed=seed, episode_return=total, steps=steps,

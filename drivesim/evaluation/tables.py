@@ -35,6 +35,8 @@ GRID_SECTIONS = (
 EXTRA_SECTIONS = {
     "safe_band_fraction": ("Steps in the safe gap (Follow: 1-3 s moving, 2-15 m stopped; share of the episode's "
                            "steps)", "steps in the safe gap"),
+    "too_close_fraction": ("Steps closer than the safe gap (Follow; share of the episode's steps)", "too close"),
+    "too_far_fraction": ("Steps further than the safe gap (Follow; share of the episode's steps)", "too far"),
 }
 
 

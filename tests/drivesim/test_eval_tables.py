@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pandas as pd
 
-from drivesim.evaluation.rollout import EpisodeResult
-from drivesim.evaluation.tables import write_tables
+from drivesim.evaluation.rollout import EXTRA_METRICS, EpisodeResult
+from drivesim.evaluation.tables import EXTRA_SECTIONS, write_tables
 
 
 def _episode(start: int, steps: int, share: float | None) -> EpisodeResult:
@@ -30,3 +30,15 @@ def test_follow_safe_gap_share_is_tabulated_per_cell_and_weighted_by_steps(tmp_p
 def test_tasks_without_the_metric_keep_the_plain_tables(tmp_path):
     md, csv = write_tables({"expert": [_episode(1, 100, None)]}, ["Town01"], [1], tmp_path / "lanekeep")
     assert "safe gap" not in md.read_text() and "safe_band_fraction" not in pd.read_csv(csv).columns
+
+
+def test_every_metric_the_rollout_records_has_a_table_section():
+    assert tuple(EXTRA_SECTIONS) == EXTRA_METRICS
+
+
+def test_the_too_close_and_too_far_shares_get_their_own_sections(tmp_path):
+    ep = _episode(1, 100, 0.5)
+    ep.extra.update(too_close_fraction=0.2, too_far_fraction=0.3)
+    text = write_tables({"bc": [ep]}, ["Town01"], [1], tmp_path / "follow")[0].read_text()
+    assert "## Steps closer than the safe gap" in text and "## Steps further than the safe gap" in text
+    assert text.splitlines()[-1].endswith(" 50.0% | 20.0% | 30.0% |")

@@ -184,3 +184,24 @@ def test_cpu_vector_env_runs_one_env_per_process():
     obs, rew, term, trunc, info = venv.step(np.zeros((2, 2), np.float32))
     assert rew.shape == (2,) and info["route_completion"].shape == (2,)
     venv.close()
+
+
+@pytest.mark.parametrize("pedal, side", [(-1.0, "too_far"), (1.0, "too_close")])
+def test_follow_splits_every_step_into_too_close_in_band_or_too_far(pedal, side):
+    """Standing still while the lead drives off is too far (after ~5 s the stopped gap passes
+    15 m); flooring it from 8 m behind the lead is too close, then a collision. The three shares are running means of the per-step flags and add to 1."""
+    env = gym.make("DriveSim-Follow-v0", town="Town01", start=1, lead_distance=8.0, sensors=NO_SENSORS)
+    env.reset(seed=0)
+    close = band = 0
+    for step in range(1, 241):
+        *_, terminated, truncated, info = env.step(torch.tensor([[0.0, pedal]]))
+        if bool(terminated) or bool(truncated):
+            break
+        close += int(info["gap_too_close"])
+        band += int(info["in_safe_band"])
+        shares = [float(info[k]) for k in ("too_close_fraction", "safe_band_fraction", "too_far_fraction")]
+        assert shares[0] == pytest.approx(close / step) and shares[1] == pytest.approx(band / step)
+        assert sum(shares) == pytest.approx(1.0)
+    assert step > 10
+    assert float(info[f"{side}_fraction"]) > 0.5
+    env.close()
