@@ -84,10 +84,11 @@ def dataset_sensors(roots: list[Path]) -> dict:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     require_writable("drivesim-pretrain", "--out", args.out)
+    from drivesim.dataset import ShardError
+    from policies.pretrain.driving import select_episodes, split_episodes
+
     try:
         cfg = load_config(args.items)
-        from drivesim.dataset import ShardError
-        from policies.pretrain.driving import select_episodes, split_episodes
 
         sensors = dataset_sensors(args.data)
         paths = [p for root in args.data for p in select_episodes(root, towns=args.towns)]

@@ -29,6 +29,11 @@ class BCConfig:
     lr: float = 3e-4
     weight_decay: float = 1e-4
     aux_weight: float = 0.5  # weight of the mean normalised label loss beside the action loss
+    # draw frames with probability ∝ (1 / frequency of their action's bin) ** balance_power
+    # (0 = every frame once per epoch): rare actions (hard braking, full throttle from a stop)
+    # are a few % of an expert dataset, and plain regression predicts them towards the mean
+    balance_power: float = 0.0
+    balance_bins: int = 8  # bins per action dimension of that frequency histogram
     random_shift_pad: int = 4  # as the SAC configs
     val_fraction: float = 0.15  # held-out episodes of the training towns
     seed: int = 0
@@ -42,6 +47,8 @@ class BCConfig:
         require(self.lr > 0, f"{at}lr", f"must be > 0, got {self.lr}")
         require(self.weight_decay >= 0, f"{at}weight_decay", f"must be >= 0, got {self.weight_decay}")
         require(self.aux_weight >= 0, f"{at}aux_weight", f"must be >= 0, got {self.aux_weight}")
+        require(0.0 <= self.balance_power <= 1.0, f"{at}balance_power", f"must be in [0, 1], got {self.balance_power}")
+        require(self.balance_bins >= 2, f"{at}balance_bins", f"must be >= 2, got {self.balance_bins}")
         require(self.random_shift_pad >= 0, f"{at}random_shift_pad", f"must be >= 0, got {self.random_shift_pad}")
         require(0.0 <= self.val_fraction < 1.0, f"{at}val_fraction", f"must be in [0, 1), got {self.val_fraction}")
         self.policy.validate(f"{at}policy")
@@ -49,6 +56,17 @@ class BCConfig:
 
 def label_stats(ds: DrivingDataset, names: tuple[str, ...]) -> dict[str, tuple[float, float]]:
     return {k: (float(ds.labels[k].float().mean()), float(ds.labels[k].float().std())) for k in names}
+
+
+def action_balance_weights(action: torch.Tensor, bins: int, power: float) -> torch.Tensor:
+    """Per-frame sampling weights (N,), mean 1: ``(1 / n_bin) ** power`` over a joint histogram of
+    the actions in [-1, 1] with ``bins`` bins per dimension (inverse-frequency re-sampling of
+    imbalanced regression targets; ``power`` 0.5 is its square-root form)."""
+    idx = ((action.float().clamp(-1, 1) + 1) / 2 * bins).long().clamp_max(bins - 1)
+    flat = (idx * bins ** torch.arange(idx.shape[1] - 1, -1, -1)).sum(1)
+    counts = torch.bincount(flat, minlength=bins ** idx.shape[1]).float()
+    w = counts[flat].pow(-power)
+    return w / w.mean()
 
 
 def losses(model: DrivingModel, obs: Mapping[str, torch.Tensor], action: torch.Tensor,
@@ -104,11 +122,13 @@ def train_bc(train: DrivingDataset, validations: Mapping[str, DrivingDataset], c
     rows: list[dict[str, Any]] = []
     updates, t0 = 0, time.time()
     gen = torch.Generator().manual_seed(cfg.seed)
+    weights = action_balance_weights(train.action, cfg.balance_bins, cfg.balance_power) if cfg.balance_power else None
     for epoch in range(1, cfg.epochs + 1):
         model.train()
         sums: dict[str, float] = {}
         batches = 0
-        order = torch.randperm(len(train), generator=gen)
+        order = torch.randperm(len(train), generator=gen) if weights is None else \
+            torch.multinomial(weights, len(train), replacement=True, generator=gen)
         for i in range(0, len(order), cfg.batch_size):
             if updates >= total:
                 break

@@ -171,3 +171,39 @@ def test_pretrain_takes_several_dataset_folders_and_keeps_config_items(tmp_path)
     (tmp_path / "b").mkdir()
     args = parse_args(["--data", str(tmp_path / "a"), str(tmp_path / "b"), "epochs=2", "--out", str(tmp_path / "o")])
     assert args.data == [tmp_path / "a", tmp_path / "b"] and args.items == ["epochs=2"]
+
+
+def test_balanced_sampling_draws_rare_actions_more_often():
+    from policies.pretrain.driving_train import action_balance_weights
+
+    action = torch.zeros(1000, 2)
+    action[:50, 1] = 1.0  # full throttle in 5 % of the frames
+    action[50:60, 1] = -1.0  # hard braking in 1 %
+    shares = []
+    for power in (0.0, 0.5, 1.0):
+        w = action_balance_weights(action, bins=8, power=power)
+        assert w.shape == (1000,) and float(w.mean()) == pytest.approx(1.0)
+        shares.append(float(w[:60].sum() / w.sum()))
+    assert shares[0] == pytest.approx(0.06)
+    assert shares[0] < shares[1] < shares[2] == pytest.approx(2 / 3)  # power 1: each of 3 bins drawn equally
+    assert float(action_balance_weights(action, 8, 1.0)[50]) > float(action_balance_weights(action, 8, 1.0)[0])
+
+
+@pytest.mark.parametrize("item, key", [("balance_power=1.5", "balance_power"), ("balance_power=-0.1", "balance_power"),
+                                       ("balance_bins=1", "balance_bins"), ("balance_powr=0.5", "balance_powr")])
+def test_bad_pretrain_items_are_refused_in_one_line_naming_the_key(item, key, synthetic_dataset, tmp_path, capsys):
+    from tools.pretrain_driving import main
+
+    assert main(["--data", str(synthetic_dataset), "--out", str(tmp_path / "o"), item]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and key in err and "Traceback" not in err
+
+
+def test_balanced_training_runs_and_draws_by_weight(synthetic_dataset, tmp_path, monkeypatch):
+    drawn = []
+    real = torch.multinomial
+    monkeypatch.setattr(torch, "multinomial", lambda *a, **k: drawn.append(a[1]) or real(*a, **k))
+    train = DrivingDataset(select_episodes(synthetic_dataset, towns=["Town01"]))
+    cfg = BCConfig(epochs=1, max_updates=2, batch_size=8, balance_power=0.5, policy=PolicyConfig(**POLICY))
+    last = train_bc(train, {}, cfg, tmp_path, log=lambda _: None)
+    assert drawn == [len(train)] and last["updates"] == 2 and (tmp_path / "bc.pt").is_file()
