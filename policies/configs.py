@@ -94,9 +94,10 @@ class DenseNetConfig:
     compression: float = 0.5  # channel factor of each transition layer
     out_dim: int = 512
     weights: str | None = None
+    in_channels: int = 1  # depth frames per input (a stacked depth sensor gives several)
 
     def validate(self, p: str = "densenet") -> None:
-        for name in ("image_size", "max_depth", "stem_channels", "stem_kernel", "stem_stride",
+        for name in ("image_size", "max_depth", "in_channels", "stem_channels", "stem_kernel", "stem_stride",
                      "growth_rate", "bn_size", "out_dim"):
             _positive(f"{p}.{name}", getattr(self, name))
         if not self.block_layers or any(n <= 0 for n in self.block_layers):

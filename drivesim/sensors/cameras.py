@@ -12,6 +12,7 @@ from mani_skill.sensors.camera import CameraConfig
 
 from drivesim.sensors.base import Pictures, Sensor, mount_pose, register_sensor
 from drivesim.sensors.config import CameraGeometry, DepthConfig, RGBConfig
+from drivesim.sensors.history import FrameHistory
 from drivesim.sensors.shader_packs import depth_shader_config, rgbd_shader_config
 from drivesim.sensors.textures import COLOR, DEPTH_MAP
 
@@ -51,14 +52,16 @@ class RGBSensor(Sensor):
 
 @register_sensor("depth")
 class DepthSensor(Sensor):
-    """float32 (B, H, W) metres along the optical axis, clamped to ``far``. Read from the RGB
-    camera when the geometries agree (no extra rendering), else from its own ``depth``-pack camera."""
+    """float32 (B, H, W) metres along the optical axis, clamped to ``far``; with ``stack`` > 1,
+    (B, stack, H, W), newest frame first. Read from the RGB camera when the geometries agree (no
+    extra rendering), else from its own ``depth``-pack camera."""
 
     Config = DepthConfig
 
     def __init__(self, cfg: DepthConfig, suite: Any, device: torch.device):
         super().__init__(cfg, suite, device)
         self._camera_uid = FRONT if suite.depth_shares_rgb_camera else FRONT_DEPTH
+        self._history = FrameHistory(cfg.stack, cfg.stack_stride) if cfg.stack > 1 else None
 
     def camera_configs(self, mount: Any) -> list[CameraConfig]:
         if self._camera_uid == FRONT:
@@ -69,9 +72,11 @@ class DepthSensor(Sensor):
         return [self._camera_uid]
 
     def space(self) -> gym.Space:
-        return gym.spaces.Box(0.0, np.inf, (self.cfg.height, self.cfg.width), np.float32)
+        frames = (self.cfg.stack,) if self.cfg.stack > 1 else ()
+        return gym.spaces.Box(0.0, np.inf, (*frames, self.cfg.height, self.cfg.width), np.float32)
 
     def read(self, pictures: Pictures, env: Any, generator: torch.Generator | None) -> torch.Tensor:
         # metres from the shader; pixels without a surface read the far plane
         depth = pictures[self._camera_uid][DEPTH_MAP].to(self.device)
-        return depth.reshape(depth.shape[0], self.cfg.height, self.cfg.width).clamp_max(self.cfg.far)
+        depth = depth.reshape(depth.shape[0], self.cfg.height, self.cfg.width).clamp_max(self.cfg.far)
+        return depth if self._history is None else self._history.push(depth, env.elapsed_steps)

@@ -59,7 +59,25 @@ class DepthConfig(CameraGeometry):
     Pixels without a surface closer than ``far`` read ``far``. When the geometry
     (resolution, fov, near/far, mount) equals the RGB camera's and both are enabled, one
     camera renders both, so depth costs no extra rendering.
+
+    ``stack`` > 1 returns the last ``stack`` frames, ``stack_stride`` steps apart, newest
+    first, as (stack, H, W): one frame cannot show how fast the car ahead moves, two can
+    (MetaDrive's ``stack_size``). After a reset the history is filled with the first frame.
     """
+
+    stack: int = 1
+    stack_stride: int = 1
+
+    def validate(self, prefix: str) -> None:
+        super().validate(prefix)
+        require(1 <= self.stack <= 8, f"{prefix}.stack", f"must be in [1, 8] frames, got {self.stack}")
+        require(1 <= self.stack_stride <= 20, f"{prefix}.stack_stride",
+                f"must be in [1, 20] steps, got {self.stack_stride}")
+
+    @property
+    def history_length(self) -> int:
+        """Frames kept: the newest plus ``(stack - 1) * stack_stride`` older ones."""
+        return (self.stack - 1) * self.stack_stride + 1
 
 
 @dataclass

@@ -48,7 +48,7 @@ class DenseNetEncoder(nn.Module):
         self.cfg = cfg
         self.out_dim = cfg.out_dim
         stem: list[nn.Module] = [
-            nn.Conv2d(1, cfg.stem_channels, cfg.stem_kernel, stride=cfg.stem_stride,
+            nn.Conv2d(cfg.in_channels, cfg.stem_channels, cfg.stem_kernel, stride=cfg.stem_stride,
                       padding=cfg.stem_kernel // 2, bias=False),
             nn.BatchNorm2d(cfg.stem_channels), nn.ReLU(inplace=True)]
         if cfg.stem_pool:
@@ -72,6 +72,7 @@ class DenseNetEncoder(nn.Module):
                 nn.init.kaiming_normal_(m.weight, nonlinearity="relu")
 
     def forward(self, depth: Any) -> torch.Tensor:
-        x = prepare_depth(depth, self.cfg.image_size, self.cfg.max_depth, self.fc.weight.device)
+        x = prepare_depth(depth, self.cfg.image_size, self.cfg.max_depth, self.fc.weight.device,
+                          self.cfg.in_channels)
         x = self.body(self.stem(x))
         return self.fc(torch.flatten(self.pool(x), 1))

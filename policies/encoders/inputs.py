@@ -5,9 +5,9 @@ Accepted layouts (a leading batch dimension is optional; numpy arrays are accept
 - RGB: ``(B, H, W, 3)`` channels-last as an environment returns it, or ``(B, 3, H, W)``;
   ``uint8`` in [0, 255] or float in [0, 1]. Output: float ``(B, 3, S, S)``, resized to the
   encoder's ``image_size`` and normalised with its mean / std.
-- Depth: ``(B, H, W)``, ``(B, 1, H, W)`` or ``(B, H, W, 1)`` float metres. Non-finite values
-  (no hit) and values beyond ``max_depth`` become ``max_depth``. Output: float
-  ``(B, 1, S, S)`` in [0, 1] (depth / max_depth).
+- Depth: ``(B, H, W)``, ``(B, 1, H, W)`` or ``(B, H, W, 1)`` float metres; a stack of C frames
+  ``(B, C, H, W)``. Non-finite values (no hit) and values beyond ``max_depth`` become
+  ``max_depth``. Output: float ``(B, C, S, S)`` in [0, 1] (depth / max_depth).
 - LiDAR: ``(B, N, D)`` with xyz in the first three columns (extra columns such as intensity are
   dropped). Output: float ``(B, num_points, 3)``: randomly subsampled when N > num_points,
   padded with randomly repeated points when N < num_points (paper 3.1.3), then normalised.
@@ -57,17 +57,22 @@ def prepare_rgb(x: Any, size: int, mean: torch.Tensor, std: torch.Tensor) -> tor
     return (x - mean.view(1, 3, 1, 1)) / std.view(1, 3, 1, 1)
 
 
-def prepare_depth(x: Any, size: int, max_depth: float, device: torch.device | None = None) -> torch.Tensor:
-    """Depth batch in metres (see module doc) -> float ``(B, 1, size, size)`` in [0, 1]."""
+def prepare_depth(x: Any, size: int, max_depth: float, device: torch.device | None = None,
+                  channels: int = 1) -> torch.Tensor:
+    """Depth batch in metres (see module doc) -> float ``(B, channels, size, size)`` in [0, 1]."""
     x = as_tensor(x, device).float()
-    if x.dim() == 2:
+    if channels == 1:
+        if x.dim() == 2:
+            x = x.unsqueeze(0)
+        if x.dim() == 4 and x.shape[-1] == 1 and x.shape[1] != 1:
+            x = x.squeeze(-1)
+        if x.dim() == 3:
+            x = x.unsqueeze(1)
+    elif x.dim() == 3 and x.shape[0] == channels:
         x = x.unsqueeze(0)
-    if x.dim() == 4 and x.shape[-1] == 1 and x.shape[1] != 1:
-        x = x.squeeze(-1)
-    if x.dim() == 3:
-        x = x.unsqueeze(1)
-    if x.dim() != 4 or x.shape[1] != 1:
-        raise ValueError(f"depth: expected (B, H, W) or (B, 1, H, W), got shape {tuple(x.shape)}")
+    if x.dim() != 4 or x.shape[1] != channels:
+        want = "(B, H, W) or (B, 1, H, W)" if channels == 1 else f"(B, {channels}, H, W) ({channels} stacked frames)"
+        raise ValueError(f"depth: expected {want}, got shape {tuple(x.shape)}")
     x = torch.nan_to_num(x, nan=max_depth, posinf=max_depth, neginf=0.0).clamp_(0.0, max_depth)
     return _resize(x / max_depth, size)
 

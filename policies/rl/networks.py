@@ -7,6 +7,7 @@ with the ego state vector. With ``fusion=None`` it is the state-only path (e.g. 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from typing import Any, Mapping
 
@@ -39,6 +40,16 @@ def mlp(in_dim: int, hidden: list[int], out_dim: int, activation: str) -> nn.Seq
     return nn.Sequential(*layers)
 
 
+def _match_depth_frames(cfg: Any, per_env_shape: tuple[int, ...]) -> Any:
+    """``cfg`` (a FusionConfig) with the depth encoder taking as many input channels as the
+    depth sensor stacks frames ((H, W): 1; (stack, H, W): stack); another count is refused."""
+    frames = per_env_shape[0] if len(per_env_shape) == 3 else 1
+    densenet = cfg.encoder("depth")
+    require(densenet.in_channels in (1, frames), "policy.fusion_overrides.densenet.in_channels",
+            f"is {densenet.in_channels}, but the depth observation {tuple(per_env_shape)} holds {frames} frame(s)")
+    return dataclasses.replace(cfg, densenet=dataclasses.replace(densenet, in_channels=frames))
+
+
 class ObservationEncoder(nn.Module):
     """Observation mapping -> (B, out_dim): [proj(F), state] or just the state."""
 
@@ -58,6 +69,8 @@ class ObservationEncoder(nn.Module):
             missing = [m for m in cfg.modalities if m not in spec]
             require(not missing, "policy.fusion", f"fusion modalities {missing} are not in the observation "
                     f"(groups: {sorted(spec)}); enable those sensors or change fusion.modalities")
+            if "depth" in cfg.modalities:
+                cfg = _match_depth_frames(cfg, spec["depth"][0])
             self.fusion = FusionModel(cfg)
             fused = self.fusion.feature_dim
             if latent_dim > 0:
