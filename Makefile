@@ -28,8 +28,10 @@ run: setup
 		"seeds=[2,3]" --out outputs/data/lanekeep_town01_dagger --workers 2
 	$(VENV)/bin/drivesim-pretrain --dataset drivesim --data outputs/data/lanekeep_town01 \
 		outputs/data/lanekeep_town01_dagger --out runs/make_run/bc max_updates=2000
-	$(VENV)/bin/drivesim-eval --policy bc=runs/make_run/bc/bc.pt random expert --towns Town01 \
-		--starts 1 2 3 4 --seed 100 --max-episode-steps 3000 --video --video-policy bc --workers 2 \
+	$(VENV)/bin/drivesim-train lanekeep_cmd_cpu experiment.iterations=4000 train.prior_data.critic_updates=2000 \
+		--run-dir runs/make_run/sac --no-eval
+	$(VENV)/bin/drivesim-eval --policy sac=runs/make_run/sac bc=runs/make_run/bc/bc.pt random expert --towns Town01 \
+		--starts 1 2 3 4 --seed 100 --max-episode-steps 3000 --video --video-policy sac --workers 2 \
 		--out runs/make_run/eval
 
 test: setup

@@ -187,6 +187,8 @@ class TrainConfig:
                 "needs policy.freeze_encoder (prior transitions are stored as the frozen encoder's features)")
         require(self.policy.residual_scale == 0 or self.policy.pretrained_actor, f"{at}policy.residual_scale",
                 "needs policy.pretrained_actor (the BC actor is the base the residual corrects)")
+        require(self.algorithm.bc_weight == 0 or self.policy.pretrained_actor, f"{at}algorithm.bc_weight",
+                "needs policy.pretrained_actor (the pull is towards the BC actor's actions)")
 
 
 def _fix_top_level_keys(error: ValueError, prefix: str) -> ValueError:

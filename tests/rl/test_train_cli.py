@@ -54,13 +54,19 @@ def test_shipped_configs_validate():
 
 def test_command_configs_need_their_bc_file_and_hold_no_waypoints(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # the configs name runs/bc_*/bc.pt relative to where one runs them
-    scratch = ["train.policy.pretrained=null", "train.policy.pretrained_actor=false", "train.policy.freeze_encoder=false"]
-    for name in ("lanekeep_cmd_cpu", "follow_cmd_cpu"):
+    # the scratch recipe of the configs' header comment
+    scratch = ["train.policy.pretrained=null", "train.policy.pretrained_actor=false", "train.policy.freeze_encoder=false",
+               "train.policy.residual_scale=0", "train.algorithm.bc_weight=0", "train.prior_data.paths=[]",
+               "train.prior_data.critic_updates=0"]
+    for name, bc in (("lanekeep_cmd_cpu", "runs/make_run/bc/bc.pt"), ("follow_cmd_cpu", "runs/bc_follow/bc.pt")):
         cfg = train.build_config(train.resolve_config_path(name), scratch)
         assert cfg.env.kwargs["sensors"]["state"] == {"route": "command"}
         assert cfg.experiment.max_minutes == 0  # budgeted in steps, not minutes
-        with pytest.raises(ValueError, match=r"train.policy.pretrained: no such file: 'runs/bc_"):
+        assert cfg.train.algorithm.bc_weight == 0 and not cfg.train.prior_data.paths
+        with pytest.raises(ValueError, match=f"train.policy.pretrained: no such file: '{bc}'"):
             train.build_config(train.resolve_config_path(name), ["experiment.name=x"])
+    with pytest.raises(ValueError, match="train.algorithm.bc_weight: needs policy.pretrained_actor"):
+        train.build_config(train.resolve_config_path("lanekeep_cmd_cpu"), [x for x in scratch if "bc_weight" not in x])
 
 
 def test_pendulum_run_directory_and_resume(tmp_path, capsys):

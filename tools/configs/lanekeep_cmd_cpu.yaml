@@ -1,16 +1,20 @@
 # LaneKeep on Town01 from the sensors alone: the state holds speed, steering, acceleration and the
 # junction *command* (no route waypoints), the fusion model (`cpu`, at 64 px / 512 points) sees
-# the road. SAC starts from a BC model pretrained on expert demonstrations:
-#   drivesim-render dataset --out data/lanekeep_town01                 # expert episodes
-#   drivesim-pretrain --dataset drivesim --data data/lanekeep_town01 --out runs/bc_lanekeep
-#   drivesim-train lanekeep_cmd_cpu                                    # this config
+# the road. SAC fine-tunes the BC model that `make run` trains (expert data + one DAgger round):
+#   make run                                   # outputs/data/lanekeep_town01{,_dagger}, runs/make_run/bc/bc.pt
+#   drivesim-train lanekeep_cmd_cpu            # this config: 30,000 env steps, 30,000 updates
+# The recipe (docs/results/lanekeep_finetune_variants.md: 98.0 % +- 2.7 route completion on Town01
+# over three seeds): the BC encoder frozen, the actor a residual of at most 0.1 on the BC actor,
+# exploration sigma capped, the datasets' transitions in the replay with the critic fitted to their
+# returns first, and a pull towards the BC actor's actions (bc_weight x mean |Q|, as TD3+BC).
 # For SAC from scratch at the same budget: train.policy.pretrained=null train.policy.pretrained_actor=false
-# train.policy.freeze_encoder=false train.random_steps=1000 train.algorithm.actor_warmup_updates=0.
-# The budget is in env steps (iterations) and updates (updates_per_step).
+# train.policy.freeze_encoder=false train.policy.residual_scale=0 train.algorithm.bc_weight=0
+# "train.prior_data.paths=[]" train.prior_data.critic_updates=0 train.random_steps=1000
+# train.algorithm.actor_warmup_updates=0.
 experiment:
   name: lanekeep_cmd_cpu
   run_dir: runs
-  iterations: 6000           # one env step per iteration
+  iterations: 30000          # one env step per iteration
   max_minutes: 0             # no wall-clock cap: the budget is the steps above
   device: auto
   torch_threads: 1
@@ -32,17 +36,19 @@ train:
   updates_per_step: 1.0      # cheap: with the encoder frozen an update trains the MLP heads on stored features
   random_steps: 0            # the pretrained actor explores from the first step
   learning_starts: 1000
-  save_interval: 500
-  keep_checkpoints: 3
+  save_interval: 5000
+  keep_checkpoints: 0
   log_interval: 50
   algorithm:
     gamma: 0.99
     actor_lr: 1.0e-4
     critic_lr: 1.0e-4
     alpha_lr: 1.0e-4
+    init_temperature: 0.01
     batch_size: 32
     random_shift_pad: 4        # images only: no effect on stored features
     actor_warmup_updates: 1000 # the critic learns the BC actor's values before the actor moves
+    bc_weight: 1.0             # without it every seed drove worse than BC (66 % against 99.6 %)
   policy:
     fusion: cpu
     fusion_overrides:
@@ -52,9 +58,14 @@ train:
     latent_dim: 64
     actor_hidden_dims: [256, 256]
     critic_hidden_dims: [256, 256]
-    pretrained: runs/bc_lanekeep/bc.pt
+    pretrained: runs/make_run/bc/bc.pt
     pretrained_actor: true
     freeze_encoder: true       # the BC-pretrained encoder as a fixed feature map (feature replay)
+    residual_scale: 0.1
+    log_std_max: -1.0
+  prior_data:
+    paths: [outputs/data/lanekeep_town01, outputs/data/lanekeep_town01_dagger]
+    critic_updates: 5000
   replay:
     capacity: auto
     memory_budget_gb: 1.5
