@@ -56,7 +56,8 @@ def test_command_configs_need_their_bc_file_and_hold_no_waypoints(tmp_path, monk
     monkeypatch.chdir(tmp_path)  # the configs name runs/bc_*/bc.pt relative to where one runs them
     # the scratch recipe of the configs' header comment
     scratch = ["train.policy.pretrained=null", "train.policy.pretrained_actor=false", "train.policy.freeze_encoder=false",
-               "train.policy.residual_scale=0", "train.algorithm.bc_weight=0", "train.prior_data.paths=[]",
+               "train.policy.residual_scale=0", "train.policy.log_std_max=2", "train.algorithm.bc_weight=0",
+               "train.prior_data.paths=[]",
                "train.prior_data.critic_updates=0"]
     for name, bc in (("lanekeep_cmd_cpu", "runs/make_run/bc/bc.pt"), ("follow_cmd_cpu", "runs/bc_follow/bc.pt")):
         cfg = train.build_config(train.resolve_config_path(name), scratch)

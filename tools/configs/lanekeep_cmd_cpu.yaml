@@ -8,9 +8,9 @@
 # exploration sigma capped, the datasets' transitions in the replay with the critic fitted to their
 # returns first, and a pull towards the BC actor's actions (bc_weight x mean |Q|, as TD3+BC).
 # For SAC from scratch at the same budget: train.policy.pretrained=null train.policy.pretrained_actor=false
-# train.policy.freeze_encoder=false train.policy.residual_scale=0 train.algorithm.bc_weight=0
-# "train.prior_data.paths=[]" train.prior_data.critic_updates=0 train.random_steps=1000
-# train.algorithm.actor_warmup_updates=0.
+# train.policy.freeze_encoder=false train.policy.residual_scale=0 train.policy.log_std_max=2
+# train.algorithm.bc_weight=0 "train.prior_data.paths=[]" train.prior_data.critic_updates=0
+# train.random_steps=1000 train.algorithm.actor_warmup_updates=0.
 experiment:
   name: lanekeep_cmd_cpu
   run_dir: runs
