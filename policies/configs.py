@@ -95,9 +95,14 @@ class DenseNetConfig:
     out_dim: int = 512
     weights: str | None = None
     in_channels: int = 1  # depth frames per input (a stacked depth sensor gives several)
+    # with several frames: feed the newest frame and its change from each older one, in units
+    # of difference_scale_m and clipped to [-1, 1], instead of the raw frames (a 1 m change is
+    # 2 % of a 50 m input range; as a difference it is half the input range)
+    frame_difference: bool = False
+    difference_scale_m: float = 2.0
 
     def validate(self, p: str = "densenet") -> None:
-        for name in ("image_size", "max_depth", "in_channels", "stem_channels", "stem_kernel", "stem_stride",
+        for name in ("image_size", "max_depth", "in_channels", "difference_scale_m", "stem_channels", "stem_kernel", "stem_stride",
                      "growth_rate", "bn_size", "out_dim"):
             _positive(f"{p}.{name}", getattr(self, name))
         if not self.block_layers or any(n <= 0 for n in self.block_layers):

@@ -70,3 +70,19 @@ def test_the_depth_encoder_takes_one_channel_per_stacked_frame():
         policy.encoder({"depth": torch.rand(4, 32, 32), "state": torch.zeros(4, 8)})
     with pytest.raises(ValueError, match="densenet.in_channels"):
         _policy(3, in_channels=2)
+
+
+def test_frame_difference_feeds_the_newest_frame_and_its_clipped_change():
+    from policies.encoders.densenet import DenseNetEncoder
+    from tests.policies.helpers import tiny_densenet
+
+    enc = DenseNetEncoder(tiny_densenet(in_channels=2, frame_difference=True, difference_scale_m=2.0, max_depth=50.0))
+    seen = {}
+    enc.stem.register_forward_pre_hook(lambda m, args: seen.update(x=args[0]))
+    depth = torch.full((1, 2, 32, 32), 10.0)
+    depth[:, 0, :, :16] = 11.0  # the left half moved 1 m away since the older frame
+    depth[:, 1, :, 16:] = 40.0  # the right half came 30 m closer: clipped
+    enc(depth)
+    x = seen["x"]
+    assert torch.allclose(x[0, 0, :, :16], torch.tensor(11.0 / 50)) and torch.allclose(x[0, 0, :, 16:], torch.tensor(0.2))
+    assert torch.allclose(x[0, 1, :, :16], torch.tensor(0.5)) and torch.allclose(x[0, 1, :, 16:], torch.tensor(-1.0))
