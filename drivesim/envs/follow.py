@@ -147,7 +147,7 @@ class FollowEnv(DriveSimTownEnv):
         band, close = self._band_steps / stepped, self._close_steps / stepped
         self._follow = {"distance_gap": gap, "time_gap": time_gap, "lead_speed": v_lead, "in_safe_band": in_band,
                         "gap_too_close": too_close, "safe_band_fraction": band, "too_close_fraction": close,
-                        "too_far_fraction": (self._stepped > 0).float() - band - close,
+                        "too_far_fraction": ((self._stepped > 0).float() - band - close).clamp_min(0.0),
                         "lead_lost": gap > LOST_GAP}
 
     def _task_info(self) -> dict:
