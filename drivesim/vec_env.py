@@ -17,11 +17,11 @@ from mani_skill.vector.wrappers.gymnasium import ManiSkillVectorEnv
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from drivesim.evaluation.rollout import EXTRA_METRICS
+from drivesim.envs.follow import EPISODE_SHARES
 from drivesim.maniskill_adapter import set_elapsed_steps
 
 EPISODE_METRICS = ("route_completion", "driving_score", "success", "num_collisions_vehicle",
-                   "num_collisions_static", "num_lane_invasions", "off_road", *EXTRA_METRICS)
+                   "num_collisions_static", "num_lane_invasions", "off_road", *EPISODE_SHARES)
 
 
 def _as_tensordict(obs: dict[str, torch.Tensor], num_envs: int, device: torch.device) -> TensorDict:

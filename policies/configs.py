@@ -102,8 +102,8 @@ class DenseNetConfig:
     difference_scale_m: float = 2.0
 
     def validate(self, p: str = "densenet") -> None:
-        for name in ("image_size", "max_depth", "in_channels", "difference_scale_m", "stem_channels", "stem_kernel", "stem_stride",
-                     "growth_rate", "bn_size", "out_dim"):
+        for name in ("image_size", "max_depth", "in_channels", "difference_scale_m", "stem_channels", "stem_kernel",
+                     "stem_stride", "growth_rate", "bn_size", "out_dim"):
             _positive(f"{p}.{name}", getattr(self, name))
         if not self.block_layers or any(n <= 0 for n in self.block_layers):
             _fail(f"{p}.block_layers", f"need >= 1 block of >= 1 layer, got {self.block_layers!r}")

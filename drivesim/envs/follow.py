@@ -14,6 +14,8 @@ from scenes.configtools import config_error
 SAFE_TIME_GAP = (1.0, 3.0)  # s, while the ego moves at >= 2 m/s
 SAFE_STOP_GAP = (2.0, 15.0)  # m, while the ego is (nearly) stopped
 LOST_GAP = 60.0  # m: the lead is lost
+#: the per-episode shares of steps in ``info`` (they add to 1), which evaluation and the training log report
+EPISODE_SHARES = ("safe_band_fraction", "too_close_fraction", "too_far_fraction")
 
 
 def route_position(route, graph, start_s: float, distance: float) -> tuple[int, float]:

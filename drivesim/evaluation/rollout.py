@@ -16,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from drivesim.envs.follow import EPISODE_SHARES
 from drivesim.expert import ScriptedExpert
 
 Policy = Callable[[Any, Any], torch.Tensor]
@@ -63,7 +64,7 @@ class PolicySpec:
 
 
 #: per-episode metrics from ``info`` that only some tasks report (Follow's safe-gap shares)
-EXTRA_METRICS = ("safe_band_fraction", "too_close_fraction", "too_far_fraction")
+EXTRA_METRICS = EPISODE_SHARES
 
 
 @dataclass

@@ -74,11 +74,6 @@ class DepthConfig(CameraGeometry):
         require(1 <= self.stack_stride <= 20, f"{prefix}.stack_stride",
                 f"must be in [1, 20] steps, got {self.stack_stride}")
 
-    @property
-    def history_length(self) -> int:
-        """Frames kept: the newest plus ``(stack - 1) * stack_stride`` older ones."""
-        return (self.stack - 1) * self.stack_stride + 1
-
 
 @dataclass
 class LidarConfig:

@@ -74,7 +74,7 @@ class DenseNetEncoder(nn.Module):
     def forward(self, depth: Any) -> torch.Tensor:
         x = prepare_depth(depth, self.cfg.image_size, self.cfg.max_depth, self.fc.weight.device,
                           self.cfg.in_channels)
-        if self.cfg.frame_difference and x.shape[1] > 1:
+        if self.cfg.frame_difference:
             change = (x[:, :1] - x[:, 1:]) * (self.cfg.max_depth / self.cfg.difference_scale_m)
             x = torch.cat([x[:, :1], change.clamp(-1.0, 1.0)], dim=1)
         x = self.body(self.stem(x))

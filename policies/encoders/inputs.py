@@ -6,7 +6,7 @@ Accepted layouts (a leading batch dimension is optional; numpy arrays are accept
   ``uint8`` in [0, 255] or float in [0, 1]. Output: float ``(B, 3, S, S)``, resized to the
   encoder's ``image_size`` and normalised with its mean / std.
 - Depth: ``(B, H, W)``, ``(B, 1, H, W)`` or ``(B, H, W, 1)`` float metres; a stack of C frames
-  ``(B, C, H, W)``. Non-finite values (no hit) and values beyond ``max_depth`` become
+  ``(B, C, H, W)`` (batched). Non-finite values (no hit) and values beyond ``max_depth`` become
   ``max_depth``. Output: float ``(B, C, S, S)`` in [0, 1] (depth / max_depth).
 - LiDAR: ``(B, N, D)`` with xyz in the first three columns (extra columns such as intensity are
   dropped). Output: float ``(B, num_points, 3)``: randomly subsampled when N > num_points,
@@ -68,8 +68,6 @@ def prepare_depth(x: Any, size: int, max_depth: float, device: torch.device | No
             x = x.squeeze(-1)
         if x.dim() == 3:
             x = x.unsqueeze(1)
-    elif x.dim() == 3 and x.shape[0] == channels:
-        x = x.unsqueeze(0)
     if x.dim() != 4 or x.shape[1] != channels:
         want = "(B, H, W) or (B, 1, H, W)" if channels == 1 else f"(B, {channels}, H, W) ({channels} stacked frames)"
         raise ValueError(f"depth: expected {want}, got shape {tuple(x.shape)}")

@@ -47,6 +47,8 @@ def _match_depth_frames(cfg: Any, per_env_shape: tuple[int, ...]) -> Any:
     densenet = cfg.encoder("depth")
     require(densenet.in_channels in (1, frames), "policy.fusion_overrides.densenet.in_channels",
             f"is {densenet.in_channels}, but the depth observation {tuple(per_env_shape)} holds {frames} frame(s)")
+    require(frames > 1 or not densenet.frame_difference, "policy.fusion_overrides.densenet.frame_difference",
+            f"needs stacked depth frames (sensors.depth.stack > 1); the observation {tuple(per_env_shape)} has one")
     return dataclasses.replace(cfg, densenet=dataclasses.replace(densenet, in_channels=frames))
 
 

@@ -86,3 +86,11 @@ def test_frame_difference_feeds_the_newest_frame_and_its_clipped_change():
     x = seen["x"]
     assert torch.allclose(x[0, 0, :, :16], torch.tensor(11.0 / 50)) and torch.allclose(x[0, 0, :, 16:], torch.tensor(0.2))
     assert torch.allclose(x[0, 1, :, :16], torch.tensor(0.5)) and torch.allclose(x[0, 1, :, 16:], torch.tensor(-1.0))
+
+
+def test_frame_difference_without_stacked_frames_is_refused_with_the_key():
+    spec = {"depth": ((32, 32), torch.float32), "state": ((8,), torch.float32)}
+    fusion = {**TINY_FUSION, "densenet": {**TINY_FUSION["densenet"], "frame_difference": True}, "modalities": ["depth"]}
+    with pytest.raises(ValueError, match="densenet.frame_difference: needs stacked depth frames"):
+        SACActorCritic(spec, 2, fusion="cpu", fusion_overrides=fusion, latent_dim=8, actor_hidden_dims=[16],
+                       critic_hidden_dims=[16])
