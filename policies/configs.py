@@ -15,12 +15,14 @@ from typing import Any, Mapping
 from scenes.configtools import config_error, deep_update, from_dict, parse_overrides
 
 __all__ = ["MODALITIES", "ENCODER_FOR", "FUSION_MODES", "ViTConfig", "DenseNetConfig", "SALevel", "PointNet2Config",
-           "SCPConfig", "RTAConfig", "FusionConfig", "paper_config", "cpu_config", "NAMED_CONFIGS", "get_config",
+           "RadarNetConfig", "SCPConfig", "RTAConfig", "FusionConfig", "paper_config", "cpu_config", "NAMED_CONFIGS", "get_config",
            "config_from_dict", "parse_overrides"]
 
-MODALITIES = ("rgb", "depth", "lidar")
+#: every modality a fusion model can take; the default model fuses the paper's three
+MODALITIES = ("rgb", "depth", "lidar", "radar")
+DEFAULT_MODALITIES = ("rgb", "depth", "lidar")
 #: which encoder config a modality needs (field name of :class:`FusionConfig`)
-ENCODER_FOR = {"rgb": "vit", "depth": "densenet", "lidar": "pointnet2"}
+ENCODER_FOR = {"rgb": "vit", "depth": "densenet", "lidar": "pointnet2", "radar": "radarnet"}
 FUSION_MODES = ("baseline", "scp", "rta", "full")
 
 
@@ -176,6 +178,28 @@ class PointNet2Config:
         _choice(f"{p}.normalize", self.normalize, ("unit_sphere", "ego"))
 
 @dataclass(frozen=True)
+class RadarNetConfig:
+    """PointNet over radar detections: a shared MLP per detection, max + mean pool, a linear map.
+    A detection enters as its range, its lateral offset and height in the sensor frame, its
+    radial velocity (each divided by its scale) and its azimuth and altitude (rad): the offset
+    in metres is what tells a car in the ego's lane from the roadside at any range."""
+
+    point_mlp: tuple[int, ...] = (64, 128)
+    range_scale: float = 50.0  # m
+    lateral_scale: float = 4.0  # m
+    height_scale: float = 2.0  # m
+    velocity_scale: float = 10.0  # m/s
+    out_dim: int = 128
+    weights: str | None = None
+
+    def validate(self, p: str = "radarnet") -> None:
+        for name in ("range_scale", "lateral_scale", "height_scale", "velocity_scale", "out_dim"):
+            _positive(f"{p}.{name}", getattr(self, name))
+        if not self.point_mlp or any(w <= 0 for w in self.point_mlp):
+            _fail(f"{p}.point_mlp", f"need positive widths, got {self.point_mlp!r}")
+
+
+@dataclass(frozen=True)
 class SCPConfig:
     """Sparse Channel Pooling (eq. 1-5): keep the top-k of each modality's C channels."""
 
@@ -202,14 +226,16 @@ class FusionConfig:
     """The whole fusion model: which modalities, which ablation, and each part's sizes.
 
     ``fusion``: "baseline" (concat raw features), "scp" (+SCP), "rta" (+RTA), "full" (SCP then
-    RTA). Any non-empty subset of modalities is allowed (("rgb",) is the paper's RL baseline).
+    RTA). Any non-empty subset of :data:`MODALITIES` is allowed (("rgb",) is the paper's RL
+    baseline); ``radar`` (the radar's detections) is off unless listed.
     """
 
-    modalities: tuple[str, ...] = MODALITIES
+    modalities: tuple[str, ...] = DEFAULT_MODALITIES
     fusion: str = "full"
     vit: ViTConfig | None = field(default_factory=ViTConfig)
     densenet: DenseNetConfig | None = field(default_factory=DenseNetConfig)
     pointnet2: PointNet2Config | None = field(default_factory=PointNet2Config)
+    radarnet: RadarNetConfig | None = field(default_factory=RadarNetConfig)
     scp: SCPConfig = field(default_factory=SCPConfig)
     rta: RTAConfig = field(default_factory=RTAConfig)
 
@@ -245,7 +271,7 @@ class FusionConfig:
     def use_rta(self) -> bool:
         return self.fusion in ("rta", "full")
 
-    def encoder(self, modality: str) -> ViTConfig | DenseNetConfig | PointNet2Config:
+    def encoder(self, modality: str) -> ViTConfig | DenseNetConfig | PointNet2Config | RadarNetConfig:
         return getattr(self, ENCODER_FOR[modality])
 
     def to_dict(self) -> dict[str, Any]:

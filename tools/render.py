@@ -73,8 +73,9 @@ def save_depth_png(depth: np.ndarray, path: Path, max_depth: float, title: str) 
 
 
 def render_sensors(town: str, start: int, prefix: Path) -> list[Path]:
-    """Reset DriveSim-LaneKeep-v0 at ``start`` and write its default sensor suite's observation:
-    ``_rgb.png``, ``_depth.png``, ``_lidar.ply`` (open3d, ego frame) and ``_overview.png``."""
+    """Reset DriveSim-LaneKeep-v0 at ``start`` and write its default sensor suite's observation and
+    the radar's: ``_rgb.png``, ``_depth.png``, ``_lidar.ply`` (open3d, ego frame) and
+    ``_overview.png`` (the LiDAR from above with the radar's detections coloured by velocity)."""
     import gymnasium as gym
     import imageio.v2 as imageio
     import matplotlib
@@ -82,15 +83,21 @@ def render_sensors(town: str, start: int, prefix: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import open3d as o3d
+    import torch
 
     import drivesim  # noqa: F401
 
-    env = gym.make("DriveSim-LaneKeep-v0", town=town, start=start)
+    env = gym.make("DriveSim-LaneKeep-v0", town=town, start=start, sensors={"radar": True})
     obs, _ = env.reset(seed=0)
+    for _ in range(10):  # moving, so that the radar's velocities show
+        obs, *_ = env.step(torch.tensor([[0.0, 0.6]]))
     rgb = obs["rgb"][0].cpu().numpy()
     depth = obs["depth"][0].cpu().numpy()
     pts = obs["lidar"][0].cpu().numpy()
-    far = env.unwrapped.sensor_cfg.depth.far
+    radar = obs["radar"][0].cpu().numpy()
+    radar = radar[radar[:, 0] > 0]
+    cfg = env.unwrapped.sensor_cfg
+    far, radar_mount = cfg.depth.far, cfg.radar.mount_xyz
     env.close()
     paths = [Path(f"{prefix}_rgb.png"), Path(f"{prefix}_depth.png"), Path(f"{prefix}_lidar.ply"),
              Path(f"{prefix}_overview.png")]
@@ -107,11 +114,16 @@ def render_sensors(town: str, start: int, prefix: Path) -> list[Path]:
     for a in ax[:2]:
         a.axis("off")
     sc = ax[2].scatter(pts[:, 0], pts[:, 1], c=pts[:, 2], s=1.5, cmap="viridis", vmin=-1.8, vmax=4.0)
+    r, az, alt = radar[:, 0], radar[:, 1], radar[:, 2]
+    rx, ry = radar_mount[0] + r * np.cos(alt) * np.cos(az), radar_mount[1] + r * np.cos(alt) * np.sin(az)
+    rs = ax[2].scatter(rx, ry, c=radar[:, 3], s=28, marker="x", cmap="coolwarm", vmin=-10, vmax=10)
+    fig.colorbar(rs, ax=ax[2], fraction=0.046, label="radar radial velocity [m/s]")
     ax[2].plot([0], [0], marker=">", color="red", ms=10)
     ax[2].set_aspect("equal")
     ax[2].set_xlim(-50, 50)
     ax[2].set_ylim(-50, 50)
-    ax[2].set_title(f"LiDAR {len(pts)} points, ego frame (x fwd, y left), colour = z [m]")
+    ax[2].set_title(f"LiDAR {len(pts)} points (colour = z [m]), radar {len(radar)} detections (x),\n"
+                    "ego frame (x fwd, y left)")
     fig.colorbar(sc, ax=ax[2], fraction=0.046)
     fig.tight_layout()
     fig.savefig(paths[3], dpi=90)

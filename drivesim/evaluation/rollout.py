@@ -20,7 +20,8 @@ from drivesim.envs.follow import EPISODE_SHARES
 from drivesim.expert import ScriptedExpert
 
 Policy = Callable[[Any, Any], torch.Tensor]
-NO_SENSORS = {"rgb": {"enabled": False}, "depth": {"enabled": False}, "lidar": {"enabled": False}}
+NO_SENSORS = {"rgb": {"enabled": False}, "depth": {"enabled": False}, "lidar": {"enabled": False},
+              "radar": {"enabled": False}}
 
 
 def expert_policy(obs: Any, env: Any) -> torch.Tensor:

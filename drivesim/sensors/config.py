@@ -188,3 +188,43 @@ class StateConfig:
                 f"must be > 0, got {self.waypoint_spacing_m}")
         require(self.command_horizon_m > 0.0, f"{prefix}.command_horizon_m",
                 f"must be > 0, got {self.command_horizon_m}")
+
+@dataclass
+class RadarConfig:
+    """Forward radar in CARLA's form: up to ``num_detections`` detections per step, each
+    (range m, azimuth rad + left, altitude rad + up, radial velocity m/s + receding).
+
+    Beams: a ``rows`` × ``cols`` grid over ``horizontal_fov_deg`` × ``vertical_fov_deg``
+    (rendered as one small inverse-depth camera at ``mount_xyz``); a beam that hits a surface
+    within ``range_m`` is a detection, moving or not. Each step ``num_detections`` of them are
+    drawn at random (CARLA's random rays per frame); the unused rows are all zero (no hit has
+    range 0). The radial velocity is the hit object's velocity relative to the sensor along
+    the beam, from the actors' true velocities (static scenery moves at minus the ego's speed).
+    Gaussian noise on range (``range_noise_m``) and velocity (``velocity_noise_mps``).
+    Off by default: observations of the ``-v0`` tasks do not change.
+    """
+
+    enabled: bool = False
+    horizontal_fov_deg: float = 30.0
+    vertical_fov_deg: float = 10.0
+    range_m: float = 100.0
+    rows: int = 8
+    cols: int = 32
+    num_detections: int = 64
+    range_noise_m: float = 0.0
+    velocity_noise_mps: float = 0.0
+    mount_xyz: Vec3 = (2.3, 0.0, 0.6)
+
+    def validate(self, prefix: str) -> None:
+        require(0.0 < self.horizontal_fov_deg < 120.0, f"{prefix}.horizontal_fov_deg",
+                f"must be in (0, 120), got {self.horizontal_fov_deg}")
+        require(0.0 < self.vertical_fov_deg < 90.0, f"{prefix}.vertical_fov_deg",
+                f"must be in (0, 90), got {self.vertical_fov_deg}")
+        require(self.range_m > 0.0, f"{prefix}.range_m", f"must be > 0, got {self.range_m}")
+        require(self.rows > 0, f"{prefix}.rows", f"must be > 0, got {self.rows}")
+        require(self.cols > 0, f"{prefix}.cols", f"must be > 0, got {self.cols}")
+        require(1 <= self.num_detections <= self.rows * self.cols, f"{prefix}.num_detections",
+                f"must be in [1, rows * cols = {self.rows * self.cols}], got {self.num_detections}")
+        require(self.range_noise_m >= 0.0, f"{prefix}.range_noise_m", f"must be >= 0, got {self.range_noise_m}")
+        require(self.velocity_noise_mps >= 0.0, f"{prefix}.velocity_noise_mps",
+                f"must be >= 0, got {self.velocity_noise_mps}")

@@ -12,6 +12,7 @@ from typing import Any, Mapping
 # the built-in sensor types register themselves on import
 import drivesim.sensors.cameras  # noqa: F401
 import drivesim.sensors.lidar_sensor  # noqa: F401
+import drivesim.sensors.radar  # noqa: F401
 import drivesim.sensors.state  # noqa: F401
 from drivesim.sensors.base import SENSOR_TYPES
 from drivesim.sensors.cameras import same_geometry
@@ -41,7 +42,8 @@ class SensorSuiteConfig:
     def from_dict(cls, data: Mapping[str, Any] | "SensorSuiteConfig" | None,
                   prefix: str = "sensors") -> "SensorSuiteConfig":
         """``{"rgb": {...} | bool | None, "depth": ..., ...}``; missing sensors take their
-        defaults (enabled)."""
+        defaults (every sensor but the radar is on by default); ``True`` turns one on with its
+        default settings."""
         if isinstance(data, SensorSuiteConfig):
             data = data.to_dict()
         if data is None:
@@ -57,7 +59,7 @@ class SensorSuiteConfig:
             if value is None or value is False:
                 value = {"enabled": False}
             elif value is True:
-                value = {}
+                value = {"enabled": True}
             built[name] = from_dict(sensor_cls.Config, value, f"{prefix}.{name}")
         return cls(built)
 

@@ -25,6 +25,7 @@ class FusionModel(nn.Module):
       ``uint8`` or float in [0, 1]; resized to ``vit.image_size`` and normalised inside.
     - ``"depth"``: ``(B, H, W)`` or ``(B, 1, H, W)`` float metres (inf / NaN = no hit).
     - ``"lidar"``: ``(B, N, 3+)`` float, any N (resampled to ``pointnet2.num_points``).
+    - ``"radar"``: ``(B, N, 4)`` detections (range, azimuth, altitude, radial velocity), zero rows empty.
     - ``"lidar_geometry"`` (optional): the clouds' sampling and grouping from :meth:`precompute`.
 
     ``feature_dim``: ``len(modalities) * rta.dim`` with RTA ("rta", "full"), otherwise the sum

@@ -21,7 +21,6 @@ from scenes.configtools import from_dict
 
 #: observation spec: group name -> (per-env shape, dtype)
 ObsSpec = dict[str, tuple[tuple[int, ...], torch.dtype]]
-SENSOR_KEYS = ("rgb", "depth", "lidar")
 #: the replay group holding a frozen encoder's output instead of the observations
 FEATURES = "features"
 

@@ -30,7 +30,7 @@ def test_overrides_and_disabling():
 
 
 @pytest.mark.parametrize("sensors, key", [
-    ({"radar": {}}, "sensors.radar"),
+    ({"sonar": {}}, "sensors.sonar"),
     ({"lidar": {"chanels": 32}}, "sensors.lidar.chanels"),
     ({"lidar": {"channels": 0}}, "sensors.lidar.channels"),
     ({"lidar": {"channels": -3}}, "sensors.lidar.channels"),

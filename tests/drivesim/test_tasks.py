@@ -148,7 +148,7 @@ def test_driving_onto_the_sidewalk_is_off_road():
     ({"rewards": {"bogus": 1.0}}, "rewards.bogus"),
     ({"target_speed": 0.0}, "target_speed"),
     ({"sensors": {"lidar": {"channels": 0}}}, "sensors.lidar.channels"),
-    ({"sensors": {"radar": {}}}, "sensors.radar"),
+    ({"sensors": {"sonar": {}}}, "sensors.sonar"),
 ])
 def test_bad_task_kwargs_are_rejected_with_the_key_named(kwargs, key):
     with pytest.raises(ValueError, match=key.replace(".", r"\.")):

@@ -46,7 +46,7 @@ def test_unknown_key_is_named(data, key) -> None:
     ({"densenet": {"max_depth": float("nan")}}, "densenet.max_depth"),
     ({"densenet": {"stem_pool": "yes"}}, "densenet.stem_pool"),
     ({"fusion": "everything"}, "fusion"),
-    ({"modalities": ["rgb", "radar"]}, "modalities"),
+    ({"modalities": ["rgb", "sonar"]}, "modalities"),
     ({"modalities": []}, "modalities"),
     ({"rta": {"residual": "multiply"}}, "rta.residual"),
     ({"pointnet2": {"num_points": 100}}, r"pointnet2.levels\[0\].npoint"),

@@ -11,4 +11,5 @@ TINY_FUSION = {
                  "growth_rate": 4, "block_layers": [1, 1], "bn_size": 2, "out_dim": 32},
     "pointnet2": {"num_points": 128, "levels": [{"npoint": 16, "radius": 0.4, "nsample": 8, "mlp": [16]}],
                   "global_mlp": [32], "head": [], "dropout": 0.0, "out_dim": 32},
+    "radarnet": {"point_mlp": [16, 32], "out_dim": 32},
     "scp": {"k": 16}, "rta": {"dim": 32}}
