@@ -199,7 +199,8 @@ class RadarConfig:
     within ``range_m`` is a detection, moving or not. Each step ``num_detections`` of them are
     drawn at random (CARLA's random rays per frame); the unused rows are all zero (no hit has
     range 0). The radial velocity is the hit object's velocity relative to the sensor along
-    the beam, from the actors' true velocities (static scenery moves at minus the ego's speed).
+    the beam, from the actors' true velocities (static scenery moves at minus the ego's speed;
+    the sensor moves with the ego's velocity, its turning rate is left out).
     Gaussian noise on range (``range_noise_m``) and velocity (``velocity_noise_mps``).
     Off by default: observations of the ``-v0`` tasks do not change.
     """
