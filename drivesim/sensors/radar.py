@@ -84,8 +84,7 @@ class RadarSensor(Sensor):
     def __init__(self, cfg: RadarConfig, suite: Any, device: torch.device):
         super().__init__(cfg, suite, device)
         self.beams = RadarBeams(cfg, device)
-        self._mount = torch.as_tensor(np.asarray(mount_pose(cfg.mount_xyz).to_transformation_matrix()),
-                                      dtype=torch.float32, device=device)
+        self._origin = torch.tensor(cfg.mount_xyz, dtype=torch.float32, device=device)  # facing forward
 
     def camera_configs(self, mount: Any) -> list[CameraConfig]:
         cfg = self.cfg
@@ -113,9 +112,8 @@ class RadarSensor(Sensor):
         valid = rng <= cfg.range_m
         rng = torch.where(valid, rng, torch.zeros_like(rng))
         # sensor frame -> ego frame -> world (the ego's pose this frame)
-        rot, origin = self._mount[:3, :3], self._mount[:3, 3]
-        dir_ego = beams.direction @ rot.T  # (P, 3)
-        pts = rng[..., None] * dir_ego + origin  # (B, P, 3)
+        dir_ego = beams.direction  # (P, 3): the sensor faces along the ego's x axis
+        pts = rng[..., None] * dir_ego + self._origin  # (B, P, 3)
         c, s = ego[:, YAW].cos()[:, None], ego[:, YAW].sin()[:, None]
         world = torch.stack([ego[:, X, None] + c * pts[..., 0] - s * pts[..., 1],
                              ego[:, Y, None] + s * pts[..., 0] + c * pts[..., 1], pts[..., 2]], -1)

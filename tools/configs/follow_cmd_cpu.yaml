@@ -1,16 +1,25 @@
 # Follow on Town01 from the sensors alone: the state holds speed, steering, acceleration and the
-# junction *command* (no route waypoints, nothing about the lead car: it must be sensed), the
-# fusion model (`cpu`, at 64 px / 512 points) sees the road. SAC starts from a BC model:
-#   drivesim-render dataset "tasks=[DriveSim-Follow-v0]" --out data/follow_town01
-#   drivesim-pretrain --dataset drivesim --data data/follow_town01 --out runs/bc_follow
+# junction *command* (no route waypoints, nothing about the lead car: it must be sensed). The fusion
+# model (`cpu`, at 64 px / 512 points) fuses RGB, depth, LiDAR and the forward radar, whose radial
+# velocities are what tells a lead pulling away from one that stays (docs/results/follow_from_sensors.md).
+# SAC fine-tunes a BC model trained on expert data and DAgger rounds with the same sensors:
+#   S="sensors.radar.enabled=true sensors.radar.num_detections=128"
+#   drivesim-render dataset "tasks=[DriveSim-Follow-v0]" max_episode_steps=1200 $S --out data/follow_town01
+#   drivesim-pretrain --dataset drivesim --data data/follow_town01 --out runs/bc_follow \
+#       "policy.fusion_overrides.modalities=[rgb,depth,lidar,radar]"
+#   (then DAgger rounds: drivesim-render dataset ... driver.policy=runs/bc_follow/bc.pt, and BC on all of them)
 #   drivesim-train follow_cmd_cpu
-# For SAC from scratch at the same budget: train.policy.pretrained=null train.policy.pretrained_actor=false
-# train.policy.freeze_encoder=false train.random_steps=1000 train.algorithm.actor_warmup_updates=0.
+# The recipe is LaneKeep's: the BC encoder frozen, a residual actor of at most 0.1 on the BC actor,
+# sigma capped, the dataset's transitions in the replay with the critic fitted first, a pull towards
+# the BC actor. For SAC from scratch at the same budget: train.policy.pretrained=null
+# train.policy.pretrained_actor=false train.policy.freeze_encoder=false train.policy.residual_scale=0
+# train.policy.log_std_max=2 train.algorithm.bc_weight=0 "train.prior_data.paths=[]"
+# train.prior_data.critic_updates=0 train.random_steps=1000 train.algorithm.actor_warmup_updates=0.
 # The budget is in env steps (iterations) and updates (updates_per_step).
 experiment:
   name: follow_cmd_cpu
   run_dir: runs
-  iterations: 6000           # one env step per iteration
+  iterations: 10000          # one env step per iteration
   max_minutes: 0             # no wall-clock cap: the budget is the steps above
   device: auto
   torch_threads: 1
@@ -25,6 +34,7 @@ env:
       rgb: {width: 64, height: 64}
       depth: {width: 64, height: 64}
       lidar: {num_points: 512, channels: 16, horizontal_resolution_deg: 2.0, ring_width: 64, ring_height: 20}
+      radar: {enabled: true, num_detections: 128}
       state: {route: command}
 train:
   seed: 0
@@ -43,18 +53,26 @@ train:
     batch_size: 32
     random_shift_pad: 4        # images only: no effect on stored features
     actor_warmup_updates: 1000 # the critic learns the BC actor's values before the actor moves
+    init_temperature: 0.01
+    bc_weight: 1.0
   policy:
     fusion: cpu
     fusion_overrides:
       vit: {image_size: 64}
       densenet: {image_size: 64}
       pointnet2: {num_points: 512}
+      modalities: [rgb, depth, lidar, radar]
     latent_dim: 64
     actor_hidden_dims: [256, 256]
     critic_hidden_dims: [256, 256]
     pretrained: runs/bc_follow/bc.pt
     pretrained_actor: true
     freeze_encoder: true       # the BC-pretrained encoder as a fixed feature map (feature replay)
+    residual_scale: 0.1
+    log_std_max: -1.0
+  prior_data:
+    paths: [data/follow_town01]
+    critic_updates: 5000
   replay:
     capacity: auto
     memory_budget_gb: 1.5
