@@ -37,3 +37,22 @@ def test_cli_filters_policies_and_names_foreign_files(tmp_path, capsys):
     assert "no evaluation rows" in capsys.readouterr().err
     assert seed_table.main([str(tmp_path / "other.csv")]) == 2
     assert "other.csv: not a drivesim-eval cell table" in capsys.readouterr().err
+
+
+def test_follow_gap_shares_are_carried_per_run_and_across_runs(tmp_path):
+    a = _cells(tmp_path / "s0.csv", "bc", [0.5] * 4, [1.0] * 4, episodes=1)
+    b = _cells(tmp_path / "s1.csv", "bc", [0.5] * 4, [1.0] * 4, episodes=3)
+    for path, band in ((a, [0.9, 0.8, 0.7, 0.6]), (b, [0.5, 0.5, 0.5, 0.5])):
+        df = pd.read_csv(path)
+        df = df.assign(safe_band_fraction=band, too_close_fraction=0.0, too_far_fraction=[1 - x for x in band])
+        df.to_csv(path, index=False)
+    runs = per_run(read_runs([a, b], group="BC"))
+    assert runs.safe_band_fraction.tolist() == pytest.approx([0.75, 0.5])
+    s = across_runs(runs).iloc[0]
+    assert (s.safe_band_fraction_min, s.safe_band_fraction_max) == pytest.approx((0.5, 0.75))
+    assert s.too_far_fraction_max == pytest.approx(0.5)
+    text = seed_tables_markdown(runs, across_runs(runs))
+    assert "in the gap (episode mean)" in text and "62.5% ± 17.7%, 50.0%–75.0% |" in text
+    # a LaneKeep table has no such columns, and none appear
+    c = _cells(tmp_path / "lk.csv", "sac", [1.0] * 4, [1.0] * 4)
+    assert "in the gap" not in seed_tables_markdown(per_run(read_runs([c])), across_runs(per_run(read_runs([c]))))
