@@ -119,8 +119,9 @@ class RadarSensor(Sensor):
                              ego[:, Y, None] + s * pts[..., 0] + c * pts[..., 1], pts[..., 2]], -1)
         beam_xy = torch.stack([c * dir_ego[:, 0] - s * dir_ego[:, 1], s * dir_ego[:, 0] + c * dir_ego[:, 1]], -1)
         velocity = torch.where(valid, radial_velocity(world, beam_xy, ego.float(), npc), torch.zeros_like(rng))
-        if cfg.range_noise_m > 0:
-            rng = rng + cfg.range_noise_m * torch.randn(rng.shape, generator=generator, device=self.device)
+        if cfg.range_noise_m > 0:  # a noisy hit keeps a positive range: range 0 means no detection
+            noisy = rng + cfg.range_noise_m * torch.randn(rng.shape, generator=generator, device=self.device)
+            rng = torch.where(valid, noisy.clamp_min(0.01), rng)
         if cfg.velocity_noise_mps > 0:
             velocity = velocity + cfg.velocity_noise_mps * torch.randn(velocity.shape, generator=generator,
                                                                        device=self.device)
