@@ -14,9 +14,9 @@ from typing import Any, Mapping
 
 from scenes.configtools import config_error, deep_update, from_dict, parse_overrides
 
-__all__ = ["MODALITIES", "ENCODER_FOR", "FUSION_MODES", "ViTConfig", "DenseNetConfig", "SALevel", "PointNet2Config",
-           "RadarNetConfig", "SCPConfig", "RTAConfig", "FusionConfig", "paper_config", "cpu_config", "NAMED_CONFIGS", "get_config",
-           "config_from_dict", "parse_overrides"]
+__all__ = ["MODALITIES", "DEFAULT_MODALITIES", "ENCODER_FOR", "FUSION_MODES", "ViTConfig", "DenseNetConfig",
+           "SALevel", "PointNet2Config", "RadarNetConfig", "SCPConfig", "RTAConfig", "FusionConfig", "paper_config",
+           "cpu_config", "NAMED_CONFIGS", "get_config", "config_from_dict", "parse_overrides"]
 
 #: every modality a fusion model can take; the default model fuses the paper's three
 MODALITIES = ("rgb", "depth", "lidar", "radar")
@@ -176,6 +176,7 @@ class PointNet2Config:
         if not 0.0 <= self.dropout < 1.0:
             _fail(f"{p}.dropout", f"must be in [0, 1), got {self.dropout!r}")
         _choice(f"{p}.normalize", self.normalize, ("unit_sphere", "ego"))
+
 
 @dataclass(frozen=True)
 class RadarNetConfig:

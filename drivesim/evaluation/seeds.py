@@ -95,13 +95,14 @@ def seed_tables_markdown(runs: pd.DataFrame, summary: pd.DataFrame) -> str:
         extra = "".join(f" {d[k]:.1%} |" for k in shares)
         lines.append(f"| {r.group} | {r.run} | {r.town} | {cells} | {r.route_completion:.1%} | "
                      f"{r.collision_free:.0%} of {r.episodes} | {r.driving_score:.2f} |{extra}")
+    share_titles = "".join(f" {SHARE_TITLES[k]} (mean ± std, range) |" for k in shares)
     lines += ["", "| policy | town | runs | route completion (mean ± std, worst) | collision-free (mean ± std, worst) "
-              "| driving score (mean ± std) |" + "".join(f" {SHARE_TITLES[k]} (mean ± std, range) |" for k in shares),
+              "| driving score (mean ± std) |" + share_titles,
               "|---|---|---|---|---|---|" + "---|" * len(shares)]
     for s in summary.itertuples(index=False):
         d = s._asdict()
-        extra = "".join(f" {d[k + '_mean']:.1%} ± {d[k + '_std']:.1%}, {d[k + '_min']:.1%}–{d[k + '_max']:.1%} |"
-                        for k in shares)
+        extra = "".join(f" {d[k + '_mean']:.1%} ± {d[k + '_std']:.1%}, "
+                        f"{d[k + '_min']:.1%}–{d[k + '_max']:.1%} |" for k in shares)
         lines.append(f"| {s.group} | {s.town} | {s.runs} | {s.route_completion_mean:.1%} ± {s.route_completion_std:.1%}, "
                      f"{s.route_completion_min:.1%} | {s.collision_free_mean:.0%} ± {s.collision_free_std:.0%}, "
                      f"{s.collision_free_min:.0%} | {s.driving_score_mean:.2f} ± {s.driving_score_std:.2f} |{extra}")

@@ -189,6 +189,7 @@ class StateConfig:
         require(self.command_horizon_m > 0.0, f"{prefix}.command_horizon_m",
                 f"must be > 0, got {self.command_horizon_m}")
 
+
 @dataclass
 class RadarConfig:
     """Forward radar in CARLA's form: up to ``num_detections`` detections per step, each

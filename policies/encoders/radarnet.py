@@ -12,8 +12,9 @@ class RadarNetEncoder(nn.Module):
     rows are no detection, as ``drivesim``'s radar writes them) -> ``(B, out_dim)``.
 
     Each detection gets the same MLP on (range, lateral offset, height, radial velocity, azimuth,
-    altitude), the first four divided by their scales (:class:`RadarNetConfig`); the detections are pooled by a max and a mean over the valid rows, so the
-    feature does not depend on their order or count. Without any detection the pools are 0."""
+    altitude), the first four divided by their scales (:class:`RadarNetConfig`); the detections
+    are pooled by a max and a mean over the valid rows, so the feature does not depend on their
+    order or count. Without any detection the pools are 0."""
 
     modality = "radar"
     name = "radarnet"

@@ -64,7 +64,8 @@ def test_detections_are_a_random_subset_of_the_hits_and_noise_follows_the_genera
     assert (a[0, :, RANGE] > 0).all() and len(set(a[0, :, AZIMUTH].tolist())) > 1
     # noise never turns a hit into a "no detection" row (range 0)
     loud = _sensor(rows=4, cols=8, num_detections=32, range_noise_m=5.0)
-    assert (loud.detect(torch.full((1, 4, 8), 1.0), _ego(0.0), None, torch.Generator().manual_seed(0))[0, :, RANGE] > 0).all()
+    det = loud.detect(torch.full((1, 4, 8), 1.0), _ego(0.0), None, torch.Generator().manual_seed(0))
+    assert (det[0, :, RANGE] > 0).all()
 
 
 @pytest.mark.parametrize("key, value", [("num_detections", 0), ("num_detections", 300), ("rows", 0),
