@@ -46,6 +46,12 @@ class RslRlVecEnv(VecEnv):
         self._obs: TensorDict | None = None
 
     @property
+    def state_layout(self) -> list[str] | None:
+        """The names of the ``state`` observation's entries (None without a state sensor)."""
+        state = self.base.sensor_cfg.state
+        return state.layout() if state.enabled else None
+
+    @property
     def episode_length_buf(self) -> torch.Tensor:
         return self.base.elapsed_steps.to(self.device)
 

@@ -65,20 +65,45 @@ def load_config(items: list[str]):  # -> BCConfig
     return from_dict(BCConfig, deep_update(data, parse_overrides(items)))
 
 
-def dataset_sensors(roots: list[Path]) -> dict:
-    """The sensor config the dataset folders share (from their ``dataset.yaml``); folders recorded
-    with different sensors are refused, naming the folder."""
+def _without_ego(sensors: dict) -> dict:
+    """A full sensor config (defaults filled in) less ``state.ego``, which :func:`select_state`
+    can narrow after recording."""
     from drivesim.sensors.suite import SensorSuiteConfig
 
+    out = SensorSuiteConfig.from_dict(sensors).to_dict()
+    out["state"].pop("ego", None)
+    return out
+
+
+def dataset_sensors(roots: list[Path]) -> dict:
+    """The sensor config the dataset folders share (from their ``dataset.yaml``); folders recorded
+    with different sensors are refused, naming the folder. Folders that differ only in the
+    state's ego entries aggregate (the model's state is selected by name from each)."""
     found: dict = {}
     for i, root in enumerate(roots):
         saved = root / "dataset.yaml"
         sensors = (yaml.safe_load(saved.read_text()) or {}).get("sensors", {}) if saved.is_file() else {}
-        same = SensorSuiteConfig.from_dict(sensors).to_dict() == SensorSuiteConfig.from_dict(found).to_dict()
-        if i and not same:  # compared with defaults filled in, as the DAgger driver's sensors are
+        if i and _without_ego(sensors) != _without_ego(found):  # defaults filled in, as the DAgger driver's are
             raise ValueError(f"--data: {root} was recorded with other sensors than {roots[0]}")
-        found = sensors
+        found = sensors if not i else found
     return found
+
+
+def model_sensors(recorded: dict, overrides: dict) -> dict:
+    """The model's sensor config: the datasets' with ``sensors`` (the BC config's overrides)
+    applied. Only the state may change, as the images cannot be re-rendered: another change is
+    refused, naming the sensor."""
+    from drivesim.sensors.suite import SensorSuiteConfig
+    from scenes.configtools import config_error, deep_update
+
+    if not overrides:
+        return recorded
+    model = deep_update(recorded, overrides)
+    full_model, full_recorded = (SensorSuiteConfig.from_dict(s).to_dict() for s in (model, recorded))
+    for name in full_model:
+        if name != "state" and full_model[name] != full_recorded[name]:
+            raise config_error(f"sensors.{name}", "differs from the datasets' (only sensors.state may change)")
+    return model
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -90,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         cfg = load_config(args.items)
 
-        sensors = dataset_sensors(args.data)
+        sensors = model_sensors(dataset_sensors(args.data), cfg.sensors)
         paths = [p for root in args.data for p in select_episodes(root, towns=args.towns)]
         if not paths:
             raise ValueError(f"--data: no episodes in {' '.join(map(str, args.data))}"
@@ -103,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     import torch
 
-    from drivesim.dataset import read_meta
+    from drivesim.sensors.suite import SensorSuiteConfig
     from policies.pretrain.driving import DrivingDataset
     from policies.pretrain.driving_train import train_bc
     from scenes.configtools import to_plain
@@ -111,12 +136,18 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     train_paths, held_out = split_episodes(paths, cfg.val_fraction, cfg.seed)
     t0 = time.time()
-    train = DrivingDataset(train_paths, random_shift_pad=cfg.random_shift_pad)
-    validations = {}
-    if held_out:
-        validations["val"] = DrivingDataset(held_out, groups=train.groups)
-    if val_paths:
-        validations["town"] = DrivingDataset(val_paths, groups=train.groups)
+    state = SensorSuiteConfig.from_dict(sensors).state
+    layout = state.layout() if state.enabled else None
+    try:
+        train = DrivingDataset(train_paths, random_shift_pad=cfg.random_shift_pad, state_layout=layout)
+        validations = {}
+        if held_out:
+            validations["val"] = DrivingDataset(held_out, groups=train.groups, state_layout=layout)
+        if val_paths:
+            validations["town"] = DrivingDataset(val_paths, groups=train.groups, state_layout=layout)
+    except ShardError as e:
+        print(f"drivesim-pretrain: error: {e}", file=sys.stderr)
+        return 2
     print(f"BC on {len(train)} frames of {len(train_paths)} episodes; validation: "
           + ", ".join(f"{k} {len(v)} frames" for k, v in validations.items()) + f" (loaded in {time.time() - t0:.0f} s)",
           flush=True)
@@ -125,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
            "train_episodes": [str(p) for p in train_paths], "val_episodes": [str(p) for p in held_out]}
     (args.out / "pretrain.yaml").write_text(yaml.safe_dump(run, sort_keys=False))
     row = train_bc(train, validations, cfg, args.out,
-                   extra={"sensors": sensors, "state_layout": read_meta(train_paths[0])["state_layout"]})
+                   extra={"sensors": sensors, "state_layout": layout or []})
     print(f"done: {row['updates']} updates in {row['seconds']:.0f} s; weights {args.out / 'bc.pt'}")
     return 0
 

@@ -104,6 +104,15 @@ def main(argv: list[str] | None = None) -> int:
     require_writable("drivesim-train", "--run-dir" if args.run_dir else "experiment.run_dir", run_dir)
     from policies.rl.checkpoint import CheckpointError
 
+    if cfg.train.policy.pretrained:
+        from policies.rl.bc_file import BCFileError
+        from policies.rl.resume_check import check_pretrained_sensors
+
+        try:
+            check_pretrained_sensors(cfg.train.policy.pretrained, cfg.env.kwargs)
+        except BCFileError as e:
+            print(f"drivesim-train: train.policy.pretrained: {e}", file=sys.stderr)
+            return 2
     found = None
     if args.resume:  # a checkpoint of another policy shape or sensor suite is refused before the env is built
         from policies.rl.resume_check import check_resume

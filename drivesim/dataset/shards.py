@@ -15,7 +15,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import h5py
 import numpy as np
@@ -73,6 +73,21 @@ def read_episode(path: str | os.PathLike) -> dict[str, Any]:
             if k not in ("obs", "labels"):
                 out[k] = f[k][()]
     return out
+
+
+def select_state(episode: dict[str, Any], layout: Sequence[str], path: str | os.PathLike) -> None:
+    """Keep the columns of ``episode``'s state that ``layout`` names, in its order (in place), so
+    that a model with fewer state entries (``sensors.state.ego``) trains on episodes recorded
+    with more; an entry the episode does not hold is a :class:`ShardError` naming the file."""
+    stored = list(episode["meta"].get("state_layout", []))
+    if stored == list(layout):
+        return
+    missing = [name for name in layout if name not in stored]
+    if missing:
+        raise ShardError(f"{path}: its state has no {missing[0]!r} (it holds {', '.join(stored) or 'nothing'})")
+    columns = [stored.index(name) for name in layout]
+    episode["obs"]["state"] = episode["obs"]["state"][:, columns]
+    episode["meta"]["state_layout"] = list(layout)
 
 
 def list_episodes(root: str | os.PathLike) -> list[Path]:

@@ -18,6 +18,8 @@ from scenes.configtools import require
 
 #: route signals of the ``state`` sensor (``waypoints`` is privileged: it hands over the geometry)
 ROUTE_SIGNALS = ("waypoints", "command", "none")
+#: the ego entries the ``state`` sensor can hold, in their order in the vector
+EGO_ENTRIES = ("speed", "steering", "acceleration")
 
 Vec3 = tuple[float, float, float]
 
@@ -150,6 +152,11 @@ class LidarConfig:
 class StateConfig:
     """Ego state vector: [speed m/s, steering rad, acceleration m/s², then the route signal].
 
+    ``ego`` names which of the three ego entries the vector holds (in that order). The
+    acceleration is the last step's (v1 − v0) / dt, which is the last pedal times the vehicle's
+    acceleration or braking limit: a policy that imitates a smooth expert can learn to copy it
+    instead of reading its sensors (the "copycat" or inertia problem of behaviour cloning), so
+    models that must react to what they sense may leave it out.
     ``route`` picks the route signal: ``waypoints`` (the next ``num_waypoints`` route points
     (x, y) in the ego frame, ``waypoint_spacing_m`` apart: the route's geometry, a *privileged*
     signal), ``command`` (CARLA's high-level command at the next junction, one-hot
@@ -157,6 +164,7 @@ class StateConfig:
     ``command_horizon_m``: no geometry) or ``none``. See :meth:`layout`."""
 
     enabled: bool = True
+    ego: tuple[str, ...] = EGO_ENTRIES
     route: str = "waypoints"
     num_waypoints: int = 10
     waypoint_spacing_m: float = 2.0
@@ -164,7 +172,7 @@ class StateConfig:
 
     def layout(self) -> list[str]:
         """The name of each entry of the vector, in order."""
-        names = ["speed", "steering", "acceleration"]
+        names = [name for name in EGO_ENTRIES if name in self.ego]
         if self.route == "waypoints":
             names += [f"waypoint{i}_{axis}" for i in range(self.num_waypoints) for axis in ("x", "y")]
         elif self.route == "command":
@@ -181,6 +189,11 @@ class StateConfig:
         return self.route == "waypoints" and self.num_waypoints > 0
 
     def validate(self, prefix: str) -> None:
+        unknown = [name for name in self.ego if name not in EGO_ENTRIES]
+        require(not unknown, f"{prefix}.ego", f"unknown entry {unknown[0]!r} (valid: {', '.join(EGO_ENTRIES)})"
+                if unknown else "")
+        require(len(set(self.ego)) == len(self.ego), f"{prefix}.ego", f"names an entry twice: {list(self.ego)}")
+        require(not self.enabled or self.dim > 0, f"{prefix}.ego", "an enabled state needs an entry (or disable it)")
         require(self.route in ROUTE_SIGNALS, f"{prefix}.route",
                 f"must be one of {', '.join(ROUTE_SIGNALS)}, got {self.route!r}")
         require(self.num_waypoints >= 0, f"{prefix}.num_waypoints", f"must be >= 0, got {self.num_waypoints}")

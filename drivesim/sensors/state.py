@@ -11,14 +11,14 @@ import torch.nn.functional as F
 
 from drivesim.route_tracker import COMMANDS
 from drivesim.sensors.base import Pictures, Sensor, register_sensor
-from drivesim.sensors.config import StateConfig
+from drivesim.sensors.config import EGO_ENTRIES, StateConfig
 from drivesim.vehicle import ACCEL, SPEED, STEER
 
 
 @register_sensor("state")
 class StateSensor(Sensor):
-    """float32 (B, D): [speed, steering, acceleration, then the route signal] laid out as
-    :meth:`StateConfig.layout` names it. ``route: waypoints`` appends the next K route waypoints
+    """float32 (B, D): [speed, steering, acceleration (those ``ego`` names), then the route
+    signal] laid out as :meth:`StateConfig.layout` names it. ``route: waypoints`` appends the next K route waypoints
     (x, y) in the ego frame (2K values: the route's geometry, a privileged signal); ``route:
     command`` appends the next junction's command one-hot (follow, left, straight, right) and the
     distance to its entry (5 values, no geometry). Computed from the simulator state while the
@@ -36,7 +36,8 @@ class StateSensor(Sensor):
     def vector(self, env: Any) -> torch.Tensor:
         s = env.vehicle.state
         k = self.cfg.num_waypoints
-        parts = [s[:, SPEED:SPEED + 1], s[:, STEER:STEER + 1], s[:, ACCEL:ACCEL + 1]]
+        columns = {"speed": SPEED, "steering": STEER, "acceleration": ACCEL}
+        parts = [s[:, columns[name]:columns[name] + 1] for name in EGO_ENTRIES if name in self.cfg.ego]
         if self.cfg.route == "waypoints" and k > 0:
             parts.append(env.route.next_waypoints_ego(k, s).reshape(env.num_envs, 2 * k))
         elif self.cfg.route == "command":

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from drivesim.dataset import list_episodes, read_episode, read_meta
+from drivesim.dataset import list_episodes, read_episode, read_meta, select_state
 from policies.rl.augment import augment_images
 
 FLOAT_LABELS = ("lateral_error", "heading_error", "speed", "junction_distance", "lead_distance",
@@ -44,14 +44,18 @@ class DrivingDataset(Dataset):
     """All frames of ``episodes`` in memory (decompressed once). An item is ``(obs, action,
     labels)``: ``obs`` per sensor group in the env's layout (rgb (H, W, 3) uint8, depth (H, W),
     lidar (N, 3), state (D,) float32), ``action`` (2,) the expert's clean action, ``labels`` the
-    per-step labels. :meth:`collate` stacks a batch and applies the SAC augmentation."""
+    per-step labels. :meth:`collate` stacks a batch and applies the SAC augmentation.
+    ``state_layout`` keeps only those state entries, by name (:func:`select_state`)."""
 
     def __init__(self, episodes: Sequence[str | os.PathLike], groups: Sequence[str] | None = None,
-                 random_shift_pad: int = 0):
+                 random_shift_pad: int = 0, state_layout: Sequence[str] | None = None):
         if not episodes:
             raise ValueError("DrivingDataset: no episodes (check the dataset folder and the town / task filters)")
         self.random_shift_pad = int(random_shift_pad)
         loaded = [read_episode(p) for p in episodes]
+        if state_layout is not None:
+            for p, ep in zip(episodes, loaded):
+                select_state(ep, state_layout, p)
         self.groups = tuple(groups) if groups is not None else tuple(sorted(loaded[0]["obs"]))
         for p, ep in zip(episodes, loaded):
             missing = [g for g in self.groups if g not in ep["obs"]]

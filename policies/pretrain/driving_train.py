@@ -37,6 +37,9 @@ class BCConfig:
     random_shift_pad: int = 4  # as the SAC configs
     val_fraction: float = 0.15  # held-out episodes of the training towns
     seed: int = 0
+    # overrides of the datasets' sensor config for the model; only the state may change, to
+    # fewer entries (e.g. ``sensors.state.ego=[speed,steering]``): images cannot be re-rendered
+    sensors: dict = field(default_factory=dict)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
 
     def validate(self, prefix: str = "") -> None:

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import torch
@@ -77,12 +77,13 @@ def encode_frames(encoder: torch.nn.Module, obs: Mapping[str, np.ndarray], batch
 
 def load_prior_transitions(cfg: PriorDataConfig, encoder: torch.nn.Module,
                            obs_spec: Mapping[str, tuple[tuple[int, ...], Any]], gamma: float,
-                           device: torch.device) -> dict[str, torch.Tensor]:
+                           device: torch.device, state_layout: Sequence[str] | None = None) -> dict[str, torch.Tensor]:
     """All transitions of the ``cfg.paths`` dataset folders as features: ``features``, ``next_features`` (N, D),
     ``actions`` (N, A), ``rewards``, ``terminated``, ``ended`` (the last kept step of each
-    episode), ``returns`` (N,). A folder recorded with other
-    sensors than ``obs_spec`` is refused, naming the episode file."""
-    from drivesim.dataset import list_episodes, read_episode
+    episode), ``returns`` (N,). With ``state_layout`` (the run's state entries) the state is
+    selected from each episode's by name. A folder recorded with other sensors than ``obs_spec``
+    is refused, naming the episode file."""
+    from drivesim.dataset import list_episodes, read_episode, select_state
 
     parts: dict[str, list[torch.Tensor]] = {k: [] for k in ("features", "next_features", "actions", "rewards",
                                                             "terminated", "ended", "returns")}
@@ -92,6 +93,8 @@ def load_prior_transitions(cfg: PriorDataConfig, encoder: torch.nn.Module,
             raise ValueError(f"prior_data.paths: no episodes in {root}")
         for path in episodes:
             ep = read_episode(path)
+            if state_layout is not None and "state" in obs_spec:
+                select_state(ep, state_layout, path)
             for k, (shape, _) in obs_spec.items():
                 got = ep["obs"].get(k)
                 if got is None or tuple(got.shape[1:]) != tuple(shape):

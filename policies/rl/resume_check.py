@@ -56,3 +56,23 @@ def check_resume(ckpt_dir: str | Path, policy: Mapping[str, Any], env_id: str,
         raise ckpt.CheckpointError(f"{path}: made with another config: {'; '.join(bad)} "
                                    "(resume with the run's own config.yaml, or start a new run dir)")
     return found
+
+
+def check_pretrained_sensors(path: str, env_kwargs: Mapping[str, Any]) -> None:
+    """A BC file (``train.policy.pretrained``) trained on other sensors than the run's env is
+    refused, naming the sensors that differ: its encoder would read the observations wrongly
+    (a narrower state, say, shifts every entry after the dropped one)."""
+    from policies.rl.bc_file import BCFileError, read_bc_file
+
+    saved = read_bc_file(path).get("sensors")
+    if saved is None:  # a file written before BC files named their sensors
+        return
+    old, new = _sensors({"sensors": saved}).to_dict(), _sensors(env_kwargs).to_dict()
+    differ = [name for name in new if old.get(name) != new[name]]
+    if differ:
+        first = differ[0]
+        changed = sorted(k for k in new[first] if old.get(first, {}).get(k) != new[first][k])
+        raise BCFileError(f"{path}: trained with other sensors than env.kwargs.sensors ("
+                          + ", ".join(f"sensors.{name}" for name in differ)
+                          + (f"; first: sensors.{first}.{changed[0]} {old.get(first, {}).get(changed[0])!r} "
+                             f"!= {new[first][changed[0]]!r}" if changed else "") + ")")

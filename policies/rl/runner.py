@@ -173,7 +173,8 @@ class OffPolicyRunner:
         cfg, t0 = self.cfg.prior_data, time.time()
         report: dict[str, Any] = {}
         if len(self.replay) == 0:
-            prior = load_prior_transitions(cfg, self.policy.encoder, self.obs_spec, self.alg.gamma, self.device)
+            prior = load_prior_transitions(cfg, self.policy.encoder, self.obs_spec, self.alg.gamma, self.device,
+                                           getattr(self.env, "state_layout", None))
             add_to_replay(self.replay, prior, FEATURES)
             report.update(transitions=len(prior["rewards"]), encode_seconds=time.time() - t0)
             if cfg.critic_updates and self.alg.num_updates == 0:

@@ -99,3 +99,33 @@ def test_expert_drive_sees_left_then_straight_in_the_command_state(town01):
     left = [d for c, d in dists if c == "left"]
     assert left[0] == pytest.approx(HORIZON, abs=1.5) and min(left) == 0.0
     assert all(a >= b for a, b in zip(left, left[1:]))  # the distance only falls towards the junction
+
+
+def test_ego_entries_pick_the_state_columns():
+    """``ego`` leaves out the acceleration (the last pedal, which imitation can copy): the
+    vector is the full one less that column, step by step."""
+    full_cfg, short = StateConfig(route="command"), {**COMMAND_STATE["state"], "ego": ["speed", "steering"]}
+    assert StateConfig(route="command", ego=("speed", "steering")).layout() == \
+        [name for name in full_cfg.layout() if name != "acceleration"]
+    envs = [gym.make("DriveSim-LaneKeep-v0", town="Town01", start=1, traffic_density=0.0, sensors=sensors)
+            for sensors in (COMMAND_STATE, {**NO_SENSORS, "state": short})]
+    obs = [env.reset(seed=0)[0] for env in envs]
+    assert envs[1].observation_space["state"].shape == (1, 7)
+    keep = [i for i, name in enumerate(full_cfg.layout()) if name != "acceleration"]
+    for step in range(12):
+        action = torch.tensor([[0.1, 1.0 if step < 8 else -0.5]])
+        obs = [env.step(action)[0] for env in envs]
+        assert torch.equal(obs[1]["state"], obs[0]["state"][:, keep])
+    assert float(obs[0]["state"][0, 2]) < 0  # the braking steps: the dropped column was not constant
+    for env in envs:
+        env.close()
+
+
+@pytest.mark.parametrize("ego, route, message", [(["speed", "sonar"], "command", "unknown entry 'sonar'"),
+                                                 (["speed", "speed"], "command", "twice"),
+                                                 ([], "none", "needs an entry")])
+def test_bad_ego_entries_are_refused_naming_the_key(ego, route, message):
+    from scenes.configtools import from_dict
+
+    with pytest.raises(ValueError, match=f"sensors.state.ego: .*{message}"):
+        from_dict(StateConfig, {"ego": ego, "route": route}, "sensors.state")

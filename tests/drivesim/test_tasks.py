@@ -7,6 +7,7 @@ from gymnasium.utils.env_checker import check_env
 
 import drivesim  # noqa: F401
 from drivesim.evaluation import NO_SENSORS, expert_policy
+from drivesim.sensors.config import StateConfig
 from drivesim.vec_env import RslRlVecEnv, make_cpu_vector_env
 from drivesim.wrappers import SingleEnvNumpyWrapper
 from scenes import OBSTACLE_KINDS
@@ -166,6 +167,7 @@ def test_rsl_rl_vec_env_adapter_reports_timeouts_and_final_observation():
     obs = venv.get_observations()
     assert set(obs.keys()) == {"rgb", "depth", "lidar", "state"} and obs.batch_size == torch.Size([1])
     assert venv.num_actions == 2 and venv.num_envs == 1
+    assert venv.state_layout == StateConfig().layout() and len(venv.state_layout) == obs["state"].shape[1]
     for t in range(5):
         obs, rew, dones, extras = venv.step(torch.zeros(1, 2))
     assert dones.tolist() == [1] and extras["time_outs"].tolist() == [True]

@@ -207,3 +207,91 @@ def test_balanced_training_runs_and_draws_by_weight(synthetic_dataset, tmp_path,
     cfg = BCConfig(epochs=1, max_updates=2, batch_size=8, balance_power=0.5, policy=PolicyConfig(**POLICY))
     last = train_bc(train, {}, cfg, tmp_path, log=lambda _: None)
     assert drawn == [len(train)] and last["updates"] == 2 and (tmp_path / "bc.pt").is_file()
+
+
+COMMAND_LAYOUT = ["speed", "steering", "acceleration", "command_follow", "command_left", "command_straight",
+                  "command_right", "junction_distance"]
+
+
+@pytest.fixture(scope="module")
+def command_dataset(tmp_path_factory):
+    """Two episodes recorded with the command-mode state: column i holds the value i."""
+    import yaml
+
+    root = tmp_path_factory.mktemp("bc_command_data")
+    (root / "episodes").mkdir()
+    rng = np.random.default_rng(1)
+    for i in range(2):
+        ep = _episode(rng, 24)
+        ep["obs"]["state"] = np.tile(np.arange(8, dtype=np.float32), (24, 1))
+        meta = {"task": "DriveSim-Follow-v0", "town": "Town01", "start": 1, "seed": i, "steps": 24,
+                "state_layout": COMMAND_LAYOUT}
+        write_episode(root / "episodes" / f"ep{i}.h5", ep["obs"], ep["arrays"], ep["labels"], meta)
+    sensors = {"rgb": {"width": 32, "height": 32}, "depth": {"width": 32, "height": 32},
+               "lidar": {"num_points": 128}, "state": {"route": "command"}}
+    (root / "dataset.yaml").write_text(yaml.safe_dump({"sensors": sensors}))
+    return root
+
+
+def test_select_state_keeps_the_named_columns_in_order(command_dataset):
+    from drivesim.dataset import ShardError, read_episode, select_state
+
+    path = sorted((command_dataset / "episodes").iterdir())[0]
+    ep = read_episode(path)
+    select_state(ep, ["speed", "steering", "junction_distance"], path)
+    assert ep["obs"]["state"][0].tolist() == [0.0, 1.0, 7.0]
+    assert ep["meta"]["state_layout"] == ["speed", "steering", "junction_distance"]
+    with pytest.raises(ShardError, match=r"ep0\.h5: its state has no 'waypoint0_x'"):
+        select_state(read_episode(path), ["speed", "waypoint0_x"], path)
+
+
+def _narrowed_bc(data, out):
+    """A tiny BC model trained on ``data`` without the state's acceleration; its file."""
+    from tools.pretrain_driving import main
+
+    assert main(["--data", str(data), "--out", str(out), "max_updates=2", "val_fraction=0",
+                 f"policy.fusion_overrides={TINY_FUSION}".replace("'", '"'), "policy.latent_dim=16",
+                 "sensors.state.ego=[speed,steering]"]) == 0
+    return out / "bc.pt"
+
+
+def test_pretrain_narrows_the_state_by_name_and_records_it(command_dataset, tmp_path):
+    """``sensors.state.ego=[speed,steering]`` trains on the datasets' state less the acceleration;
+    the BC file's sensors and layout say so, and its policy builds a 7-entry state env."""
+    model, payload = load_bc_model(_narrowed_bc(command_dataset, tmp_path / "bc"))
+    assert payload["state_layout"] == [n for n in COMMAND_LAYOUT if n != "acceleration"]
+    assert payload["sensors"]["state"] == {"route": "command", "ego": ["speed", "steering"]}
+    from drivesim.sensors.suite import SensorSuiteConfig
+
+    assert SensorSuiteConfig.from_dict(payload["sensors"]).state.dim == 7
+    with torch.no_grad():
+        obs = {"rgb": torch.zeros(1, 32, 32, 3, dtype=torch.uint8), "depth": torch.ones(1, 32, 32),
+               "lidar": torch.zeros(1, 128, 3), "state": torch.zeros(1, 7)}
+        assert model.act_inference(obs).shape == (1, 2)
+
+
+def test_sac_refuses_a_bc_file_of_other_sensors_in_one_line(command_dataset, tmp_path, capsys):
+    """Loaded into a run whose env keeps the acceleration, the narrowed model is refused by name."""
+    from policies.rl.bc_file import BCFileError
+    from policies.rl.resume_check import check_pretrained_sensors
+    from tools.train import main
+
+    path = _narrowed_bc(command_dataset, tmp_path / "bc")
+    _, payload = load_bc_model(path)
+    check_pretrained_sensors(str(path), {"sensors": payload["sensors"]})
+    with pytest.raises(BCFileError, match=r"sensors\.state; first: sensors\.state\.ego"):
+        check_pretrained_sensors(str(path), {"sensors": {**payload["sensors"], "state": {"route": "command"}}})
+    assert main(["lanekeep_cmd_cpu", f"train.policy.pretrained={path}", "train.prior_data.paths=[]",
+                 "train.prior_data.critic_updates=0", f"experiment.run_dir={tmp_path / 'runs'}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("drivesim-train: train.policy.pretrained:") and "sensors.state" in err[0]
+
+
+@pytest.mark.parametrize("item, message", [("sensors.rgb.width=16", "sensors.rgb: differs from the datasets'"),
+                                           ("sensors.state.route=waypoints", "its state has no 'waypoint0_x'")])
+def test_pretrain_refuses_sensors_the_datasets_cannot_give(item, message, command_dataset, tmp_path, capsys):
+    from tools.pretrain_driving import main
+
+    assert main(["--data", str(command_dataset), "--out", str(tmp_path / "o"), "max_updates=1", item]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err and "Traceback" not in err

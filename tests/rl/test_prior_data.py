@@ -78,3 +78,22 @@ def test_prior_data_config_is_checked(tmp_path):
         train_config({"policy": {"fusion": None, "freeze_encoder": True}, "prior_data": {"paths": ["/nonexistent"]}})
     with pytest.raises(ValueError, match="prior_data.critic_updates: needs prior_data.paths"):
         train_config({"prior_data": {"critic_updates": 10}})
+
+
+def test_prior_transitions_take_the_runs_state_entries_by_name(tmp_path):
+    """A run whose state leaves out the acceleration reads datasets recorded with it."""
+    from policies.rl.prior_data import PriorDataConfig, load_prior_transitions
+
+    (tmp_path / "episodes").mkdir()
+    ep = _pendulum_episode(np.random.default_rng(0), 20)
+    full = np.tile(np.arange(4, dtype=np.float32), (20, 1))
+    write_episode(tmp_path / "episodes" / "ep0.h5", {"state": full}, ep["arrays"], ep["labels"],
+                  {"task": "x", "town": "Town01", "start": 1, "seed": 0, "steps": 20, "terminated": True,
+                   "state_layout": ["speed", "steering", "acceleration", "junction_distance"]})
+    cfg = PriorDataConfig(paths=[str(tmp_path)])
+    prior = load_prior_transitions(cfg, lambda obs: obs["state"], {"state": ((3,), torch.float32)}, 0.9,
+                                   torch.device("cpu"), ["speed", "steering", "junction_distance"])
+    assert prior["features"].shape == (20, 3) and prior["features"][0].tolist() == [0.0, 1.0, 3.0]
+    with pytest.raises(ValueError, match="sensor group 'state'"):  # without the layout: refused by shape
+        load_prior_transitions(cfg, lambda obs: obs["state"], {"state": ((3,), torch.float32)}, 0.9,
+                               torch.device("cpu"))
