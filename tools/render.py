@@ -74,8 +74,9 @@ def save_depth_png(depth: np.ndarray, path: Path, max_depth: float, title: str) 
 
 def render_sensors(town: str, start: int, prefix: Path) -> list[Path]:
     """Reset DriveSim-LaneKeep-v0 at ``start`` and write its default sensor suite's observation and
-    the radar's: ``_rgb.png``, ``_depth.png``, ``_lidar.ply`` (open3d, ego frame) and
-    ``_overview.png`` (the LiDAR from above with the radar's detections coloured by velocity)."""
+    the radar's and the semantic camera's: ``_rgb.png``, ``_depth.png``, ``_semantic.png`` (the
+    class palette), ``_lidar.ply`` (open3d, ego frame) and ``_overview.png`` (the LiDAR from above
+    with the radar's detections coloured by velocity)."""
     import gymnasium as gym
     import imageio.v2 as imageio
     import matplotlib
@@ -87,12 +88,15 @@ def render_sensors(town: str, start: int, prefix: Path) -> list[Path]:
 
     import drivesim  # noqa: F401
 
-    env = gym.make("DriveSim-LaneKeep-v0", town=town, start=start, sensors={"radar": True})
+    from drivesim.sensors.semantic import colourise
+
+    env = gym.make("DriveSim-LaneKeep-v0", town=town, start=start, sensors={"radar": True, "semantic": True})
     obs, _ = env.reset(seed=0)
     for _ in range(10):  # moving, so that the radar's velocities show
         obs, *_ = env.step(torch.tensor([[0.0, 0.6]]))
     rgb = obs["rgb"][0].cpu().numpy()
     depth = obs["depth"][0].cpu().numpy()
+    semantic = colourise(obs["semantic"][0].cpu().numpy())
     pts = obs["lidar"][0].cpu().numpy()
     radar = obs["radar"][0].cpu().numpy()
     radar = radar[radar[:, 0] > 0]
@@ -100,8 +104,9 @@ def render_sensors(town: str, start: int, prefix: Path) -> list[Path]:
     far, radar_mount = cfg.depth.far, cfg.radar.mount_xyz
     env.close()
     paths = [Path(f"{prefix}_rgb.png"), Path(f"{prefix}_depth.png"), Path(f"{prefix}_lidar.ply"),
-             Path(f"{prefix}_overview.png")]
+             Path(f"{prefix}_overview.png"), Path(f"{prefix}_semantic.png")]
     imageio.imwrite(paths[0], rgb)
+    imageio.imwrite(paths[4], semantic)
     save_depth_png(np.where(depth >= far, np.inf, depth), paths[1], 100.0, f"{town} Start {start} (env depth)")
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts.astype(np.float64)))
     o3d.io.write_point_cloud(str(paths[2]), cloud)

@@ -204,6 +204,15 @@ class StateConfig:
 
 
 @dataclass
+class SemanticConfig(CameraGeometry):
+    """Forward semantic camera, uint8 (H, W) class ids (:data:`drivesim.sensors.semantic.CLASSES`,
+    palette :data:`~drivesim.sensors.semantic.PALETTE`). Off by default; its defaults are the
+    RGB camera's geometry, so with both at their defaults the pixels line up one for one."""
+
+    enabled: bool = False
+
+
+@dataclass
 class RadarConfig:
     """Forward radar in CARLA's form: up to ``num_detections`` detections per step, each
     (range m, azimuth rad + left, altitude rad + up, radial velocity m/s + receding).

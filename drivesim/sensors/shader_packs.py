@@ -10,6 +10,8 @@ float32 from the gbuffer on:
   RGB and metric depth.
 * ``depth``: a position-only gbuffer pass (no lighting, no colour) and a ``DepthMap``
   composite; the forward depth camera when its geometry differs from the RGB camera's.
+* ``semantic``: a geometry-only gbuffer pass writing ``Segmentation`` (the drawn
+  object's ids); the semantic camera maps its actor ids to classes.
 * ``ring``: the same geometry-only gbuffer pass writing ``InverseDepthMap`` (r32sfloat,
   1 / depth in 1/m, 0 where nothing was drawn) and nothing else; the LiDAR ring cameras.
   What the LiDAR reads comes straight from the one pass, a 4x smaller read-back than a
@@ -30,7 +32,8 @@ import sapien
 import torch
 from mani_skill.render.shaders import ShaderConfig
 
-from drivesim.sensors.textures import COLOR, DEPTH_MAP, INVERSE_DEPTH_MAP, PINNED_FORMATS
+from drivesim.sensors.textures import (COLOR, DEPTH_MAP, INVERSE_DEPTH_MAP, PINNED_FORMATS, SAPIEN_FORMATS,
+                                       SEGMENTATION)
 
 SHADER_ROOT = Path(__file__).resolve().parent / "shaders"
 
@@ -77,6 +80,15 @@ def ring_shader_config() -> ShaderConfig:
     )
 
 
+def semantic_shader_config() -> ShaderConfig:
+    """The drawn actor's per-scene id per pixel, 0 where nothing was drawn (semantic camera)."""
+    return ShaderConfig(
+        shader_pack=str(SHADER_ROOT / "semantic"),
+        texture_names={SEGMENTATION: ["segmentation"]},
+        texture_transforms={SEGMENTATION: lambda data: {"segmentation": data[..., 1:2]}},
+    )
+
+
 class camera_setup_scope:
     """Context for creating drivesim cameras: pins the picture formats our packs read and,
     on exit, restores SAPIEN's process-wide camera shader dir and formats to what they were
@@ -91,8 +103,8 @@ class camera_setup_scope:
 
     def __exit__(self, *exc: object) -> None:
         sapien.render.set_camera_shader_dir(self._shader_dir)
-        for name in (*PINNED_FORMATS, "PositionSegmentation"):
-            sapien.render.set_picture_format(name, "r32g32b32a32sfloat")
+        for name, fmt in SAPIEN_FORMATS.items():
+            sapien.render.set_picture_format(name, fmt)
 
 
 def set_picture_formats() -> None:

@@ -13,6 +13,7 @@ from typing import Any, Mapping
 import drivesim.sensors.cameras  # noqa: F401
 import drivesim.sensors.lidar_sensor  # noqa: F401
 import drivesim.sensors.radar  # noqa: F401
+import drivesim.sensors.semantic  # noqa: F401
 import drivesim.sensors.state  # noqa: F401
 from drivesim.sensors.base import SENSOR_TYPES
 from drivesim.sensors.cameras import same_geometry

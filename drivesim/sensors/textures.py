@@ -12,6 +12,9 @@ DEPTH_MAP = "DepthMap"
 ending in "Depth" as depth attachments, hence "Map" """
 INVERSE_DEPTH_MAP = "InverseDepthMap"
 """1 / depth in 1/m, 0 where nothing was drawn, r32sfloat (``ring`` pack, the LiDAR ring)"""
+SEGMENTATION = "Segmentation"
+"""the drawn object's ids (render shape, actor per-scene id, 0, 0), r32g32b32a32uint, 0 where
+nothing was drawn (``semantic`` pack)"""
 POSITION = "Position"
 """camera-frame position, rgba32f (gbuffer of every pack; read by tests only)"""
 
@@ -22,4 +25,8 @@ PINNED_FORMATS = {
     POSITION: "r32g32b32a32sfloat",
     DEPTH_MAP: "r32sfloat",
     INVERSE_DEPTH_MAP: "r32sfloat",
+    SEGMENTATION: "r32g32b32a32uint",
 }
+#: SAPIEN's own formats for the pinned pictures, restored after drivesim's cameras are made
+SAPIEN_FORMATS = {name: "r32g32b32a32uint" if name == SEGMENTATION else "r32g32b32a32sfloat"
+                  for name in (*PINNED_FORMATS, "PositionSegmentation")}

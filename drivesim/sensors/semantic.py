@@ -1,0 +1,94 @@
+"""The ``semantic`` sensor: per-pixel class ids from a forward camera.
+
+A geometry-only pass (the ``semantic`` shader pack) writes each pixel's actor id; the sensor
+maps actor ids to classes by the actors' names, which the town builder and the env give by
+kind (``town_road``, ``town_marking_white``, ``npc_3``, ``ego_body``, ...). Pixels where nothing
+was drawn are ``sky``. The classes and palette follow CARLA's semantic camera (its CityScapes
+colours), with the same meaning for each name; the ids are drivesim's own.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+import gymnasium as gym
+import numpy as np
+import torch
+from mani_skill.sensors.camera import CameraConfig
+
+from drivesim.sensors.base import Pictures, Sensor, mount_pose, register_sensor
+from drivesim.sensors.config import SemanticConfig
+from drivesim.sensors.shader_packs import semantic_shader_config
+from drivesim.sensors.textures import SEGMENTATION
+
+SEMANTIC = "front_semantic"  # camera uid
+
+#: class names by id
+CLASSES = ("unlabeled", "road", "lane_marking", "sidewalk", "building", "vegetation", "pole", "vehicle",
+           "pedestrian", "traffic_light", "sky", "ground")
+CLASS_ID = {name: i for i, name in enumerate(CLASSES)}
+#: RGB colour of each class id, for pictures (CARLA's CityScapes palette)
+PALETTE = np.array([(0, 0, 0), (128, 64, 128), (157, 234, 50), (244, 35, 232), (70, 70, 70), (107, 142, 35),
+                    (153, 153, 153), (0, 0, 142), (220, 20, 60), (250, 170, 30), (70, 130, 180), (81, 0, 81)],
+                   dtype=np.uint8)
+#: actor-name prefixes and their class, the first that matches decides
+NAME_CLASSES = (("town_road", "road"), ("town_marking", "lane_marking"), ("town_sidewalk", "sidewalk"),
+                ("town_curb", "sidewalk"), ("town_building", "building"), ("town_tree", "vegetation"),
+                ("town_pole", "pole"), ("town_car", "vehicle"), ("npc_", "vehicle"), ("ego", "vehicle"),
+                ("pedestrian", "pedestrian"), ("traffic_light", "traffic_light"), ("town_ground", "ground"))
+
+
+def actor_class(name: str) -> int:
+    """The class id of an actor by its name (``unlabeled`` when no prefix matches)."""
+    for prefix, cls in NAME_CLASSES:
+        if name.startswith(prefix):
+            return CLASS_ID[cls]
+    return CLASS_ID["unlabeled"]
+
+
+def colourise(class_ids: np.ndarray) -> np.ndarray:
+    """(…, H, W) class ids -> (…, H, W, 3) uint8 palette colours."""
+    return PALETTE[np.asarray(class_ids, dtype=np.int64).clip(0, len(PALETTE) - 1)]
+
+
+@register_sensor("semantic")
+class SemanticSensor(Sensor):
+    """uint8 (B, H, W) class ids (:data:`CLASSES`) from its own ``semantic``-pack camera."""
+
+    Config = SemanticConfig
+
+    def __init__(self, cfg: SemanticConfig, suite: Any, device: torch.device):
+        super().__init__(cfg, suite, device)
+        self._lookup: torch.Tensor | None = None
+        self._scene_key: tuple[int, int] | None = None
+
+    def camera_configs(self, mount: Any) -> list[CameraConfig]:
+        g = self.cfg
+        return [CameraConfig(SEMANTIC, mount_pose(g.mount_xyz, g.mount_rpy_deg), g.width, g.height,
+                             fov=math.radians(g.fov_deg), near=g.near, far=g.far, mount=mount,
+                             shader_config=semantic_shader_config())]
+
+    def reads_cameras(self) -> Sequence[str]:
+        return [SEMANTIC]
+
+    def space(self) -> gym.Space:
+        return gym.spaces.Box(0, len(CLASSES) - 1, (self.cfg.height, self.cfg.width), np.uint8)
+
+    def lookup(self, scene: Any) -> torch.Tensor:
+        """Class id per actor id of ``scene`` (index 0, nothing drawn, is ``sky``); rebuilt when
+        the scene is rebuilt."""
+        key = (id(scene), len(scene.actors))
+        if self._lookup is None or self._scene_key != key:
+            ids = {int(a.per_scene_id.reshape(-1)[0]): actor_class(name) for name, a in scene.actors.items()}
+            table = torch.full((max(ids, default=0) + 1,), CLASS_ID["unlabeled"], dtype=torch.uint8)
+            for actor_id, cls in ids.items():
+                table[actor_id] = cls
+            table[0] = CLASS_ID["sky"]
+            self._lookup, self._scene_key = table.to(self.device), key
+        return self._lookup
+
+    def read(self, pictures: Pictures, env: Any, generator: torch.Generator | None) -> torch.Tensor:
+        table = self.lookup(env.scene)
+        ids = pictures[SEMANTIC][SEGMENTATION][..., 1].to(torch.int64).to(self.device)
+        ids = ids.reshape(-1, self.cfg.height, self.cfg.width).clamp(0, len(table) - 1)  # past it: added later
+        return table[ids]
