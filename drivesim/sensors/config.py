@@ -86,6 +86,8 @@ class LidarConfig:
     returns the first surface within ``[min_range_m, range_m]``; Gaussian range noise
     (``noise_std_m``) and random drop-off (``dropoff_prob``) are applied, then the returns
     are randomly subsampled (or repeated) to exactly ``num_points`` xyz in the ego frame.
+    ``intensity`` and ``labels`` add columns (:meth:`point_columns`): the ring then also
+    writes each pixel's actor, and a beam takes its nearest pixel's class.
     The ring has ``ring_cameras`` cameras of ``ring_width`` × ``ring_height`` pixels;
     rendering cost scales with their pixel count.
 
@@ -109,6 +111,12 @@ class LidarConfig:
     ring_cameras: int = 4
     ring_width: int = 128
     ring_height: int = 40
+    intensity: bool = False  # a 4th column: reflectance of the hit's class x exp(-0.004 / m x range), CARLA's form
+    labels: bool = False  # a last column: the hit's semantic class id (drivesim.sensors.semantic.CLASSES)
+
+    def point_columns(self) -> list[str]:
+        """The names of a point's columns: x, y, z, then ``intensity`` and ``label`` when on."""
+        return ["x", "y", "z"] + ["intensity"] * self.intensity + ["label"] * self.labels
 
     @property
     def azimuth_steps(self) -> int:

@@ -58,6 +58,7 @@ class LidarOutput:
 
     points: torch.Tensor
     num_returns: torch.Tensor
+    beams: torch.Tensor  # (B, N) the beam each point came from (an index into the M beams)
 
 
 class LidarSampler:
@@ -123,7 +124,7 @@ class LidarSampler:
         p_dir = torch.stack([torch.cos(yaws) - torch.sin(yaws) * p_left,
                              torch.sin(yaws) + torch.cos(yaws) * p_left, p_up], -1)
         self._dirs = torch.cat([dirs, p_dir / p_dir.norm(dim=-1, keepdim=True)]).float().to(self.device)
-        self._origin = torch.tensor(cfg.mount_xyz, dtype=torch.float32, device=self.device)
+        self.origin = torch.tensor(cfg.mount_xyz, dtype=torch.float32, device=self.device)
 
     def _beam_ranges(self, inv_img: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Per beam (B, M): (planar, range, valid) from ring inverse-depth images (B, K, H, W)."""
@@ -149,7 +150,13 @@ class LidarSampler:
         is planar, else along the nearest pixel's ray (its surface point's direction)."""
         row = torch.where(planar.gather(1, pick), pick, pick + self.num_beams)
         d = self._dirs.index_select(0, row.reshape(-1)).view(*pick.shape, 3)
-        return self._origin + d * rng.gather(1, pick).unsqueeze(-1)
+        return self.origin + d * rng.gather(1, pick).unsqueeze(-1)
+
+    def nearest_pixel_values(self, image: torch.Tensor) -> torch.Tensor:
+        """Per beam (B, M): the value of ``image`` (B, K, H, W, e.g. the ring's actor ids) at the
+        beam's nearest pixel, the pixel whose surface a non-planar beam returns."""
+        quad = image.reshape(image.shape[0], -1).index_select(1, self._quad)
+        return quad.index_select(1, self._near_value)
 
     def exact_returns(self, inv_depth: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Noise-free returns of every beam: (points (B, M, 3) ego frame, valid (B, M))."""
@@ -181,7 +188,7 @@ class LidarSampler:
         pick, count = resample_indices(valid, self.cfg.num_points, order=draws.order)
         points = self._points(pick, planar, rng)
         points = torch.where((count > 0).view(b, 1, 1), points, torch.zeros_like(points))
-        return LidarOutput(points, count)
+        return LidarOutput(points, count, pick)
 
 
 def _window(x: torch.Tensor, kh: int, kw: int, op) -> torch.Tensor:

@@ -51,6 +51,35 @@ def colourise(class_ids: np.ndarray) -> np.ndarray:
     return PALETTE[np.asarray(class_ids, dtype=np.int64).clip(0, len(PALETTE) - 1)]
 
 
+class ClassTable:
+    """The class id of each actor id of a scene (index 0, nothing drawn, is ``sky``), built from
+    the actors' names on first use and again when the scene is rebuilt."""
+
+    def __init__(self, device: torch.device):
+        self.device = device
+        self._table: torch.Tensor | None = None
+        self._scene_key: tuple[int, int] | None = None
+
+    def __call__(self, scene: Any) -> torch.Tensor:
+        key = (id(scene), len(scene.actors))
+        if self._table is None or self._scene_key != key:
+            ids = {int(a.per_scene_id.reshape(-1)[0]): actor_class(name) for name, a in scene.actors.items()}
+            table = torch.full((max(ids, default=0) + 1,), CLASS_ID["unlabeled"], dtype=torch.uint8)
+            for actor_id, cls in ids.items():
+                table[actor_id] = cls
+            table[0] = CLASS_ID["sky"]
+            self._table, self._scene_key = table.to(self.device), key
+        return self._table
+
+    def classes(self, scene: Any, actor_ids: torch.Tensor) -> torch.Tensor:
+        """uint8 class ids of ``actor_ids`` (any shape; an id past the table, an actor added
+        after it was built, reads ``unlabeled`` until the scene's actor count changes)."""
+        table = self(scene)
+        ids = actor_ids.to(torch.int64).to(self.device)
+        return torch.where(ids < len(table), table[ids.clamp_max(len(table) - 1)],
+                           torch.full_like(ids, CLASS_ID["unlabeled"], dtype=torch.uint8))
+
+
 @register_sensor("semantic")
 class SemanticSensor(Sensor):
     """uint8 (B, H, W) class ids (:data:`CLASSES`) from its own ``semantic``-pack camera."""
@@ -59,8 +88,7 @@ class SemanticSensor(Sensor):
 
     def __init__(self, cfg: SemanticConfig, suite: Any, device: torch.device):
         super().__init__(cfg, suite, device)
-        self._lookup: torch.Tensor | None = None
-        self._scene_key: tuple[int, int] | None = None
+        self.class_table = ClassTable(device)
 
     def camera_configs(self, mount: Any) -> list[CameraConfig]:
         g = self.cfg
@@ -74,21 +102,6 @@ class SemanticSensor(Sensor):
     def space(self) -> gym.Space:
         return gym.spaces.Box(0, len(CLASSES) - 1, (self.cfg.height, self.cfg.width), np.uint8)
 
-    def lookup(self, scene: Any) -> torch.Tensor:
-        """Class id per actor id of ``scene`` (index 0, nothing drawn, is ``sky``); rebuilt when
-        the scene is rebuilt."""
-        key = (id(scene), len(scene.actors))
-        if self._lookup is None or self._scene_key != key:
-            ids = {int(a.per_scene_id.reshape(-1)[0]): actor_class(name) for name, a in scene.actors.items()}
-            table = torch.full((max(ids, default=0) + 1,), CLASS_ID["unlabeled"], dtype=torch.uint8)
-            for actor_id, cls in ids.items():
-                table[actor_id] = cls
-            table[0] = CLASS_ID["sky"]
-            self._lookup, self._scene_key = table.to(self.device), key
-        return self._lookup
-
     def read(self, pictures: Pictures, env: Any, generator: torch.Generator | None) -> torch.Tensor:
-        table = self.lookup(env.scene)
-        ids = pictures[SEMANTIC][SEGMENTATION][..., 1].to(torch.int64).to(self.device)
-        ids = ids.reshape(-1, self.cfg.height, self.cfg.width).clamp(0, len(table) - 1)  # past it: added later
-        return table[ids]
+        ids = pictures[SEMANTIC][SEGMENTATION][..., 1].reshape(-1, self.cfg.height, self.cfg.width)
+        return self.class_table.classes(env.scene, ids)

@@ -15,7 +15,8 @@ float32 from the gbuffer on:
 * ``ring``: the same geometry-only gbuffer pass writing ``InverseDepthMap`` (r32sfloat,
   1 / depth in 1/m, 0 where nothing was drawn) and nothing else; the LiDAR ring cameras.
   What the LiDAR reads comes straight from the one pass, a 4x smaller read-back than a
-  position image.
+  position image. ``ring_labels`` also writes ``Segmentation``, for a LiDAR with intensity or
+  labels.
 
 ``DepthMap`` (r32sfloat) is metres along the optical axis, ``NO_SURFACE_DEPTH`` where nothing
 was drawn (the env clamps it to the far plane: a composite pass has no per-camera uniform);
@@ -77,6 +78,16 @@ def ring_shader_config() -> ShaderConfig:
         shader_pack=str(SHADER_ROOT / "ring"),
         texture_names={INVERSE_DEPTH_MAP: ["inverse_depth"]},
         texture_transforms={INVERSE_DEPTH_MAP: _one_channel("inverse_depth")},
+    )
+
+
+def ring_labels_shader_config() -> ShaderConfig:
+    """The ring pack's inverse depth plus each pixel's segmentation ids (a labelled LiDAR)."""
+    return ShaderConfig(
+        shader_pack=str(SHADER_ROOT / "ring_labels"),
+        texture_names={INVERSE_DEPTH_MAP: ["inverse_depth"], SEGMENTATION: ["segmentation"]},
+        texture_transforms={INVERSE_DEPTH_MAP: _one_channel("inverse_depth"),
+                            SEGMENTATION: lambda data: {"segmentation": data[..., 1:2]}},
     )
 
 
