@@ -21,7 +21,8 @@ from drivesim.expert import ScriptedExpert
 
 Policy = Callable[[Any, Any], torch.Tensor]
 NO_SENSORS = {"rgb": {"enabled": False}, "depth": {"enabled": False}, "lidar": {"enabled": False},
-              "radar": {"enabled": False}, "semantic": {"enabled": False}}
+              "radar": {"enabled": False}, "semantic": {"enabled": False},
+              "cameras": {"enabled": False}}
 
 
 def expert_policy(obs: Any, env: Any) -> torch.Tensor:

@@ -1,5 +1,6 @@
-"""The forward cameras: ``rgb`` (lit colour) and ``depth`` (metric depth), one camera when they
-share their geometry."""
+"""The colour and depth cameras: ``rgb`` (lit colour) and ``depth`` (metric depth) ahead, one
+camera when they share their geometry, and ``cameras``, extra colour views each under its own
+observation key."""
 from __future__ import annotations
 
 import math
@@ -11,7 +12,7 @@ import torch
 from mani_skill.sensors.camera import CameraConfig
 
 from drivesim.sensors.base import Pictures, Sensor, mount_pose, register_sensor
-from drivesim.sensors.config import CameraGeometry, DepthConfig, RGBConfig
+from drivesim.sensors.config import CameraGeometry, DepthConfig, NamedCamerasConfig, RGBConfig
 from drivesim.sensors.history import FrameHistory
 from drivesim.sensors.shader_packs import depth_shader_config, rgbd_shader_config
 from drivesim.sensors.textures import COLOR, DEPTH_MAP
@@ -80,3 +81,32 @@ class DepthSensor(Sensor):
         depth = pictures[self._camera_uid][DEPTH_MAP].to(self.device)
         depth = depth.reshape(depth.shape[0], self.cfg.height, self.cfg.width).clamp_max(self.cfg.far)
         return depth if self._history is None else self._history.push(depth, env.elapsed_steps)
+
+
+@register_sensor("cameras")
+class NamedCamerasSensor(Sensor):
+    """uint8 (B, H, W, 3) colour per named view (``sensors.cameras.views``), each under its own
+    observation key; the views render with the RGB camera's pack (lit colour, same sky)."""
+
+    Config = NamedCamerasConfig
+
+    def __init__(self, cfg: NamedCamerasConfig, suite: Any, device: torch.device):
+        super().__init__(cfg, suite, device)
+        self.views = cfg.geometries()
+
+    @staticmethod
+    def uid(name: str) -> str:
+        return f"view_{name}"
+
+    def camera_configs(self, mount: Any) -> list[CameraConfig]:
+        return [_camera(self.uid(name), g, mount, rgbd_shader_config()) for name, g in self.views.items()]
+
+    def reads_cameras(self) -> Sequence[str]:
+        return [self.uid(name) for name in self.views]
+
+    def space(self) -> gym.spaces.Dict:
+        return gym.spaces.Dict({name: gym.spaces.Box(0, 255, (g.height, g.width, 3), np.uint8)
+                                for name, g in self.views.items()})
+
+    def read(self, pictures: Pictures, env: Any, generator: torch.Generator | None) -> dict[str, torch.Tensor]:
+        return {name: pictures[self.uid(name)][COLOR][..., :3].to(self.device) for name in self.views}

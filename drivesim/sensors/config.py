@@ -11,7 +11,7 @@ A sensor is turned off with ``{"rgb": False}``, ``{"rgb": None}`` or
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from drivesim.sensors.ring import ring_vertical_tangents
 from scenes.configtools import require
@@ -209,6 +209,40 @@ class StateConfig:
                 f"must be > 0, got {self.waypoint_spacing_m}")
         require(self.command_horizon_m > 0.0, f"{prefix}.command_horizon_m",
                 f"must be > 0, got {self.command_horizon_m}")
+
+
+@dataclass
+class NamedCamerasConfig:
+    """Extra colour cameras, each in the observation under its own name: ``views`` maps a name
+    (lower case, digits, ``_``; not a sensor's name) to a camera's geometry (the keys of
+    :class:`CameraGeometry`: width, height, fov_deg, near, far, mount_xyz, mount_rpy_deg), e.g.
+    ``{"left": {"mount_rpy_deg": [0, 0, 90]}, "rear": {"mount_xyz": [-1, 0, 1.6],
+    "mount_rpy_deg": [0, 0, 180]}}``. Off by default; each view renders one more camera."""
+
+    enabled: bool = False
+    views: dict = field(default_factory=dict)
+
+    def geometries(self) -> dict[str, CameraGeometry]:
+        """Each view's validated geometry, by name."""
+        from scenes.configtools import from_dict
+
+        return {name: from_dict(CameraGeometry, {"enabled": True, **dict(view or {})}, f"sensors.cameras.views.{name}")
+                for name, view in self.views.items()}
+
+    def validate(self, prefix: str) -> None:
+        import re
+
+        from drivesim.sensors.base import SENSOR_TYPES
+
+        for name, view in self.views.items():
+            key = f"{prefix}.views.{name}"
+            require(isinstance(name, str) and re.fullmatch(r"[a-z][a-z0-9_]*", name) is not None, key,
+                    "a view's name must be lower case letters, digits and _ (it is an observation key)")
+            require(name not in SENSOR_TYPES, key, f"{name!r} is a sensor's observation key; pick another name")
+            require(view is None or isinstance(view, dict), key, f"expected a dict, got {type(view).__name__}")
+            require("enabled" not in (view or {}), f"{key}.enabled", "a view is on while it is listed")
+        require(not self.enabled or bool(self.views), f"{prefix}.views", "enabled cameras need at least one view")
+        self.geometries()  # each view's keys, types and ranges
 
 
 @dataclass

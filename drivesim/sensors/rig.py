@@ -56,7 +56,12 @@ class SensorRig:
 
     @property
     def single_observation_space(self) -> gym.spaces.Dict:
-        return gym.spaces.Dict({name: sensor.space() for name, sensor in self.sensors.items()})
+        """One key per sensor; a sensor whose space is a ``Dict`` (the named cameras) gives its keys."""
+        spaces: dict[str, gym.Space] = {}
+        for name, sensor in self.sensors.items():
+            space = sensor.space()
+            spaces.update(space.spaces if isinstance(space, gym.spaces.Dict) else {name: space})
+        return gym.spaces.Dict(spaces)
 
     def attach(self, cameras: Mapping[str, Any], prepare_frame: Callable[[], None], direct_read: bool) -> None:
         """Take the cameras ManiSkill created (uid -> camera). ``prepare_frame`` readies the scene
@@ -111,7 +116,8 @@ class SensorRig:
         self.timing["render_s"] += wait
         self.timing["sense_s"] += time.perf_counter() - t0
         self.timing["num_obs"] += 1
-        return {name: out[name] for name in self.sensors}
+        return {key: value for name in self.sensors for key, value in
+                (out[name].items() if isinstance(out[name], dict) else [(name, out[name])])}
 
     def render_frame(self) -> Pictures:
         """Render every camera once (or collect the frame already submitted): raw pictures by
