@@ -15,10 +15,10 @@ setup:
 # with the sensors (Town01, Start 1-4, traffic seeds 0, 1); a first BC model (600 updates) that
 # only has to drive well enough for one DAgger round: it drives (mixed half and half with the
 # expert) over new traffic seeds while the expert labels every frame; the BC model trained on
-# both (2,000 updates) then drives Town01 beside the random policy and the scripted expert: the
-# table (runs/make_run/eval.md) and MP4s (runs/make_run/videos). Budgeted in episodes and
-# updates; 44 minutes on the slow two-core machine (README). SAC fine-tuning is not in it: from the BC start it lowered the driving so far
-# (README, "Learning from the sensors").
+# both (2,000 updates) and a short SAC fine-tune from it (lanekeep_cmd_cpu, 4,000 env steps)
+# then drive Town01 beside the random policy and the scripted expert: the table
+# (runs/make_run/eval.md) and MP4s (runs/make_run/videos). Budgeted in episodes, env steps and
+# updates (README, "The two commands", for its wall time).
 run: setup
 	$(VENV)/bin/drivesim-render --town Town01 --start 1 --sensors --out outputs/render
 	$(VENV)/bin/drivesim-render dataset "seeds=[0,1]" --out outputs/data/lanekeep_town01 --workers 2

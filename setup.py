@@ -6,10 +6,11 @@ setup(
     version="0.1.0",
     description="Multi-sensor (RGB, depth, LiDAR) driving RL environments and fusion policies",
     python_requires=">=3.10",
-    packages=find_packages(include=["drivesim*", "scenes*", "policies*", "tools*"]),
+    packages=find_packages(include=["drivesim*", "scenes*", "policies*", "tools*", "experiments*"]),
     package_data={
         "scenes": ["presets/*.yaml"],
         "tools": ["configs/*.yaml"],
+        "experiments": ["grids/*.yaml"],
         "drivesim": ["sensors/shaders/*/*.vert", "sensors/shaders/*/*.frag", "sensors/shaders/*/*.glsl",
                      "sensors/shaders/*/*"],
     },
@@ -34,7 +35,9 @@ setup(
         "trimesh==5.2.5",
         "h5py==3.16.0",
         "transforms3d==0.4.2",
+        "scipy==1.17.1",
     ],
+    extras_require={"ray": ["ray==2.60.0"]},
     entry_points={
         "console_scripts": [
             "drivesim-render=tools.render:main",
@@ -42,6 +45,7 @@ setup(
             "drivesim-pretrain=tools.pretrain:main",
             "drivesim-train=tools.train:main",
             "drivesim-eval=tools.eval:main",
+            "drivesim-experiment=tools.experiment:main",
         ]
     },
 )

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ("scenes", "drivesim", "policies", "tools")
+PACKAGES = ("scenes", "drivesim", "policies", "tools", "experiments")
 # import name -> distribution name, where they differ
 DIST = {"yaml": "pyyaml", "mani_skill": "mani-skill", "rsl_rl": "rsl-rl-lib", "cv2": "opencv-python-headless"}
 STDLIB = set(sys.stdlib_module_names)
@@ -30,6 +30,14 @@ def _install_requires() -> list[str]:
     raise AssertionError("setup.py has no install_requires")
 
 
+def _extras_require() -> list[str]:
+    tree = ast.parse((REPO / "setup.py").read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.keyword) and node.arg == "extras_require":
+            return [r for reqs in ast.literal_eval(node.value).values() for r in reqs]
+    return []
+
+
 def _name(requirement: str) -> str:
     return re.split(r"[<>=!~\[ ;]", requirement, maxsplit=1)[0].lower()
 
@@ -41,7 +49,7 @@ def test_setup_py_and_requirements_txt_list_the_same_pins():
 
 
 def test_every_third_party_import_is_declared():
-    declared = {_name(r) for r in _install_requires()}
+    declared = {_name(r) for r in _install_requires() + _extras_require()}  # an extra's import is lazy
     missing = {}
     for pkg in PACKAGES:
         for path in (REPO / pkg).rglob("*.py"):
@@ -72,6 +80,7 @@ def test_the_wheel_carries_the_package_data(tmp_path):
     shaders = {p.relative_to(REPO).as_posix() for p in (REPO / "drivesim/sensors/shaders").rglob("*") if p.is_file()}
     presets = {p.relative_to(REPO).as_posix() for p in (REPO / "scenes/presets").glob("*.yaml")}
     configs = {p.relative_to(REPO).as_posix() for p in (REPO / "tools/configs").glob("*.yaml")}
+    configs |= {p.relative_to(REPO).as_posix() for p in (REPO / "experiments/grids").glob("*.yaml")}
     assert shaders and presets and configs
     assert not (shaders | presets | configs) - set(names)
     assert not [n for n in names if n.startswith("tests/")]

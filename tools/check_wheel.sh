@@ -27,7 +27,7 @@ obs, info = env.reset(seed=0)
 obs, *_ = env.step(env.action_space.sample())
 print("[wheel-check] ok:", drivesim.__file__, {k: tuple(v.shape) for k, v in obs.items()})
 PY
-for cmd in drivesim-render drivesim-train drivesim-eval drivesim-bench drivesim-pretrain; do
+for cmd in drivesim-render drivesim-train drivesim-eval drivesim-bench drivesim-pretrain drivesim-experiment; do
   "$work/venv/bin/$cmd" --help >/dev/null
 done
 echo "[wheel-check] console scripts answer --help"

@@ -60,6 +60,8 @@ install_python() {
   # torch first and pinned: a looser requirement would pull a multi-GB CUDA build.
   "$VENV/bin/python" -m pip install -q "torch==2.13.0"
   "$VENV/bin/python" -m pip install -q -r requirements.txt
+  # the [ray] extra (drivesim-experiment --backend ray), which the test suite exercises
+  "$VENV/bin/python" -m pip install -q "ray==2.60.0"
   "$VENV/bin/python" -m pip install -q --no-deps -e .
   echo "$want" > "$stamp"
 }

@@ -1,0 +1,1 @@
+"""drivesim-experiment: grids of variants × training seeds × evaluation cells, their runs and statistics."""

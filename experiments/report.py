@@ -1,0 +1,130 @@
+"""A grid's tables: per cell and variant the mean over training seeds with its bootstrap interval,
+in the paper's layout (rows variant × town, columns Start 1–4, training cells marked), and the
+paired comparison of every variant with the first one on the same cells."""
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+from typing import Sequence
+
+import pandas as pd
+
+from experiments.config import GridConfig
+from experiments.runner import EVAL_STEM, plan, run_seconds, run_state
+from experiments.stats import bootstrap_mean, interquartile_mean, paired_difference, probability_of_improvement
+
+METRICS = {"route_completion": "route completion", "collision_free": "collision-free rate",
+           "driving_score": "driving score", "max_return": "maximum episode reward"}
+
+
+def collect(grid: GridConfig) -> pd.DataFrame:
+    """One row per finished run × cell: variant, seed, town, start and the metrics."""
+    frames = []
+    for run in plan(grid):
+        path = run.run_dir / f"{EVAL_STEM}.csv"
+        if run_state(grid, run) != "done" or not path.is_file():
+            continue
+        df = pd.read_csv(path)
+        df = df[df["policy"] == run.variant].assign(variant=run.variant, seed=run.seed)
+        frames.append(df[["variant", "seed", "town", "start", *[m for m in METRICS if m in df]]])
+    if not frames:
+        return pd.DataFrame(columns=["variant", "seed", "town", "start", *METRICS])
+    return pd.concat(frames, ignore_index=True)
+
+
+def cell_table(df: pd.DataFrame, grid: GridConfig, metric: str) -> pd.DataFrame:
+    """Rows variant × town, columns Start k: ``mean [low, high]`` over seeds (``*`` = a training cell)."""
+    train = {(t, int(s)) for t, s in grid.evaluation.train_cells}
+    rows = []
+    for (variant, town), part in df.groupby(["variant", "town"], sort=False):
+        row = {"variant": variant, "town": town}
+        for start in grid.evaluation.starts:
+            values = part[part["start"] == start][metric].to_numpy()
+            mark = "*" if (town, start) in train else ""
+            row[f"Start {start}"] = f"{bootstrap_mean(values)}{mark}" if len(values) else "–"
+        row["seeds"] = int(part["seed"].nunique())
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def seed_scores(df: pd.DataFrame, metric: str, towns: Sequence[str] | None = None) -> pd.Series:
+    """Per (variant, seed): the metric averaged over its cells (of ``towns``)."""
+    part = df if towns is None else df[df["town"].isin(list(towns))]
+    return part.groupby(["variant", "seed"])[metric].mean()
+
+
+def comparison_table(df: pd.DataFrame, metric: str) -> pd.DataFrame:
+    """Every variant against the first, per town: the mean paired difference over the seeds both
+    ran (each seed's cells averaged) with its interval, and the probability of improvement."""
+    variants = list(dict.fromkeys(df["variant"]))
+    rows = []
+    for town in dict.fromkeys(df["town"]):
+        scores = seed_scores(df, metric, [town])
+        base = scores.get(variants[0])
+        for v in variants[1:]:
+            other = scores.get(v)
+            if base is None or other is None:
+                continue
+            seeds = sorted(set(base.index) & set(other.index))
+            if not seeds:
+                continue
+            diff = paired_difference(other.loc[seeds].to_numpy(), base.loc[seeds].to_numpy())
+            rows.append({"town": town, "variant": v, "against": variants[0], "seeds": len(seeds),
+                         "mean difference [95% CI]": str(diff),
+                         "real": ("yes" if diff.low > 0 or diff.high < 0 else "no") if len(seeds) >= 3 else "too few seeds",
+                         "P(improvement)": round(probability_of_improvement(other.to_numpy(), base.to_numpy()), 3)})
+    return pd.DataFrame(rows)
+
+
+def summary_table(df: pd.DataFrame, metric: str) -> pd.DataFrame:
+    """Per variant × town over seeds: mean with interval, the interquartile mean, worst seed."""
+    rows = []
+    for town in dict.fromkeys(df["town"]):
+        scores = seed_scores(df, metric, [town])
+        for variant in dict.fromkeys(df["variant"]):
+            if variant not in scores.index.get_level_values(0):
+                continue
+            x = scores.loc[variant].to_numpy()
+            rows.append({"variant": variant, "town": town, "seeds": len(x), "mean [95% CI]": str(bootstrap_mean(x)),
+                         "IQM": round(interquartile_mean(x), 3), "worst seed": round(float(x.min()), 3)})
+    return pd.DataFrame(rows)
+
+
+def markdown(df: pd.DataFrame) -> str:
+    """A frame as a Markdown table (cells as they print)."""
+    head = "| " + " | ".join(map(str, df.columns)) + " |"
+    rule = "|" + "---|" * len(df.columns)
+    return "\n".join([head, rule, *("| " + " | ".join(map(str, row)) + " |" for row in df.itertuples(index=False))])
+
+
+def _git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
+    """``<out_stem>.md`` (every table) and ``<out_stem>.csv`` (the per run × cell rows)."""
+    df = collect(grid)
+    out_stem.parent.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out_stem.with_suffix(".csv"), index=False)
+    runs = plan(grid)
+    states = [run_state(grid, r) for r in runs]
+    lines = [f"# {grid.name}", "", f"Made by `{command}` at commit `{_git_commit()}`.", "",
+             f"{states.count('done')} of {len(runs)} runs done ({states.count('failed')} failed); "
+             f"wall time of the finished steps {sum(run_seconds(r) for r in runs) / 3600:.2f} h. "
+             "Intervals: 95 % percentile bootstrap over training seeds; `*` marks a training cell.", ""]
+    for metric, title in METRICS.items():
+        if metric not in df or df.empty:
+            continue
+        lines += [f"## {title.capitalize()}", "", markdown(cell_table(df, grid, metric)), "",
+                  "Per variant and town, each seed's cells averaged:", "",
+                  markdown(summary_table(df, metric)), ""]
+        comparison = comparison_table(df, metric)
+        if not comparison.empty:
+            lines += ["Against the first variant, paired by seed:", "", markdown(comparison), ""]
+    path = out_stem.with_suffix(".md")
+    path.write_text("\n".join(lines))
+    return path

@@ -1,0 +1,172 @@
+"""Running a grid: one directory per run, resumable, each step retried, on a backend.
+
+A run is (variant, seed) in ``<grid_dir>/<variant>/seed<seed>/``. Its steps (the variant's,
+then the evaluation) run in order as subprocesses, each logging to ``step<i>.log``; a finished
+step writes ``step<i>.done`` (its command and wall time), so a killed grid picks up at the first
+unfinished step of each run and never redoes a finished one. A step that exits non-zero is run
+again up to ``retries`` times; a run whose step still fails writes ``failed.json`` (the step, its
+exit code, the log) and the grid goes on with the others. ``running.json`` holds the pid of the
+process driving a run (a stale one, of a killed grid, counts as not running).
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+from experiments.config import PROGRAMS, GridConfig
+
+EVAL_STEM = "eval"  # <run_dir>/eval.csv and eval.md: the run's evaluation tables
+
+
+@dataclass(frozen=True)
+class Run:
+    variant: str
+    seed: int
+    run_dir: Path
+
+    @property
+    def label(self) -> str:
+        return f"{self.variant}/seed{self.seed}"
+
+
+def plan(grid: GridConfig) -> list[Run]:
+    """Every run of the grid, variant-major (the order the local backend starts them)."""
+    return [Run(v, s, grid.grid_dir / v / f"seed{s}") for v, cfg in grid.variants.items() for s in (cfg.seeds or grid.seeds)]
+
+
+def step_commands(grid: GridConfig, run: Run) -> list[list[str]]:
+    """The run's commands: the variant's steps with placeholders filled, then the evaluation."""
+    values = {"seed": run.seed, "run_dir": str(run.run_dir), "variant": run.variant, "grid_dir": str(grid.grid_dir)}
+    variant = grid.variants[run.variant]
+    commands = [[PROGRAMS[step[0]], *(arg.format(**values) for arg in step[1:])] for step in variant.steps]
+    ev = grid.evaluation
+    commands.append([PROGRAMS["drivesim-eval"], "--env-id", ev.env_id,
+                     "--policy", f"{run.variant}={variant.policy.format(**values)}",
+                     "--towns", *ev.towns, "--starts", *map(str, ev.starts), "--episodes", str(ev.episodes),
+                     "--seed", str(ev.traffic_seed), "--max-episode-steps", str(ev.max_episode_steps),
+                     "--workers", "1", "--no-progress", "--out", str(run.run_dir / EVAL_STEM)])
+    return commands
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except OSError:
+        return False
+    return True
+
+
+def run_state(grid: GridConfig, run: Run) -> str:
+    """``done``, ``failed``, ``running`` (a live process drives it) or ``left``."""
+    d = run.run_dir
+    if (d / "failed.json").is_file():
+        return "failed"
+    if all((d / f"step{i}.done").is_file() for i in range(len(step_commands(grid, run)))):
+        return "done"
+    marker = d / "running.json"
+    if marker.is_file():
+        try:
+            if _alive(int(json.loads(marker.read_text())["pid"])):
+                return "running"
+        except (ValueError, KeyError, OSError):
+            pass
+    return "left"
+
+
+def run_seconds(run: Run) -> float:
+    """Wall seconds of the run's finished steps."""
+    total = 0.0
+    for p in run.run_dir.glob("step*.done"):
+        try:
+            total += float(json.loads(p.read_text())["seconds"])
+        except (ValueError, KeyError, OSError):
+            pass
+    return total
+
+
+def execute(grid: GridConfig, run: Run, log: Callable[[str], None] = print) -> str:
+    """Run the unfinished steps of ``run`` in order; returns its final state (``done``/``failed``)."""
+    d = run.run_dir
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "failed.json").unlink(missing_ok=True)  # a rerun of the grid retries a failed run
+    (d / "running.json").write_text(json.dumps({"pid": os.getpid(), "started": time.time()}))
+    try:
+        for i, command in enumerate(step_commands(grid, run)):
+            done = d / f"step{i}.done"
+            if done.is_file():
+                continue
+            argv = [sys.executable, "-m", *command]
+            for attempt in range(grid.retries + 1):
+                t0 = time.time()
+                with open(d / f"step{i}.log", "a") as out:
+                    out.write(f"$ {' '.join(argv)}   # attempt {attempt + 1}\n")
+                    out.flush()
+                    rc = subprocess.call(argv, stdout=out, stderr=subprocess.STDOUT, cwd=os.getcwd())
+                if rc == 0:
+                    done.write_text(json.dumps({"command": command, "seconds": time.time() - t0,
+                                                "attempts": attempt + 1}))
+                    break
+                log(f"[experiment] {run.label}: step {i} ({command[0]}) exited {rc}"
+                    + (", retrying" if attempt < grid.retries else f"; see {d / f'step{i}.log'}"))
+            else:
+                (d / "failed.json").write_text(json.dumps({"step": i, "command": command, "exit_code": rc,
+                                                           "log": str(d / f"step{i}.log")}))
+                return "failed"
+        return "done"
+    finally:
+        (d / "running.json").unlink(missing_ok=True)
+
+
+class LocalBackend:
+    """Runs go ``workers`` at a time in this machine's processes."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+
+    def map(self, grid: GridConfig, runs: Sequence[Run], log: Callable[[str], None]) -> dict[Run, str]:
+        with ThreadPoolExecutor(max_workers=self.workers) as pool:  # each thread waits on subprocesses
+            return dict(zip(runs, pool.map(lambda r: execute(grid, r, log), runs)))
+
+
+class RayBackend:
+    """Each run is a Ray task asking for ``grid.cpus_per_run`` CPUs, so a Ray cluster spreads the
+    grid over its machines; the run directories must be on storage they share."""
+
+    def __init__(self, address: str | None = None):
+        try:
+            import ray
+        except ImportError:
+            raise RuntimeError("--backend ray needs Ray: pip install 'drivesim[ray]'") from None
+        self.ray = ray
+        if not ray.is_initialized():
+            ray.init(address=address, include_dashboard=False, log_to_driver=False)
+
+    def map(self, grid: GridConfig, runs: Sequence[Run], log: Callable[[str], None]) -> dict[Run, str]:
+        task = self.ray.remote(num_cpus=grid.cpus_per_run)(_execute_remote)
+        cwd = os.getcwd()
+        refs = [task.remote(grid, run, cwd) for run in runs]
+        states = self.ray.get(refs)
+        for run, state in zip(runs, states):
+            log(f"[experiment] {run.label}: {state}")
+        return dict(zip(runs, states))
+
+
+def _execute_remote(grid: GridConfig, run: Run, cwd: str) -> str:
+    os.chdir(cwd)
+    return execute(grid, run, log=lambda line: print(line, flush=True))
+
+
+def run_grid(grid: GridConfig, backend: LocalBackend | RayBackend, log: Callable[[str], None] = print) -> dict[Run, str]:
+    """Every run not done yet, on ``backend``; returns each run's state afterwards."""
+    runs = plan(grid)
+    todo = [r for r in runs if run_state(grid, r) in ("left", "failed")]
+    log(f"[experiment] {grid.name}: {len(runs)} runs, {len(runs) - len(todo)} done or running, {len(todo)} to run")
+    results = backend.map(grid, todo, log) if todo else {}
+    return {r: results.get(r, run_state(grid, r)) for r in runs}

@@ -1,0 +1,152 @@
+"""drivesim-experiment: a grid's config is checked, its runs go end to end on the local and the
+Ray backend, a killed grid finishes the rest without redoing finished runs, a crashing step is
+retried once and reported, and the statistics match a hand computation."""
+import itertools
+import re
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from experiments.config import grid_config, load_grid
+from experiments.report import collect, write_report
+from experiments.runner import LocalBackend, plan, run_grid, run_state, step_commands
+from experiments.stats import bootstrap_mean, interquartile_mean, paired_difference, probability_of_improvement
+
+REPO = Path(__file__).resolve().parents[2]
+EVAL = {"env_id": "DriveSim-LaneKeep-v0", "towns": ["Town02"], "starts": [1], "traffic_seed": 100, "episodes": 1,
+        "max_episode_steps": 8, "train_cells": [["Town02", 1]]}
+
+
+def _grid(tmp_path: Path, variants: dict, seeds=(1, 2), **extra) -> dict:
+    return {"name": "tiny", "out": str(tmp_path / "grid"), "seeds": list(seeds), "evaluation": EVAL,
+            "variants": variants, **extra}
+
+
+def test_bootstrap_interval_matches_the_exact_bootstrap_distribution():
+    """For [1, 2, 3, 4] every one of the 4^4 resamples is enumerable: the percentile interval of
+    their means, by hand, against SciPy's sampled bootstrap."""
+    sample = [1.0, 2.0, 3.0, 4.0]
+    means = np.array([np.mean(r) for r in itertools.product(sample, repeat=4)])
+    low, high = np.quantile(means, [0.025, 0.975])  # 1.5 and 3.5
+    got = bootstrap_mean(sample, resamples=20_000)
+    assert got.value == 2.5 and got.n == 4
+    assert got.low == pytest.approx(low, abs=0.26) and got.high == pytest.approx(high, abs=0.26)  # atoms 0.25 apart
+    assert bootstrap_mean([0.7]).low == bootstrap_mean([0.7]).high == 0.7
+    assert interquartile_mean([1, 2, 3, 4, 5, 6, 7, 100]) == 4.5  # the middle half: 3, 4, 5, 6
+    assert probability_of_improvement([3, 4], [1, 2]) == 1.0 and probability_of_improvement([1, 2], [1, 2]) == 0.5
+    diff = paired_difference([2.0, 3.0, 4.0], [1.0, 2.0, 3.0])
+    assert diff.value == diff.low == diff.high == 1.0
+
+
+@pytest.mark.parametrize("variants, key", [
+    ({"a": {"policy": "expert", "steps": [["rm", "-rf", "/"]]}}, "variants.a.steps[0]"),
+    ({"a": {"policy": "{run_dir}/{secret}"}}, "variants.a.policy"),
+    ({"a": {"policy": "expert", "stepz": []}}, "variants.a.stepz"),
+    ({"a b": {"policy": "expert"}}, "variants.a b")])
+def test_bad_grids_are_refused_naming_the_key(variants, key, tmp_path):
+    with pytest.raises(ValueError, match="^" + re.escape(key)):
+        grid_config(_grid(tmp_path, variants))
+    with pytest.raises(ValueError, match="^seeds"):
+        grid_config(_grid(tmp_path, {"a": {"policy": "expert"}}, seeds=(1, 1)))
+
+
+def test_steps_fill_their_placeholders_and_end_with_the_evaluation(tmp_path):
+    grid = grid_config(_grid(tmp_path, {"bc": {"policy": "{run_dir}/bc/bc.pt", "steps": [
+        ["drivesim-pretrain", "--out", "{run_dir}/bc", "seed={seed}"]]}}))
+    run = plan(grid)[1]
+    commands = step_commands(grid, run)
+    assert commands[0] == ["tools.pretrain", "--out", f"{run.run_dir}/bc", "seed=2"]
+    assert commands[1][0] == "tools.eval" and f"bc={run.run_dir}/bc/bc.pt" in commands[1]
+
+
+@pytest.mark.slow
+def test_a_grid_runs_end_to_end_and_its_report_has_every_cell(tmp_path):
+    grid = grid_config(_grid(tmp_path, {"expert": {"policy": "expert"}, "random": {"policy": "random"}}, workers=2))
+    states = run_grid(grid, LocalBackend(2), log=lambda _: None)
+    assert set(states.values()) == {"done"}
+    df = collect(grid)
+    assert len(df) == 4 and set(df["variant"]) == {"expert", "random"}
+    report = write_report(grid, tmp_path / "report", "drivesim-experiment run tiny")
+    text = report.read_text()
+    assert "| expert | Town02 |" in text and "Against the first variant" in text and "*" in text
+    again = run_grid(grid, LocalBackend(2), log=lambda _: None)  # nothing left: nothing redone
+    assert set(again.values()) == {"done"}
+    for run in plan(grid):
+        assert (run.run_dir / "step0.log").read_text().count("$ ") == 1
+
+
+@pytest.mark.slow
+def test_a_crashing_step_is_retried_once_and_reported(tmp_path, capsys):
+    from tools.experiment import main
+
+    grid = _grid(tmp_path, {"broken": {"policy": "/no/such/checkpoint.pt"}, "expert": {"policy": "expert"}}, seeds=(1,))
+    path = tmp_path / "grid.yaml"
+    path.write_text(yaml.safe_dump(grid))
+    assert main(["run", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert "broken/seed1 failed" in err
+    failed = json.loads((tmp_path / "grid" / "broken" / "seed1" / "failed.json").read_text())
+    assert failed["step"] == 0 and failed["exit_code"] != 0
+    assert Path(failed["log"]).read_text().count("# attempt") == 2  # the first try and one retry
+    assert run_state(load_grid(path), plan(load_grid(path))[1]) == "done"
+    assert main(["status", str(path)]) == 0
+    assert "1 done, 0 running, 0 left, 1 failed" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_a_killed_grid_finishes_the_rest_without_redoing_finished_runs(tmp_path):
+    grid = _grid(tmp_path, {"expert": {"policy": "expert"}, "random": {"policy": "random"}})
+    path = tmp_path / "grid.yaml"
+    path.write_text(yaml.safe_dump(grid))
+    cmd = [sys.executable, "-m", "tools.experiment", "run", str(path)]
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    first = tmp_path / "grid" / "expert" / "seed1" / "step0.done"
+    deadline = time.time() + 240
+    while not first.exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    assert first.exists(), "the first run did not finish"
+    os.killpg(proc.pid, signal.SIGKILL)  # the grid and the run it was in
+    proc.wait()
+    stamp = first.stat().st_mtime_ns
+    cfg = load_grid(path)
+    assert any(run_state(cfg, r) == "left" for r in plan(cfg))
+    assert subprocess.run(cmd, cwd=REPO, capture_output=True).returncode == 0
+    assert all(run_state(cfg, r) == "done" for r in plan(cfg))
+    assert first.stat().st_mtime_ns == stamp  # finished before the kill: not run again
+    assert (first.parent / "step0.log").read_text().count("# attempt") == 1
+
+
+@pytest.mark.slow
+def test_the_ray_backend_runs_a_grid(tmp_path):
+    ray = pytest.importorskip("ray", reason="the [ray] extra (tools/setup.sh installs it)")
+    from experiments.runner import RayBackend
+
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        grid = grid_config(_grid(tmp_path, {"expert": {"policy": "expert"}, "random": {"policy": "random"}}))
+        states = run_grid(grid, RayBackend(), log=lambda _: None)
+        assert set(states.values()) == {"done"} and len(collect(grid)) == 4
+    finally:
+        ray.shutdown()
+
+
+def test_the_shipped_grids_load_and_their_steps_parse():
+    from tools.pretrain_driving import load_config
+
+    for path in sorted((REPO / "experiments" / "grids").glob("*.yaml")):
+        grid = load_grid(path.stem)
+        runs = plan(grid)
+        assert len({r.run_dir for r in runs}) == len(runs) >= 3 * 2
+        for run in runs:
+            for command in step_commands(grid, run)[:-1]:
+                if command[0] == "tools.pretrain":
+                    load_config([a for a in command if "=" in a and not a.startswith("-")])  # every item parses

@@ -1,0 +1,90 @@
+"""drivesim-experiment: run a grid of variants × training seeds × evaluation cells, resumably,
+and write its tables with confidence intervals.
+
+    drivesim-experiment run GRID.yaml                  # local processes (grid.workers at once)
+    drivesim-experiment run GRID.yaml --backend ray --address auto   # each run a Ray task
+    drivesim-experiment status GRID.yaml               # done / running / left / failed, ETA
+    drivesim-experiment report GRID.yaml --out docs/results/NAME
+
+GRID is a YAML file or a shipped grid's name (``experiments/grids``); see
+``experiments/config.py`` for its keys. A killed grid continues where it stopped when run
+again: finished steps are never redone, a failed step is retried (``retries``), and a run that
+still fails is reported with its log while the others go on.
+"""
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+
+def _status(grid) -> int:
+    from experiments.runner import plan, run_seconds, run_state
+
+    runs = plan(grid)
+    states = {r: run_state(grid, r) for r in runs}
+    for run, state in states.items():
+        extra = f" ({run_seconds(run):.0f} s)" if state == "done" else ""
+        if state == "failed":
+            extra = f" (log: {run.run_dir})"
+        print(f"  {run.label:<40} {state}{extra}")
+    counts = {s: list(states.values()).count(s) for s in ("done", "running", "left", "failed")}
+    done = [r for r, s in states.items() if s == "done"]
+    eta = ""
+    if done and counts["left"] + counts["running"]:
+        per_run = sum(run_seconds(r) for r in done) / len(done)
+        eta = f"; about {per_run * (counts['left'] + counts['running']) / grid.workers / 60:.0f} min left " \
+              f"at {grid.workers} run(s) at once"
+    print(f"{grid.name}: " + ", ".join(f"{n} {s}" for s, n in counts.items()) + eta)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    p = argparse.ArgumentParser(prog="drivesim-experiment", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    p.add_argument("action", choices=["run", "status", "report"])
+    p.add_argument("grid", help="a grid YAML or the name of a shipped one")
+    p.add_argument("--backend", choices=["local", "ray"], default="local")
+    p.add_argument("--address", default=None, help="Ray cluster address (e.g. auto); default: a local Ray")
+    p.add_argument("--workers", type=int, default=None, help="runs at once on the local backend (default: the grid's)")
+    p.add_argument("--out", type=Path, default=None, help="report: output stem (default docs/results/<grid name>)")
+    args = p.parse_args(argv)
+    from experiments.config import load_grid
+
+    try:
+        grid = load_grid(args.grid)
+        if args.workers is not None:
+            if args.workers < 1:
+                raise ValueError(f"--workers: must be >= 1, got {args.workers}")
+            grid.workers = args.workers
+    except ValueError as e:
+        print(f"drivesim-experiment: error: {e}", file=sys.stderr)
+        return 2
+    if args.action == "status":
+        return _status(grid)
+    if args.action == "report":
+        from experiments.report import write_report
+
+        stem = args.out or Path("docs/results") / grid.name
+        path = write_report(grid, stem, "drivesim-experiment " + " ".join(shlex.quote(a) for a in argv))
+        print(f"report: {path} (rows: {stem.with_suffix('.csv')})")
+        return 0
+    from experiments.runner import LocalBackend, RayBackend, run_grid
+
+    try:
+        backend = RayBackend(args.address) if args.backend == "ray" else LocalBackend(grid.workers)
+    except RuntimeError as e:
+        print(f"drivesim-experiment: error: {e}", file=sys.stderr)
+        return 2
+    states = run_grid(grid, backend)
+    failed = [r for r, s in states.items() if s == "failed"]
+    for run in failed:
+        print(f"drivesim-experiment: {run.label} failed; see {run.run_dir}/failed.json", file=sys.stderr)
+    print(f"{grid.name}: {sum(s == 'done' for s in states.values())} of {len(states)} runs done")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
