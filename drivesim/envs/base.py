@@ -27,6 +27,7 @@ from drivesim.sensors.rig import SensorRig
 from drivesim.sensors.shader_packs import camera_setup_scope
 from drivesim.sensors.suite import SensorSuiteConfig
 from drivesim.vehicle import ACCEL, SPEED, STATE_DIM, STEER, VehicleConfig, VehicleModel
+from drivesim.weather import WeatherState, apply_lighting, draw_state
 from scenes.configtools import from_dict
 
 
@@ -67,6 +68,8 @@ class DriveSimBaseEnv(BaseEnv):
     """kinematic mount of the sensors (one per sub-scene; its pose is the vehicle state)"""
     ego_body: Actor
     """the visible car body, hidden while the sensors capture"""
+    weather_state: WeatherState | None = None
+    """this episode's time of day and weather (``world.weather``; None when it is off)"""
 
     def __init__(self, *args: Any, sensors: Mapping[str, Any] | SensorSuiteConfig | None = None,
                  vehicle: Mapping[str, Any] | VehicleConfig | None = None, world: Mapping[str, Any] | None = None,
@@ -195,6 +198,10 @@ class DriveSimBaseEnv(BaseEnv):
             # Sensor noise is reproducible from reset(seed); partial resets continue the stream.
             self.sensor_rig.reseed(int(self._episode_seed[0]) if self._episode_seed is not None else 0)
         self._apply_vehicle_pose()
+        if self.world_cfg.weather.enabled:  # one state per reset, from the first reset env's episode seed
+            seed = int(np.atleast_1d(self._episode_seed)[int(env_idx[0])]) if self._episode_seed is not None else 0
+            self.weather_state = draw_state(self.world_cfg.weather, np.random.default_rng([seed, 0x57]))
+            apply_lighting(self.scene, self.weather_state)
 
     def _apply_vehicle_pose(self) -> None:
         s = self.vehicle.state

@@ -8,6 +8,7 @@ from typing import Any, Mapping
 import sapien
 
 from drivesim.vehicle import VehicleConfig
+from drivesim.weather import WeatherConfig
 from scenes.configtools import config_error, from_dict, require
 
 
@@ -28,15 +29,18 @@ class BoxSpec:
 
 @dataclass
 class WorldConfig:
-    """The default world: a flat ground square (12 triangles) plus optional boxes."""
+    """The base env's world: a flat ground square (12 triangles) plus optional boxes (the town
+    tasks build their town instead); ``weather`` (time of day, fog, rain) applies to every task."""
 
     ground: bool = True
     ground_half_extent: float = 250.0
     ground_color: tuple[float, float, float] = (0.35, 0.35, 0.35)
     boxes: tuple[dict, ...] = ()
+    weather: WeatherConfig = field(default_factory=WeatherConfig)  # time of day and weather (drivesim.weather)
     box_specs: tuple[BoxSpec, ...] = field(default=(), init=False)
 
     def validate(self, prefix: str) -> None:
+        self.weather.validate(f"{prefix}.weather")
         require(self.ground_half_extent > 0, f"{prefix}.ground_half_extent",
                 f"must be > 0, got {self.ground_half_extent}")
         specs = []

@@ -14,10 +14,22 @@ from mani_skill.sensors.camera import CameraConfig
 from drivesim.sensors.base import Pictures, Sensor, mount_pose, register_sensor
 from drivesim.sensors.config import CameraGeometry, DepthConfig, NamedCamerasConfig, RGBConfig
 from drivesim.sensors.history import FrameHistory
-from drivesim.sensors.shader_packs import depth_shader_config, rgbd_shader_config
+from drivesim.sensors.shader_packs import NO_SURFACE_DEPTH, depth_shader_config, rgbd_shader_config
 from drivesim.sensors.textures import COLOR, DEPTH_MAP
+from drivesim.weather import apply_to_colour
 
 FRONT, FRONT_DEPTH = "front", "front_depth"  # camera uids
+
+
+def weathered_colour(pictures: Pictures, uid: str, env: Any, device: torch.device) -> torch.Tensor:
+    """Camera ``uid``'s colour (B, H, W, 3) uint8, under the episode's weather when it has one
+    (fog from the same camera's depth: the ``rgbd`` pack writes both)."""
+    rgb = pictures[uid][COLOR][..., :3].to(device)
+    state = getattr(env, "weather_state", None)
+    if state is None:
+        return rgb
+    depth = pictures[uid][DEPTH_MAP].to(device).reshape(rgb.shape[:3])
+    return apply_to_colour(rgb, depth, state, NO_SURFACE_DEPTH / 2)
 
 
 def same_geometry(a: CameraGeometry, b: CameraGeometry) -> bool:
@@ -48,7 +60,7 @@ class RGBSensor(Sensor):
         return gym.spaces.Box(0, 255, (self.cfg.height, self.cfg.width, 3), np.uint8)
 
     def read(self, pictures: Pictures, env: Any, generator: torch.Generator | None) -> torch.Tensor:
-        return pictures[FRONT][COLOR][..., :3].to(self.device)
+        return weathered_colour(pictures, FRONT, env, self.device)
 
 
 @register_sensor("depth")
@@ -109,4 +121,4 @@ class NamedCamerasSensor(Sensor):
                                 for name, g in self.views.items()})
 
     def read(self, pictures: Pictures, env: Any, generator: torch.Generator | None) -> dict[str, torch.Tensor]:
-        return {name: pictures[self.uid(name)][COLOR][..., :3].to(self.device) for name in self.views}
+        return {name: weathered_colour(pictures, self.uid(name), env, self.device) for name in self.views}

@@ -126,8 +126,10 @@ class LidarSampler:
         self._dirs = torch.cat([dirs, p_dir / p_dir.norm(dim=-1, keepdim=True)]).float().to(self.device)
         self.origin = torch.tensor(cfg.mount_xyz, dtype=torch.float32, device=self.device)
 
-    def _beam_ranges(self, inv_img: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Per beam (B, M): (planar, range, valid) from ring inverse-depth images (B, K, H, W)."""
+    def _beam_ranges(self, inv_img: torch.Tensor, max_range: float | None = None
+                     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Per beam (B, M): (planar, range, valid) from ring inverse-depth images (B, K, H, W);
+        ``max_range`` below the configured range shortens it (fog)."""
         g = self.geometry
         expect = (self.cfg.ring_cameras, g.height, g.width)
         if inv_img.dim() != 4 or tuple(inv_img.shape[1:]) != expect:
@@ -142,7 +144,8 @@ class LidarSampler:
         inv_near = quad.index_select(1, self._near_value)
         # 1 / 0 = inf where the nearest pixel has no surface: the range check drops those beams
         rng = torch.where(planar, 1.0 / (inv * self._fwd), self._near_ray_len / inv_near)
-        valid = (rng >= self.cfg.min_range_m) & (rng <= self.cfg.range_m)
+        top = self.cfg.range_m if max_range is None else min(self.cfg.range_m, max_range)
+        valid = (rng >= self.cfg.min_range_m) & (rng <= top)
         return planar, rng, valid
 
     def _points(self, pick: torch.Tensor, planar: torch.Tensor, rng: torch.Tensor) -> torch.Tensor:
@@ -164,20 +167,22 @@ class LidarSampler:
         all_beams = torch.arange(self.num_beams, device=rng.device).expand(rng.shape[0], -1)
         return self._points(all_beams, planar, rng), valid
 
-    def draw(self, batch: int, generator: torch.Generator | None = None) -> LidarDraws:
-        """Draw the random numbers of one sample of ``batch`` rows (drop-off, noise, subsampling order)."""
+    def draw(self, batch: int, generator: torch.Generator | None = None, extra_dropoff: float = 0.0) -> LidarDraws:
+        """Draw the random numbers of one sample of ``batch`` rows (drop-off, noise, subsampling
+        order); ``extra_dropoff`` adds to the configured drop-off probability (rain)."""
         cfg, shape, dev = self.cfg, (batch, self.num_beams), self.device
-        keep = torch.rand(shape, generator=generator, device=dev) >= cfg.dropoff_prob if cfg.dropoff_prob > 0 else None
+        drop = min(cfg.dropoff_prob + extra_dropoff, 0.99)
+        keep = torch.rand(shape, generator=generator, device=dev) >= drop if drop > 0 else None
         # per beam, so a repeated return repeats exactly
         noise = torch.randn(shape, generator=generator, device=dev) * cfg.noise_std_m if cfg.noise_std_m > 0 else None
         return LidarDraws(random_order(batch, self.num_beams, generator, dev), keep, noise)
 
     def __call__(self, inv_depth: torch.Tensor, generator: torch.Generator | None = None,
-                 draws: LidarDraws | None = None) -> LidarOutput:
+                 draws: LidarDraws | None = None, max_range: float | None = None) -> LidarOutput:
         """Sample the LiDAR from ring inverse-depth images (B, K, H, W): exactly ``cfg.num_points``
         points per batch element. The random numbers are ``draws`` when given (see :meth:`draw`),
         else drawn now from ``generator``."""
-        planar, rng, valid = self._beam_ranges(inv_depth)
+        planar, rng, valid = self._beam_ranges(inv_depth, max_range)
         b = valid.shape[0]
         if draws is None:
             draws = self.draw(b, generator)

@@ -17,6 +17,7 @@ from drivesim.sensors.lidar import LidarDraws, LidarSampler
 from drivesim.sensors.semantic import CLASS_ID, CLASSES, ClassTable
 from drivesim.sensors.shader_packs import ring_labels_shader_config, ring_shader_config
 from drivesim.sensors.textures import INVERSE_DEPTH_MAP, SEGMENTATION
+from drivesim.weather import RAIN_DROPOFF
 
 #: reflectance per class id (:data:`CLASSES`): retro-reflective paint and car bodies bright,
 #: asphalt and vegetation dull; nothing drawn reflects nothing
@@ -59,14 +60,18 @@ class LidarSensor(Sensor):
         return gym.spaces.Box(-np.inf, np.inf, (self.cfg.num_points, len(self.cfg.point_columns())), np.float32)
 
     def during_render(self, env: Any, generator: torch.Generator | None) -> None:
-        self._draws = self.sampler.draw(env.num_envs, generator)
+        weather = getattr(env, "weather_state", None)
+        extra = RAIN_DROPOFF * weather.rain if weather is not None else 0.0
+        self._draws = self.sampler.draw(env.num_envs, generator, extra)
 
     def read(self, pictures: Pictures, env: Any, generator: torch.Generator | None) -> torch.Tensor:
         g = self.sampler.geometry  # (H, W) pictures on the CPU, (B, H, W, 1) from ManiSkill's GPU path
         ring = torch.stack([pictures[uid][INVERSE_DEPTH_MAP].reshape(-1, g.height, g.width)
                             for uid in self._uids], 1)
         draws, self._draws = self._draws, None  # drawn while a step's frame rendered; None after a reset
-        out = self.sampler(ring.to(self.device), generator, draws)
+        weather = getattr(env, "weather_state", None)
+        fog_range = weather.fog_visibility_m if weather is not None and math.isfinite(weather.fog_visibility_m) else None
+        out = self.sampler(ring.to(self.device), generator, draws, fog_range)
         if not self._labelled:
             return out.points
         actors = torch.stack([pictures[uid][SEGMENTATION][..., 1].reshape(-1, g.height, g.width)

@@ -1,0 +1,139 @@
+"""Time of day and weather (``world.weather``): the sun and ambient light of the scene, the
+sky's tint, fog and rain in the colour cameras, and the LiDAR's range and drop-off.
+
+Off by default, which keeps the fixed daylight of the ``-v0`` tasks. When on, every episode
+gets a state (fixed, or drawn from the episode's seed with ``randomize``):
+
+- the sun's elevation follows the hour, 70° at noon and below the horizon before 6 h and after
+  18 h; its colour warms and dims towards the horizon, the ambient light falls to a night level;
+- fog (``fog_visibility_m``, the distance at which contrast falls to 5 %) blends each pixel
+  towards the sky's horizon colour by ``1 - exp(-3 d / V)`` from the camera's own depth
+  (Koschmieder's law), and cuts the LiDAR's range to V; depth images are not fogged;
+- rain (0–1) darkens the lit surfaces (wet asphalt), greys the sky and dims the sun, and drops
+  up to 30 % more LiDAR beams.
+
+Not modelled yet: shadows (off for cost), headlights at night, colour randomisation.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from scenes.configtools import require
+
+DAY_SUN = np.array([1.6, 1.55, 1.45])
+DAY_AMBIENT = np.array([0.42, 0.42, 0.45])
+NIGHT_AMBIENT = np.array([0.03, 0.03, 0.06])
+NIGHT_SKY = np.array([0.05, 0.06, 0.12])
+HORIZON = np.array([0.78, 0.86, 0.95])  # the sky shader's horizon colour
+NOON_ELEVATION_DEG = 70.0
+RAIN_DROPOFF = 0.3  # extra LiDAR drop-off at rain 1
+
+
+@dataclass
+class WeatherConfig:
+    """``world.weather``: ``time_of_day_h`` (0–24), ``fog_visibility_m`` (0 = clear air),
+    ``rain`` (0–1); ``randomize`` draws all three per episode from its seed (hour 5–21, fog in
+    30 % of episodes at 30–300 m, rain in 30 % at 0.2–1)."""
+
+    enabled: bool = False
+    time_of_day_h: float = 12.0
+    fog_visibility_m: float = 0.0
+    rain: float = 0.0
+    randomize: bool = False
+
+    def validate(self, prefix: str) -> None:
+        require(0.0 <= self.time_of_day_h <= 24.0, f"{prefix}.time_of_day_h", f"must be in [0, 24], got {self.time_of_day_h}")
+        require(self.fog_visibility_m == 0.0 or self.fog_visibility_m >= 5.0, f"{prefix}.fog_visibility_m",
+                f"must be 0 (clear) or >= 5 m, got {self.fog_visibility_m}")
+        require(0.0 <= self.rain <= 1.0, f"{prefix}.rain", f"must be in [0, 1], got {self.rain}")
+
+
+@dataclass
+class WeatherState:
+    """One episode's weather: sun elevation (rad), fog visibility (m, inf = clear), rain."""
+
+    time_of_day_h: float
+    fog_visibility_m: float
+    rain: float
+
+    @property
+    def sun_elevation(self) -> float:
+        return math.radians(NOON_ELEVATION_DEG) * math.sin(math.pi * (self.time_of_day_h - 6.0) / 12.0)
+
+    @property
+    def daylight(self) -> float:
+        """0 at night, 1 with the sun at its noon height."""
+        return float(np.clip(math.sin(self.sun_elevation) / math.sin(math.radians(NOON_ELEVATION_DEG)), 0.0, 1.0))
+
+    def sun(self) -> tuple[list[float], list[float]]:
+        """Direction the sunlight travels (world frame, z up) and its colour."""
+        e = max(self.sun_elevation, math.radians(2.0))  # below the horizon: a faint light from just above it
+        azimuth = math.pi * (self.time_of_day_h - 6.0) / 12.0  # rises in the east (+x), sets in the west
+        towards_sun = np.array([math.cos(e) * math.cos(azimuth), math.cos(e) * math.sin(azimuth), math.sin(e)])
+        k = self.daylight
+        warm = np.array([1.0, 0.8 + 0.2 * k, 0.6 + 0.4 * k])
+        colour = DAY_SUN * k * warm * (1.0 - 0.4 * self.rain)
+        return (-towards_sun).tolist(), colour.tolist()
+
+    def ambient(self) -> list[float]:
+        k = math.sqrt(self.daylight)
+        return (NIGHT_AMBIENT + (DAY_AMBIENT - NIGHT_AMBIENT) * k * (1.0 - 0.3 * self.rain)).tolist()
+
+    def sky_tint(self) -> np.ndarray:
+        """Per-channel factor on the sky shader's daylight colours."""
+        k = math.sqrt(self.daylight)
+        dusk = 4.0 * k * (1.0 - k)  # strongest half way between night and day
+        tint = NIGHT_SKY + (1.0 - NIGHT_SKY) * k + dusk * np.array([0.25, 0.0, -0.25])
+        grey = tint.mean()
+        return np.clip(tint + (grey * 0.8 - tint) * self.rain, 0.0, 1.5)
+
+
+def draw_state(cfg: WeatherConfig, rng: np.random.Generator) -> WeatherState:
+    """The episode's weather: ``cfg``'s values, or drawn from ``rng`` with ``randomize``."""
+    if not cfg.randomize:
+        fog = cfg.fog_visibility_m if cfg.fog_visibility_m > 0 else math.inf
+        return WeatherState(cfg.time_of_day_h, fog, cfg.rain)
+    hour = float(rng.uniform(5.0, 21.0))
+    fog = float(rng.uniform(30.0, 300.0)) if rng.random() < 0.3 else math.inf
+    rain = float(rng.uniform(0.2, 1.0)) if rng.random() < 0.3 else 0.0
+    return WeatherState(hour, fog, rain)
+
+
+def apply_lighting(scene: Any, state: WeatherState) -> None:
+    """Set the ambient light and every directional light (the sun) of ``scene`` to ``state``."""
+    direction, colour = state.sun()
+    scene.set_ambient_light(state.ambient())
+    for sub in scene.sub_scenes:
+        sub.ambient_light = state.ambient()
+        for entity in sub.entities:
+            for comp in entity.components:
+                if type(comp).__name__ == "RenderDirectionalLightComponent":
+                    comp.color = colour
+                    entity.set_pose(_light_pose(direction))
+
+
+def _light_pose(direction: list[float]) -> Any:
+    """SAPIEN shines a directional light along its entity's +x axis (as ManiSkill places it)."""
+    import sapien
+
+    return sapien.Pose([0, 0, 0], sapien.math.shortest_rotation([1, 0, 0], direction))
+
+
+def apply_to_colour(rgb: torch.Tensor, depth: torch.Tensor, state: WeatherState, sky_depth: float) -> torch.Tensor:
+    """A colour camera's picture (B, H, W, 3) uint8 under ``state``, from the same camera's depth
+    (B, H, W) in metres (``sky_depth`` or more where nothing was drawn)."""
+    img = rgb.float()
+    sky = (depth >= sky_depth)[..., None]
+    tint = torch.as_tensor(state.sky_tint(), dtype=img.dtype, device=img.device)
+    img = torch.where(sky, img * tint, img * (1.0 - 0.25 * state.rain))
+    if math.isfinite(state.fog_visibility_m):
+        fog_colour = torch.as_tensor(HORIZON * state.sky_tint() * 255.0, dtype=img.dtype, device=img.device)
+        transmit = torch.exp(-3.0 * depth.clamp_max(1e4) / state.fog_visibility_m)[..., None]
+        transmit = torch.where(sky, torch.zeros_like(transmit), transmit)
+        img = img * transmit + fog_colour * (1.0 - transmit)
+    return img.clamp(0, 255).round().to(torch.uint8)
