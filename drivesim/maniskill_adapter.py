@@ -22,6 +22,12 @@ def set_cpu_pose(actor: Any, pose: sapien.Pose) -> None:
     actor._objs[0].pose = pose
 
 
+def actor_entities(actor: Any) -> list:
+    """The SAPIEN entities of ``actor``, one per sub-scene (to repaint their render shapes).
+    ManiSkill's ``Actor`` exposes no public list of them (``_objs``)."""
+    return list(actor._objs)
+
+
 def read_cpu_picture(camera: Any, texture: str) -> np.ndarray:
     """The picture ``texture`` of a CPU-rendered ManiSkill camera as SAPIEN's own fresh numpy
     array. ``Camera.get_picture`` copies it into a new torch tensor (~1.6 MB per 320x320 float

@@ -12,7 +12,8 @@ gets a state (fixed, or drawn from the episode's seed with ``randomize``):
 - rain (0–1) darkens the lit surfaces (wet asphalt), greys the sky and dims the sun, and drops
   up to 30 % more LiDAR beams.
 
-Not modelled yet: shadows (off for cost), headlights at night, colour randomisation.
+Not modelled yet: shadows (off for cost), headlights at night. Colour randomisation is
+:mod:`drivesim.colours`.
 """
 from __future__ import annotations
 

@@ -17,6 +17,7 @@ from mani_skill.utils.structs import Actor, Pose
 from mani_skill.utils.structs.types import SimConfig
 
 from drivesim import maniskill_adapter as ms
+from drivesim.colours import randomize_colours
 from drivesim.envs.actions import ActionGate
 from drivesim.envs.kwargs import CONTROL_FREQ, check_maniskill_kwargs
 from drivesim.envs.world import ChaseCameraConfig, WorldConfig, build_ego, build_flat_world
@@ -198,10 +199,17 @@ class DriveSimBaseEnv(BaseEnv):
             # Sensor noise is reproducible from reset(seed); partial resets continue the stream.
             self.sensor_rig.reseed(int(self._episode_seed[0]) if self._episode_seed is not None else 0)
         self._apply_vehicle_pose()
-        if self.world_cfg.weather.enabled:  # one state per reset, from the first reset env's episode seed
-            seed = int(np.atleast_1d(self._episode_seed)[int(env_idx[0])]) if self._episode_seed is not None else 0
+        self._randomize_world(env_idx)
+
+    def _randomize_world(self, env_idx: torch.Tensor) -> None:
+        """``world.weather`` and ``world.randomize_colours``: one draw per reset (the scene is
+        shared), from the first reset env's episode seed, each from its own stream."""
+        seed = int(np.atleast_1d(self._episode_seed)[int(env_idx[0])]) if self._episode_seed is not None else 0
+        if self.world_cfg.weather.enabled:
             self.weather_state = draw_state(self.world_cfg.weather, np.random.default_rng([seed, 0x57]))
             apply_lighting(self.scene, self.weather_state)
+        if self.world_cfg.randomize_colours:
+            randomize_colours(self.scene, np.random.default_rng([seed, 0xC0]))
 
     def _apply_vehicle_pose(self) -> None:
         s = self.vehicle.state

@@ -37,6 +37,7 @@ class WorldConfig:
     ground_color: tuple[float, float, float] = (0.35, 0.35, 0.35)
     boxes: tuple[dict, ...] = ()
     weather: WeatherConfig = field(default_factory=WeatherConfig)  # time of day and weather (drivesim.weather)
+    randomize_colours: bool = False  # repaint buildings and cars every reset (drivesim.colours)
     box_specs: tuple[BoxSpec, ...] = field(default=(), init=False)
 
     def validate(self, prefix: str) -> None:
