@@ -12,7 +12,10 @@ gets a state (fixed, or drawn from the episode's seed with ``randomize``):
 - rain (0–1) darkens the lit surfaces (wet asphalt), greys the sky and dims the sun, and drops
   up to 30 % more LiDAR beams.
 
-Not modelled yet: shadows (off for cost), headlights at night. Colour randomisation is
+- at night (daylight under a quarter) the ego's headlights are on: one spot light ahead of its
+  bumper, aimed slightly down, that moves with the car.
+
+Not modelled yet: shadows (off for cost), the NPCs' headlights. Colour randomisation is
 :mod:`drivesim.colours`.
 """
 from __future__ import annotations
@@ -33,6 +36,8 @@ NIGHT_SKY = np.array([0.05, 0.06, 0.12])
 HORIZON = np.array([0.78, 0.86, 0.95])  # the sky shader's horizon colour
 NOON_ELEVATION_DEG = 70.0
 RAIN_DROPOFF = 0.3  # extra LiDAR drop-off at rain 1
+HEADLIGHT = [60.0, 56.0, 48.0]  # spot light emission (warm white)
+HEADLIGHTS_BELOW_DAYLIGHT = 0.25
 
 
 @dataclass
@@ -116,6 +121,31 @@ def apply_lighting(scene: Any, state: WeatherState) -> None:
                 if type(comp).__name__ == "RenderDirectionalLightComponent":
                     comp.color = colour
                     entity.set_pose(_light_pose(direction))
+
+
+def add_headlights(ego: Any, front_m: float, height_m: float) -> list:
+    """A spot light on each sub-scene's ego entity, ``front_m`` ahead of the rear axle, off until
+    :func:`set_headlights`; returns the light components."""
+    import sapien
+
+    from drivesim.maniskill_adapter import actor_entities
+
+    lights = []
+    for entity in actor_entities(ego):
+        spot = sapien.render.RenderSpotLightComponent()
+        spot.color = [0.0, 0.0, 0.0]
+        spot.inner_fov, spot.outer_fov = math.radians(40.0), math.radians(80.0)
+        spot.set_local_pose(sapien.Pose([front_m, 0.0, height_m], sapien.math.shortest_rotation([1, 0, 0], [1, 0, -0.06])))
+        entity.add_component(spot)
+        lights.append(spot)
+    return lights
+
+
+def set_headlights(lights: list, state: WeatherState) -> None:
+    """Headlights on at night (daylight under :data:`HEADLIGHTS_BELOW_DAYLIGHT`), else off."""
+    colour = HEADLIGHT if state.daylight < HEADLIGHTS_BELOW_DAYLIGHT else [0.0, 0.0, 0.0]
+    for spot in lights:
+        spot.color = colour
 
 
 def _light_pose(direction: list[float]) -> Any:

@@ -28,7 +28,7 @@ from drivesim.sensors.rig import SensorRig
 from drivesim.sensors.shader_packs import camera_setup_scope
 from drivesim.sensors.suite import SensorSuiteConfig
 from drivesim.vehicle import ACCEL, SPEED, STATE_DIM, STEER, VehicleConfig, VehicleModel
-from drivesim.weather import WeatherState, apply_lighting, draw_state
+from drivesim.weather import WeatherState, add_headlights, apply_lighting, draw_state, set_headlights
 from scenes.configtools import from_dict
 
 
@@ -138,6 +138,9 @@ class DriveSimBaseEnv(BaseEnv):
     def _load_scene(self, options: dict) -> None:
         self._build_world()
         self.ego, self.ego_body = build_ego(self.scene, self.vehicle_cfg)
+        v = self.vehicle_cfg
+        self._headlights = add_headlights(self.ego, v.length - v.rear_overhang, 0.7) \
+            if self.world_cfg.weather.enabled else []
         self._hidden_objects.append(self.ego_body)
         self.vehicle = VehicleModel(self.vehicle_cfg, self.num_envs, self.device)
         self.actions = ActionGate(self.num_envs, self.device)
@@ -208,6 +211,7 @@ class DriveSimBaseEnv(BaseEnv):
         if self.world_cfg.weather.enabled:
             self.weather_state = draw_state(self.world_cfg.weather, np.random.default_rng([seed, 0x57]))
             apply_lighting(self.scene, self.weather_state)
+            set_headlights(self._headlights, self.weather_state)
         if self.world_cfg.randomize_colours:
             randomize_colours(self.scene, np.random.default_rng([seed, 0xC0]))
 

@@ -88,3 +88,21 @@ def test_night_is_darker_than_noon_in_the_camera_and_fog_hides_the_distance():
             assert far.any() and float(rgb[far].std(0).max()) < 3.0  # one colour: the fog's
         env.close()
     assert means["night"] < means["noon"] / 3
+
+
+@pytest.mark.slow
+def test_the_headlights_light_the_road_ahead_at_night_only():
+    lit = {}
+    for hour in (12.0, 23.0):
+        env = gym.make("DriveSim-LaneKeep-v0", town="Town01", start=1, traffic_density=0.0,
+                       world={"weather": {"enabled": True, "time_of_day_h": hour}},
+                       sensors={**NO_SENSORS, "rgb": {"enabled": True, "width": 64, "height": 64}})
+        obs, _ = env.reset(seed=0)
+        lights = env.unwrapped._headlights
+        lit[hour] = (max(lights[0].color), obs["rgb"][0].float())
+        env.close()
+    assert lit[12.0][0] == 0.0 and lit[23.0][0] > 0.0
+    night = lit[23.0][1]
+    road_ahead, sky = night[44:60, 24:40].mean(), night[:8].mean()
+    assert road_ahead > 2.0 * night[44:60, :6].mean()  # the beam's pool on the road, darker at the side
+    assert sky < 40.0
