@@ -53,7 +53,8 @@ class WeatherConfig:
     randomize: bool = False
 
     def validate(self, prefix: str) -> None:
-        require(0.0 <= self.time_of_day_h <= 24.0, f"{prefix}.time_of_day_h", f"must be in [0, 24], got {self.time_of_day_h}")
+        require(0.0 <= self.time_of_day_h <= 24.0, f"{prefix}.time_of_day_h",
+                f"must be in [0, 24], got {self.time_of_day_h}")
         require(self.fog_visibility_m == 0.0 or self.fog_visibility_m >= 5.0, f"{prefix}.fog_visibility_m",
                 f"must be 0 (clear) or >= 5 m, got {self.fog_visibility_m}")
         require(0.0 <= self.rain <= 1.0, f"{prefix}.rain", f"must be in [0, 1], got {self.rain}")
@@ -135,7 +136,8 @@ def add_headlights(ego: Any, front_m: float, height_m: float) -> list:
         spot = sapien.render.RenderSpotLightComponent()
         spot.color = [0.0, 0.0, 0.0]
         spot.inner_fov, spot.outer_fov = math.radians(40.0), math.radians(80.0)
-        spot.set_local_pose(sapien.Pose([front_m, 0.0, height_m], sapien.math.shortest_rotation([1, 0, 0], [1, 0, -0.06])))
+        aim = sapien.math.shortest_rotation([1, 0, 0], [1, 0, -0.06])  # slightly down
+        spot.set_local_pose(sapien.Pose([front_m, 0.0, height_m], aim))
         entity.add_component(spot)
         lights.append(spot)
     return lights

@@ -53,7 +53,8 @@ class EvaluationConfig:
         for i, start in enumerate(self.starts):
             require(1 <= start <= 4, f"{prefix}.starts[{i}]", f"must be 1-4, got {start}")
         require(self.episodes >= 1, f"{prefix}.episodes", f"must be >= 1, got {self.episodes}")
-        require(self.max_episode_steps >= 1, f"{prefix}.max_episode_steps", f"must be >= 1, got {self.max_episode_steps}")
+        require(self.max_episode_steps >= 1, f"{prefix}.max_episode_steps",
+                f"must be >= 1, got {self.max_episode_steps}")
 
 
 @dataclass

@@ -69,9 +69,10 @@ def comparison_table(df: pd.DataFrame, metric: str) -> pd.DataFrame:
             if not seeds:
                 continue
             diff = paired_difference(other.loc[seeds].to_numpy(), base.loc[seeds].to_numpy())
+            real = ("yes" if diff.low > 0 or diff.high < 0 else "no") if len(seeds) >= 3 else "too few seeds"
             rows.append({"town": town, "variant": v, "against": variants[0], "seeds": len(seeds),
                          "mean difference [95% CI]": str(diff),
-                         "real": ("yes" if diff.low > 0 or diff.high < 0 else "no") if len(seeds) >= 3 else "too few seeds",
+                         "real": real,
                          "P(improvement)": round(probability_of_improvement(other.to_numpy(), base.to_numpy()), 3)})
     return pd.DataFrame(rows)
 

@@ -38,7 +38,8 @@ class Run:
 
 def plan(grid: GridConfig) -> list[Run]:
     """Every run of the grid, variant-major (the order the local backend starts them)."""
-    return [Run(v, s, grid.grid_dir / v / f"seed{s}") for v, cfg in grid.variants.items() for s in (cfg.seeds or grid.seeds)]
+    return [Run(v, s, grid.grid_dir / v / f"seed{s}")
+            for v, cfg in grid.variants.items() for s in (cfg.seeds or grid.seeds)]
 
 
 def step_commands(grid: GridConfig, run: Run) -> list[list[str]]:
@@ -163,7 +164,8 @@ def _execute_remote(grid: GridConfig, run: Run, cwd: str) -> str:
     return execute(grid, run, log=lambda line: print(line, flush=True))
 
 
-def run_grid(grid: GridConfig, backend: LocalBackend | RayBackend, log: Callable[[str], None] = print) -> dict[Run, str]:
+def run_grid(grid: GridConfig, backend: LocalBackend | RayBackend,
+             log: Callable[[str], None] = print) -> dict[Run, str]:
     """Every run not done yet, on ``backend``; returns each run's state afterwards."""
     runs = plan(grid)
     todo = [r for r in runs if run_state(grid, r) in ("left", "failed")]

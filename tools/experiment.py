@@ -9,7 +9,7 @@ and write its tables with confidence intervals.
 GRID is a YAML file or a shipped grid's name (``experiments/grids``); see
 ``experiments/config.py`` for its keys. A killed grid continues where it stopped when run
 again: finished steps are never redone, a failed step is retried (``retries``), and a run that
-still fails is reported with its log while the others go on.
+still fails is reported with its log while the others go on (the next ``run`` tries it again).
 """
 from __future__ import annotations
 

@@ -82,6 +82,11 @@ def select_state(episode: dict[str, Any], layout: Sequence[str], path: str | os.
     stored = list(episode["meta"].get("state_layout", []))
     if stored == list(layout):
         return
+    if not stored:  # recorded without names: usable only as it is
+        width = episode["obs"]["state"].shape[-1]
+        if width != len(layout):
+            raise ShardError(f"{path}: its state names no entries and has {width}, not the {len(layout)} wanted")
+        return
     missing = [name for name in layout if name not in stored]
     if missing:
         raise ShardError(f"{path}: its state has no {missing[0]!r} (it holds {', '.join(stored) or 'nothing'})")

@@ -70,7 +70,8 @@ class LidarSensor(Sensor):
                             for uid in self._uids], 1)
         draws, self._draws = self._draws, None  # drawn while a step's frame rendered; None after a reset
         weather = getattr(env, "weather_state", None)
-        fog_range = weather.fog_visibility_m if weather is not None and math.isfinite(weather.fog_visibility_m) else None
+        foggy = weather is not None and math.isfinite(weather.fog_visibility_m)
+        fog_range = weather.fog_visibility_m if foggy else None
         out = self.sampler(ring.to(self.device), generator, draws, fog_range)
         if not self._labelled:
             return out.points

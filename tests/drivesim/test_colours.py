@@ -24,7 +24,8 @@ def test_colours_are_repainted_per_episode_seed_within_their_ranges():
     plain.reset(seed=0)
     assert _colour(plain, "town_building_0") == [round(x, 5) for x in MATERIALS["building_0"]]
     plain.close()
-    env = gym.make("DriveSim-LaneKeep-v0", town="Town01", start=1, sensors=NO_SENSORS, world={"randomize_colours": True})
+    env = gym.make("DriveSim-LaneKeep-v0", town="Town01", start=1, sensors=NO_SENSORS,
+                   world={"randomize_colours": True})
     names = [n for n in env.unwrapped.scene.actors if any(n.startswith(p) for p, _, _ in PAINTED)]
     assert any(n.startswith("npc_") for n in names) and any(n.startswith("town_building") for n in names)
     seen = []

@@ -32,7 +32,8 @@ def test_every_town_mesh_and_actor_kind_has_a_class():
 def test_semantic_is_off_by_default_and_true_turns_it_on():
     assert not SensorSuiteConfig.from_dict({}).semantic.enabled
     suite = SensorSuiteConfig.from_dict({"semantic": True})
-    assert suite.semantic.enabled and (suite.semantic.width, suite.semantic.height) == (suite.rgb.width, suite.rgb.height)
+    assert suite.semantic.enabled
+    assert (suite.semantic.width, suite.semantic.height) == (suite.rgb.width, suite.rgb.height)
 
 
 @pytest.fixture(scope="module")

@@ -243,6 +243,12 @@ def test_select_state_keeps_the_named_columns_in_order(command_dataset):
     assert ep["meta"]["state_layout"] == ["speed", "steering", "junction_distance"]
     with pytest.raises(ShardError, match=r"ep0\.h5: its state has no 'waypoint0_x'"):
         select_state(read_episode(path), ["speed", "waypoint0_x"], path)
+    unnamed = read_episode(path)
+    unnamed["meta"]["state_layout"] = []  # an older dataset: used as it is where the width fits
+    select_state(unnamed, COMMAND_LAYOUT, path)
+    assert unnamed["obs"]["state"].shape[1] == 8
+    with pytest.raises(ShardError, match="names no entries"):
+        select_state(unnamed, ["speed"], path)
 
 
 def _narrowed_bc(data, out):
