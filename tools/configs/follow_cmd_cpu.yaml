@@ -7,7 +7,9 @@
 #   drivesim-render dataset "tasks=[DriveSim-Follow-v0]" max_episode_steps=1200 $S --out data/follow_town01
 #   drivesim-pretrain --dataset drivesim --data data/follow_town01 --out runs/bc_follow \
 #       "policy.fusion_overrides.modalities=[rgb,depth,lidar,radar]"
-#   (then DAgger rounds: drivesim-render dataset ... driver.policy=runs/bc_follow/bc.pt, and BC on all of them)
+#   (then DAgger rounds: drivesim-render dataset ... driver.policy=runs/bc_follow/bc.pt, and BC on all of them;
+#   three rounds with driver.expert_probability=0.5, then one with 0: the model drives alone, which is
+#   what put a lagging learner's states in the data and met the target)
 #   drivesim-train follow_cmd_cpu
 # The recipe is LaneKeep's: the BC encoder frozen, a residual actor of at most 0.1 on the BC actor,
 # sigma capped, the dataset's transitions in the replay with the critic fitted first, a pull towards
