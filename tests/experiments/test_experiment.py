@@ -1,6 +1,7 @@
-"""drivesim-experiment: a grid's config is checked, its runs go end to end on the local and the
-Ray backend, a killed grid finishes the rest without redoing finished runs, a crashing step is
-retried once and reported, and the statistics match a hand computation."""
+"""drivesim-experiment: a grid's config is checked, its runs go end to end on the local backend
+(killed half way and run again, finishing the rest without redoing finished runs) and on the Ray
+backend, a crashing step is retried once and reported, and the statistics match a hand
+computation."""
 import itertools
 import re
 import json
@@ -68,26 +69,11 @@ def test_steps_fill_their_placeholders_and_end_with_the_evaluation(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_grid_runs_end_to_end_and_its_report_has_every_cell(tmp_path):
-    grid = grid_config(_grid(tmp_path, {"expert": {"policy": "expert"}, "random": {"policy": "random"}}, workers=2))
-    states = run_grid(grid, LocalBackend(2), log=lambda _: None)
-    assert set(states.values()) == {"done"}
-    df = collect(grid)
-    assert len(df) == 4 and set(df["variant"]) == {"expert", "random"}
-    report = write_report(grid, tmp_path / "report", "drivesim-experiment run tiny")
-    text = report.read_text()
-    assert "| expert | Town02 |" in text and "Against the first variant" in text and "*" in text
-    again = run_grid(grid, LocalBackend(2), log=lambda _: None)  # nothing left: nothing redone
-    assert set(again.values()) == {"done"}
-    for run in plan(grid):
-        assert (run.run_dir / "step0.log").read_text().count("$ ") == 1
-
-
-@pytest.mark.slow
 def test_a_crashing_step_is_retried_once_and_reported(tmp_path, capsys):
     from tools.experiment import main
 
-    grid = _grid(tmp_path, {"broken": {"policy": "/no/such/checkpoint.pt"}, "expert": {"policy": "expert"}}, seeds=(1,))
+    broken = {"policy": "{run_dir}/bc/bc.pt", "steps": [["drivesim-pretrain", "--data", str(tmp_path), "no_such_key=1"]]}
+    grid = _grid(tmp_path, {"broken": broken, "expert": {"policy": "expert"}}, seeds=(1,))
     path = tmp_path / "grid.yaml"
     path.write_text(yaml.safe_dump(grid))
     assert main(["run", str(path)]) == 1
@@ -103,7 +89,7 @@ def test_a_crashing_step_is_retried_once_and_reported(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_a_killed_grid_finishes_the_rest_without_redoing_finished_runs(tmp_path):
-    grid = _grid(tmp_path, {"expert": {"policy": "expert"}, "random": {"policy": "random"}})
+    grid = _grid(tmp_path, {"expert": {"policy": "expert"}, "random": {"policy": "random"}}, seeds=(1,))
     path = tmp_path / "grid.yaml"
     path.write_text(yaml.safe_dump(grid))
     cmd = [sys.executable, "-m", "tools.experiment", "run", str(path)]
@@ -123,6 +109,14 @@ def test_a_killed_grid_finishes_the_rest_without_redoing_finished_runs(tmp_path)
     assert all(run_state(cfg, r) == "done" for r in plan(cfg))
     assert first.stat().st_mtime_ns == stamp  # finished before the kill: not run again
     assert (first.parent / "step0.log").read_text().count("# attempt") == 1
+    # the finished grid's report: every run's cell, the training cell marked, the paired comparison
+    df = collect(cfg)
+    assert len(df) == 2 and set(df["variant"]) == {"expert", "random"}
+    text = write_report(cfg, tmp_path / "report", "drivesim-experiment run tiny").read_text()
+    assert "| expert | Town02 |" in text and "]*" in text and "| random | expert | 1 |" in text  # 1 seed each
+    assert "too few seeds" in text
+    again = run_grid(cfg, LocalBackend(2), log=lambda _: None)  # nothing left: nothing redone
+    assert set(again.values()) == {"done"} and first.stat().st_mtime_ns == stamp
 
 
 @pytest.mark.slow
@@ -132,9 +126,9 @@ def test_the_ray_backend_runs_a_grid(tmp_path):
 
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
-        grid = grid_config(_grid(tmp_path, {"expert": {"policy": "expert"}, "random": {"policy": "random"}}))
+        grid = grid_config(_grid(tmp_path, {"expert": {"policy": "expert"}, "random": {"policy": "random"}}, seeds=(1,)))
         states = run_grid(grid, RayBackend(), log=lambda _: None)
-        assert set(states.values()) == {"done"} and len(collect(grid)) == 4
+        assert set(states.values()) == {"done"} and len(collect(grid)) == 2
     finally:
         ray.shutdown()
 
