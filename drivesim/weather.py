@@ -10,8 +10,7 @@ gets a state (fixed, or drawn from the episode's seed with ``randomize``):
   towards the sky's horizon colour by ``1 - exp(-3 d / V)`` from the camera's own depth
   (Koschmieder's law), and cuts the LiDAR's range to V; depth images are not fogged;
 - rain (0–1) darkens the lit surfaces (wet asphalt), greys the sky and dims the sun, and drops
-  up to 30 % more LiDAR beams.
-
+  up to 30 % more LiDAR beams;
 - at night (daylight under a quarter) the ego's headlights are on: one spot light ahead of its
   bumper, aimed slightly down, that moves with the car.
 

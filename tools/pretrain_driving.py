@@ -65,28 +65,21 @@ def load_config(items: list[str]):  # -> BCConfig
     return from_dict(BCConfig, deep_update(data, parse_overrides(items)))
 
 
-def _without_ego(sensors: dict) -> dict:
-    """A full sensor config (defaults filled in) less ``state.ego``, which :func:`select_state`
-    can narrow after recording."""
-    from drivesim.sensors.suite import SensorSuiteConfig
-
-    out = SensorSuiteConfig.from_dict(sensors).to_dict()
-    out["state"].pop("ego", None)
-    return out
-
-
 def dataset_sensors(roots: list[Path]) -> dict:
     """The sensor config the dataset folders share (from their ``dataset.yaml``); folders recorded
     with different sensors are refused, naming the folder. Folders that differ only in the
     state's ego entries aggregate (the model's state is selected by name from each)."""
-    found: dict = {}
-    for i, root in enumerate(roots):
+    from drivesim.sensors.suite import SensorSuiteConfig
+
+    configs = []
+    for root in roots:
         saved = root / "dataset.yaml"
-        sensors = (yaml.safe_load(saved.read_text()) or {}).get("sensors", {}) if saved.is_file() else {}
-        if i and _without_ego(sensors) != _without_ego(found):  # defaults filled in, as the DAgger driver's are
+        configs.append((yaml.safe_load(saved.read_text()) or {}).get("sensors", {}) if saved.is_file() else {})
+    first = SensorSuiteConfig.from_dict(configs[0])
+    for root, sensors in zip(roots[1:], configs[1:]):  # defaults filled in, as the DAgger driver's are
+        if any(key != "state.ego" for key, _, _ in first.differences(SensorSuiteConfig.from_dict(sensors))):
             raise ValueError(f"--data: {root} was recorded with other sensors than {roots[0]}")
-        found = sensors if not i else found
-    return found
+    return configs[0]
 
 
 def model_sensors(recorded: dict, overrides: dict) -> dict:
@@ -96,13 +89,11 @@ def model_sensors(recorded: dict, overrides: dict) -> dict:
     from drivesim.sensors.suite import SensorSuiteConfig
     from scenes.configtools import config_error, deep_update
 
-    if not overrides:
-        return recorded
     model = deep_update(recorded, overrides)
-    full_model, full_recorded = (SensorSuiteConfig.from_dict(s).to_dict() for s in (model, recorded))
-    for name in full_model:
-        if name != "state" and full_model[name] != full_recorded[name]:
-            raise config_error(f"sensors.{name}", "differs from the datasets' (only sensors.state may change)")
+    for key, _, _ in SensorSuiteConfig.from_dict(model).differences(SensorSuiteConfig.from_dict(recorded)):
+        if not key.startswith("state."):
+            raise config_error(f"sensors.{key.split('.')[0]}",
+                               "differs from the datasets' (only sensors.state may change)")
     return model
 
 

@@ -38,7 +38,8 @@ def same_geometry(a: CameraGeometry, b: CameraGeometry) -> bool:
     return all(getattr(a, k) == getattr(b, k) for k in keys)
 
 
-def _camera(uid: str, g: CameraGeometry, mount: Any, shader_config) -> CameraConfig:
+def forward_camera(uid: str, g: CameraGeometry, mount: Any, shader_config) -> CameraConfig:
+    """A ManiSkill camera config of geometry ``g`` on ``mount`` with ``shader_config``."""
     return CameraConfig(uid, mount_pose(g.mount_xyz, g.mount_rpy_deg), g.width, g.height,
                         fov=math.radians(g.fov_deg), near=g.near, far=g.far, mount=mount,
                         shader_config=shader_config)
@@ -51,7 +52,7 @@ class RGBSensor(Sensor):
     Config = RGBConfig
 
     def camera_configs(self, mount: Any) -> list[CameraConfig]:
-        return [_camera(FRONT, self.cfg, mount, rgbd_shader_config())]
+        return [forward_camera(FRONT, self.cfg, mount, rgbd_shader_config())]
 
     def reads_cameras(self) -> Sequence[str]:
         return [FRONT]
@@ -79,7 +80,7 @@ class DepthSensor(Sensor):
     def camera_configs(self, mount: Any) -> list[CameraConfig]:
         if self._camera_uid == FRONT:
             return []
-        return [_camera(FRONT_DEPTH, self.cfg, mount, depth_shader_config())]
+        return [forward_camera(FRONT_DEPTH, self.cfg, mount, depth_shader_config())]
 
     def reads_cameras(self) -> Sequence[str]:
         return [self._camera_uid]
@@ -111,7 +112,7 @@ class NamedCamerasSensor(Sensor):
         return f"view_{name}"
 
     def camera_configs(self, mount: Any) -> list[CameraConfig]:
-        return [_camera(self.uid(name), g, mount, rgbd_shader_config()) for name, g in self.views.items()]
+        return [forward_camera(self.uid(name), g, mount, rgbd_shader_config()) for name, g in self.views.items()]
 
     def reads_cameras(self) -> Sequence[str]:
         return [self.uid(name) for name in self.views]

@@ -8,7 +8,6 @@ colours), with the same meaning for each name; the ids are drivesim's own.
 """
 from __future__ import annotations
 
-import math
 from typing import Any, Sequence
 
 import gymnasium as gym
@@ -16,7 +15,8 @@ import numpy as np
 import torch
 from mani_skill.sensors.camera import CameraConfig
 
-from drivesim.sensors.base import Pictures, Sensor, mount_pose, register_sensor
+from drivesim.sensors.base import Pictures, Sensor, register_sensor
+from drivesim.sensors.cameras import forward_camera
 from drivesim.sensors.config import SemanticConfig
 from drivesim.sensors.shader_packs import semantic_shader_config
 from drivesim.sensors.textures import SEGMENTATION
@@ -91,10 +91,7 @@ class SemanticSensor(Sensor):
         self.class_table = ClassTable(device)
 
     def camera_configs(self, mount: Any) -> list[CameraConfig]:
-        g = self.cfg
-        return [CameraConfig(SEMANTIC, mount_pose(g.mount_xyz, g.mount_rpy_deg), g.width, g.height,
-                             fov=math.radians(g.fov_deg), near=g.near, far=g.far, mount=mount,
-                             shader_config=semantic_shader_config())]
+        return [forward_camera(SEMANTIC, self.cfg, mount, semantic_shader_config())]
 
     def reads_cameras(self) -> Sequence[str]:
         return [SEMANTIC]

@@ -81,13 +81,18 @@ def ring_shader_config() -> ShaderConfig:
     )
 
 
+def _actor_ids(data):
+    """Texture transform of ``Segmentation``: the actor per-scene ids, (B, H, W, 1)."""
+    return {"segmentation": data[..., 1:2]}
+
+
 def ring_labels_shader_config() -> ShaderConfig:
     """The ring pack's inverse depth plus each pixel's segmentation ids (a labelled LiDAR)."""
     return ShaderConfig(
         shader_pack=str(SHADER_ROOT / "ring_labels"),
         texture_names={INVERSE_DEPTH_MAP: ["inverse_depth"], SEGMENTATION: ["segmentation"]},
         texture_transforms={INVERSE_DEPTH_MAP: _one_channel("inverse_depth"),
-                            SEGMENTATION: lambda data: {"segmentation": data[..., 1:2]}},
+                            SEGMENTATION: _actor_ids},
     )
 
 
@@ -96,7 +101,7 @@ def semantic_shader_config() -> ShaderConfig:
     return ShaderConfig(
         shader_pack=str(SHADER_ROOT / "semantic"),
         texture_names={SEGMENTATION: ["segmentation"]},
-        texture_transforms={SEGMENTATION: lambda data: {"segmentation": data[..., 1:2]}},
+        texture_transforms={SEGMENTATION: _actor_ids},
     )
 
 

@@ -18,7 +18,8 @@ from drivesim.vehicle import ACCEL, SPEED, STEER
 @register_sensor("state")
 class StateSensor(Sensor):
     """float32 (B, D): [speed, steering, acceleration (those ``ego`` names), then the route
-    signal] laid out as :meth:`StateConfig.layout` names it. ``route: waypoints`` appends the next K route waypoints
+    signal] laid out as :meth:`StateConfig.layout` names it. ``route: waypoints`` appends the
+    next K route waypoints
     (x, y) in the ego frame (2K values: the route's geometry, a privileged signal); ``route:
     command`` appends the next junction's command one-hot (follow, left, straight, right) and the
     distance to its entry (5 values, no geometry). Computed from the simulator state while the
@@ -29,6 +30,8 @@ class StateSensor(Sensor):
     def __init__(self, cfg: StateConfig, suite: Any, device: torch.device):
         super().__init__(cfg, suite, device)
         self._prepared: torch.Tensor | None = None
+        columns = {"speed": SPEED, "steering": STEER, "acceleration": ACCEL}
+        self._ego_columns = [columns[name] for name in EGO_ENTRIES if name in cfg.ego]
 
     def space(self) -> gym.Space:
         return gym.spaces.Box(-np.inf, np.inf, (self.cfg.dim,), np.float32)
@@ -36,8 +39,7 @@ class StateSensor(Sensor):
     def vector(self, env: Any) -> torch.Tensor:
         s = env.vehicle.state
         k = self.cfg.num_waypoints
-        columns = {"speed": SPEED, "steering": STEER, "acceleration": ACCEL}
-        parts = [s[:, columns[name]:columns[name] + 1] for name in EGO_ENTRIES if name in self.cfg.ego]
+        parts = [s[:, self._ego_columns]]
         if self.cfg.route == "waypoints" and k > 0:
             parts.append(env.route.next_waypoints_ego(k, s).reshape(env.num_envs, 2 * k))
         elif self.cfg.route == "command":

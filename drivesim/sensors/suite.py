@@ -39,6 +39,13 @@ class SensorSuiteConfig:
     def to_dict(self) -> dict[str, dict]:
         return {name: dataclasses.asdict(cfg) for name, cfg in self.configs.items()}
 
+    def differences(self, other: "SensorSuiteConfig") -> list[tuple[str, Any, Any]]:
+        """``(sensor.key, this value, other's value)`` for every setting where the two differ,
+        defaults included, in registration order."""
+        mine, theirs = self.to_dict(), other.to_dict()
+        return [(f"{name}.{key}", value, theirs[name].get(key)) for name in mine
+                for key, value in mine[name].items() if theirs[name].get(key) != value]
+
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | "SensorSuiteConfig" | None,
                   prefix: str = "sensors") -> "SensorSuiteConfig":

@@ -67,12 +67,9 @@ def check_pretrained_sensors(path: str, env_kwargs: Mapping[str, Any]) -> None:
     saved = read_bc_file(path).get("sensors")
     if saved is None:  # a file written before BC files named their sensors
         return
-    old, new = _sensors({"sensors": saved}).to_dict(), _sensors(env_kwargs).to_dict()
-    differ = [name for name in new if old.get(name) != new[name]]
+    differ = _sensors({"sensors": saved}).differences(_sensors(env_kwargs))
     if differ:
-        first = differ[0]
-        changed = sorted(k for k in new[first] if old.get(first, {}).get(k) != new[first][k])
-        raise BCFileError(f"{path}: trained with other sensors than env.kwargs.sensors ("
-                          + ", ".join(f"sensors.{name}" for name in differ)
-                          + (f"; first: sensors.{first}.{changed[0]} {old.get(first, {}).get(changed[0])!r} "
-                             f"!= {new[first][changed[0]]!r}" if changed else "") + ")")
+        names = list(dict.fromkeys(f"sensors.{key.split('.')[0]}" for key, _, _ in differ))
+        key, old, new = differ[0]
+        raise BCFileError(f"{path}: trained with other sensors than env.kwargs.sensors ({', '.join(names)}; "
+                          f"first: sensors.{key} {old!r} != {new!r})")
