@@ -3,7 +3,8 @@
 A variant is a list of steps, each one drivesim program with its arguments, in order (for
 example a BC pretraining, then an SAC fine-tune); its ``policy`` names what the evaluation
 drives. Arguments may use the placeholders ``{seed}``, ``{run_dir}``, ``{variant}`` and
-``{grid_dir}``. Only drivesim's own programs can be steps, run as ``python -m tools.<module>``:
+``{grid_dir}``. The grid's ``prepare`` steps (``{grid_dir}`` only) run once before any run, e.g.
+to record a held-out dataset every variant validates on. Only drivesim's own programs can be steps, run as ``python -m tools.<module>``:
 a grid file never names a program or code to run.
 
     name: demo
@@ -61,19 +62,18 @@ class EvaluationConfig:
 class VariantConfig:
     """One row of the tables: its steps (program + arguments each) and the policy to evaluate
     (a checkpoint, run dir or BC file, or ``expert`` / ``random``). ``seeds`` replaces the
-    grid's (e.g. ``[0]`` for a reference row that nothing trains)."""
+    grid's (e.g. ``[0]`` for a reference row that nothing trains). ``metrics`` names a CSV a step
+    writes (e.g. ``{run_dir}/bc/metrics.csv``); its last row goes into the report's offline table."""
 
     policy: str
     steps: tuple[tuple[str, ...], ...] = ()
     seeds: tuple[int, ...] | None = None
+    metrics: str = ""
 
     def validate(self, prefix: str) -> None:
-        for i, step in enumerate(self.steps):
-            require(len(step) >= 1 and step[0] in PROGRAMS, f"{prefix}.steps[{i}]",
-                    f"must start with one of {', '.join(PROGRAMS)}, got {step[0] if step else 'nothing'!r}")
-            for j, arg in enumerate(step):
-                _check_template(arg, f"{prefix}.steps[{i}][{j}]")
+        _check_steps(self.steps, f"{prefix}.steps", PLACEHOLDERS)
         _check_template(self.policy, f"{prefix}.policy")
+        _check_template(self.metrics, f"{prefix}.metrics")
         require(self.seeds is None or (bool(self.seeds) and len(set(self.seeds)) == len(self.seeds)), f"{prefix}.seeds",
                 f"must be distinct and not empty, got {self.seeds}")
 
@@ -89,6 +89,7 @@ class GridConfig:
     variants: dict[str, VariantConfig]
     seeds: tuple[int, ...] = (1, 2, 3)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    prepare: tuple[tuple[str, ...], ...] = ()
     out: str = ""
     workers: int = 1
     cpus_per_run: float = 1.0
@@ -98,6 +99,7 @@ class GridConfig:
         at = f"{prefix}." if prefix else ""
         require(NAME.fullmatch(self.name) is not None, f"{at}name", "letters, digits, '_', '.', '-' only")
         require(bool(self.variants), f"{at}variants", "must name at least one variant")
+        _check_steps(self.prepare, f"{at}prepare", ("grid_dir",))
         for name in self.variants:
             require(NAME.fullmatch(name) is not None, f"{at}variants.{name}", "letters, digits, '_', '.', '-' only")
         require(bool(self.seeds) and len(set(self.seeds)) == len(self.seeds), f"{at}seeds",
@@ -111,14 +113,22 @@ class GridConfig:
         return Path(self.out or f"runs/experiments/{self.name}")
 
 
-def _check_template(text: str, key: str) -> None:
+def _check_steps(steps: tuple[tuple[str, ...], ...], key: str, placeholders: tuple[str, ...]) -> None:
+    for i, step in enumerate(steps):
+        require(len(step) >= 1 and step[0] in PROGRAMS, f"{key}[{i}]",
+                f"must start with one of {', '.join(PROGRAMS)}, got {step[0] if step else 'nothing'!r}")
+        for j, arg in enumerate(step):
+            _check_template(arg, f"{key}[{i}][{j}]", placeholders)
+
+
+def _check_template(text: str, key: str, placeholders: tuple[str, ...] = PLACEHOLDERS) -> None:
     try:
         names = [f for _, f, _, _ in string.Formatter().parse(text) if f is not None]
     except ValueError as e:
         raise config_error(key, f"bad placeholder in {text!r} ({e})") from None
-    bad = [n for n in names if n not in PLACEHOLDERS]
+    bad = [n for n in names if n not in placeholders]
     require(not bad, key, f"unknown placeholder {{{bad[0] if bad else ''}}} (valid: "
-            + ", ".join(f"{{{p}}}" for p in PLACEHOLDERS) + ")")
+            + ", ".join(f"{{{p}}}" for p in placeholders) + ")")
 
 
 def grid_config(data: Any) -> GridConfig:

@@ -91,6 +91,26 @@ def summary_table(df: pd.DataFrame, metric: str) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def offline_table(grid: GridConfig) -> pd.DataFrame:
+    """Rows variant × validation set (``val``: held-out episodes, ``town``: held-out towns), columns
+    each error of the last row of the variants' ``metrics`` CSVs: ``mean [low, high]`` over seeds."""
+    values: dict[tuple[str, str], dict[str, list[float]]] = {}
+    for run in plan(grid):
+        template = grid.variants[run.variant].metrics
+        path = Path(template.format(seed=run.seed, run_dir=run.run_dir, variant=run.variant, grid_dir=grid.grid_dir))
+        if not template or run_state(grid, run) != "done" or not path.is_file():
+            continue
+        last = pd.read_csv(path).iloc[-1]
+        for column, value in last.items():
+            split, _, name = str(column).partition("_mae_")
+            if name and split in ("val", "town"):
+                values.setdefault((run.variant, split), {}).setdefault(name, []).append(float(value))
+    rows = [{"variant": v, "validation": split, "seeds": max(len(x) for x in cols.values()),
+             **{name: str(bootstrap_mean(x)) for name, x in cols.items()}}
+            for (v, split), cols in values.items()]
+    return pd.DataFrame(rows)
+
+
 def markdown(df: pd.DataFrame) -> str:
     """A frame as a Markdown table (cells as they print)."""
     head = "| " + " | ".join(map(str, df.columns)) + " |"
@@ -117,6 +137,11 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
              f"{states.count('done')} of {len(runs)} runs done ({states.count('failed')} failed); "
              f"wall time of the finished steps {sum(run_seconds(r) for r in runs) / 3600:.2f} h. "
              "Intervals: 95 % percentile bootstrap over training seeds; `*` marks a training cell.", ""]
+    offline = offline_table(grid)
+    if not offline.empty:
+        lines += ["## Offline errors (mean absolute, last epoch)", "",
+                  "`val`: held-out episodes of the training towns; `town`: towns no model trained on.", "",
+                  markdown(offline), ""]
     for metric, title in METRICS.items():
         if metric not in df or df.empty:
             continue

@@ -6,7 +6,8 @@ step writes ``step<i>.done`` (its command and wall time), so a killed grid picks
 unfinished step of each run and never redoes a finished one. A step that exits non-zero is run
 again up to ``retries`` times; a run whose step still fails writes ``failed.json`` (the step, its
 exit code, the log) and the grid goes on with the others. ``running.json`` holds the pid of the
-process driving a run (a stale one, of a killed grid, counts as not running).
+process driving a run (a stale one, of a killed grid, counts as not running). The grid's
+``prepare`` steps run the same way in ``<grid_dir>/prepare/`` before any run starts.
 """
 from __future__ import annotations
 
@@ -37,9 +38,10 @@ class Run:
 
 
 def plan(grid: GridConfig) -> list[Run]:
-    """Every run of the grid, variant-major (the order the local backend starts them)."""
-    return [Run(v, s, grid.grid_dir / v / f"seed{s}")
-            for v, cfg in grid.variants.items() for s in (cfg.seeds or grid.seeds)]
+    """Every run of the grid, seed-major (the order the local backend starts them), so a grid
+    stopped part way has the same seeds of every variant."""
+    pairs = [(i, v, s) for v, cfg in grid.variants.items() for i, s in enumerate(cfg.seeds or grid.seeds)]
+    return [Run(v, s, grid.grid_dir / v / f"seed{s}") for _, v, s in sorted(pairs, key=lambda p: p[0])]
 
 
 def step_commands(grid: GridConfig, run: Run) -> list[list[str]]:
@@ -92,6 +94,32 @@ def run_seconds(run: Run) -> float:
     return total
 
 
+def _run_steps(d: Path, commands: Sequence[Sequence[str]], retries: int, label: str,
+               log: Callable[[str], None]) -> dict | None:
+    """Run the commands not yet marked done in ``d``, in order, each retried ``retries`` times;
+    returns None when all are done, else the failure (step, command, exit code, log)."""
+    for i, command in enumerate(commands):
+        done = d / f"step{i}.done"
+        if done.is_file():
+            continue
+        argv = [sys.executable, "-m", *command]
+        for attempt in range(retries + 1):
+            t0 = time.time()
+            with open(d / f"step{i}.log", "a") as out:
+                out.write(f"$ {' '.join(argv)}   # attempt {attempt + 1}\n")
+                out.flush()
+                rc = subprocess.call(argv, stdout=out, stderr=subprocess.STDOUT, cwd=os.getcwd())
+            if rc == 0:
+                done.write_text(json.dumps({"command": list(command), "seconds": time.time() - t0,
+                                            "attempts": attempt + 1}))
+                break
+            log(f"[experiment] {label}: step {i} ({command[0]}) exited {rc}"
+                + (", retrying" if attempt < retries else f"; see {d / f'step{i}.log'}"))
+        else:
+            return {"step": i, "command": list(command), "exit_code": rc, "log": str(d / f"step{i}.log")}
+    return None
+
+
 def execute(grid: GridConfig, run: Run, log: Callable[[str], None] = print) -> str:
     """Run the unfinished steps of ``run`` in order; returns its final state (``done``/``failed``)."""
     d = run.run_dir
@@ -99,30 +127,31 @@ def execute(grid: GridConfig, run: Run, log: Callable[[str], None] = print) -> s
     (d / "failed.json").unlink(missing_ok=True)  # a rerun of the grid retries a failed run
     (d / "running.json").write_text(json.dumps({"pid": os.getpid(), "started": time.time()}))
     try:
-        for i, command in enumerate(step_commands(grid, run)):
-            done = d / f"step{i}.done"
-            if done.is_file():
-                continue
-            argv = [sys.executable, "-m", *command]
-            for attempt in range(grid.retries + 1):
-                t0 = time.time()
-                with open(d / f"step{i}.log", "a") as out:
-                    out.write(f"$ {' '.join(argv)}   # attempt {attempt + 1}\n")
-                    out.flush()
-                    rc = subprocess.call(argv, stdout=out, stderr=subprocess.STDOUT, cwd=os.getcwd())
-                if rc == 0:
-                    done.write_text(json.dumps({"command": command, "seconds": time.time() - t0,
-                                                "attempts": attempt + 1}))
-                    break
-                log(f"[experiment] {run.label}: step {i} ({command[0]}) exited {rc}"
-                    + (", retrying" if attempt < grid.retries else f"; see {d / f'step{i}.log'}"))
-            else:
-                (d / "failed.json").write_text(json.dumps({"step": i, "command": command, "exit_code": rc,
-                                                           "log": str(d / f"step{i}.log")}))
-                return "failed"
+        failure = _run_steps(d, step_commands(grid, run), grid.retries, run.label, log)
+        if failure is not None:
+            (d / "failed.json").write_text(json.dumps(failure))
+            return "failed"
         return "done"
     finally:
         (d / "running.json").unlink(missing_ok=True)
+
+
+def prepare_dir(grid: GridConfig) -> Path:
+    return grid.grid_dir / "prepare"
+
+
+def prepare(grid: GridConfig, log: Callable[[str], None] = print) -> None:
+    """The grid's ``prepare`` steps (once, resumable like a run's); raises RuntimeError when one fails."""
+    if not grid.prepare:
+        return
+    d = prepare_dir(grid)
+    d.mkdir(parents=True, exist_ok=True)
+    commands = [[PROGRAMS[step[0]], *(arg.format(grid_dir=str(grid.grid_dir)) for arg in step[1:])]
+                for step in grid.prepare]
+    failure = _run_steps(d, commands, grid.retries, "prepare", log)
+    if failure is not None:
+        raise RuntimeError(f"prepare step {failure['step']} ({failure['command'][0]}) exited "
+                           f"{failure['exit_code']}; no run started (log: {failure['log']})")
 
 
 class LocalBackend:
@@ -168,6 +197,7 @@ def run_grid(grid: GridConfig, backend: LocalBackend | RayBackend,
              log: Callable[[str], None] = print) -> dict[Run, str]:
     """Every run not done yet, on ``backend``; returns each run's state afterwards."""
     runs = plan(grid)
+    prepare(grid, log)
     todo = [r for r in runs if run_state(grid, r) in ("left", "failed")]
     log(f"[experiment] {grid.name}: {len(runs)} runs, {len(runs) - len(todo)} done or running, {len(todo)} to run")
     results = backend.map(grid, todo, log) if todo else {}

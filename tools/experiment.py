@@ -78,7 +78,11 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as e:
         print(f"drivesim-experiment: error: {e}", file=sys.stderr)
         return 2
-    states = run_grid(grid, backend)
+    try:
+        states = run_grid(grid, backend)
+    except RuntimeError as e:
+        print(f"drivesim-experiment: error: {e}", file=sys.stderr)
+        return 1
     failed = [r for r, s in states.items() if s == "failed"]
     for run in failed:
         print(f"drivesim-experiment: {run.label} failed; see {run.run_dir}/failed.json", file=sys.stderr)

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import yaml
 
@@ -144,3 +145,32 @@ def test_the_shipped_grids_load_and_their_steps_parse():
             for command in step_commands(grid, run)[:-1]:
                 if command[0] == "tools.pretrain":
                     load_config([a for a in command if "=" in a and not a.startswith("-")])  # every item parses
+
+
+def test_prepare_steps_run_once_before_the_runs_and_stop_the_grid_when_they_fail(tmp_path):
+    bad = ["drivesim-pretrain", "--data", "{grid_dir}/none", "no_such_key=1"]
+    with pytest.raises(ValueError, match=re.escape("prepare[0][1]: unknown placeholder {run_dir}")):
+        grid_config(_grid(tmp_path, {"a": {"policy": "expert"}}, prepare=[["drivesim-eval", "{run_dir}"]]))
+    grid = grid_config(_grid(tmp_path, {"a": {"policy": "expert"}}, prepare=[bad]))
+    with pytest.raises(RuntimeError, match="prepare step 0"):
+        run_grid(grid, LocalBackend(1), log=lambda _: None)
+    log = grid.grid_dir / "prepare" / "step0.log"
+    assert log.read_text().count("# attempt") == 2 and not (grid.grid_dir / "a").exists()  # no run started
+
+
+def test_the_report_gathers_each_runs_offline_errors_over_seeds(tmp_path):
+    """Runs whose steps are done (markers and tables written by hand): the offline table holds the
+    last epoch's errors per validation set, averaged over the seeds."""
+    grid = grid_config(_grid(tmp_path, {"bc": {"policy": "expert", "metrics": "{run_dir}/metrics.csv"}},
+                             seeds=(1, 2, 3)))
+    for k, run in enumerate(plan(grid)):
+        run.run_dir.mkdir(parents=True)
+        (run.run_dir / "step0.done").write_text("{}")
+        pd.DataFrame([{"epoch": 1, "val_mae_steer": 9.0, "town_mae_steer": 9.0},
+                      {"epoch": 2, "val_mae_steer": 0.1 * (k + 1), "town_mae_steer": 0.5}]).to_csv(
+            run.run_dir / "metrics.csv", index=False)
+        pd.DataFrame([{"policy": "bc", "town": "Town02", "start": 1, "route_completion": 0.5 + 0.1 * k}]).to_csv(
+            run.run_dir / "eval.csv", index=False)
+    text = write_report(grid, tmp_path / "report", "test").read_text()
+    assert "| bc | val | 3 | 0.200 [" in text and "| bc | town | 3 | 0.500 [0.500, 0.500] |" in text
+    assert "| bc | Town02 | 0.600 [" in text
