@@ -54,7 +54,9 @@ def write_card(root: str | Path, wall_seconds: float, new_episodes: list[Path]) 
              f"| collection, per worker | {card['frames_per_s_per_worker']:.1f} frames/s |",
              f"| last run | {episodes_this_run} episodes in {wall_seconds:.0f} s, "
              f"{card['last_run']['frames_per_s']:.1f} frames/s overall |",
-             f"| state layout | {', '.join(card['state_layout'])} |", "",
+             f"| state layout | {', '.join(card['state_layout'])} |",
+             *(["| **privileged** | the state holds the route waypoints: data for a privileged baseline |"]
+               if any(n.startswith("waypoint") for n in card["state_layout"]) else []), "",
              "Config: `dataset.yaml`. Shard layout: `drivesim/dataset/shards.py`."]
     (root / "card.md").write_text("\n".join(lines) + "\n")
     return card

@@ -69,6 +69,7 @@ class DatasetConfig:
     driver: DriverConfig = field(default_factory=DriverConfig)
     compact_float: str = "float16"  # storage of large float groups (depth, LiDAR), as the replay stores them
     compression: str = "gzip"
+    privileged: bool = False  # allow a state with the route waypoints (a privileged baseline's data)
 
     def validate(self, prefix: str = "") -> None:
         at = f"{prefix}." if prefix else ""
@@ -90,8 +91,9 @@ class DatasetConfig:
         from drivesim.sensors.suite import SensorSuiteConfig
 
         suite = SensorSuiteConfig.from_dict(self.sensors, prefix=f"{at}sensors")
-        require(not suite.state.enabled or not suite.state.privileged, f"{at}sensors.state.route",
-                "a dataset records what the sensors see: use route 'command' or 'none', not the waypoints")
+        require(self.privileged or not suite.state.enabled or not suite.state.privileged, f"{at}sensors.state.route",
+                "a dataset records what the sensors see: use route 'command' or 'none', not the waypoints "
+                "(or privileged=true for a privileged baseline's data)")
 
     def episode_keys(self) -> list[tuple[str, str, int, int]]:
         return [(t, town, s, seed) for t in self.tasks for town in self.towns for s in self.starts for seed in self.seeds]

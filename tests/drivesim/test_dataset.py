@@ -189,3 +189,8 @@ def test_dagger_collection_labels_the_drivers_states_with_the_expert(tmp_path):
 def test_dagger_driver_config_is_checked():
     with pytest.raises(ValueError, match="driver.expert_probability"):
         dataset_config({"driver": {"policy": "x.pt", "expert_probability": 1.5}})
+
+
+def test_a_waypoints_dataset_needs_the_privileged_opt_in():
+    cfg = dataset_config({"sensors": {"state": {"route": "waypoints"}}, "privileged": True})
+    assert cfg.privileged and cfg.sensors["state"]["route"] == "waypoints"

@@ -134,17 +134,28 @@ def test_the_ray_backend_runs_a_grid(tmp_path):
         ray.shutdown()
 
 
-def test_the_shipped_grids_load_and_their_steps_parse():
+def test_the_shipped_grids_load_and_their_steps_parse(tmp_path):
+    """Every pretraining and training step's items resolve to a valid config (the files the grid
+    makes on the way stand in as empty ones)."""
     from tools.pretrain_driving import load_config
+    from tools.train import build_config, resolve_config_path
 
+    made = tmp_path / "bc.pt"
+    made.touch()
     for path in sorted((REPO / "experiments" / "grids").glob("*.yaml")):
         grid = load_grid(path.stem)
         runs = plan(grid)
         assert len({r.run_dir for r in runs}) == len(runs) >= 3 * 2
         for run in runs:
             for command in step_commands(grid, run)[:-1]:
+                items = [a for a in command if "=" in a and not a.startswith("-")]
                 if command[0] == "tools.pretrain":
-                    load_config([a for a in command if "=" in a and not a.startswith("-")])  # every item parses
+                    load_config(items)
+                elif command[0] == "tools.train":
+                    items = [f"train.policy.pretrained={made}" if a.startswith("train.policy.pretrained=") else a
+                             for a in items if not a.startswith("train.prior_data.paths=")]
+                    build_config(resolve_config_path(command[1]), [*items, "train.prior_data.paths=[]",
+                                                                    "train.prior_data.critic_updates=0"])
 
 
 def test_prepare_steps_run_once_before_the_runs_and_stop_the_grid_when_they_fail(tmp_path):
