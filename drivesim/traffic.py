@@ -7,7 +7,8 @@ speed) plus the next two lanes it has chosen. Per step, for every NPC:
 2. junction right-of-way: a vehicle may enter a junction only when no vehicle from another
    approach is inside it, and of several arriving in one step only the lowest-numbered one
    goes (the others stop at the line); the ego counts as an occupant from
-   ``ego_commit_distance`` before the junction on;
+   ``ego_commit_distance`` before the junction on (unless it waits at a red light); a red
+   light, and an amber one the vehicle can stop for, holds its approach the same way;
 3. the Intelligent Driver Model (Treiber et al. 2000) gives the acceleration;
 4. speed and arc length are integrated and vehicles move onto their next lane.
 
@@ -22,6 +23,7 @@ import numpy as np
 import torch
 
 from drivesim.lane_tensors import LaneTensors
+from drivesim.traffic_lights import AMBER, RED, STOP_LINE_OFFSET
 from scenes.configtools import require
 
 INF = 1e9
@@ -149,9 +151,10 @@ class Traffic:
 
     # ------------------------------------------------------------------ step
     def step(self, dt: float, ego_lane: torch.Tensor | None, ego_s: torch.Tensor | None,
-             ego_v: torch.Tensor | None) -> None:
+             ego_v: torch.Tensor | None, signals: torch.Tensor | None = None) -> None:
         """Advance all NPCs by ``dt``; the ego (per env: lane, s, speed) is a leader and a junction
-        occupant. ``ego_lane=None``: traffic without an ego."""
+        occupant. ``ego_lane=None``: traffic without an ego. ``signals`` (B, lanes): the colour of
+        each lane's traffic light (`drivesim.traffic_lights`), None without lights."""
         cfg, L = self.cfg, self.lanes
         B, M = self.lane.shape
         if M == 0:
@@ -196,11 +199,18 @@ class Traffic:
         # an ego about to enter a junction already holds it (NPCs yield; the ego cannot be relied on to)
         ego_next_node = L.node[L.succ[ego_lane, 0].clamp_min(0)]
         ego_commits = ~L.is_junction[ego_lane] & (L.length[ego_lane] - ego_s < cfg.ego_commit_distance) & has_ego
+        if signals is not None:  # an ego waiting at its red line holds nothing
+            ego_commits &= torch.gather(signals, 1, ego_lane[:, None])[:, 0] != RED
         occ_node[:, -1] = torch.where(ego_commits, ego_next_node, occ_node[:, -1])
         occ_pred[:, -1] = torch.where(ego_commits, ego_lane, occ_pred[:, -1])
         blocked = ((occ_node[:, None, :] == node_in[:, :, None]) & (occ_pred[:, None, :] != lane[:, :, None])).any(-1)
         blocked &= approaching
-        stop_gap = rem - 1.0
+        stop_gap = rem - STOP_LINE_OFFSET
+        if signals is not None:  # red: stop if braking hard can; amber: only if braking comfortably can
+            light = torch.gather(signals, 1, lane)
+            can_stop = stop_gap > v * v / (2 * cfg.decel)
+            can_stop_hard = stop_gap > v * v / (6 * cfg.decel)
+            blocked |= approaching & (((light == RED) & can_stop_hard) | ((light == AMBER) & can_stop))
         use_stop = blocked & (stop_gap < gap)
         gap = torch.where(use_stop, stop_gap, gap)
         v_lead = torch.where(use_stop, torch.zeros_like(v_lead), v_lead)

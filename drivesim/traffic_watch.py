@@ -12,7 +12,7 @@ STANDING_SPEED = 0.1
 class GridlockWatch:
     """Watches a :class:`~drivesim.traffic.Traffic` step by step. An NPC that stands for longer
     than ``limit_s`` simulated seconds is one gridlock event; it is counted once, and again
-    only after it has moved. The towns have no traffic lights yet, so nothing legitimately
+    only after it has moved. Without traffic lights nothing legitimately
     holds a car that long. A car behind a moving leader gets going within seconds, and a
     junction is held only while another car crosses it."""
 

@@ -16,12 +16,14 @@ from mani_skill.sensors.camera import CameraConfig
 from mani_skill.utils.structs import Pose
 
 from drivesim import maniskill_adapter as ms
+from drivesim.envs.ahead import vehicle_ahead_on_route
 from drivesim.envs.base import DriveSimBaseEnv
 from drivesim.geometry import obb_overlap, yaw_to_quat
 from drivesim.lane_tensors import LaneLocator, LaneTensors
 from drivesim.sensors.shader_packs import rgbd_shader_config
 from drivesim.town_builder import build_town, setup_lighting
 from drivesim.traffic import Traffic, TrafficConfig
+from drivesim.traffic_lights import PENALTY_RED_LIGHT, TrafficLights
 from drivesim.vehicle import SPEED, STEER
 from scenes import Town, load_town, resolve_spec
 from scenes.configtools import config_error, from_dict
@@ -47,6 +49,9 @@ class DriveSimTownEnv(DriveSimBaseEnv):
     ``num_collisions_static`` / ``num_lane_invasions`` (this episode), ``lane_invasion`` (this step),
     ``off_road``, ``off_route`` (more than 8 m from the route: terminates), ``lateral_error`` (m, to the route), ``heading_error`` (rad, to the lane),
     ``speed``, ``driving_score``, ``success``, ``fail``, and ``reward_<term>`` for each reward term.
+    With ``world.traffic_lights`` on, also ``traffic_light`` (the colour of the ego's approach,
+    `drivesim.traffic_lights`), ``stop_line_distance`` (m), ``red_light`` (this step) and
+    ``num_red_lights`` (this episode, each a 0.70 factor on the driving score).
     """
 
     DEFAULT_REWARDS: dict[str, float] = {}
@@ -84,6 +89,10 @@ class DriveSimTownEnv(DriveSimBaseEnv):
 
     def _build_world(self) -> None:
         build_town(self.scene, self.town)
+        lights = self.world_cfg.traffic_lights
+        self.lights = TrafficLights(self.town, lights) if lights.enabled else None
+        if self.lights is not None:
+            self.lights.build(self.scene)
         self.npcs = []
         for k in range(self.traffic_cfg.max_vehicles):
             colour = CAR_COLOURS[k % len(CAR_COLOURS)]
@@ -118,6 +127,9 @@ class DriveSimTownEnv(DriveSimBaseEnv):
                                                     "num_lane_invasions")})
         self.m.update({k: z(torch.bool) for k in ("collision_vehicle", "collision_static", "off_road",
                                                    "off_route", "lane_invasion", "_over_line")})
+        if self.lights is not None:
+            self.lights.bind(self.lane_tensors, self.num_envs, dev)
+            self.m.update(num_red_lights=z(torch.int32), red_light=z(torch.bool))
         self._prev_progress = z()
         self._prev_steer = z()
         self._ego_lane = z(torch.long)
@@ -150,6 +162,9 @@ class DriveSimTownEnv(DriveSimBaseEnv):
                            avoid_lanes=[s.route.lanes[:2] for s in starts], reserve=self._reserved_npcs(),
                            seed=int(rng.integers(2**31)))
         self._reset_task(env_idx, starts, rng)
+        if self.lights is not None:
+            self.lights.reset(env_idx, rng)
+            self.lights.paint()
         self._next_npc_view = None  # the traffic was just respawned
         self._apply_npc_poses()
         self._locate_ego()
@@ -165,6 +180,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
     # ------------------------------------------------------------------ stepping
     def _step_action(self, action: torch.Tensor) -> torch.Tensor:
         self._apply_npc_poses()  # the traffic state advanced at the end of the previous step
+        if self.lights is not None:
+            self.lights.paint()
         out = super()._step_action(action)
         # Every pose of this step is set and the frame is rendering: do the bookkeeping meanwhile —
         # the metrics of this frame, then the traffic's next state, which reacts to the ego's pose
@@ -175,7 +192,11 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         self._prev_steer = self.vehicle.state[:, STEER].clone()
         t1 = time.perf_counter()
         self._before_traffic_step()
-        self.traffic.step(self.vehicle_cfg.dt, self._ego_lane, self._ego_s, self.vehicle.state[:, SPEED])
+        signals = None
+        if self.lights is not None:
+            self.lights.step(self.vehicle_cfg.dt)
+            signals = self.lights.colours()
+        self.traffic.step(self.vehicle_cfg.dt, self._ego_lane, self._ego_s, self.vehicle.state[:, SPEED], signals)
         self._next_npc_view = self._traffic_view()
         self.timing["metrics_s"] += t1 - t0
         self.timing["traffic_s"] += time.perf_counter() - t1
@@ -266,6 +287,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         over = (q["lateral"].abs() > lane_w / 2 - half[1] + 0.2) & ~self.lane_tensors.is_junction[q["lane"]]
         m["lane_invasion"] = over & ~m["_over_line"]
         m["_over_line"] = over
+        if self.lights is not None:
+            m["red_light"] = self.lights.ran_red(q["lane"], first)
         self._task_metrics(first)
         if first is not None:  # the start pose counts no infractions
             for k in ("collision_vehicle", "collision_static", "off_road", "off_route", "lane_invasion"):
@@ -274,6 +297,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         m["num_collisions_vehicle"] += m["collision_vehicle"].to(torch.int32)
         m["num_collisions_static"] += m["collision_static"].to(torch.int32)
         m["num_lane_invasions"] += m["lane_invasion"].to(torch.int32)
+        if self.lights is not None:
+            m["num_red_lights"] += m["red_light"].to(torch.int32)
 
     # ------------------------------------------------------------------ info / metrics
     def route_completion(self) -> torch.Tensor:
@@ -282,6 +307,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
     def driving_score(self) -> torch.Tensor:
         penalty = PENALTY_VEHICLE ** self.m["num_collisions_vehicle"].float() * \
             PENALTY_STATIC ** self.m["num_collisions_static"].float()
+        if self.lights is not None:
+            penalty = penalty * PENALTY_RED_LIGHT ** self.m["num_red_lights"].float()
         return self.route_completion() * penalty
 
     def evaluate(self) -> dict:
@@ -294,6 +321,9 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         collided = m["collision_vehicle"] | m["collision_static"]
         info["success"] = (self.route.length - m["progress_m"] < 2.0) & ~collided & ~m["off_road"]
         info["fail"] = collided | m["off_road"] | m["off_route"]
+        if self.lights is not None:
+            info["traffic_light"], info["stop_line_distance"] = self.lights.ego_lights(
+                self._ego_lane, self._ego_s, self.vehicle_cfg.length / 2)
         info.update(self._task_info())
         return info
 
@@ -347,6 +377,9 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         near = self.route.s
         progress = self.route.project(s[:, None, :2], near - ROUTE_WINDOW_BACK, near + 5.0)[0][:, 0]
         gap, v_lead = self.vehicle_ahead_on_route()
+        if self.lights is not None:
+            gap, v_lead = self.lights.stop_ahead(self._ego_lane, self._ego_s, s[:, SPEED], self.vehicle_cfg.length / 2,
+                                                 gap, v_lead)
         return {"rear_xy": s[:, :2], "yaw": s[:, 2], "speed": s[:, SPEED], "routes": self.route,
                 "progress": progress, "speed_limit": self.target_speeds(), "lead_gap": gap, "lead_speed": v_lead}
 
@@ -355,35 +388,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         return self.m["speed_limit"]
 
     def vehicle_ahead_on_route(self, corridor: float = 2.6) -> tuple[torch.Tensor, torch.Tensor]:
-        """Bumper-to-bumper gap (m) and speed of the nearest active NPC ahead within ``corridor`` m of
-        the ego's route (1e3 m and 0 when none); a junction ahead held by crossing traffic counts
-        as a standing vehicle at the stop line."""
-        ego_s = self.route.s
-        view = self.npc_view
-        nxy = view["xy"]
-        if nxy.shape[1] == 0:
-            return torch.full_like(ego_s, 1e3), torch.zeros_like(ego_s)
-        ns, nlat = self.route.project(nxy, ego_s, ego_s + 80.0)
-        # a car past the route's end projects onto the end point, with its offset from the last
-        # segment's line as "lateral": that is no car on the route (it made a phantom standing
-        # leader at the end of a route that runs into a junction, which the car there waits for)
-        on_route = ns < self.route.length[:, None] - 1e-3
-        ahead = view["active"] & on_route & (nlat.abs() < corridor) & (ns > ego_s[:, None]) & \
-            (ns - ego_s[:, None] < 80.0)
-        gap = torch.where(ahead, ns - ego_s[:, None] - self.vehicle_cfg.length / 2 - float(CAR_HALF[0]),
-                          torch.full_like(ns, 1e3))
-        gap, k = gap.min(1)
-        v_lead = torch.gather(view["v"], 1, k[:, None])[:, 0]
-        # a junction ahead held by crossing traffic: a standing obstacle at the stop line
-        L, lane = self.lane_tensors, self._ego_lane
-        node_ahead = L.node[L.succ[lane, 0].clamp_min(0)]
-        npc_lane = view["lane"]
-        crossing = view["active"] & L.is_junction[npc_lane] & (L.node[npc_lane] == node_ahead[:, None]) \
-            & (L.pred[npc_lane] != lane[:, None])
-        held = ~L.is_junction[lane] & crossing.any(1)
-        stop_gap = L.length[lane] - self._ego_s - self.vehicle_cfg.length / 2 - 0.5
-        use = held & (stop_gap < gap) & (stop_gap > -1.0)
-        return torch.where(use, stop_gap, gap), torch.where(use, torch.zeros_like(v_lead), v_lead)
+        """Gap (m) and speed of what is ahead on the route (`drivesim.envs.ahead`)."""
+        return vehicle_ahead_on_route(self, corridor)
 
     @property
     def _default_human_render_camera_configs(self) -> CameraConfig:

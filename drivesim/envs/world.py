@@ -7,6 +7,7 @@ from typing import Any, Mapping
 
 import sapien
 
+from drivesim.traffic_lights import TrafficLightConfig
 from drivesim.vehicle import VehicleConfig
 from drivesim.weather import WeatherConfig
 from scenes.configtools import config_error, from_dict, require
@@ -38,10 +39,12 @@ class WorldConfig:
     boxes: tuple[dict, ...] = ()
     weather: WeatherConfig = field(default_factory=WeatherConfig)  # time of day and weather (drivesim.weather)
     randomize_colours: bool = False  # repaint buildings and cars every reset (drivesim.colours)
+    traffic_lights: TrafficLightConfig = field(default_factory=TrafficLightConfig)  # town tasks (drivesim.traffic_lights)
     box_specs: tuple[BoxSpec, ...] = field(default=(), init=False)
 
     def validate(self, prefix: str) -> None:
         self.weather.validate(f"{prefix}.weather")
+        self.traffic_lights.validate(f"{prefix}.traffic_lights")
         require(self.ground_half_extent > 0, f"{prefix}.ground_half_extent",
                 f"must be > 0, got {self.ground_half_extent}")
         specs = []

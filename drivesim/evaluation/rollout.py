@@ -83,6 +83,7 @@ class EpisodeResult:
     lane_invasions: int
     off_road: bool
     success: bool
+    red_lights: int = 0  # red lights run (only with world.traffic_lights)
     extra: dict = field(default_factory=dict)
     """the :data:`EXTRA_METRICS` the task reports"""
 
@@ -92,7 +93,7 @@ class EpisodeResult:
 
     @property
     def infraction_free(self) -> bool:
-        return self.collision_free and self.lane_invasions == 0 and not self.off_road
+        return self.collision_free and self.lane_invasions == 0 and not self.off_road and self.red_lights == 0
 
 
 def _scalar(x: Any) -> float:
@@ -119,7 +120,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int) -> EpisodeResult:
         collisions_vehicle=int(_scalar(info["num_collisions_vehicle"])),
         collisions_static=int(_scalar(info["num_collisions_static"])),
         lane_invasions=int(_scalar(info["num_lane_invasions"])), off_road=bool(_scalar(info["off_road"])),
-        success=bool(_scalar(info["success"])), extra=extra)
+        success=bool(_scalar(info["success"])), red_lights=int(_scalar(info.get("num_red_lights", 0))), extra=extra)
 
 
 def _run_cell(env_id: str, town: str, start: Any, policy: Policy, episodes: int, seed: int,

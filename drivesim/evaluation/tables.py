@@ -20,7 +20,7 @@ CELL_COLUMNS = {
     "route_completion": ("route_completion", "mean"), "collision_free": ("collision_free", "mean"),
     "driving_score": ("driving_score", "mean"), "success": ("success", "mean"),
     "collisions_vehicle": ("collisions_vehicle", "mean"), "collisions_static": ("collisions_static", "mean"),
-    "lane_invasions": ("lane_invasions", "mean"),
+    "lane_invasions": ("lane_invasions", "mean"), "red_lights": ("red_lights", "mean"),
 }
 GRID_SECTIONS = (
     ("Maximum episode reward (rows = towns, columns = start points)", "episode_return", "max"),
