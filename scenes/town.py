@@ -111,7 +111,24 @@ def _choose_starts(graph: LaneGraph, rng: np.random.Generator, spec: TownSpec) -
                      f"routes of >= {MIN_ROUTE_LENGTH:.0f} m and a junction turn; make the town larger")
 
 
-def _route_from(graph: LaneGraph, lane: int, s0: float, rng: np.random.Generator) -> Route | None:
+def random_route(graph: LaneGraph, rng: np.random.Generator, min_length: float = MIN_ROUTE_LENGTH,
+                 max_length: float = MAX_ROUTE_LENGTH, tries: int = 50) -> Start:
+    """A route between two random points of the town: a random spot on a road lane to a random
+    road lane, the shortest lane path, of ``min_length`` to ``max_length`` metres (Navigate's)."""
+    road_lanes = [l.index for l in graph.lanes if not l.is_junction and l.length > 12.0]
+    for _ in range(tries):
+        lane = int(rng.choice(road_lanes))
+        s0 = float(rng.uniform(4.0, graph.lanes[lane].length - 4.0))
+        route = _route_from(graph, lane, s0, rng, min_length, max_length, needs_turn=False)
+        if route is not None:
+            pos, yaw = graph.pose_at(lane, s0)
+            return Start(name="random", lane=lane, s=s0, position=pos, yaw=yaw, route=route)
+    raise ValueError(f"no route of {min_length:.0f}-{max_length:.0f} m found in {tries} tries")
+
+
+def _route_from(graph: LaneGraph, lane: int, s0: float, rng: np.random.Generator,
+                min_length: float = MIN_ROUTE_LENGTH, max_length: float = MAX_ROUTE_LENGTH,
+                needs_turn: bool = True) -> Route | None:
     goals = [l.index for l in graph.lanes if not l.is_junction and l.index != lane]
     for goal in rng.permutation(goals)[:60]:
         try:
@@ -119,9 +136,9 @@ def _route_from(graph: LaneGraph, lane: int, s0: float, rng: np.random.Generator
         except ValueError:
             continue
         route = Route(seq, graph, start_s=s0)
-        if not MIN_ROUTE_LENGTH <= route.length <= MAX_ROUTE_LENGTH:
+        if not min_length <= route.length <= max_length:
             continue
-        if not any(t in ("left", "right") for t in route.turns()):
+        if needs_turn and not any(t in ("left", "right") for t in route.turns()):
             continue
         return route
     return None

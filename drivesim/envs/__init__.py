@@ -18,5 +18,6 @@ class DriveSimEmptyEnv(DriveSimBaseEnv):
 # The town tasks register themselves on import (after the base classes above exist).
 from drivesim.envs.follow import FollowEnv  # noqa: E402
 from drivesim.envs.lane_keep import LaneKeepEnv  # noqa: E402
+from drivesim.envs.navigate import NavigateEnv  # noqa: E402
 
-__all__ = ["DriveSimBaseEnv", "DriveSimEmptyEnv", "LaneKeepEnv", "FollowEnv"]
+__all__ = ["DriveSimBaseEnv", "DriveSimEmptyEnv", "LaneKeepEnv", "FollowEnv", "NavigateEnv"]

@@ -147,7 +147,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         return xy.to(self.device), yaw.to(self.device)
 
     def _sample_routes(self, env_idx: torch.Tensor, start_xy: torch.Tensor, start_yaw: torch.Tensor) -> list:
-        return [self.town.starts[int(self._start_idx[e])].route for e in env_idx.tolist()]
+        return [s.route for s in self._episode_starts(env_idx)]
 
     def _initialize_episode(self, env_idx: torch.Tensor, options: dict) -> None:
         super()._initialize_episode(env_idx, options)
@@ -155,7 +155,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
             v[env_idx] = 0
         self._prev_progress[env_idx] = 0.0
         self._prev_steer[env_idx] = 0.0
-        starts = [self.town.starts[int(self._start_idx[e])] for e in env_idx.tolist()]
+        starts = self._episode_starts(env_idx)
         # one generator per reset, seeded from the reset envs' episode seeds: reproducible from reset(seed)
         rng = np.random.default_rng([int(x) for x in np.atleast_1d(self._episode_seed)[env_idx.cpu().numpy()]])
         self.traffic.reset(env_idx, rng, np.stack([s.position for s in starts]),
@@ -169,6 +169,10 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         self._apply_npc_poses()
         self._locate_ego()
         self._update_metrics(first=env_idx)
+
+    def _episode_starts(self, env_idx: torch.Tensor) -> list:
+        """The start (pose and route) of each reset env: the town's, chosen by ``_sample_start_poses``."""
+        return [self.town.starts[int(self._start_idx[e])] for e in env_idx.tolist()]
 
     def _reserved_npcs(self) -> int:
         """NPC slots (at the end) kept free of random traffic for the task (Follow's lead car)."""
@@ -343,11 +347,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         return total
 
     def progress_rate(self, reference_speed: torch.Tensor) -> torch.Tensor:
-        """Metres gained along the route this step / (reference speed · dt), clipped to [-1, 1].
-
-        Capped at 1 so that driving faster than the reference earns nothing per step, and
-        finishing the route sooner forfeits the steps' reward: a cap above 1 made speeding pay
-        (SAC policies ran at the 20 m/s clamp, cut turns and met oncoming traffic)."""
+        """Metres gained along the route this step / (reference speed · dt), clipped to [-1, 1]:
+        driving faster than the reference earns nothing more (docs/architecture.md, rewards)."""
         gained = self.m["progress_m"] - self._prev_progress
         return (gained / (reference_speed * self.vehicle_cfg.dt)).clamp(-1.0, 1.0)
 

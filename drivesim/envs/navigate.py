@@ -1,0 +1,104 @@
+"""DriveSim-Navigate-v0: drive a random route across the town through signalised junctions."""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+from mani_skill.utils.registration import register_env
+
+from drivesim.envs.lane_keep import LaneKeepEnv
+from scenes.configtools import config_error
+from scenes.town import random_route
+
+
+@register_env("DriveSim-Navigate-v0", max_episode_steps=6000)
+class NavigateEnv(LaneKeepEnv):
+    """Drive from one point of the town to another, scored like the CARLA leaderboard.
+
+    **Description**: the ego starts at a random spot on a road lane and is given the shortest
+    route to a random road lane ``route_length`` metres away (default 300–900 m, through any
+    number of junctions), among IDM traffic, with traffic lights on at the four-way junctions
+    (``world.traffic_lights``; pass ``{"enabled": False}`` to drive without them).
+    ``start=1..4`` drives the town's fixed Start k route instead.
+
+    **Randomizations**: the route (start spot and goal), NPC traffic, the lights' offsets; all
+    drawn from ``reset(seed)``.
+
+    **Success / termination**: success at the route's end (within 2 m); terminated on a
+    collision, driving off the road, leaving the route by more than 8 m (CARLA's route
+    deviation), or when the agent is blocked: no progress along the route for ``blocked_s``
+    seconds (CARLA's 180 s); truncated at ``max_episode_steps`` (6000 = 300 s, the timeout).
+    ``info`` holds the leaderboard's infractions (``num_collisions_vehicle``,
+    ``num_collisions_static``, ``num_red_lights``, ``off_road``, ``off_route``, ``blocked``)
+    and ``driving_score`` = route completion × 0.60 per vehicle collision × 0.65 per static one
+    × 0.70 per red light.
+
+    **Reward terms**: LaneKeep's (progress, speed, lateral, heading, smooth, lane invasion,
+    collision, off-road, success) plus ``red_light``: −1 on entering a junction on red.
+    """
+
+    DEFAULT_REWARDS = {**LaneKeepEnv.DEFAULT_REWARDS, "red_light": 20.0}
+    DEFAULT_TRAFFIC_DENSITY = 3.0
+
+    def __init__(self, *args: Any, start: Any = "random", route_length: tuple[float, float] = (300.0, 900.0),
+                 blocked_s: float = 180.0, world: dict | None = None, **kwargs: Any):
+        if not (isinstance(route_length, (list, tuple)) and len(route_length) == 2
+                and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in route_length)
+                and 50.0 <= route_length[0] <= route_length[1] <= 5000.0):
+            raise config_error("route_length", f"must be [min, max] metres with 50 <= min <= max <= 5000, "
+                                               f"got {route_length!r}")
+        if isinstance(blocked_s, bool) or not isinstance(blocked_s, (int, float)) or not 1.0 <= blocked_s <= 3600.0:
+            raise config_error("blocked_s", f"must be a number of seconds in [1, 3600], got {blocked_s!r}")
+        self.route_length = (float(route_length[0]), float(route_length[1]))
+        self.blocked_s = float(blocked_s)
+        world = dict(world or {})
+        if not isinstance(world.get("traffic_lights", {}), dict):
+            raise config_error("world.traffic_lights", f"expected a dict, got {world['traffic_lights']!r}")
+        world["traffic_lights"] = {"enabled": True, **world.get("traffic_lights", {})}
+        self._nav_starts: dict[int, Any] = {}
+        super().__init__(*args, start=start, world=world, **kwargs)
+
+    def _load_scene(self, options: dict) -> None:
+        super()._load_scene(options)
+        z = lambda dtype=torch.float32: torch.zeros(self.num_envs, dtype=dtype, device=self.device)  # noqa: E731
+        self.m.update(blocked=z(torch.bool), _stalled_steps=z(torch.int32), _stall_progress=z())
+
+    def _sample_start_poses(self, env_idx: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        if self.start_choice != "random":
+            return super()._sample_start_poses(env_idx)
+        self._start_idx[env_idx] = 0
+        for e in env_idx.tolist():
+            rng = np.random.default_rng(int(self._batched_episode_rng[e].randint(2**31)))
+            self._nav_starts[e] = random_route(self.town.lanes, rng, *self.route_length)
+            self.route.reserve(len(self._nav_starts[e].route.points) + 1)
+        starts = [self._nav_starts[e] for e in env_idx.tolist()]
+        xy = torch.tensor(np.stack([s.position for s in starts]), dtype=torch.float32, device=self.device)
+        yaw = torch.tensor([s.yaw for s in starts], dtype=torch.float32, device=self.device)
+        return xy, yaw
+
+    def _episode_starts(self, env_idx: torch.Tensor) -> list:
+        if self.start_choice != "random":
+            return super()._episode_starts(env_idx)
+        return [self._nav_starts[e] for e in env_idx.tolist()]
+
+    def _task_metrics(self, first: torch.Tensor | None) -> None:
+        m = self.m
+        moved = m["progress_m"] > m["_stall_progress"] + 0.5
+        m["_stall_progress"] = torch.where(moved, m["progress_m"], m["_stall_progress"])
+        m["_stalled_steps"] = torch.where(moved, torch.zeros_like(m["_stalled_steps"]), m["_stalled_steps"] + 1)
+        if first is not None:
+            m["_stall_progress"][first] = m["progress_m"][first]
+            m["_stalled_steps"][first] = 0
+        m["blocked"] = m["_stalled_steps"] * self.vehicle_cfg.dt >= self.blocked_s
+
+    def evaluate(self) -> dict:
+        info = super().evaluate()
+        info["fail"] = info["fail"] | self.m["blocked"]
+        return info
+
+    def reward_terms(self, info: dict) -> dict[str, torch.Tensor]:
+        terms = super().reward_terms(info)
+        red = self.m["red_light"] if self.lights is not None else torch.zeros_like(info["success"])
+        terms["red_light"] = -self.reward_weights["red_light"] * red.float()
+        return terms
