@@ -9,6 +9,7 @@ builds one copy per parallel sub-scene from the same record).
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
 from pathlib import Path
@@ -18,6 +19,7 @@ import numpy as np
 import sapien
 
 from scenes import Town
+from scenes.mesh import Mesh
 
 SKY_TOP = np.array([0.38, 0.58, 0.86], dtype=np.float32)
 SKY_HORIZON = np.array([0.78, 0.86, 0.95], dtype=np.float32)
@@ -41,6 +43,26 @@ def write_town_meshes(town: Town, cache_dir: Path | None = None) -> dict[str, Pa
             os.replace(tmp, path)
         paths[name] = path
     return paths
+
+
+def mesh_actor(scene: Any, mesh: Mesh, rgba: tuple[float, ...], name: str, kinematic: bool = False,
+               pose: sapien.Pose | None = None) -> Any:
+    """One visual-only actor of ``mesh`` in one material (static, or kinematic to move it): a
+    merged mesh is one draw per camera where separate boxes are one each. The OBJ is cached
+    by its content."""
+    text = mesh.to_obj()
+    folder = mesh_cache_dir() / "parts"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{hashlib.sha256(text.encode()).hexdigest()[:20]}.obj"
+    if not path.exists():
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    builder = scene.create_actor_builder()
+    builder.add_visual_from_file(str(path), material=sapien.render.RenderMaterial(base_color=list(rgba), roughness=0.8))
+    builder.set_initial_pose(pose or sapien.Pose())
+    return builder.build_kinematic(name=name) if kinematic else builder.build_static(name=name)
 
 
 def build_town(scene: Any, town: Town, cache_dir: Path | None = None, name_prefix: str = "town") -> list[Any]:

@@ -151,10 +151,13 @@ class Traffic:
 
     # ------------------------------------------------------------------ step
     def step(self, dt: float, ego_lane: torch.Tensor | None, ego_s: torch.Tensor | None,
-             ego_v: torch.Tensor | None, signals: torch.Tensor | None = None) -> None:
+             ego_v: torch.Tensor | None, signals: torch.Tensor | None = None,
+             obstacles: torch.Tensor | None = None) -> None:
         """Advance all NPCs by ``dt``; the ego (per env: lane, s, speed) is a leader and a junction
         occupant. ``ego_lane=None``: traffic without an ego. ``signals`` (B, lanes): the colour of
-        each lane's traffic light (`drivesim.traffic_lights`), None without lights."""
+        each lane's traffic light (`drivesim.traffic_lights`), None without lights. ``obstacles``
+        (B, K, 2): (lane, arc length) of standing obstacles such as walkers on the road (lane −1:
+        none), each a standing leader."""
         cfg, L = self.cfg, self.lanes
         B, M = self.lane.shape
         if M == 0:
@@ -190,6 +193,13 @@ class Traffic:
         dist, lead = d.min(-1)
         gap = dist - cfg.car_length
         v_lead = torch.gather(v_j, 1, lead)
+        if obstacles is not None:
+            o_lane, o_s = obstacles[..., 0].long()[:, None], obstacles[..., 1][:, None]  # (B, 1, K)
+            d_o = torch.where((o_lane == li) & (o_s > si), o_s - si, torch.full_like(o_s.expand(-1, M, -1), INF))
+            d_o = torch.where((o_lane == n1[:, :, None]) & (o_lane >= 0), rem[:, :, None] + o_s, d_o)
+            gap_o = d_o.min(-1).values - cfg.car_length / 2 - 1.0
+            v_lead = torch.where(gap_o < gap, torch.zeros_like(v_lead), v_lead)
+            gap = torch.minimum(gap, gap_o)
 
         # junction right-of-way: stop at the end of the lane while another approach occupies the junction
         approaching = ~L.is_junction[lane] & L.is_junction[n1]

@@ -26,7 +26,9 @@ import torch
 
 from drivesim.lane_tensors import LaneTensors
 from drivesim.maniskill_adapter import actor_entities
+from drivesim.town_builder import mesh_actor
 from scenes.configtools import require
+from scenes.mesh import MeshBuilder
 from scenes.town import Town
 
 NONE, GREEN, AMBER, RED = -1, 0, 1, 2
@@ -117,36 +119,41 @@ class TrafficLights:
     def __init__(self, town: Town, cfg: TrafficLightConfig):
         self.cfg, self.town = cfg, town
         self.nodes, self.approaches = signal_approaches(town, cfg)
-        self.heads: list[Any] = []
-        self.stop_lines: list[Any] = []
+        self.heads: list[Any] = []  # the lit lamp of each approach
 
     # ------------------------------------------------------------------ scene
     def build(self, scene: Any) -> None:
-        """The stop lines and signal heads (visual only: nothing to collide with)."""
+        """The stop lines, poles, housings and unlit lamps as a few merged static meshes, and per
+        head one lit lamp that moves to the slot of the phase's colour (visual only)."""
         graph, spec = self.town.lanes, self.town.spec
-        white = sapien.render.RenderMaterial(base_color=[0.95, 0.95, 0.95, 1.0], roughness=0.8)
+        lines, poles, housings = MeshBuilder(), MeshBuilder(), MeshBuilder()
+        unlit = [MeshBuilder() for _ in LAMPS]
         for a in self.approaches:
             for lane in a.lanes:
                 pts = graph.lanes[lane].points
                 yaw = _end_heading(pts)
                 xy = pts[-1] - STOP_LINE_OFFSET * np.array([math.cos(yaw), math.sin(yaw)])
-                b = scene.create_actor_builder()
-                b.add_box_visual(half_size=[0.2, spec.lane_width / 2, 0.01], material=white)
-                b.initial_pose = _pose(xy, 0.02, yaw)
-                self.stop_lines.append(b.build_static(name=f"town_marking_stopline_{lane}"))
-        for k, a in enumerate(self.approaches):
-            b = scene.create_actor_builder()
-            grey = sapien.render.RenderMaterial(base_color=[0.25, 0.25, 0.25, 1.0], roughness=0.7)
-            b.add_box_visual(pose=sapien.Pose([0.0, 0.0, POLE_HEIGHT / 2]), half_size=[0.08, 0.08, POLE_HEIGHT / 2],
-                             material=grey)
-            b.add_box_visual(pose=sapien.Pose([0.0, 0.0, POLE_HEIGHT + 0.85]), half_size=[0.2, 0.38, 0.9],
-                             material=sapien.render.RenderMaterial(base_color=[0.08, 0.08, 0.08, 1.0]))
-            for i, rgb in enumerate(LAMPS):  # one material each: they are repainted one by one
-                mat = sapien.render.RenderMaterial(base_color=[*(LAMP_OFF * c for c in rgb), 1.0])
-                b.add_box_visual(pose=sapien.Pose([0.21, 0.0, POLE_HEIGHT + 1.43 - 0.58 * i]),
-                                 half_size=[0.02, 0.26, 0.26], material=mat)
-            b.initial_pose = _pose(np.asarray(a.head_xy), 0.0, a.head_yaw)
-            self.heads.append(b.build_static(name=f"traffic_light_{k}"))
+                lines.box(np.array([xy[0], xy[1], 0.02]), yaw, np.array([0.2, spec.lane_width / 2, 0.01]))
+            poles.box(self._at(a, 0.0, POLE_HEIGHT / 2), a.head_yaw, np.array([0.08, 0.08, POLE_HEIGHT / 2]))
+            housings.box(self._at(a, 0.0, POLE_HEIGHT + 0.85), a.head_yaw, np.array([0.2, 0.38, 0.9]))
+            for i in range(len(LAMPS)):
+                unlit[i].box(self._at(a, 0.21, _lamp_z(i)), a.head_yaw, np.array([0.02, 0.26, 0.26]))
+        mesh_actor(scene, lines.build(), (0.95, 0.95, 0.95, 1.0), "town_marking_stop_lines")
+        mesh_actor(scene, poles.build(), (0.25, 0.25, 0.25, 1.0), "traffic_light_poles")
+        mesh_actor(scene, housings.build(), (0.08, 0.08, 0.08, 1.0), "traffic_light_housings")
+        for i, rgb in enumerate(LAMPS):
+            mesh_actor(scene, unlit[i].build(), (*(LAMP_OFF * c for c in rgb), 1.0), f"traffic_light_unlit_{i}")
+        lamp = MeshBuilder()
+        lamp.box(np.zeros(3), 0.0, np.array([0.02, 0.26, 0.26]))
+        for k in range(len(self.approaches)):
+            self.heads.append(mesh_actor(scene, lamp.build(), (1.0, 1.0, 1.0, 1.0), f"traffic_light_lamp_{k}",
+                                         kinematic=True, pose=sapien.Pose([0.0, 0.0, -50.0])))
+
+    @staticmethod
+    def _at(a: Approach, forward: float, z: float) -> np.ndarray:
+        """A point ``forward`` metres in front of head ``a``'s pole, ``z`` high."""
+        x, y = a.head_xy
+        return np.array([x + forward * math.cos(a.head_yaw), y + forward * math.sin(a.head_yaw), z])
 
     def bind(self, lanes: LaneTensors, num_envs: int, device: torch.device | str) -> None:
         """The batched state, once the lane tensors exist."""
@@ -216,21 +223,27 @@ class TrafficLights:
 
     # ------------------------------------------------------------------ the heads' lamps
     def paint(self) -> None:
-        """Light each head's lamp of its current colour (only heads whose colour changed)."""
+        """Move each head's lit lamp to the slot of its colour, in that colour (heads that changed)."""
         if not self.heads:
             return
         now = self.colours()[:, self.head_lane].cpu().numpy()
-        changed = np.argwhere(now != self._painted)
-        for env, k in changed:
+        for env, k in np.argwhere(now != self._painted):
+            slot = (RED, AMBER, GREEN).index(int(now[env, k]))
             entities = actor_entities(self.heads[k])
             entity = entities[env] if env < len(entities) else entities[0]
-            shapes = [s for c in entity.components for s in getattr(c, "render_shapes", ())]
-            for i, rgb in enumerate(LAMPS):
-                on = now[env, k] == (RED, AMBER, GREEN)[i]
-                for part in shapes[2 + i].parts:
-                    part.material.base_color = [*(c if on else LAMP_OFF * c for c in rgb), 1.0]
-                    part.material.emission = [*rgb, 1.0] if on else [0.0, 0.0, 0.0, 0.0]
+            a = self.approaches[k]
+            entity.pose = _pose(self._at(a, 0.235, 0.0)[:2], _lamp_z(slot), a.head_yaw)
+            for comp in entity.components:
+                for shape in getattr(comp, "render_shapes", ()):
+                    for part in shape.parts:
+                        part.material.base_color = [*LAMPS[slot], 1.0]
+                        part.material.emission = [*LAMPS[slot], 1.0]
         self._painted = now
+
+
+def _lamp_z(slot: int) -> float:
+    """Height of a lamp's centre: red on top, then amber, then green."""
+    return POLE_HEIGHT + 1.43 - 0.58 * slot
 
 
 def _pose(xy: np.ndarray, z: float, yaw: float) -> sapien.Pose:

@@ -19,20 +19,21 @@ class NavigateEnv(LaneKeepEnv):
     **Description**: the ego starts at a random spot on a road lane and is given the shortest
     route to a random road lane ``route_length`` metres away (default 300–900 m, through any
     number of junctions), among IDM traffic, with traffic lights on at the four-way junctions
-    (``world.traffic_lights``; pass ``{"enabled": False}`` to drive without them).
+    (``world.traffic_lights``) and walkers who cross at the zebras (``world.pedestrians``); pass
+    ``{"enabled": False}`` to drive without either.
     ``start=1..4`` drives the town's fixed Start k route instead.
 
-    **Randomizations**: the route (start spot and goal), NPC traffic, the lights' offsets; all
-    drawn from ``reset(seed)``.
+    **Randomizations**: the route (start spot and goal), NPC traffic, the lights' offsets, the
+    walkers' places, speeds and trips; all drawn from ``reset(seed)``.
 
     **Success / termination**: success at the route's end (within 2 m); terminated on a
-    collision, driving off the road, leaving the route by more than 8 m (CARLA's route
+    collision (vehicle, static or pedestrian), driving off the road, leaving the route by more than 8 m (CARLA's route
     deviation), or when the agent is blocked: no progress along the route for ``blocked_s``
     seconds (CARLA's 180 s); truncated at ``max_episode_steps`` (6000 = 300 s, the timeout).
-    ``info`` holds the leaderboard's infractions (``num_collisions_vehicle``,
-    ``num_collisions_static``, ``num_red_lights``, ``off_road``, ``off_route``, ``blocked``)
-    and ``driving_score`` = route completion × 0.60 per vehicle collision × 0.65 per static one
-    × 0.70 per red light.
+    ``info`` holds the leaderboard's infractions (``num_collisions_pedestrian``,
+    ``num_collisions_vehicle``, ``num_collisions_static``, ``num_red_lights``, ``off_road``,
+    ``off_route``, ``blocked``) and ``driving_score`` = route completion × 0.50 per pedestrian
+    hit × 0.60 per vehicle collision × 0.65 per static one × 0.70 per red light.
 
     **Reward terms**: LaneKeep's (progress, speed, lateral, heading, smooth, lane invasion,
     collision, off-road, success) plus ``red_light``: −1 on entering a junction on red.
@@ -53,9 +54,10 @@ class NavigateEnv(LaneKeepEnv):
         self.route_length = (float(route_length[0]), float(route_length[1]))
         self.blocked_s = float(blocked_s)
         world = dict(world or {})
-        if not isinstance(world.get("traffic_lights", {}), dict):
-            raise config_error("world.traffic_lights", f"expected a dict, got {world['traffic_lights']!r}")
-        world["traffic_lights"] = {"enabled": True, **world.get("traffic_lights", {})}
+        for key in ("traffic_lights", "pedestrians"):  # on unless turned off
+            if not isinstance(world.get(key, {}), dict):
+                raise config_error(f"world.{key}", f"expected a dict, got {world[key]!r}")
+            world[key] = {"enabled": True, **world.get(key, {})}
         self._nav_starts: dict[int, Any] = {}
         super().__init__(*args, start=start, world=world, **kwargs)
 

@@ -18,12 +18,12 @@ from mani_skill.utils.structs import Pose
 from drivesim import maniskill_adapter as ms
 from drivesim.envs.ahead import vehicle_ahead_on_route
 from drivesim.envs.base import DriveSimBaseEnv
+from drivesim.envs.features import LightsFeature, world_features
 from drivesim.geometry import obb_overlap, yaw_to_quat
 from drivesim.lane_tensors import LaneLocator, LaneTensors
 from drivesim.sensors.shader_packs import rgbd_shader_config
 from drivesim.town_builder import build_town, setup_lighting
 from drivesim.traffic import Traffic, TrafficConfig
-from drivesim.traffic_lights import PENALTY_RED_LIGHT, TrafficLights
 from drivesim.vehicle import SPEED, STEER
 from scenes import Town, load_town, resolve_spec
 from scenes.configtools import config_error, from_dict
@@ -89,10 +89,10 @@ class DriveSimTownEnv(DriveSimBaseEnv):
 
     def _build_world(self) -> None:
         build_town(self.scene, self.town)
-        lights = self.world_cfg.traffic_lights
-        self.lights = TrafficLights(self.town, lights) if lights.enabled else None
-        if self.lights is not None:
-            self.lights.build(self.scene)
+        self.features = world_features(self.world_cfg, self.town)
+        for feature in self.features:
+            feature.build(self.scene)
+        self.lights = next((f.lights for f in self.features if isinstance(f, LightsFeature)), None)
         self.npcs = []
         for k in range(self.traffic_cfg.max_vehicles):
             colour = CAR_COLOURS[k % len(CAR_COLOURS)]
@@ -127,9 +127,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
                                                     "num_lane_invasions")})
         self.m.update({k: z(torch.bool) for k in ("collision_vehicle", "collision_static", "off_road",
                                                    "off_route", "lane_invasion", "_over_line")})
-        if self.lights is not None:
-            self.lights.bind(self.lane_tensors, self.num_envs, dev)
-            self.m.update(num_red_lights=z(torch.int32), red_light=z(torch.bool))
+        for feature in self.features:
+            self.m.update(feature.bind(self))
         self._prev_progress = z()
         self._prev_steer = z()
         self._ego_lane = z(torch.long)
@@ -162,9 +161,9 @@ class DriveSimTownEnv(DriveSimBaseEnv):
                            avoid_lanes=[s.route.lanes[:2] for s in starts], reserve=self._reserved_npcs(),
                            seed=int(rng.integers(2**31)))
         self._reset_task(env_idx, starts, rng)
-        if self.lights is not None:
-            self.lights.reset(env_idx, rng)
-            self.lights.paint()
+        for feature in self.features:
+            feature.reset(self, env_idx, rng)
+            feature.show(self)
         self._next_npc_view = None  # the traffic was just respawned
         self._apply_npc_poses()
         self._locate_ego()
@@ -184,8 +183,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
     # ------------------------------------------------------------------ stepping
     def _step_action(self, action: torch.Tensor) -> torch.Tensor:
         self._apply_npc_poses()  # the traffic state advanced at the end of the previous step
-        if self.lights is not None:
-            self.lights.paint()
+        for feature in self.features:
+            feature.show(self)
         out = super()._step_action(action)
         # Every pose of this step is set and the frame is rendering: do the bookkeeping meanwhile —
         # the metrics of this frame, then the traffic's next state, which reacts to the ego's pose
@@ -196,11 +195,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         self._prev_steer = self.vehicle.state[:, STEER].clone()
         t1 = time.perf_counter()
         self._before_traffic_step()
-        signals = None
-        if self.lights is not None:
-            self.lights.step(self.vehicle_cfg.dt)
-            signals = self.lights.colours()
-        self.traffic.step(self.vehicle_cfg.dt, self._ego_lane, self._ego_s, self.vehicle.state[:, SPEED], signals)
+        respect = {k: v for f in self.features for k, v in f.advance(self, self.vehicle_cfg.dt).items()}
+        self.traffic.step(self.vehicle_cfg.dt, self._ego_lane, self._ego_s, self.vehicle.state[:, SPEED], **respect)
         self._next_npc_view = self._traffic_view()
         self.timing["metrics_s"] += t1 - t0
         self.timing["traffic_s"] += time.perf_counter() - t1
@@ -291,8 +287,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         over = (q["lateral"].abs() > lane_w / 2 - half[1] + 0.2) & ~self.lane_tensors.is_junction[q["lane"]]
         m["lane_invasion"] = over & ~m["_over_line"]
         m["_over_line"] = over
-        if self.lights is not None:
-            m["red_light"] = self.lights.ran_red(q["lane"], first)
+        for feature in self.features:
+            feature.metrics(self, first)
         self._task_metrics(first)
         if first is not None:  # the start pose counts no infractions
             for k in ("collision_vehicle", "collision_static", "off_road", "off_route", "lane_invasion"):
@@ -301,8 +297,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         m["num_collisions_vehicle"] += m["collision_vehicle"].to(torch.int32)
         m["num_collisions_static"] += m["collision_static"].to(torch.int32)
         m["num_lane_invasions"] += m["lane_invasion"].to(torch.int32)
-        if self.lights is not None:
-            m["num_red_lights"] += m["red_light"].to(torch.int32)
+        for feature in self.features:
+            feature.count(self)
 
     # ------------------------------------------------------------------ info / metrics
     def route_completion(self) -> torch.Tensor:
@@ -311,8 +307,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
     def driving_score(self) -> torch.Tensor:
         penalty = PENALTY_VEHICLE ** self.m["num_collisions_vehicle"].float() * \
             PENALTY_STATIC ** self.m["num_collisions_static"].float()
-        if self.lights is not None:
-            penalty = penalty * PENALTY_RED_LIGHT ** self.m["num_red_lights"].float()
+        for feature in self.features:
+            penalty = penalty * feature.penalty(self)
         return self.route_completion() * penalty
 
     def evaluate(self) -> dict:
@@ -325,9 +321,9 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         collided = m["collision_vehicle"] | m["collision_static"]
         info["success"] = (self.route.length - m["progress_m"] < 2.0) & ~collided & ~m["off_road"]
         info["fail"] = collided | m["off_road"] | m["off_route"]
-        if self.lights is not None:
-            info["traffic_light"], info["stop_line_distance"] = self.lights.ego_lights(
-                self._ego_lane, self._ego_s, self.vehicle_cfg.length / 2)
+        for feature in self.features:
+            extra = feature.info(self)
+            info.update(extra, fail=info["fail"] | extra.get("fail", False))
         info.update(self._task_info())
         return info
 
@@ -378,9 +374,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         near = self.route.s
         progress = self.route.project(s[:, None, :2], near - ROUTE_WINDOW_BACK, near + 5.0)[0][:, 0]
         gap, v_lead = self.vehicle_ahead_on_route()
-        if self.lights is not None:
-            gap, v_lead = self.lights.stop_ahead(self._ego_lane, self._ego_s, s[:, SPEED], self.vehicle_cfg.length / 2,
-                                                 gap, v_lead)
+        for feature in self.features:
+            gap, v_lead = feature.expert_gap(self, gap, v_lead)
         return {"rear_xy": s[:, :2], "yaw": s[:, 2], "speed": s[:, SPEED], "routes": self.route,
                 "progress": progress, "speed_limit": self.target_speeds(), "lead_gap": gap, "lead_speed": v_lead}
 

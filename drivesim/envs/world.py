@@ -7,6 +7,7 @@ from typing import Any, Mapping
 
 import sapien
 
+from drivesim.pedestrians import PedestrianConfig
 from drivesim.traffic_lights import TrafficLightConfig
 from drivesim.vehicle import VehicleConfig
 from drivesim.weather import WeatherConfig
@@ -40,11 +41,13 @@ class WorldConfig:
     weather: WeatherConfig = field(default_factory=WeatherConfig)  # time of day and weather (drivesim.weather)
     randomize_colours: bool = False  # repaint buildings and cars every reset (drivesim.colours)
     traffic_lights: TrafficLightConfig = field(default_factory=TrafficLightConfig)  # town tasks (drivesim.traffic_lights)
+    pedestrians: PedestrianConfig = field(default_factory=PedestrianConfig)  # town tasks (drivesim.pedestrians)
     box_specs: tuple[BoxSpec, ...] = field(default=(), init=False)
 
     def validate(self, prefix: str) -> None:
         self.weather.validate(f"{prefix}.weather")
         self.traffic_lights.validate(f"{prefix}.traffic_lights")
+        self.pedestrians.validate(f"{prefix}.pedestrians")
         require(self.ground_half_extent > 0, f"{prefix}.ground_half_extent",
                 f"must be > 0, got {self.ground_half_extent}")
         specs = []

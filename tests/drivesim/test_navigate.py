@@ -25,7 +25,7 @@ def test_routes_are_random_per_seed_and_repeat_for_a_seed():
         assert 150.0 <= key[1] <= 400.0 + 1.0
         assert firsts.setdefault(seed, key) == key
     assert firsts[0] != firsts[1]
-    assert u.lights is not None  # lights on by default in Navigate
+    assert u.lights is not None and len(u.features) == 2  # lights and walkers on by default in Navigate
     env.close()
 
 
@@ -44,7 +44,8 @@ def test_a_car_that_stands_still_is_ended_as_blocked():
 
 @pytest.mark.parametrize("kwargs, key", [({"route_length": (500.0, 100.0)}, "route_length"),
                                          ({"blocked_s": -1}, "blocked_s"),
-                                         ({"world": {"traffic_lights": {"green_s": 0.0}}}, "world.traffic_lights.green_s")])
+                                         ({"world": {"traffic_lights": {"green_s": 0.0}}},
+                                          "world.traffic_lights.green_s")])
 def test_bad_navigate_kwargs_name_the_key(kwargs, key):
     with pytest.raises(ValueError, match="^" + key.replace(".", r"\.")):
         _env(**kwargs)

@@ -38,8 +38,8 @@ def test_each_junction_gives_one_axis_at_a_time_green_then_amber_then_red(town):
     for _ in range(int(2 * cfg.cycle_s / dt)):
         colours = lights.colours()[0]
         for j in range(len(lights.nodes)):
-            by_group = [{int(colours[l]) for a in lights.approaches if a.junction == j and a.group == g for l in a.lanes}
-                        for g in (0, 1)]
+            by_group = [{int(colours[l]) for a in lights.approaches if a.junction == j and a.group == g
+                         for l in a.lanes} for g in (0, 1)]
             assert all(len(g) == 1 for g in by_group)  # every lane of an axis shows the same
             assert RED in (by_group[0] | by_group[1])  # never both axes going
         seen.append(int(colours[lights.approaches[0].lanes[0]]))
