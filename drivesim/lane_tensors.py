@@ -13,7 +13,8 @@ class LaneTensors:
 
     ``points`` (L, P, 2), ``cum`` (L, P), ``length`` (L,), ``succ`` (L, S) successor ids padded with −1,
     ``n_succ`` (L,), ``node`` (L,) junction of a connector (−1 for road lanes), ``pred`` (L,) the single
-    predecessor of a connector (−1 for road lanes), ``speed_limit`` (L,), ``is_junction`` (L,),
+    predecessor of a connector (−1 for road lanes), ``speed_limit`` (L,), ``is_junction`` (L,), ``left`` / ``right`` (L,) the same-direction
+    neighbour lanes (−1: none),
     ``shared_start`` (L, L): for two connectors leaving the same lane (a turn and the straight
     on), the arc length along which their centre lines stay closer than ``part_distance`` — a car
     there still occupies the other's path; 0 for every other pair."""
@@ -47,6 +48,8 @@ class LaneTensors:
                                  device=self.device)
         self.speed_limit = torch.tensor([l.speed_limit for l in lanes], dtype=torch.float32, device=self.device)
         self.is_junction = torch.tensor([l.is_junction for l in lanes], dtype=torch.bool, device=self.device)
+        self.left = torch.tensor([l.left for l in lanes], dtype=torch.long, device=self.device)
+        self.right = torch.tensor([l.right for l in lanes], dtype=torch.long, device=self.device)
         self.shared_start = self._shared_starts(graph, part_distance)
 
     def _shared_starts(self, graph: LaneGraph, part_distance: float) -> torch.Tensor:

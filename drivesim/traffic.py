@@ -17,11 +17,12 @@ random, and can be given a commanded speed that IDM may only lower.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
 
+from drivesim.lane_change import LaneChangeConfig, mobil_targets
 from drivesim.lane_tensors import LaneTensors
 from drivesim.traffic_lights import AMBER, RED, STOP_LINE_OFFSET
 from scenes.configtools import require
@@ -45,6 +46,7 @@ class TrafficConfig:
     spawn_spacing: float = 12.0
     ego_clearance: float = 25.0
     ego_commit_distance: float = 15.0  # m before a junction from which the ego holds it
+    lane_changes: LaneChangeConfig = field(default_factory=LaneChangeConfig)  # MOBIL (drivesim.lane_change)
 
     def validate(self, prefix: str) -> None:
         require(self.density >= 0, f"{prefix}.density", f"must be >= 0, got {self.density}")
@@ -53,6 +55,7 @@ class TrafficConfig:
             require(getattr(self, key) > 0, f"{prefix}.{key}", f"must be > 0, got {getattr(self, key)}")
         lo, hi = self.speed_factor
         require(0 < lo <= hi <= 1.5, f"{prefix}.speed_factor", f"must satisfy 0 < min <= max <= 1.5, got {self.speed_factor}")
+        self.lane_changes.validate(f"{prefix}.lane_changes")
 
 
 class Traffic:
@@ -66,6 +69,10 @@ class Traffic:
         self.path = torch.zeros(B, M, 2, dtype=torch.long, device=self.device)  # next two lanes
         self.active = z(torch.bool)
         self.routed = z(torch.bool)
+        self.lat, self.lat_rate = z(), z()  # sideways offset from the lane (m) while changing lanes, and its rate
+        self.since_change = torch.full((B, M), 1e3, device=self.device)  # s since the last lane change
+        self._steps = 0
+        self.lane_changes = 0  # made since construction (all envs)
         self.speed_cmd = torch.full((B, M), -1.0, device=self.device)  # < 0: no command
         self.route_next = torch.full((B, len(lanes.length)), -1, dtype=torch.long, device=self.device)
         self.gen = torch.Generator(device=self.device)
@@ -123,6 +130,7 @@ class Traffic:
         self.lane[env_idx], self.s[env_idx], self.active[env_idx] = t(lane), t(s), t(active)
         self.v0[env_idx] = t(v0)
         self.v[env_idx] = 0.5 * self.v0[env_idx]
+        self.lat[env_idx] = 0.0
         self.routed[env_idx] = False
         self.speed_cmd[env_idx] = -1.0
         self.route_next[env_idx] = -1
@@ -236,6 +244,14 @@ class Traffic:
         free = torch.where(v0 < 0.1, -torch.ones_like(free), free)
         a = cfg.accel * (free - (s_star / gap.clamp_min(0.1)) ** 2)
         a = a.clamp(-3 * cfg.decel, cfg.accel)
+        change_to = None
+        if cfg.lane_changes.enabled:
+            every = max(1, round(cfg.lane_changes.interval_s / dt))
+            deciding = (torch.arange(M, device=self.device)[None] + self._steps) % every == 0
+            v0_j = torch.cat([self.v0, L.speed_limit[ego_lane][:, None]], 1)
+            change_to, s_there = mobil_targets(self, cfg, lane_j, s_j, v_j, act_j, v0_j, a, v0, deciding.expand(B, M))
+            self.since_change += dt
+        self._steps += 1
         v_new = (v + a * dt).clamp_min(0.0)
         s_new = s + 0.5 * (v + v_new) * dt
 
@@ -256,11 +272,39 @@ class Traffic:
         self.path[..., 0] = torch.where(over, n2, n1)
         self.path[..., 1] = torch.where(over, fresh, n2)
         self.lane, self.s, self.v = lane_new, torch.where(self.active, s_new, s), torch.where(self.active, v_new, v)
+        self.lat = torch.sign(self.lat) * (self.lat.abs() - self.lat_rate * dt).clamp_min(0.0)
+        if change_to is not None:
+            self._change_lanes(change_to >= 0, change_to, s_there + (s_new - s))
+
+    def _change_lanes(self, mask: torch.Tensor, target: torch.Tensor, s_target: torch.Tensor) -> None:
+        """Move the NPCs in ``mask`` to lane ``target`` at ``s_target``; their pose slides across."""
+        if not bool(mask.any()):
+            return
+        self.lane_changes += int(mask.sum())
+        old_xy, _ = self.lanes.pose(self.lane, self.s)
+        lane = torch.where(mask, target, self.lane)
+        s = torch.where(mask, s_target.clamp_max(self.lanes.length[lane] - 0.1), self.s)
+        new_xy, yaw = self.lanes.pose(lane, s)
+        normal = torch.stack([-torch.sin(yaw), torch.cos(yaw)], -1)
+        offset = ((old_xy - new_xy) * normal).sum(-1)
+        self.lat = torch.where(mask, offset + self.lat, self.lat)
+        self.since_change = torch.where(mask, torch.zeros_like(self.since_change), self.since_change)
+        self.lat_rate = torch.where(mask, self.lat.abs() / self.cfg.lane_changes.duration_s, self.lat_rate)
+        self.lane, self.s = lane, s
+        B = lane.shape[0]
+        n1 = self._choose_next(lane, torch.arange(B, device=self.device))
+        self.path[..., 0] = torch.where(mask, n1, self.path[..., 0])
+        self.path[..., 1] = torch.where(mask, self._choose_next(self.path[..., 0], torch.arange(B, device=self.device)),
+                                        self.path[..., 1])
 
     # ------------------------------------------------------------------ queries
     def poses(self) -> tuple[torch.Tensor, torch.Tensor]:
-        """Centre xy (B, M, 2) and yaw (B, M) of every NPC (inactive ones too: park them yourself)."""
-        return self.lanes.pose(self.lane, self.s)
+        """Centre xy (B, M, 2) and yaw (B, M) of every NPC (inactive ones too: park them yourself),
+        shifted sideways while it changes lanes."""
+        xy, yaw = self.lanes.pose(self.lane, self.s)
+        if not self.cfg.lane_changes.enabled:
+            return xy, yaw
+        return xy + self.lat[..., None] * torch.stack([-torch.sin(yaw), torch.cos(yaw)], -1), yaw
 
     def _choose_next(self, lane: torch.Tensor, env_idx: torch.Tensor) -> torch.Tensor:
         """A successor of each lane: the route's for routed NPCs, else uniformly at random."""

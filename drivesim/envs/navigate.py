@@ -18,7 +18,8 @@ class NavigateEnv(LaneKeepEnv):
 
     **Description**: the ego starts at a random spot on a road lane and is given the shortest
     route to a random road lane ``route_length`` metres away (default 300–900 m, through any
-    number of junctions), among IDM traffic, with traffic lights on at the four-way junctions
+    number of junctions), among IDM traffic that changes lanes on multi-lane roads
+    (``traffic.lane_changes``, MOBIL), with traffic lights on at the four-way junctions
     (``world.traffic_lights``) and walkers who cross at the zebras (``world.pedestrians``); pass
     ``{"enabled": False}`` to drive without either.
     ``start=1..4`` drives the town's fixed Start k route instead.
@@ -43,7 +44,7 @@ class NavigateEnv(LaneKeepEnv):
     DEFAULT_TRAFFIC_DENSITY = 3.0
 
     def __init__(self, *args: Any, start: Any = "random", route_length: tuple[float, float] = (300.0, 900.0),
-                 blocked_s: float = 180.0, world: dict | None = None, **kwargs: Any):
+                 blocked_s: float = 180.0, world: dict | None = None, traffic: dict | None = None, **kwargs: Any):
         if not (isinstance(route_length, (list, tuple)) and len(route_length) == 2
                 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in route_length)
                 and 50.0 <= route_length[0] <= route_length[1] <= 5000.0):
@@ -58,8 +59,12 @@ class NavigateEnv(LaneKeepEnv):
             if not isinstance(world.get(key, {}), dict):
                 raise config_error(f"world.{key}", f"expected a dict, got {world[key]!r}")
             world[key] = {"enabled": True, **world.get(key, {})}
+        traffic = dict(traffic or {})
+        if not isinstance(traffic.get("lane_changes", {}), dict):
+            raise config_error("traffic.lane_changes", f"expected a dict, got {traffic['lane_changes']!r}")
+        traffic["lane_changes"] = {"enabled": True, **traffic.get("lane_changes", {})}
         self._nav_starts: dict[int, Any] = {}
-        super().__init__(*args, start=start, world=world, **kwargs)
+        super().__init__(*args, start=start, world=world, traffic=traffic, **kwargs)
 
     def _load_scene(self, options: dict) -> None:
         super()._load_scene(options)

@@ -79,19 +79,23 @@ def test_box_overlap():
     assert not obb_overlap(c, yaw, HALF, torch.tensor([[0.0, 3.0]]), yaw, HALF).item()
 
 
-def _run(town, steps, density=8.0, seed=0):
+def _run(town, steps, density=8.0, seed=0, lane_changes=False):
+    from drivesim.lane_change import LaneChangeConfig
+
     lt = LaneTensors(town.lanes)
-    tr = Traffic(lt, 1, TrafficConfig(density=density, max_vehicles=24))
+    tr = Traffic(lt, 1, TrafficConfig(density=density, max_vehicles=24,
+                                      lane_changes=LaneChangeConfig(enabled=lane_changes)))
     tr.reset(torch.arange(1), np.random.default_rng(seed), np.array([town.start(1).position]), seed=seed)
     collisions, max_stop = 0, 0
     stopped = torch.zeros(1, 24)
     prev_lane = tr.lane.clone()
     for _ in range(steps):
         tr.step(0.05, None, None, None)
-        # every lane change follows a legal link
+        # every move to another lane follows a legal link (a successor, or a neighbour when changing lanes)
         moved = tr.lane != prev_lane
         for k in torch.nonzero(moved[0]).flatten().tolist():
-            assert tr.lane[0, k].item() in town.lanes.lanes[prev_lane[0, k].item()].successors
+            old = town.lanes.lanes[prev_lane[0, k].item()]
+            assert tr.lane[0, k].item() in old.successors + ([old.left, old.right] if lane_changes else [])
         prev_lane = tr.lane.clone()
         xy, yaw = tr.poses()
         ov = obb_overlap(xy[:, :, None], yaw[:, :, None], HALF, xy[:, None], yaw[:, None], HALF)
@@ -109,6 +113,12 @@ def test_traffic_flows_without_collisions_or_gridlock(town):
     assert collisions == 0
     assert max_stop < 400  # nobody waits more than 20 s at a junction
     assert 2.0 < tr.v[tr.active].mean().item() < 1.2 * town.spec.speed_limit
+
+
+@pytest.mark.slow
+def test_lane_changing_traffic_on_town03_flows_without_collisions():
+    tr, collisions, max_stop = _run(load_town("Town03"), 1200, lane_changes=True)
+    assert tr.lane_changes > 5 and collisions == 0 and max_stop < 400
 
 
 def test_traffic_is_deterministic_per_seed(town):
@@ -153,3 +163,62 @@ def test_npcs_stop_behind_a_standing_ego(town):
     gap = 50.0 - tr.s[0, 0].item() - cfg.car_length
     assert tr.v[0, 0].item() < 0.05
     assert cfg.min_gap - 0.3 < gap < cfg.min_gap + 1.0
+
+
+def _two_lane_road():
+    town = load_town("Town03")
+    lane = max((l for l in town.lanes.lanes if not l.is_junction and l.left >= 0), key=lambda l: l.length)
+    return town, lane
+
+
+def _overtaker(lane, other: tuple[int, float, float] | None = None):
+    """An NPC at 8 m/s behind a car standing 60 % along ``lane``; ``other``: a third car
+    (lane, s, speed) that keeps its lane."""
+    from drivesim.lane_change import LaneChangeConfig
+
+    town = load_town("Town03")
+    tr = Traffic(LaneTensors(town.lanes), 1, TrafficConfig(density=0.0, max_vehicles=3,
+                                                          lane_changes=LaneChangeConfig(enabled=True)))
+    tr.place_routed(torch.arange(1), 1, [[lane.index] + lane.successors], torch.tensor([lane.index]),
+                    torch.tensor([lane.length * 0.6]), torch.tensor([0.0]))
+    tr.speed_cmd[0, 1] = 0.0
+    if other is not None:
+        tr.place_routed(torch.arange(1), 2, [[other[0]] + town.lanes.lanes[other[0]].successors],
+                        torch.tensor([other[0]]), torch.tensor([other[1]]), torch.tensor([other[2]]))
+        tr.speed_cmd[0, 2] = other[2]
+    tr.lane[0, 0], tr.s[0, 0], tr.v[0, 0], tr.v0[0, 0], tr.active[0, 0] = lane.index, 5.0, 8.0, 10.0, True
+    return tr
+
+
+def test_an_npc_changes_lanes_round_a_stopped_car_on_town03():
+    town, lane = _two_lane_road()
+    tr = _overtaker(lane)
+    stopped_s = float(tr.s[0, 1])
+    changed_at = None
+    for k in range(400):
+        tr.step(0.05, None, None, None)
+        xy, _ = tr.poses()
+        assert float((xy[0, 0] - xy[0, 1]).norm()) > 2.5  # never into the standing car
+        if changed_at is None and int(tr.lane[0, 0]) == lane.left:
+            changed_at = k
+        if int(tr.lane[0, 0]) == lane.left and float(tr.s[0, 0]) > stopped_s + 10.0:
+            break
+    assert changed_at is not None and tr.lane_changes >= 1 and float(tr.v[0, 0]) > 5.0  # passed without stopping
+    assert int(tr.lane[0, 1]) == lane.index and float(tr.v[0, 1]) == 0.0
+    assert 0 < float(tr.lat[0, 0].abs()) or k > changed_at + 40  # the pose slid across, then settled
+
+
+def test_no_lane_change_into_a_car_alongside():
+    town, lane = _two_lane_road()
+    tr = _overtaker(lane, other=(lane.left, 5.0, 8.0))  # a car beside it on the left lane, as fast
+    for _ in range(300):
+        before = tr.lane_changes
+        tr.step(0.05, None, None, None)
+        xy, _ = tr.poses()
+        assert float((xy[0, 0] - xy[0, 2]).norm()) > 2.5
+        if tr.lane_changes > before:  # it went only once the other car was no longer alongside
+            assert int(tr.lane[0, 2]) != int(tr.lane[0, 0]) or \
+                float((xy[0, 0] - xy[0, 2]).norm()) > tr.cfg.car_length + tr.cfg.min_gap
+            changed_beside = float((xy[0, 0] - xy[0, 2]).norm())
+    assert tr.lane_changes >= 1 and changed_beside > 0
+    assert not TrafficConfig().lane_changes.enabled  # off unless asked (the -v0 tasks)
