@@ -8,6 +8,7 @@ forward camera's RGB and a colour-mapped depth image with its range in the legen
     drivesim-render --town my_town.yaml --out pics
     drivesim-render --town Town01 --start 1 --sensors   # + the env's RGB / depth / LiDAR (PNG, PLY)
     drivesim-render dataset --out data/lk      # expert episodes with the sensors (drivesim-render dataset -h)
+    drivesim-render video --policy expert --out ep.mp4   # an episode, chase view beside the sensors (video -h)
 """
 from __future__ import annotations
 
@@ -142,6 +143,10 @@ def main(argv: list[str] | None = None) -> int:
         from tools import dataset
 
         return dataset.main(argv[1:])
+    if argv and argv[0] == "video":  # the sub-command: an episode as MP4 (tools/episode_video.py)
+        from tools import episode_video
+
+        return episode_video.main(argv[1:])
     args = _parse(argv)
     require_writable("drivesim-render", "--out", args.out)
     import imageio.v2 as imageio

@@ -1,0 +1,28 @@
+"""drivesim-render video: an episode as MP4, each frame the chase view beside the sensor panels."""
+import json
+
+import imageio.v2 as imageio
+import pytest
+
+from tools.episode_video import PANEL
+from tools.render import main
+
+SENSORS = {"rgb": {"width": 32, "height": 32}, "depth": {"width": 32, "height": 32},
+           "lidar": {"num_points": 256, "channels": 8, "ring_width": 32, "ring_height": 8}, "semantic": True}
+
+
+@pytest.mark.slow
+def test_an_episode_video_has_a_frame_per_step_with_the_panels(tmp_path):
+    out = tmp_path / "ep.mp4"
+    assert main(["video", "--policy", "expert", "--max-steps", "6", "--sensors", json.dumps(SENSORS),
+                 "--world", json.dumps({"traffic_lights": {"enabled": True}}), "--out", str(out)]) == 0
+    frames = [f for f in imageio.get_reader(out)]  # (list() asks its length: unknown for MP4)
+    assert len(frames) == 6
+    chase_w, chase_h = 512, 384  # the default chase camera
+    assert frames[0].shape == (chase_h + 28, chase_w + 2 * PANEL, 3)  # four panels in two columns, a caption
+
+
+def test_a_bad_video_argument_is_refused(capsys):
+    with pytest.raises(SystemExit):
+        main(["video", "--start", "7"])
+    assert "--start must be 1-4 or random" in capsys.readouterr().err
