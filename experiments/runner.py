@@ -3,7 +3,8 @@
 A run is (variant, seed) in ``<grid_dir>/<variant>/seed<seed>/``. Its steps (the variant's,
 then the evaluation) run in order as subprocesses, each logging to ``step<i>.log``; a finished
 step writes ``step<i>.done`` (its command and wall time), so a killed grid picks up at the first
-unfinished step of each run and never redoes a finished one. A step that exits non-zero is run
+unfinished step of each run and never redoes a finished one; a step whose command has changed
+since (the grid file was edited) runs again, and so does every step after it. A step that exits non-zero is run
 again up to ``retries`` times; a run whose step still fails writes ``failed.json`` (the step, its
 exit code, the log) and the grid goes on with the others. ``running.json`` holds the pid of the
 process driving a run (a stale one, of a killed grid, counts as not running). The grid's
@@ -66,12 +67,21 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def step_done(d: Path, i: int, command: Sequence[str]) -> bool:
+    """Whether step ``i`` in ``d`` finished with this very command (a grid file edited since, e.g.
+    a changed budget or a new argument, makes the step and every later one run again)."""
+    try:
+        return json.loads((d / f"step{i}.done").read_text())["command"] == list(command)
+    except (OSError, ValueError, KeyError):
+        return False
+
+
 def run_state(grid: GridConfig, run: Run) -> str:
     """``done``, ``failed``, ``running`` (a live process drives it) or ``left``."""
     d = run.run_dir
     if (d / "failed.json").is_file():
         return "failed"
-    if all((d / f"step{i}.done").is_file() for i in range(len(step_commands(grid, run)))):
+    if all(step_done(d, i, c) for i, c in enumerate(step_commands(grid, run))):
         return "done"
     marker = d / "running.json"
     if marker.is_file():
@@ -98,10 +108,16 @@ def _run_steps(d: Path, commands: Sequence[Sequence[str]], retries: int, label: 
                log: Callable[[str], None]) -> dict | None:
     """Run the commands not yet marked done in ``d``, in order, each retried ``retries`` times;
     returns None when all are done, else the failure (step, command, exit code, log)."""
+    changed = False
     for i, command in enumerate(commands):
         done = d / f"step{i}.done"
-        if done.is_file():
+        if done.is_file() and not changed and step_done(d, i, command):
             continue
+        if done.is_file():
+            log(f"[experiment] {label}: step {i} ({command[0]}) " + ("follows a step that ran again" if changed else
+                "has another command than when it ran") + "; running it again")
+            done.unlink()
+        changed = True
         argv = [sys.executable, "-m", *command]
         for attempt in range(retries + 1):
             t0 = time.time()

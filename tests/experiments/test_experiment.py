@@ -176,7 +176,7 @@ def test_the_report_gathers_each_runs_offline_errors_over_seeds(tmp_path):
                              seeds=(1, 2, 3)))
     for k, run in enumerate(plan(grid)):
         run.run_dir.mkdir(parents=True)
-        (run.run_dir / "step0.done").write_text("{}")
+        (run.run_dir / "step0.done").write_text(json.dumps({"command": step_commands(grid, run)[0], "seconds": 1.0}))
         pd.DataFrame([{"epoch": 1, "val_mae_steer": 9.0, "town_mae_steer": 9.0},
                       {"epoch": 2, "val_mae_steer": 0.1 * (k + 1), "town_mae_steer": 0.5}]).to_csv(
             run.run_dir / "metrics.csv", index=False)
@@ -185,3 +185,19 @@ def test_the_report_gathers_each_runs_offline_errors_over_seeds(tmp_path):
     text = write_report(grid, tmp_path / "report", "test").read_text()
     assert "| bc | val | 3 | 0.200 [" in text and "| bc | town | 3 | 0.500 [0.500, 0.500] |" in text
     assert "| bc | Town02 | 0.600 [" in text
+
+
+@pytest.mark.slow
+def test_a_step_whose_command_changed_runs_again(tmp_path):
+    grid = grid_config(_grid(tmp_path, {"expert": {"policy": "expert"}}, seeds=(1,)))
+    assert set(run_grid(grid, LocalBackend(1), log=lambda _: None).values()) == {"done"}
+    run = plan(grid)[0]
+    stamp = (run.run_dir / "step0.done").stat().st_mtime_ns
+    edited = grid_config(_grid(tmp_path, {"expert": {"policy": "expert"}}, seeds=(1,),
+                               evaluation={**EVAL, "max_episode_steps": 9}))
+    assert run_state(edited, run) == "left" and run_state(grid, run) == "done"
+    lines = []
+    assert set(run_grid(edited, LocalBackend(1), log=lines.append).values()) == {"done"}
+    assert any("has another command than when it ran" in line for line in lines)
+    assert (run.run_dir / "step0.done").stat().st_mtime_ns != stamp
+    assert "--max-episode-steps 9" in " ".join(json.loads((run.run_dir / "step0.done").read_text())["command"])
