@@ -10,7 +10,10 @@ from scenes.town import Town
 ROUTE_COLOURS = ("#e6194b", "#3cb44b", "#4363d8", "#f58231")
 
 
-def draw_map(town: Town, path: str | Path, dpi: int = 110, show_lanes: bool = True) -> Path:
+def draw_map(town: Town, path: str | Path, dpi: int = 110, show_lanes: bool = True,
+             marks: dict[str, tuple[np.ndarray, str, str]] | None = None) -> Path:
+    """The town from above: scenery, lanes, junctions, the starts and their routes, plus
+    ``marks``: legend label -> (points (N, 2), colour, matplotlib marker)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -54,6 +57,10 @@ def draw_map(town: Town, path: str | Path, dpi: int = 110, show_lanes: bool = Tr
         ax.plot(x, y, marker="o", color=c, ms=9, mec="black", zorder=5)
         ax.annotate(start.name, (x, y), xytext=(6, 6), textcoords="offset points", color="white", fontsize=9,
                     weight="bold", zorder=6)
+    for label, (pts, colour, marker) in (marks or {}).items():
+        if len(pts):
+            ax.scatter(pts[:, 0], pts[:, 1], s=36, c=colour, marker=marker, edgecolors="black", linewidths=0.5,
+                       zorder=5, label=label)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")

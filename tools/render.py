@@ -73,6 +73,19 @@ def save_depth_png(depth: np.ndarray, path: Path, max_depth: float, title: str) 
     plt.close(fig)
 
 
+def world_marks(town) -> dict:
+    """The map's marks for the switchable world: signal heads and zebra crossings (drawn whether
+    or not an env turns them on)."""
+    from drivesim.pedestrians import PedestrianConfig, Pedestrians
+    from drivesim.traffic_lights import TrafficLightConfig, signal_approaches
+
+    _, approaches = signal_approaches(town, TrafficLightConfig(enabled=True))
+    heads = np.array([a.head_xy for a in approaches]).reshape(-1, 2)
+    crossings = np.array([r.frame(r.crossing)[0] for r in Pedestrians(town, PedestrianConfig(enabled=True)).roads])
+    return {"signal heads (world.traffic_lights)": (heads, "#ff4040", "s"),
+            "zebra crossings (world.pedestrians)": (crossings.reshape(-1, 2), "#ffffff", "D")}
+
+
 def render_sensors(town: str, start: int, prefix: Path) -> list[Path]:
     """Reset DriveSim-LaneKeep-v0 at ``start`` and write its default sensor suite's observation and
     the radar's and the semantic camera's: ``_rgb.png``, ``_depth.png``, ``_semantic.png`` (the
@@ -168,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
           f"in {len(town.meshes)} meshes (built in {time.time() - t0:.1f} s)")
     written = []
     if not args.no_map:
-        written.append(draw_map(town, out / "map.png"))
+        written.append(draw_map(town, out / "map.png", marks=world_marks(town)))
         print(f"[render] map -> {written[-1]}")
     starts = range(1, 5) if args.start == "all" else [args.start]
     renderer = OfflineRenderer(town, args.width, args.height, args.fov)
