@@ -37,6 +37,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument("--steps", type=int, default=200, help="timed steps")
     p.add_argument("--warmup", type=int, default=10, help="untimed steps first (shader compile, caches)")
     p.add_argument("--json", action="store_true", help="print one JSON line instead of a table")
+    p.add_argument("--compare", default=None, metavar="KWARGS",
+                   help="JSON dict of other kwargs: both envs in one process, stepped in alternating blocks, "
+                        "and the ratio of their steps/s (e.g. a world feature on against off)")
     return p.parse_args(argv)
 
 
@@ -98,16 +101,60 @@ def bench(env_id: str, kwargs: dict, num_envs: int, steps: int, warmup: int) -> 
     }
 
 
+def compare(env_id: str, kwargs_a: dict, kwargs_b: dict, steps: int, warmup: int, block: int = 25) -> dict:
+    """Two envs stepped side by side in one process, alternating ``block`` steps each, so that
+    other load on the machine falls on both alike; medians of the per-step times."""
+    import drivesim.envs  # noqa: F401  registers the ids
+
+    envs = [gym.make(env_id, **kwargs_a), gym.make(env_id, **kwargs_b)]
+    action = torch.tensor([[0.1, 0.3]])
+    times: list[list[float]] = [[], []]
+    for env in envs:
+        env.reset(seed=0)
+        for _ in range(warmup):
+            env.step(action)
+    done = 0
+    while done < steps:
+        for k, env in enumerate(envs):
+            for _ in range(min(block, steps - done)):
+                t0 = time.perf_counter()
+                _, _, term, trunc, _ = env.step(action)
+                times[k].append(time.perf_counter() - t0)
+                if bool(term.any()) or bool(trunc.any()):
+                    env.reset(seed=0)
+        done += block
+    for env in envs:
+        env.close()
+    med = [sorted(t)[len(t) // 2] for t in times]
+    return {"env_id": env_id, "steps": steps, "a": kwargs_a, "b": kwargs_b, "median_ms_a": 1000 * med[0],
+            "median_ms_b": 1000 * med[1], "steps_per_s_ratio_b_over_a": med[0] / med[1]}
+
+
+def _json_object(flag: str, text: str) -> dict | None:
+    """``text`` as a JSON object, or None after saying on stderr what is wrong with ``flag``."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as err:
+        print(f"{flag}: not valid JSON ({err})", file=sys.stderr)
+        return None
+    if not isinstance(value, dict):
+        print(f"{flag}: must be a JSON object", file=sys.stderr)
+        return None
+    return value
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
-    try:
-        kwargs = json.loads(args.kwargs)
-    except json.JSONDecodeError as err:
-        print(f"--kwargs: not valid JSON ({err})", file=sys.stderr)
+    kwargs = _json_object("--kwargs", args.kwargs)
+    other = _json_object("--compare", args.compare) if args.compare is not None else {}
+    if kwargs is None or other is None:
         return 2
-    if not isinstance(kwargs, dict):
-        print("--kwargs: must be a JSON object", file=sys.stderr)
-        return 2
+    if args.compare is not None:
+        r = compare(args.env_id, kwargs, other, args.steps, args.warmup)
+        print(json.dumps(r) if args.json else
+              f"{args.env_id}: median step {r['median_ms_a']:.2f} ms ({args.kwargs}) vs {r['median_ms_b']:.2f} ms "
+              f"({args.compare}): steps/s ratio {r['steps_per_s_ratio_b_over_a']:.3f}")
+        return 0
     r = bench(args.env_id, kwargs, args.num_envs, args.steps, args.warmup)
     if args.json:
         print(json.dumps(r))

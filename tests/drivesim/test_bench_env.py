@@ -26,3 +26,15 @@ def test_bench_rejects_bad_kwargs(capsys):
     assert main(["--kwargs", "[1, 2]"]) == 2
     assert main(["--kwargs", "{not json"]) == 2
     assert "--kwargs" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_bench_compares_two_configs_side_by_side(capsys):
+    small = {"sensors": {"rgb": {"width": 32, "height": 32}, "depth": False, "lidar": False}}
+    larger = {"sensors": {"rgb": {"width": 256, "height": 256}, "depth": False, "lidar": False}}
+    assert main(["--steps", "30", "--warmup", "2", "--json", "--kwargs", json.dumps(small),
+                 "--compare", json.dumps(larger)]) == 0
+    r = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert r["a"] == small and r["b"] == larger and r["median_ms_a"] > 0
+    assert r["steps_per_s_ratio_b_over_a"] == pytest.approx(r["median_ms_a"] / r["median_ms_b"])
+    assert main(["--compare", "[1]"]) == 2
