@@ -169,7 +169,10 @@ class StateConfig:
     (x, y) in the ego frame, ``waypoint_spacing_m`` apart: the route's geometry, a *privileged*
     signal), ``command`` (CARLA's high-level command at the next junction, one-hot
     follow / left / straight / right, and the distance to it in metres, capped at
-    ``command_horizon_m``: no geometry) or ``none``. See :meth:`layout`."""
+    ``command_horizon_m``: no geometry) or ``none``. ``traffic_light`` appends the colour of
+    the ego's traffic light one-hot (green / amber / red; all 0 where its lane has none) and the
+    distance to its stop line, capped like the command's: what the camera shows, so a privileged
+    shortcut. See :meth:`layout`."""
 
     enabled: bool = True
     ego: tuple[str, ...] = EGO_ENTRIES
@@ -177,6 +180,7 @@ class StateConfig:
     num_waypoints: int = 10
     waypoint_spacing_m: float = 2.0
     command_horizon_m: float = 50.0
+    traffic_light: bool = False
 
     def layout(self) -> list[str]:
         """The name of each entry of the vector, in order."""
@@ -185,6 +189,8 @@ class StateConfig:
             names += [f"waypoint{i}_{axis}" for i in range(self.num_waypoints) for axis in ("x", "y")]
         elif self.route == "command":
             names += ["command_follow", "command_left", "command_straight", "command_right", "junction_distance"]
+        if self.traffic_light:
+            names += ["light_green", "light_amber", "light_red", "stop_line_distance"]
         return names
 
     @property
@@ -193,8 +199,8 @@ class StateConfig:
 
     @property
     def privileged(self) -> bool:
-        """Whether the vector holds route geometry the sensors should perceive."""
-        return self.route == "waypoints" and self.num_waypoints > 0
+        """Whether the vector holds what the sensors should perceive: route geometry, the light."""
+        return (self.route == "waypoints" and self.num_waypoints > 0) or self.traffic_light
 
     def validate(self, prefix: str) -> None:
         unknown = [name for name in self.ego if name not in EGO_ENTRIES]

@@ -22,7 +22,8 @@ class StateSensor(Sensor):
     next K route waypoints
     (x, y) in the ego frame (2K values: the route's geometry, a privileged signal); ``route:
     command`` appends the next junction's command one-hot (follow, left, straight, right) and the
-    distance to its entry (5 values, no geometry). Computed from the simulator state while the
+    distance to its entry (5 values, no geometry); ``traffic_light`` the ego's light one-hot and
+    the stop line's distance (4 values, privileged). Computed from the simulator state while the
     frame renders; after a reset, when it is read."""
 
     Config = StateConfig
@@ -45,7 +46,21 @@ class StateSensor(Sensor):
         elif self.cfg.route == "command":
             command, distance = env.route.command(self.cfg.command_horizon_m)
             parts += [F.one_hot(command, len(COMMANDS)).to(s.dtype), distance[:, None].to(s.dtype)]
+        if self.cfg.traffic_light:
+            parts.append(self._light(env, s.dtype))
         return torch.cat(parts, dim=1)
+
+    def _light(self, env: Any, dtype: torch.dtype) -> torch.Tensor:
+        """(B, 4): the ego's light one-hot (green, amber, red) and the stop line's distance."""
+        horizon = self.cfg.command_horizon_m
+        lights = getattr(env, "lights", None)
+        if lights is None:
+            out = torch.zeros(env.num_envs, 4, dtype=dtype, device=env.device)
+            out[:, 3] = horizon
+            return out
+        colour, line = lights.ego_lights(env._ego_lane, env._ego_s, env.vehicle_cfg.length / 2)
+        one_hot = F.one_hot((colour + 1).clamp_min(0), 4)[:, 1:].to(dtype)  # -1 (none) -> all zero
+        return torch.cat([one_hot, line.clamp(-5.0, horizon)[:, None].to(dtype)], 1)
 
     def during_render(self, env: Any, generator: torch.Generator | None) -> None:
         self._prepared = self.vector(env)

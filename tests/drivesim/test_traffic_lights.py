@@ -129,3 +129,27 @@ def test_the_lamp_in_the_camera_is_the_phase_colour(town):
     env.close()
     assert found[RED][0] > 0 and found[RED][1] == 0, found
     assert found[GREEN][1] > 0 and found[GREEN][0] == 0, found
+
+
+def test_the_state_can_hold_the_light_as_a_privileged_entry():
+    from drivesim.sensors.suite import SensorSuiteConfig
+
+    state = SensorSuiteConfig.from_dict({"state": {"route": "command", "traffic_light": True}}).state
+    assert state.layout()[-4:] == ["light_green", "light_amber", "light_red", "stop_line_distance"]
+    assert state.privileged  # what the camera shows: named as a shortcut
+    env = gym.make("DriveSim-LaneKeep-v0", town="Town01", start=1, traffic_density=0.0,
+                   world={"traffic_lights": {"enabled": True, "random_offsets": False}},
+                   sensors={**NO_SENSORS, "state": {"route": "command", "traffic_light": True}})
+    env.reset(seed=0)
+    u = env.unwrapped
+    lane = u.town.lanes.lanes[u.lights.approaches[0].lanes[0]]
+    xy, yaw = u.town.lanes.pose_at(lane.index, lane.length - 20.0)
+    u.vehicle.state[0, :3] = torch.tensor([xy[0], xy[1], yaw], dtype=u.vehicle.state.dtype)
+    u.vehicle.state[0, 3:] = 0.0
+    env.step(torch.zeros(1, 2))  # the state is read while the frame renders: from the last step's lane
+    obs, _, _, _, info = env.step(torch.zeros(1, 2))
+    light = obs["state"][0, -4:]
+    colour = int(info["traffic_light"][0])
+    assert colour in (GREEN, AMBER, RED) and light[:3].tolist() == [float(colour == c) for c in (GREEN, AMBER, RED)]
+    assert float(light[3]) == pytest.approx(float(info["stop_line_distance"][0]), abs=0.5)
+    env.close()
