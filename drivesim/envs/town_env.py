@@ -51,7 +51,9 @@ class DriveSimTownEnv(DriveSimBaseEnv):
     ``speed``, ``driving_score``, ``success``, ``fail``, and ``reward_<term>`` for each reward term.
     With ``world.traffic_lights`` on, also ``traffic_light`` (the colour of the ego's approach,
     `drivesim.traffic_lights`), ``stop_line_distance`` (m), ``red_light`` (this step) and
-    ``num_red_lights`` (this episode, each a 0.70 factor on the driving score).
+    ``num_red_lights`` (this episode, each a 0.70 factor on the driving score); with
+    ``world.pedestrians``, ``collision_pedestrian`` (ends the episode) and
+    ``num_collisions_pedestrian`` (0.50 each). Both run as `drivesim.envs.features`.
     """
 
     DEFAULT_REWARDS: dict[str, float] = {}
@@ -321,9 +323,10 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         collided = m["collision_vehicle"] | m["collision_static"]
         info["success"] = (self.route.length - m["progress_m"] < 2.0) & ~collided & ~m["off_road"]
         info["fail"] = collided | m["off_road"] | m["off_route"]
-        for feature in self.features:
+        for feature in self.features:  # a feature's own infraction (a walker hit) also ends the episode
             extra = feature.info(self)
-            info.update(extra, fail=info["fail"] | extra.get("fail", False))
+            fail = info["fail"] | extra.get("fail", False)
+            info.update(extra, fail=fail, success=info["success"] & ~fail)
         info.update(self._task_info())
         return info
 
