@@ -103,6 +103,7 @@ def test_the_expert_drives_among_walkers_and_a_hit_ends_the_episode():
     env.close()
 
 
+@pytest.mark.slow
 def test_the_semantic_camera_sees_a_walker_as_a_pedestrian():
     env = gym.make("DriveSim-LaneKeep-v0", town="Town01", start=1, traffic_density=0.0,
                    world={"pedestrians": {"enabled": True, "count": 1}},

@@ -103,6 +103,7 @@ def test_the_expert_stops_for_red_and_a_car_that_does_not_is_penalised():
                                                            rel=1e-5)
 
 
+@pytest.mark.slow
 def test_the_lamp_in_the_camera_is_the_phase_colour(town):
     """The head of the ego's approach, seen from its stop line at 128 px: the lit lamp's pixels."""
     env = gym.make("DriveSim-LaneKeep-v0", town="Town01", start=1, traffic_density=0.0,
