@@ -20,6 +20,7 @@ import sapien
 
 from scenes import Town
 from scenes.mesh import Mesh
+from scenes.scenery import CAR_COLOURS, CAR_HALF
 
 SKY_TOP = np.array([0.38, 0.58, 0.86], dtype=np.float32)
 SKY_HORIZON = np.array([0.78, 0.86, 0.95], dtype=np.float32)
@@ -63,6 +64,24 @@ def mesh_actor(scene: Any, mesh: Mesh, rgba: tuple[float, ...], name: str, kinem
     builder.add_visual_from_file(str(path), material=sapien.render.RenderMaterial(base_color=list(rgba), roughness=0.8))
     builder.set_initial_pose(pose or sapien.Pose())
     return builder.build_kinematic(name=name) if kinematic else builder.build_static(name=name)
+
+
+def build_npc_car(scene: Any, k: int, hidden_z: float, headlamps: bool = False) -> Any:
+    """NPC car ``k``: a kinematic body and cabin in its colour, parked at ``hidden_z`` until shown;
+    with ``headlamps`` two lamps at its front (shapes 2 and 3, lit at night by
+    :func:`drivesim.weather.paint_headlamps`)."""
+    colour = CAR_COLOURS[k % len(CAR_COLOURS)]
+    b = scene.create_actor_builder()
+    mat = sapien.render.RenderMaterial(base_color=[*colour, 1.0], roughness=0.5)
+    b.add_box_visual(pose=sapien.Pose([0, 0, 0.65]), half_size=[CAR_HALF[0], CAR_HALF[1], 0.4], material=mat)
+    b.add_box_visual(pose=sapien.Pose([-0.3, 0, 1.37]), half_size=[1.2, 0.85, 0.32], material=mat)
+    if headlamps:
+        for side in (-1, 1):  # one material each: they are repainted
+            lamp = sapien.render.RenderMaterial(base_color=[0.7, 0.7, 0.65, 1.0])
+            b.add_box_visual(pose=sapien.Pose([CAR_HALF[0] + 0.01, side * (CAR_HALF[1] - 0.25), 0.8]),
+                             half_size=[0.02, 0.15, 0.08], material=lamp)
+    b.initial_pose = sapien.Pose([0, 0, hidden_z])
+    return b.build_kinematic(name=f"npc_{k}")
 
 
 def build_town(scene: Any, town: Town, cache_dir: Path | None = None, name_prefix: str = "town") -> list[Any]:

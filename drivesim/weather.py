@@ -14,7 +14,8 @@ gets a state (fixed, or drawn from the episode's seed with ``randomize``):
 - at night (daylight under a quarter) the ego's headlights are on: one spot light ahead of its
   bumper, aimed slightly down, that moves with the car.
 
-Not modelled yet: shadows (off for cost), the NPCs' headlights. Colour randomisation is
+The NPC cars have front lamps, lit at night (emissive boxes: they are seen, they light
+nothing). Not modelled yet: shadows (off for cost). Colour randomisation is
 :mod:`drivesim.colours`.
 """
 from __future__ import annotations
@@ -147,6 +148,23 @@ def set_headlights(lights: list, state: WeatherState) -> None:
     colour = HEADLIGHT if state.daylight < HEADLIGHTS_BELOW_DAYLIGHT else [0.0, 0.0, 0.0]
     for spot in lights:
         spot.color = colour
+
+
+def paint_headlamps(scene: Any, state: WeatherState) -> None:
+    """The NPC cars' front lamps (`drivesim.town_builder.build_npc_car`): lit warm white at night
+    (emissive, so the cameras see them in the dark), unlit grey by day."""
+    from drivesim.maniskill_adapter import actor_entities
+
+    night = state.daylight < HEADLIGHTS_BELOW_DAYLIGHT
+    colour, emission = ([1.0, 0.95, 0.8, 1.0], [1.0, 0.95, 0.8, 2.0]) if night else ([0.7, 0.7, 0.65, 1.0], [0.0] * 4)
+    for name, actor in scene.actors.items():
+        if not name.startswith("npc_"):
+            continue
+        for entity in actor_entities(actor):
+            shapes = [s for c in entity.components for s in getattr(c, "render_shapes", ())]
+            for shape in shapes[2:]:
+                for part in shape.parts:
+                    part.material.base_color, part.material.emission = colour, emission
 
 
 def _light_pose(direction: list[float]) -> Any:

@@ -28,7 +28,7 @@ from drivesim.sensors.rig import SensorRig
 from drivesim.sensors.shader_packs import camera_setup_scope
 from drivesim.sensors.suite import SensorSuiteConfig
 from drivesim.vehicle import ACCEL, SPEED, STATE_DIM, STEER, VehicleConfig, VehicleModel
-from drivesim.weather import WeatherState, add_headlights, apply_lighting, draw_state, set_headlights
+from drivesim.weather import WeatherState, add_headlights, apply_lighting, draw_state, paint_headlamps, set_headlights
 from scenes.configtools import from_dict
 
 
@@ -212,6 +212,7 @@ class DriveSimBaseEnv(BaseEnv):
             self.weather_state = draw_state(self.world_cfg.weather, np.random.default_rng([seed, 0x57]))
             apply_lighting(self.scene, self.weather_state)
             set_headlights(self._headlights, self.weather_state)
+            paint_headlamps(self.scene, self.weather_state)
         if self.world_cfg.randomize_colours:
             randomize_colours(self.scene, np.random.default_rng([seed, 0xC0]))
 

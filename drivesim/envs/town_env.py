@@ -22,12 +22,12 @@ from drivesim.envs.features import LightsFeature, world_features
 from drivesim.geometry import obb_overlap, yaw_to_quat
 from drivesim.lane_tensors import LaneLocator, LaneTensors
 from drivesim.sensors.shader_packs import rgbd_shader_config
-from drivesim.town_builder import build_town, setup_lighting
+from drivesim.town_builder import build_npc_car, build_town, setup_lighting
 from drivesim.traffic import Traffic, TrafficConfig
 from drivesim.vehicle import SPEED, STEER
 from scenes import Town, load_town, resolve_spec
 from scenes.configtools import config_error, from_dict
-from scenes.scenery import CAR_COLOURS, CAR_HALF
+from scenes.scenery import CAR_HALF
 
 # CARLA leaderboard infraction coefficients (driving score = route completion x product).
 PENALTY_VEHICLE = 0.60
@@ -95,15 +95,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         for feature in self.features:
             feature.build(self.scene)
         self.lights = next((f.lights for f in self.features if isinstance(f, LightsFeature)), None)
-        self.npcs = []
-        for k in range(self.traffic_cfg.max_vehicles):
-            colour = CAR_COLOURS[k % len(CAR_COLOURS)]
-            b = self.scene.create_actor_builder()
-            mat = sapien.render.RenderMaterial(base_color=[*colour, 1.0], roughness=0.5)
-            b.add_box_visual(pose=sapien.Pose([0, 0, 0.65]), half_size=[CAR_HALF[0], CAR_HALF[1], 0.4], material=mat)
-            b.add_box_visual(pose=sapien.Pose([-0.3, 0, 1.37]), half_size=[1.2, 0.85, 0.32], material=mat)
-            b.initial_pose = sapien.Pose([0, 0, HIDDEN_Z])
-            self.npcs.append(b.build_kinematic(name=f"npc_{k}"))
+        self.npcs = [build_npc_car(self.scene, k, HIDDEN_Z, headlamps=self.world_cfg.weather.enabled)
+                     for k in range(self.traffic_cfg.max_vehicles)]
         self._npc_shown = [True] * len(self.npcs)  # all start hidden by their pose; first update moves them
         self._next_npc_view: dict | None = None
 
