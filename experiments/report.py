@@ -13,6 +13,7 @@ from experiments.config import GridConfig
 from experiments.runner import EVAL_STEM, plan, run_seconds, run_state
 from experiments.stats import bootstrap_mean, interquartile_mean, paired_difference, probability_of_improvement
 
+NEGLIGIBLE = 0.01  # a difference smaller than this is not worth a claim, whatever its interval
 METRICS = {"route_completion": "route completion", "collision_free": "collision-free rate",
            "driving_score": "driving score", "max_return": "maximum episode reward"}
 
@@ -29,7 +30,10 @@ def collect(grid: GridConfig) -> pd.DataFrame:
         frames.append(df[["variant", "seed", "town", "start", *[m for m in METRICS if m in df]]])
     if not frames:
         return pd.DataFrame(columns=["variant", "seed", "town", "start", *METRICS])
-    return pd.concat(frames, ignore_index=True)
+    df = pd.concat(frames, ignore_index=True)
+    order = {v: i for i, v in enumerate(grid.variants)}  # the grid's order: its first variant is the reference
+    return df.sort_values(["variant", "seed"], key=lambda c: c.map(order) if c.name == "variant" else c,
+                          kind="stable", ignore_index=True)
 
 
 def cell_table(df: pd.DataFrame, grid: GridConfig, metric: str) -> pd.DataFrame:
@@ -53,13 +57,24 @@ def seed_scores(df: pd.DataFrame, metric: str, towns: Sequence[str] | None = Non
     return part.groupby(["variant", "seed"])[metric].mean()
 
 
-def comparison_table(df: pd.DataFrame, metric: str) -> pd.DataFrame:
+def town_groups(df: pd.DataFrame, grid: GridConfig) -> dict[str, list[str]]:
+    """Each town alone, then the towns no run trained on together (the generalisation claim)."""
+    towns = list(dict.fromkeys(df["town"]))
+    groups = {t: [t] for t in towns}
+    trained = {t for t, _ in grid.evaluation.train_cells}
+    unseen = [t for t in towns if t not in trained]
+    if trained and len(unseen) > 1:
+        groups[f"{', '.join(unseen)} (unseen)"] = unseen
+    return groups
+
+
+def comparison_table(df: pd.DataFrame, metric: str, groups: dict[str, list[str]] | None = None) -> pd.DataFrame:
     """Every variant against the first, per town: the mean paired difference over the seeds both
     ran (each seed's cells averaged) with its interval, and the probability of improvement."""
     variants = list(dict.fromkeys(df["variant"]))
     rows = []
-    for town in dict.fromkeys(df["town"]):
-        scores = seed_scores(df, metric, [town])
+    for town, towns in (groups or {t: [t] for t in dict.fromkeys(df["town"])}).items():
+        scores = seed_scores(df, metric, towns)
         base = scores.get(variants[0])
         for v in variants[1:]:
             other = scores.get(v)
@@ -69,7 +84,7 @@ def comparison_table(df: pd.DataFrame, metric: str) -> pd.DataFrame:
             if not seeds:
                 continue
             diff = paired_difference(other.loc[seeds].to_numpy(), base.loc[seeds].to_numpy())
-            real = ("yes" if diff.low > 0 or diff.high < 0 else "no") if len(seeds) >= 3 else "too few seeds"
+            real = _verdict(diff) if len(seeds) >= 3 else "too few seeds"
             rows.append({"town": town, "variant": v, "against": variants[0], "seeds": len(seeds),
                          "mean difference [95% CI]": str(diff),
                          "real": real,
@@ -77,11 +92,18 @@ def comparison_table(df: pd.DataFrame, metric: str) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def summary_table(df: pd.DataFrame, metric: str) -> pd.DataFrame:
+def _verdict(diff) -> str:
+    """``yes`` when the interval excludes 0, ``negligible`` when it does by less than 0.01, else ``no``."""
+    if diff.low > 0 or diff.high < 0:
+        return "yes" if abs(diff.value) >= NEGLIGIBLE else "negligible"
+    return "no"
+
+
+def summary_table(df: pd.DataFrame, metric: str, groups: dict[str, list[str]] | None = None) -> pd.DataFrame:
     """Per variant × town over seeds: mean with interval, the interquartile mean, worst seed."""
     rows = []
-    for town in dict.fromkeys(df["town"]):
-        scores = seed_scores(df, metric, [town])
+    for town, towns in (groups or {t: [t] for t in dict.fromkeys(df["town"])}).items():
+        scores = seed_scores(df, metric, towns)
         for variant in dict.fromkeys(df["variant"]):
             if variant not in scores.index.get_level_values(0):
                 continue
@@ -147,8 +169,8 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
             continue
         lines += [f"## {title.capitalize()}", "", markdown(cell_table(df, grid, metric)), "",
                   "Per variant and town, each seed's cells averaged:", "",
-                  markdown(summary_table(df, metric)), ""]
-        comparison = comparison_table(df, metric)
+                  markdown(summary_table(df, metric, town_groups(df, grid))), ""]
+        comparison = comparison_table(df, metric, town_groups(df, grid))
         if not comparison.empty:
             lines += ["Against the first variant, paired by seed:", "", markdown(comparison), ""]
     path = out_stem.with_suffix(".md")

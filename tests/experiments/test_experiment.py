@@ -201,3 +201,12 @@ def test_a_step_whose_command_changed_runs_again(tmp_path):
     assert any("has another command than when it ran" in line for line in lines)
     assert (run.run_dir / "step0.done").stat().st_mtime_ns != stamp
     assert "--max-episode-steps 9" in " ".join(json.loads((run.run_dir / "step0.done").read_text())["command"])
+
+
+def test_a_difference_is_real_only_when_its_interval_excludes_zero_by_a_margin():
+    from experiments.report import _verdict
+    from experiments.stats import Interval
+
+    assert _verdict(Interval(0.05, 0.02, 0.08, 3)) == "yes" and _verdict(Interval(-0.05, -0.08, -0.02, 3)) == "yes"
+    assert _verdict(Interval(0.004, 0.002, 0.006, 3)) == "negligible"
+    assert _verdict(Interval(0.05, -0.01, 0.11, 3)) == "no"
