@@ -84,12 +84,13 @@ class EpisodeResult:
     off_road: bool
     success: bool
     red_lights: int = 0  # red lights run (only with world.traffic_lights)
+    collisions_pedestrian: int = 0  # walkers hit (only with world.pedestrians)
     extra: dict = field(default_factory=dict)
     """the :data:`EXTRA_METRICS` the task reports"""
 
     @property
     def collision_free(self) -> bool:
-        return self.collisions_vehicle == 0 and self.collisions_static == 0
+        return self.collisions_vehicle == 0 and self.collisions_static == 0 and self.collisions_pedestrian == 0
 
     @property
     def infraction_free(self) -> bool:
@@ -120,7 +121,8 @@ def run_episode(env: gym.Env, policy: Policy, seed: int) -> EpisodeResult:
         collisions_vehicle=int(_scalar(info["num_collisions_vehicle"])),
         collisions_static=int(_scalar(info["num_collisions_static"])),
         lane_invasions=int(_scalar(info["num_lane_invasions"])), off_road=bool(_scalar(info["off_road"])),
-        success=bool(_scalar(info["success"])), red_lights=int(_scalar(info.get("num_red_lights", 0))), extra=extra)
+        success=bool(_scalar(info["success"])), red_lights=int(_scalar(info.get("num_red_lights", 0))),
+        collisions_pedestrian=int(_scalar(info.get("num_collisions_pedestrian", 0))), extra=extra)
 
 
 def _run_cell(env_id: str, town: str, start: Any, policy: Policy, episodes: int, seed: int,

@@ -21,6 +21,7 @@ CELL_COLUMNS = {
     "driving_score": ("driving_score", "mean"), "success": ("success", "mean"),
     "collisions_vehicle": ("collisions_vehicle", "mean"), "collisions_static": ("collisions_static", "mean"),
     "lane_invasions": ("lane_invasions", "mean"), "red_lights": ("red_lights", "mean"),
+    "collisions_pedestrian": ("collisions_pedestrian", "mean"),
 }
 GRID_SECTIONS = (
     ("Maximum episode reward (rows = towns, columns = start points)", "episode_return", "max"),
