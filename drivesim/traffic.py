@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from drivesim.lane_change import LaneChangeConfig, mobil_targets
+from drivesim.lane_change import LaneChangeConfig, idm_accel, mobil_targets
 from drivesim.lane_tensors import LaneTensors
 from drivesim.traffic_lights import AMBER, RED, STOP_LINE_OFFSET
 from scenes.configtools import require
@@ -239,11 +239,7 @@ class Traffic:
         v_next = L.speed_limit[n1]
         v_allowed = torch.maximum(v_next, torch.sqrt(v_next ** 2 + 2.0 * cfg.decel * rem.clamp_min(0.0)))
         v0 = torch.minimum(v0, torch.minimum(L.speed_limit[lane], v_allowed)).clamp_min(0.0)
-        s_star = cfg.min_gap + torch.clamp(v * cfg.time_headway + v * (v - v_lead) / (2 * (cfg.accel * cfg.decel) ** 0.5), min=0.0)
-        free = 1 - (v / v0.clamp_min(0.1)) ** cfg.delta
-        free = torch.where(v0 < 0.1, -torch.ones_like(free), free)
-        a = cfg.accel * (free - (s_star / gap.clamp_min(0.1)) ** 2)
-        a = a.clamp(-3 * cfg.decel, cfg.accel)
+        a = idm_accel(cfg, v, v0, gap, v_lead)
         change_to = None
         if cfg.lane_changes.enabled:
             every = max(1, round(cfg.lane_changes.interval_s / dt))
