@@ -268,8 +268,8 @@ class Traffic:
         self.path[..., 0] = torch.where(over, n2, n1)
         self.path[..., 1] = torch.where(over, fresh, n2)
         self.lane, self.s, self.v = lane_new, torch.where(self.active, s_new, s), torch.where(self.active, v_new, v)
-        self.lat = torch.sign(self.lat) * (self.lat.abs() - self.lat_rate * dt).clamp_min(0.0)
-        if change_to is not None:
+        if change_to is not None:  # lane changes on: the slide across goes on, new changes start
+            self.lat = torch.sign(self.lat) * (self.lat.abs() - self.lat_rate * dt).clamp_min(0.0)
             self._change_lanes(change_to >= 0, change_to, s_there + (s_new - s))
 
     def _change_lanes(self, mask: torch.Tensor, target: torch.Tensor, s_target: torch.Tensor) -> None:

@@ -169,6 +169,7 @@ class TrafficLights:
         self.offset = torch.zeros(num_envs, J, device=self.device)
         self.last_lane = torch.full((num_envs,), -1, dtype=torch.long, device=self.device)
         self._painted = np.full((num_envs, len(self.approaches)), -2, dtype=np.int64)
+        self._colours: torch.Tensor | None = None  # this step's, shared by the traffic, the ego and the lamps
 
     # ------------------------------------------------------------------ phases
     def reset(self, env_idx: torch.Tensor, rng: np.random.Generator) -> None:
@@ -178,12 +179,19 @@ class TrafficLights:
             offsets = rng.uniform(0.0, self.cfg.cycle_s, size=(len(env_idx), len(self.nodes)))
             self.offset[env_idx] = torch.as_tensor(offsets, dtype=torch.float32, device=self.device)
         self.last_lane[env_idx] = -1
+        self._colours = None
 
     def step(self, dt: float) -> None:
         self.time += dt
+        self._colours = None
 
     def colours(self) -> torch.Tensor:
         """(B, L) the colour each lane's signal shows (``NONE`` for lanes without one)."""
+        if self._colours is None or not torch.equal(self._colours_at, self.time):  # time set from outside too
+            self._colours, self._colours_at = self._compute_colours(), self.time.clone()
+        return self._colours
+
+    def _compute_colours(self) -> torch.Tensor:
         cfg = self.cfg
         tau = self.time[:, None] + self.offset  # (B, J)
         if tau.shape[1] == 0:

@@ -34,8 +34,7 @@ def junction_frames(width: int = 320, height: int = 240) -> list[tuple[str, np.n
         u = env.unwrapped
         lane = u.town.lanes.lanes[u.lights.approaches[0].lanes[0]]
         xy, yaw = u.town.lanes.pose_at(lane.index, lane.length - 14.0)
-        u.vehicle.state[0, :3] = torch.tensor([xy[0], xy[1], yaw], dtype=u.vehicle.state.dtype)
-        u.vehicle.state[0, 3:] = 0.0
+        u.vehicle.reset(torch.arange(1), torch.tensor([xy]), torch.tensor([yaw]))
         for _ in range(60):  # the walkers spread out, the traffic moves
             obs, *_ = env.step(torch.tensor([[0.0, -1.0]]))
         frames.append((name, obs["rgb"][0].cpu().numpy()[..., :3].astype(np.uint8)))

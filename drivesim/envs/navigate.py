@@ -54,15 +54,8 @@ class NavigateEnv(LaneKeepEnv):
             raise config_error("blocked_s", f"must be a number of seconds in [1, 3600], got {blocked_s!r}")
         self.route_length = (float(route_length[0]), float(route_length[1]))
         self.blocked_s = float(blocked_s)
-        world = dict(world or {})
-        for key in ("traffic_lights", "pedestrians"):  # on unless turned off
-            if not isinstance(world.get(key, {}), dict):
-                raise config_error(f"world.{key}", f"expected a dict, got {world[key]!r}")
-            world[key] = {"enabled": True, **world.get(key, {})}
-        traffic = dict(traffic or {})
-        if not isinstance(traffic.get("lane_changes", {}), dict):
-            raise config_error("traffic.lane_changes", f"expected a dict, got {traffic['lane_changes']!r}")
-        traffic["lane_changes"] = {"enabled": True, **traffic.get("lane_changes", {})}
+        world = _switched_on(world, "world", ("traffic_lights", "pedestrians"))
+        traffic = _switched_on(traffic, "traffic", ("lane_changes",))
         self._nav_starts: dict[int, Any] = {}
         super().__init__(*args, start=start, world=world, traffic=traffic, **kwargs)
 
@@ -109,3 +102,13 @@ class NavigateEnv(LaneKeepEnv):
         red = self.m["red_light"] if self.lights is not None else torch.zeros_like(info["success"])
         terms["red_light"] = -self.reward_weights["red_light"] * red.float()
         return terms
+
+
+def _switched_on(section: dict | None, name: str, keys: tuple[str, ...]) -> dict:
+    """``section`` with each of ``keys`` enabled unless it says ``enabled: false``."""
+    section = dict(section or {})
+    for key in keys:
+        if not isinstance(section.get(key, {}), dict):
+            raise config_error(f"{name}.{key}", f"expected a dict, got {section[key]!r}")
+        section[key] = {"enabled": True, **section.get(key, {})}
+    return section

@@ -120,8 +120,7 @@ def test_the_lamp_in_the_camera_is_the_phase_colour(town):
         u.lights.time[:] = phase
         assert int(u.lights.colours()[0, lane.index]) == colour
         xy, yaw = town.lanes.pose_at(lane.index, lane.length - 8.0)
-        u.vehicle.state[0, :3] = torch.tensor([xy[0], xy[1], yaw], dtype=u.vehicle.state.dtype)
-        u.vehicle.state[0, 3:] = 0.0
+        u.vehicle.reset(torch.arange(1), torch.tensor([xy]), torch.tensor([yaw]))
         obs, *_ = env.step(torch.zeros(1, 2))
         rgb = obs["rgb"][0].float().numpy()
         r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
@@ -145,8 +144,7 @@ def test_the_state_can_hold_the_light_as_a_privileged_entry():
     u = env.unwrapped
     lane = u.town.lanes.lanes[u.lights.approaches[0].lanes[0]]
     xy, yaw = u.town.lanes.pose_at(lane.index, lane.length - 20.0)
-    u.vehicle.state[0, :3] = torch.tensor([xy[0], xy[1], yaw], dtype=u.vehicle.state.dtype)
-    u.vehicle.state[0, 3:] = 0.0
+    u.vehicle.reset(torch.arange(1), torch.tensor([xy]), torch.tensor([yaw]))
     env.step(torch.zeros(1, 2))  # the state is read while the frame renders: from the last step's lane
     obs, _, _, _, info = env.step(torch.zeros(1, 2))
     light = obs["state"][0, -4:]
