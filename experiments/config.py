@@ -63,17 +63,21 @@ class VariantConfig:
     """One row of the tables: its steps (program + arguments each) and the policy to evaluate
     (a checkpoint, run dir or BC file, or ``expert`` / ``random``). ``seeds`` replaces the
     grid's (e.g. ``[0]`` for a reference row that nothing trains). ``metrics`` names a CSV a step
-    writes (e.g. ``{run_dir}/bc/metrics.csv``); its last row goes into the report's offline table."""
+    writes (e.g. ``{run_dir}/bc/metrics.csv``); its last row goes into the report's offline table.
+    ``curve`` names a training log (an SAC run's ``{run_dir}/sac/metrics.csv``) for the report's
+    learning curves."""
 
     policy: str
     steps: tuple[tuple[str, ...], ...] = ()
     seeds: tuple[int, ...] | None = None
     metrics: str = ""
+    curve: str = ""
 
     def validate(self, prefix: str) -> None:
         _check_steps(self.steps, f"{prefix}.steps", PLACEHOLDERS)
         _check_template(self.policy, f"{prefix}.policy")
         _check_template(self.metrics, f"{prefix}.metrics")
+        _check_template(self.curve, f"{prefix}.curve")
         require(self.seeds is None or (bool(self.seeds) and len(set(self.seeds)) == len(self.seeds)), f"{prefix}.seeds",
                 f"must be distinct and not empty, got {self.seeds}")
 
@@ -81,9 +85,11 @@ class VariantConfig:
 @dataclass
 class GridConfig:
     """A grid: ``variants`` × ``seeds`` runs, each evaluated on ``evaluation``'s cells; run
-    directories under ``out`` (default ``runs/experiments/<name>``). ``workers`` runs go at once
-    on the local backend; ``cpus_per_run`` is what a run asks of a Ray cluster. A failed step is
-    retried ``retries`` times."""
+    directories under ``out`` (default ``runs/experiments/<name>``); each finished run's small
+    outputs are kept in the ledger under ``results`` (default ``<out>/results``; a shipped grid
+    names a folder of the repository, so its results are committed and survive a fresh clone).
+    ``workers`` runs go at once on the local backend; ``cpus_per_run`` is what a run asks of a
+    Ray cluster. A failed step is retried ``retries`` times."""
 
     name: str
     variants: dict[str, VariantConfig]
@@ -91,6 +97,7 @@ class GridConfig:
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
     prepare: tuple[tuple[str, ...], ...] = ()
     out: str = ""
+    results: str = ""
     workers: int = 1
     cpus_per_run: float = 1.0
     retries: int = 1
@@ -111,6 +118,10 @@ class GridConfig:
     @property
     def grid_dir(self) -> Path:
         return Path(self.out or f"runs/experiments/{self.name}")
+
+    @property
+    def results_dir(self) -> Path:
+        return Path(self.results) if self.results else self.grid_dir / "results"
 
 
 def _check_steps(steps: tuple[tuple[str, ...], ...], key: str, placeholders: tuple[str, ...]) -> None:

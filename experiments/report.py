@@ -3,14 +3,15 @@ in the paper's layout (rows variant × town, columns Start 1–4, training cells
 paired comparison of every variant with the first one on the same cells."""
 from __future__ import annotations
 
-import subprocess
 from pathlib import Path
 from typing import Sequence
 
 import pandas as pd
 
 from experiments.config import GridConfig
-from experiments.runner import EVAL_STEM, plan, run_seconds, run_state
+from experiments.curves import write_curves
+from experiments.ledger import git_commit
+from experiments.runner import outputs, plan, run_seconds, run_state
 from experiments.stats import bootstrap_mean, interquartile_mean, paired_difference, probability_of_improvement
 
 NEGLIGIBLE = 0.01  # a difference smaller than this is not worth a claim, whatever its interval
@@ -22,7 +23,7 @@ def collect(grid: GridConfig) -> pd.DataFrame:
     """One row per finished run × cell: variant, seed, town, start and the metrics."""
     frames = []
     for run in plan(grid):
-        path = run.run_dir / f"{EVAL_STEM}.csv"
+        path = outputs(grid, run)["eval"]
         if run_state(grid, run) != "done" or not path.is_file():
             continue
         df = pd.read_csv(path)
@@ -118,9 +119,8 @@ def offline_table(grid: GridConfig) -> pd.DataFrame:
     each error of the last row of the variants' ``metrics`` CSVs: ``mean [low, high]`` over seeds."""
     values: dict[tuple[str, str], dict[str, list[float]]] = {}
     for run in plan(grid):
-        template = grid.variants[run.variant].metrics
-        path = Path(template.format(seed=run.seed, run_dir=run.run_dir, variant=run.variant, grid_dir=grid.grid_dir))
-        if not template or run_state(grid, run) != "done" or not path.is_file():
+        path = outputs(grid, run)["metrics"]
+        if path is None or run_state(grid, run) != "done" or not path.is_file():
             continue
         last = pd.read_csv(path).iloc[-1]
         for column, value in last.items():
@@ -140,14 +140,6 @@ def markdown(df: pd.DataFrame) -> str:
     return "\n".join([head, rule, *("| " + " | ".join(map(str, row)) + " |" for row in df.itertuples(index=False))])
 
 
-def _git_commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                              check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
     """``<out_stem>.md`` (every table) and ``<out_stem>.csv`` (the per run × cell rows)."""
     df = collect(grid)
@@ -155,9 +147,9 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
     df.to_csv(out_stem.with_suffix(".csv"), index=False)
     runs = plan(grid)
     states = [run_state(grid, r) for r in runs]
-    lines = [f"# {grid.name}", "", f"Made by `{command}` at commit `{_git_commit()}`.", "",
+    lines = [f"# {grid.name}", "", f"Made by `{command}` at commit `{git_commit()}`.", "",
              f"{states.count('done')} of {len(runs)} runs done ({states.count('failed')} failed); "
-             f"wall time of the finished steps {sum(run_seconds(r) for r in runs) / 3600:.2f} h. "
+             f"wall time of the finished steps {sum(run_seconds(grid, r) for r in runs) / 3600:.2f} h. "
              "Intervals: 95 % percentile bootstrap over training seeds; `*` marks a training cell.", ""]
     offline = offline_table(grid)
     if not offline.empty:
@@ -173,6 +165,9 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
         comparison = comparison_table(df, metric, town_groups(df, grid))
         if not comparison.empty:
             lines += ["Against the first variant, paired by seed:", "", markdown(comparison), ""]
+    curves = write_curves(grid, out_stem)
+    if curves is not None:
+        lines += ["## Learning curves", "", f"![learning curves]({curves.name})", ""]
     path = out_stem.with_suffix(".md")
     path.write_text("\n".join(lines))
     return path

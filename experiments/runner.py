@@ -8,7 +8,10 @@ since (the grid file was edited) runs again, and so does every step after it. A 
 again up to ``retries`` times; a run whose step still fails writes ``failed.json`` (the step, its
 exit code, the log) and the grid goes on with the others. ``running.json`` holds the pid of the
 process driving a run (a stale one, of a killed grid, counts as not running). The grid's
-``prepare`` steps run the same way in ``<grid_dir>/prepare/`` before any run starts.
+``prepare`` steps run the same way in ``<grid_dir>/prepare/`` before any run that is left (none
+when every run is done). A finished run's small outputs go to the grid's ledger
+(``experiments/ledger.py``), and a run the ledger holds with the same commands is done, also in a
+fresh checkout without its run directory.
 """
 from __future__ import annotations
 
@@ -22,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
+from experiments import ledger
 from experiments.config import PROGRAMS, GridConfig
 
 EVAL_STEM = "eval"  # <run_dir>/eval.csv and eval.md: the run's evaluation tables
@@ -79,9 +83,12 @@ def step_done(d: Path, i: int, command: Sequence[str]) -> bool:
 def run_state(grid: GridConfig, run: Run) -> str:
     """``done``, ``failed``, ``running`` (a live process drives it) or ``left``."""
     d = run.run_dir
+    commands = step_commands(grid, run)
+    if ledger.recorded(grid, run, commands):
+        return "done"
     if (d / "failed.json").is_file():
         return "failed"
-    if all(step_done(d, i, c) for i, c in enumerate(step_commands(grid, run))):
+    if all(step_done(d, i, c) for i, c in enumerate(commands)):
         return "done"
     marker = d / "running.json"
     if marker.is_file():
@@ -93,8 +100,11 @@ def run_state(grid: GridConfig, run: Run) -> str:
     return "left"
 
 
-def run_seconds(run: Run) -> float:
-    """Wall seconds of the run's finished steps."""
+def run_seconds(grid: GridConfig, run: Run) -> float:
+    """Wall seconds of the run's finished steps (the ledger's, for a run recorded there)."""
+    recorded = ledger.recorded_seconds(grid, run)
+    if recorded is not None and ledger.recorded(grid, run, step_commands(grid, run)):
+        return recorded
     total = 0.0
     for p in run.run_dir.glob("step*.done"):
         try:
@@ -136,6 +146,40 @@ def _run_steps(d: Path, commands: Sequence[Sequence[str]], retries: int, label: 
     return None
 
 
+def output_path(grid: GridConfig, run: Run, template: str) -> Path | None:
+    """A variant's ``metrics`` / ``curve`` template filled in for ``run`` (None when not set)."""
+    if not template:
+        return None
+    return Path(template.format(seed=run.seed, run_dir=run.run_dir, variant=run.variant, grid_dir=grid.grid_dir))
+
+
+def outputs(grid: GridConfig, run: Run) -> dict[str, Path | None]:
+    """A finished run's ``eval``, ``metrics`` and ``curve`` CSVs: the ledger's copies when it
+    holds the run, else the run directory's (None: the variant names no such file)."""
+    variant = grid.variants[run.variant]
+    if ledger.recorded(grid, run, step_commands(grid, run)):
+        entry = ledger.entry_dir(grid, run)
+        return {"eval": entry / ledger.EVAL_FILE, "metrics": entry / ledger.METRICS_FILE if variant.metrics else None,
+                "curve": entry / ledger.CURVE_FILE if variant.curve else None}
+    return {"eval": run.run_dir / f"{EVAL_STEM}.csv", "metrics": output_path(grid, run, variant.metrics),
+            "curve": output_path(grid, run, variant.curve)}
+
+
+def archive(grid: GridConfig, run: Run) -> bool:
+    """Record a run that finished in its run directory in the ledger (once); whether it is there now."""
+    commands = step_commands(grid, run)
+    if ledger.recorded(grid, run, commands):
+        return True
+    d = run.run_dir
+    if not all(step_done(d, i, c) for i, c in enumerate(commands)) or not (d / f"{EVAL_STEM}.csv").is_file():
+        return False
+    seconds = [float(json.loads((d / f"step{i}.done").read_text())["seconds"]) for i in range(len(commands))]
+    variant = grid.variants[run.variant]
+    ledger.record(grid, run, commands, d / f"{EVAL_STEM}.csv", output_path(grid, run, variant.metrics),
+                  output_path(grid, run, variant.curve), seconds)
+    return True
+
+
 def execute(grid: GridConfig, run: Run, log: Callable[[str], None] = print) -> str:
     """Run the unfinished steps of ``run`` in order; returns its final state (``done``/``failed``)."""
     d = run.run_dir
@@ -147,6 +191,8 @@ def execute(grid: GridConfig, run: Run, log: Callable[[str], None] = print) -> s
         if failure is not None:
             (d / "failed.json").write_text(json.dumps(failure))
             return "failed"
+        archive(grid, run)
+        log(f"[experiment] {run.label}: done, recorded in {ledger.entry_dir(grid, run)}")
         return "done"
     finally:
         (d / "running.json").unlink(missing_ok=True)
@@ -213,8 +259,11 @@ def run_grid(grid: GridConfig, backend: LocalBackend | RayBackend,
              log: Callable[[str], None] = print) -> dict[Run, str]:
     """Every run not done yet, on ``backend``; returns each run's state afterwards."""
     runs = plan(grid)
-    prepare(grid, log)
+    for run in runs:
+        archive(grid, run)  # runs finished by a grid process killed before it could record them
     todo = [r for r in runs if run_state(grid, r) in ("left", "failed")]
+    if todo:
+        prepare(grid, log)
     log(f"[experiment] {grid.name}: {len(runs)} runs, {len(runs) - len(todo)} done or running, {len(todo)} to run")
     results = backend.map(grid, todo, log) if todo else {}
     return {r: results.get(r, run_state(grid, r)) for r in runs}

@@ -25,7 +25,7 @@ def _status(grid) -> int:
     runs = plan(grid)
     states = {r: run_state(grid, r) for r in runs}
     for run, state in states.items():
-        extra = f" ({run_seconds(run):.0f} s)" if state == "done" else ""
+        extra = f" ({run_seconds(grid, run):.0f} s)" if state == "done" else ""
         if state == "failed":
             extra = f" (log: {run.run_dir})"
         print(f"  {run.label:<40} {state}{extra}")
@@ -33,7 +33,7 @@ def _status(grid) -> int:
     done = [r for r, s in states.items() if s == "done"]
     eta = ""
     if done and counts["left"] + counts["running"]:
-        per_run = sum(run_seconds(r) for r in done) / len(done)
+        per_run = sum(run_seconds(grid, r) for r in done) / len(done)
         eta = f"; about {per_run * (counts['left'] + counts['running']) / grid.workers / 60:.0f} min left " \
               f"at {grid.workers} run(s) at once"
     print(f"{grid.name}: " + ", ".join(f"{n} {s}" for s, n in counts.items()) + eta)

@@ -11,6 +11,7 @@
 name: table6_ablation
 seeds: [1, 2, 3]
 workers: 2
+results: experiments/results/table6_ablation  # the ledger: each finished run's tables and logs, committed
 cpus_per_run: 1
 evaluation:
   env_id: DriveSim-LaneKeep-v0

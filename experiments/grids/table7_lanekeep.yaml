@@ -15,6 +15,7 @@
 name: table7_lanekeep
 seeds: [1, 2, 3]
 workers: 2
+results: experiments/results/table7_lanekeep  # the ledger: each finished run's tables and logs, committed
 cpus_per_run: 1
 evaluation:
   env_id: DriveSim-LaneKeep-v0
@@ -49,6 +50,7 @@ variants:
          "train.prior_data.paths=[{grid_dir}/data/expert,{grid_dir}/data/dagger]",
          train.policy.fusion_overrides.fusion=baseline, "train.policy.fusion_overrides.modalities=[rgb]"]
     policy: "{run_dir}/sac"
+    curve: "{run_dir}/sac/metrics.csv"
   fusion_baseline:
     steps:
       - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/expert", "{grid_dir}/data/dagger",
@@ -59,6 +61,7 @@ variants:
          "train.prior_data.paths=[{grid_dir}/data/expert,{grid_dir}/data/dagger]",
          train.policy.fusion_overrides.fusion=baseline]
     policy: "{run_dir}/sac"
+    curve: "{run_dir}/sac/metrics.csv"
   fusion_full:
     steps:
       - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/expert", "{grid_dir}/data/dagger",
@@ -69,6 +72,7 @@ variants:
          "train.prior_data.paths=[{grid_dir}/data/expert,{grid_dir}/data/dagger]",
          train.policy.fusion_overrides.fusion=full]
     policy: "{run_dir}/sac"
+    curve: "{run_dir}/sac/metrics.csv"
   waypoints:  # privileged: the route geometry in the state
     steps:
       - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/expert_waypoints",
@@ -81,6 +85,7 @@ variants:
          "train.prior_data.paths=[{grid_dir}/data/expert_waypoints,{grid_dir}/data/dagger_waypoints]",
          train.policy.fusion_overrides.fusion=full]
     policy: "{run_dir}/sac"
+    curve: "{run_dir}/sac/metrics.csv"
   expert:  # reference rows: nothing is trained, one evaluation
     policy: expert
     seeds: [0]

@@ -14,6 +14,7 @@
 name: table8_follow
 seeds: [1, 2, 3]
 workers: 2
+results: experiments/results/table8_follow  # the ledger: each finished run's tables and logs, committed
 cpus_per_run: 1
 evaluation:
   env_id: DriveSim-Follow-v0
@@ -48,6 +49,7 @@ variants:
          "train.prior_data.paths=[{grid_dir}/data/expert,{grid_dir}/data/dagger1,{grid_dir}/data/dagger2]",
          train.policy.fusion_overrides.fusion=baseline, "train.policy.fusion_overrides.modalities=[rgb]"]
     policy: "{run_dir}/sac"
+    curve: "{run_dir}/sac/metrics.csv"
   fusion_full:
     steps:
       - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/expert", "{grid_dir}/data/dagger1",
@@ -59,6 +61,7 @@ variants:
          "train.prior_data.paths=[{grid_dir}/data/expert,{grid_dir}/data/dagger1,{grid_dir}/data/dagger2]",
          train.policy.fusion_overrides.fusion=full]
     policy: "{run_dir}/sac"
+    curve: "{run_dir}/sac/metrics.csv"
   expert:  # reference rows: nothing is trained, one evaluation
     policy: expert
     seeds: [0]

@@ -210,3 +210,48 @@ def test_a_difference_is_real_only_when_its_interval_excludes_zero_by_a_margin()
     assert _verdict(Interval(0.05, 0.02, 0.08, 3)) == "yes" and _verdict(Interval(-0.05, -0.08, -0.02, 3)) == "yes"
     assert _verdict(Interval(0.004, 0.002, 0.006, 3)) == "negligible"
     assert _verdict(Interval(0.05, -0.01, 0.11, 3)) == "no"
+
+
+def _finish_by_hand(grid, run, k: int) -> None:
+    """A run's steps marked done with its tables and training log written as the steps would."""
+    run.run_dir.mkdir(parents=True)
+    for i, command in enumerate(step_commands(grid, run)):
+        (run.run_dir / f"step{i}.done").write_text(json.dumps({"command": command, "seconds": 10.0 + i}))
+    pd.DataFrame([{"policy": run.variant, "town": "Town02", "start": 1, "route_completion": 0.5 + 0.1 * k}]).to_csv(
+        run.run_dir / "eval.csv", index=False)
+    steps = np.arange(0, 1000, 50)
+    pd.DataFrame({"iteration": steps, "env_steps": steps, "route_completion": steps / 1000 * (k + 1) / 3,
+                  "critic_loss": 1.0}).to_csv(run.run_dir / "log.csv", index=False)
+
+
+def test_the_ledger_keeps_finished_runs_for_a_fresh_checkout(tmp_path):
+    """Finished runs are recorded in the ledger; with the run directories gone (a fresh clone)
+    they still count as done, the grid neither prepares nor reruns anything, and the report with
+    its learning curves is rebuilt from the ledger alone. An edited command voids an entry."""
+    import shutil
+
+    from experiments.runner import archive
+
+    variants = {"sac": {"policy": "expert", "steps": [["drivesim-pretrain", "seed={seed}"]],
+                        "curve": "{run_dir}/log.csv"}}
+    failing_prepare = [["drivesim-pretrain", "--data", "{grid_dir}/none", "no_such_key=1"]]
+    data = _grid(tmp_path, variants, seeds=(1, 2, 3), results=str(tmp_path / "ledger"), prepare=failing_prepare)
+    grid = grid_config(data)
+    for k, run in enumerate(plan(grid)):
+        _finish_by_hand(grid, run, k)
+        assert archive(grid, run)
+    entry = tmp_path / "ledger" / "sac" / "seed2"
+    assert json.loads((entry / "run.json").read_text())["seconds"] == [10.0, 11.0]
+    assert list(pd.read_csv(entry / "curve.csv").columns) == ["iteration", "env_steps", "route_completion"]
+    shutil.rmtree(grid.grid_dir)
+    assert all(run_state(grid, r) == "done" for r in plan(grid))
+    assert set(run_grid(grid, LocalBackend(1), log=lambda _: None).values()) == {"done"}  # prepare would fail
+    assert not (grid.grid_dir / "prepare").exists()
+    text = write_report(grid, tmp_path / "report", "test").read_text()
+    assert "| sac | Town02 | 0.600 [" in text and "wall time of the finished steps 0.02 h" in text
+    assert "![learning curves](report_curves.png)" in text and (tmp_path / "report_curves.png").is_file()
+    curve = pd.read_csv(tmp_path / "report_curves.csv")
+    last = curve[curve["env_steps"] == curve["env_steps"].max()].iloc[0]
+    assert last["seeds"] == 3 and last["low"] <= last["mean"] <= last["high"]
+    edited = grid_config({**data, "variants": {"sac": {**variants["sac"], "steps": [["drivesim-pretrain", "seed=9"]]}}})
+    assert all(run_state(edited, r) == "left" for r in plan(edited))

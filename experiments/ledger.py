@@ -1,0 +1,107 @@
+"""A grid's results ledger: the small outputs of each finished run, kept where git can hold them.
+
+A run's directory holds checkpoints, datasets and logs (gigabytes, not committed); a fresh
+checkout has none of it. When a run finishes, its evaluation CSV, its ``metrics`` CSV, its
+learning curve (the ``curve`` CSV's columns in :data:`CURVE_COLUMNS`) and a ``run.json``
+(the exact commands, each step's wall time, the commit, the machine) are copied to
+``<results_dir>/<variant>/seed<seed>/``. A run whose ledger entry was made by the very commands
+the grid would run now counts as done, so a grid stopped on one machine resumes on a fresh
+clone of the repository, and its report is rebuilt from the ledger alone.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import subprocess
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Sequence
+
+if TYPE_CHECKING:
+    from experiments.config import GridConfig
+    from experiments.runner import Run
+
+RUN_FILE = "run.json"
+EVAL_FILE = "eval.csv"
+METRICS_FILE = "metrics.csv"
+CURVE_FILE = "curve.csv"
+#: the training-log columns a learning curve keeps (the rest of an SAC ``metrics.csv`` is diagnostics)
+CURVE_COLUMNS = ("iteration", "env_steps", "updates", "episodes", "return_mean", "route_completion",
+                 "driving_score", "collision_free", "wall_time_s")
+
+
+def entry_dir(grid: GridConfig, run: Run) -> Path:
+    return grid.results_dir / run.variant / f"seed{run.seed}"
+
+
+def recorded(grid: GridConfig, run: Run, commands: Sequence[Sequence[str]]) -> bool:
+    """Whether the ledger holds this run, made by exactly ``commands``."""
+    try:
+        entry = json.loads((entry_dir(grid, run) / RUN_FILE).read_text())
+        return entry["commands"] == [list(c) for c in commands] and (entry_dir(grid, run) / EVAL_FILE).is_file()
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+
+
+def recorded_seconds(grid: GridConfig, run: Run) -> float | None:
+    """The summed step wall time the ledger holds for ``run`` (None when it holds none)."""
+    try:
+        return float(sum(json.loads((entry_dir(grid, run) / RUN_FILE).read_text())["seconds"]))
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def git_commit() -> str:
+    """The checkout's short commit (``unknown`` outside git)."""
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _machine() -> str:
+    """The CPU model and count (results from machines 3x apart in speed are told apart by it)."""
+    model = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} CPUs"
+
+
+def _copy_curve(source: Path, target: Path) -> None:
+    with open(source, newline="") as f:
+        rows = list(csv.DictReader(f))
+    columns = [c for c in CURVE_COLUMNS if rows and c in rows[0]]
+    with open(target, "w", newline="") as f:
+        w = csv.DictWriter(f, columns, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+
+
+def record(grid: GridConfig, run: Run, commands: Sequence[Sequence[str]], eval_csv: Path,
+           metrics_csv: Path | None, curve_csv: Path | None, seconds: Sequence[float]) -> Path:
+    """Copy a finished run's small outputs into the ledger; returns its entry directory. The
+    entry is written to a temporary directory first and renamed, so a killed copy leaves none."""
+    target = entry_dir(grid, run)
+    tmp = target.with_name(target.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    shutil.copyfile(eval_csv, tmp / EVAL_FILE)
+    if metrics_csv is not None and metrics_csv.is_file():
+        shutil.copyfile(metrics_csv, tmp / METRICS_FILE)
+    if curve_csv is not None and curve_csv.is_file():
+        _copy_curve(curve_csv, tmp / CURVE_FILE)
+    (tmp / RUN_FILE).write_text(json.dumps({
+        "variant": run.variant, "seed": run.seed, "commands": [list(c) for c in commands],
+        "seconds": [round(s, 1) for s in seconds], "commit": git_commit(),
+        "finished": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": _machine()}, indent=1) + "\n")
+    shutil.rmtree(target, ignore_errors=True)
+    os.replace(tmp, target)
+    return target
