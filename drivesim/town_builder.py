@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import sapien
 
+from drivesim.weather import SHADOW_DEPTH_M, SHADOW_MAP_SIZE
 from scenes import Town
 from scenes.mesh import Mesh
 from scenes.scenery import CAR_COLOURS, CAR_HALF
@@ -97,11 +98,13 @@ def build_town(scene: Any, town: Town, cache_dir: Path | None = None, name_prefi
     return actors
 
 
-def setup_lighting(scene: Any, shadows: bool = False) -> None:
-    """Daylight: ambient plus one sun. Shadows are off by default: they double the cost of a frame
-    on the CPU renderer."""
+def setup_lighting(scene: Any, shadows: bool = False, shadow_extent_m: float = 40.0) -> None:
+    """Daylight: ambient plus one sun. With ``shadows`` the sun's shadow map covers a square of
+    ``2 × shadow_extent_m`` around its position (`drivesim.weather.follow_sun` moves it with the
+    ego); off by default for cost (README, Benchmarks)."""
     scene.set_ambient_light([0.42, 0.42, 0.45])
-    scene.add_directional_light([0.35, 0.25, -1.0], [1.6, 1.55, 1.45], shadow=shadows)
+    scene.add_directional_light([0.35, 0.25, -1.0], [1.6, 1.55, 1.45], shadow=shadows, shadow_scale=shadow_extent_m,
+                                shadow_near=-SHADOW_DEPTH_M, shadow_far=SHADOW_DEPTH_M, shadow_map_size=SHADOW_MAP_SIZE)
 
 
 def composite_sky(rgb: np.ndarray, hit: np.ndarray) -> np.ndarray:

@@ -14,9 +14,14 @@ gets a state (fixed, or drawn from the episode's seed with ``randomize``):
 - at night (daylight under a quarter) the ego's headlights are on: one spot light ahead of its
   bumper, aimed slightly down, that moves with the car.
 
+With ``shadows`` the sun casts shadows in the colour cameras (also in the fixed daylight of
+``enabled: false``): a 2048² shadow map over a square of ``2 × shadow_extent_m`` centred on the
+ego, which follows it every step (so nothing beyond ``shadow_extent_m`` is shadowed). Depth,
+LiDAR and the semantic camera see geometry, not light, and are unaffected. They cost one more
+pass over the town's triangles per frame (README, Benchmarks).
+
 The NPC cars have front lamps, lit at night (emissive boxes: they are seen, they light
-nothing). Not modelled yet: shadows (off for cost). Colour randomisation is
-:mod:`drivesim.colours`.
+nothing). Colour randomisation is :mod:`drivesim.colours`.
 """
 from __future__ import annotations
 
@@ -38,19 +43,24 @@ NOON_ELEVATION_DEG = 70.0
 RAIN_DROPOFF = 0.3  # extra LiDAR drop-off at rain 1
 HEADLIGHT = [60.0, 56.0, 48.0]  # spot light emission (warm white)
 HEADLIGHTS_BELOW_DAYLIGHT = 0.25
+SHADOW_MAP_SIZE = 2048
+SHADOW_DEPTH_M = 150.0  # the shadow box's reach towards and away from the sun (buildings, hills)
 
 
 @dataclass
 class WeatherConfig:
     """``world.weather``: ``time_of_day_h`` (0–24), ``fog_visibility_m`` (0 = clear air),
     ``rain`` (0–1); ``randomize`` draws all three per episode from its seed (hour 5–21, fog in
-    30 % of episodes at 30–300 m, rain in 30 % at 0.2–1)."""
+    30 % of episodes at 30–300 m, rain in 30 % at 0.2–1). ``shadows``: the sun casts shadows
+    within ``shadow_extent_m`` of the ego (with or without ``enabled``)."""
 
     enabled: bool = False
     time_of_day_h: float = 12.0
     fog_visibility_m: float = 0.0
     rain: float = 0.0
     randomize: bool = False
+    shadows: bool = False
+    shadow_extent_m: float = 40.0
 
     def validate(self, prefix: str) -> None:
         require(0.0 <= self.time_of_day_h <= 24.0, f"{prefix}.time_of_day_h",
@@ -58,6 +68,8 @@ class WeatherConfig:
         require(self.fog_visibility_m == 0.0 or self.fog_visibility_m >= 5.0, f"{prefix}.fog_visibility_m",
                 f"must be 0 (clear) or >= 5 m, got {self.fog_visibility_m}")
         require(0.0 <= self.rain <= 1.0, f"{prefix}.rain", f"must be in [0, 1], got {self.rain}")
+        require(5.0 <= self.shadow_extent_m <= 500.0, f"{prefix}.shadow_extent_m",
+                f"must be in [5, 500] m, got {self.shadow_extent_m}")
 
 
 @dataclass
@@ -111,17 +123,34 @@ def draw_state(cfg: WeatherConfig, rng: np.random.Generator) -> WeatherState:
     return WeatherState(hour, fog, rain)
 
 
+def _sun_entities(sub: Any) -> list:
+    return [(e, c) for e in sub.entities for c in e.components if type(c).__name__ == "RenderDirectionalLightComponent"]
+
+
 def apply_lighting(scene: Any, state: WeatherState) -> None:
     """Set the ambient light and every directional light (the sun) of ``scene`` to ``state``."""
+    import sapien
+
     direction, colour = state.sun()
+    rotation = _light_pose(direction).q
     scene.set_ambient_light(state.ambient())
     for sub in scene.sub_scenes:
         sub.ambient_light = state.ambient()
-        for entity in sub.entities:
-            for comp in entity.components:
-                if type(comp).__name__ == "RenderDirectionalLightComponent":
-                    comp.color = colour
-                    entity.set_pose(_light_pose(direction))
+        for entity, comp in _sun_entities(sub):
+            comp.color = colour
+            entity.set_pose(sapien.Pose(entity.pose.p, rotation))  # the position is the shadow box's centre
+
+
+def follow_sun(scene: Any, xy: torch.Tensor) -> None:
+    """Centre each sub-scene's shadow box on its ego, ``xy`` (num_envs, 2): a directional light's
+    position only places its shadow map, its light falls everywhere the same."""
+    import sapien
+
+    points = xy.detach().cpu().tolist()
+    for k, sub in enumerate(scene.sub_scenes):
+        x, y = points[min(k, len(points) - 1)]
+        for entity, _ in _sun_entities(sub):
+            entity.set_pose(sapien.Pose([x, y, 0.0], entity.pose.q))
 
 
 def add_headlights(ego: Any, front_m: float, height_m: float) -> list:

@@ -1,7 +1,8 @@
-"""Switchable parts of a town's world (``world.traffic_lights``, ``world.pedestrians``) and the
-hooks by which `DriveSimTownEnv` runs them: each builds its scenery, adds its metrics, resets
-with the episode, shows its state before a frame renders, advances after it (handing the NPC
-traffic what it must respect), counts its infractions and tells the expert where to stop."""
+"""Switchable parts of a town's world (``world.traffic_lights``, ``world.pedestrians``, the sun's
+``world.weather.shadows``) and the hooks by which `DriveSimTownEnv` runs them: each builds its
+scenery, adds its metrics, resets with the episode, shows its state before a frame renders,
+advances after it (handing the NPC traffic what it must respect), counts its infractions and
+tells the expert where to stop."""
 from __future__ import annotations
 
 from typing import Any
@@ -14,6 +15,7 @@ from drivesim.pedestrians import HALF as PEDESTRIAN_HALF
 from drivesim.pedestrians import PENALTY_PEDESTRIAN, Pedestrians
 from drivesim.traffic_lights import PENALTY_RED_LIGHT, TrafficLights
 from drivesim.vehicle import SPEED
+from drivesim.weather import follow_sun
 
 FAR = 1e4  # where inactive NPCs are put for the walkers' gap acceptance
 
@@ -139,6 +141,19 @@ class PedestriansFeature(WorldFeature):
         return torch.where(use, d, gap), torch.where(use, torch.zeros_like(v_lead), v_lead)
 
 
+class ShadowsFeature(WorldFeature):
+    """``world.weather.shadows``: the sun's shadow box is centred on the ego before each frame
+    (the sun itself is the env's ``_load_lighting``)."""
+
+    def __init__(self) -> None:
+        super().__init__(None)
+
+    def build(self, scene: Any) -> None: ...
+
+    def show(self, env: Any) -> None:
+        follow_sun(env.scene, env.vehicle.state[:, :2])
+
+
 def world_features(world_cfg: Any, town: Any) -> list[WorldFeature]:
     """The features ``world_cfg`` turns on, in the order their hooks run."""
     features: list[WorldFeature] = []
@@ -146,4 +161,6 @@ def world_features(world_cfg: Any, town: Any) -> list[WorldFeature]:
         features.append(LightsFeature(TrafficLights(town, world_cfg.traffic_lights)))
     if world_cfg.pedestrians.enabled:
         features.append(PedestriansFeature(Pedestrians(town, world_cfg.pedestrians)))
+    if world_cfg.weather.shadows:
+        features.append(ShadowsFeature())
     return features

@@ -87,7 +87,8 @@ class DriveSimTownEnv(DriveSimBaseEnv):
 
     # ------------------------------------------------------------------ scene
     def _load_lighting(self, options: dict) -> None:
-        setup_lighting(self.scene)
+        weather = self.world_cfg.weather
+        setup_lighting(self.scene, shadows=weather.shadows, shadow_extent_m=weather.shadow_extent_m)
 
     def _build_world(self) -> None:
         build_town(self.scene, self.town)

@@ -13,13 +13,16 @@ from drivesim.envs.world import WorldConfig
 from drivesim.evaluation import NO_SENSORS
 from drivesim.sensors.config import LidarConfig
 from drivesim.sensors.lidar import LidarSampler
-from drivesim.weather import (HORIZON, NIGHT_AMBIENT, WeatherConfig, WeatherState, apply_to_colour, draw_state)
+from drivesim.weather import (HORIZON, NIGHT_AMBIENT, WeatherConfig, WeatherState, apply_to_colour, draw_state,
+                             follow_sun)
 from scenes.configtools import from_dict
 
 
 @pytest.mark.parametrize("weather, key", [({"time_of_day_h": 25}, "world.weather.time_of_day_h"),
                                           ({"fog_visibility_m": 2.0}, "world.weather.fog_visibility_m"),
-                                          ({"rain": 1.5}, "world.weather.rain"), ({"snow": 1}, "world.weather.snow")])
+                                          ({"rain": 1.5}, "world.weather.rain"), ({"snow": 1}, "world.weather.snow"),
+                                          ({"shadows": "yes"}, "world.weather.shadows"),
+                                          ({"shadow_extent_m": 1.0}, "world.weather.shadow_extent_m")])
 def test_bad_weather_is_refused_naming_the_key(weather, key):
     with pytest.raises(ValueError, match=f"^{key}"):
         from_dict(WorldConfig, {"weather": weather}, "world")
@@ -135,3 +138,42 @@ def test_npc_cars_show_their_lamps_at_night():
         bright.append(int((rgb.min(-1) > 180).sum()))
     env.close()
     assert bright[0] > 8 and bright[1] == 0, bright
+
+
+def _late_afternoon_frames(shadows: bool, follow: bool = True) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(RGB, depth) at two spots of Town01's first road, 186 m and more from the origin, at 16.5 h."""
+    from drivesim.envs import features
+
+    env = gym.make("DriveSim-LaneKeep-v0", town="Town01", start=1, traffic_density=0.0,
+                   world={"weather": {"enabled": True, "time_of_day_h": 16.5, "shadows": shadows}},
+                   sensors={"rgb": {"width": 160, "height": 120}, "depth": {"width": 160, "height": 120},
+                            "lidar": {"enabled": False}})
+    env.reset(seed=1)
+    u = env.unwrapped
+    if not follow:  # the shadow box back at the world origin, and kept there
+        u.features = [f for f in u.features if not isinstance(f, features.ShadowsFeature)]
+        follow_sun(u.scene, torch.zeros(1, 2))
+    lane = u.town.lanes.lanes[u.town.starts[0].route.lanes[0]]
+    out = []
+    for s_along in (30.0, 65.0):
+        xy, yaw = u.town.lanes.pose_at(lane.index, s_along)
+        u.vehicle.reset(torch.arange(1), torch.tensor(np.array([xy])), torch.tensor([yaw]))
+        for _ in range(2):
+            obs, *_ = env.step(torch.tensor([[0.0, -1.0]]))
+        out.append((obs["rgb"][0].cpu().numpy()[..., :3].astype(int).sum(-1), obs["depth"][0].cpu().numpy()))
+    env.close()
+    return out
+
+
+@pytest.mark.slow
+def test_the_sun_casts_shadows_around_the_ego_in_colour_only():
+    """In the late afternoon the buildings shade the road: with shadows on, part of the frame is
+    clearly darker and none brighter, the depth is the same, and the shadows move with the ego
+    (held at the world origin, 186 m away, they are not in its frames)."""
+    lit = _late_afternoon_frames(False)
+    for (rgb, depth), (rgb_lit, depth_lit) in zip(_late_afternoon_frames(True), lit):
+        darker = rgb_lit - rgb
+        assert (darker > 30).mean() > 0.03 and (darker < -6).mean() == 0.0
+        np.testing.assert_array_equal(depth, depth_lit)
+    for (rgb, _), (rgb_lit, _) in zip(_late_afternoon_frames(True, follow=False), lit):
+        assert ((rgb_lit - rgb) > 30).mean() < 0.001
