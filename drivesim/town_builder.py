@@ -70,7 +70,7 @@ def mesh_actor(scene: Any, mesh: Mesh, rgba: tuple[float, ...], name: str, kinem
 def build_npc_car(scene: Any, k: int, hidden_z: float, headlamps: bool = False) -> Any:
     """NPC car ``k``: a kinematic body and cabin in its colour, parked at ``hidden_z`` until shown;
     with ``headlamps`` two lamps at its front (shapes 2 and 3, lit at night by
-    :func:`drivesim.weather.paint_headlamps`)."""
+    :func:`drivesim.headlights.paint_headlamps`)."""
     colour = CAR_COLOURS[k % len(CAR_COLOURS)]
     b = scene.create_actor_builder()
     mat = sapien.render.RenderMaterial(base_color=[*colour, 1.0], roughness=0.5)

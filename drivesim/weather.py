@@ -11,8 +11,7 @@ gets a state (fixed, or drawn from the episode's seed with ``randomize``):
   (Koschmieder's law), and cuts the LiDAR's range to V; depth images are not fogged;
 - rain (0–1) darkens the lit surfaces (wet asphalt), greys the sky and dims the sun, and drops
   up to 30 % more LiDAR beams;
-- at night (daylight under a quarter) the ego's headlights are on: one spot light ahead of its
-  bumper, aimed slightly down, that moves with the car.
+- at night (daylight under a quarter) the cars' headlights are on (:mod:`drivesim.headlights`).
 
 With ``shadows`` the sun casts shadows in the colour cameras (also in the fixed daylight of
 ``enabled: false``): a 2048² shadow map over a square of ``2 × shadow_extent_m`` centred on the
@@ -20,8 +19,7 @@ ego, which follows it every step (so nothing beyond ``shadow_extent_m`` is shado
 LiDAR and the semantic camera see geometry, not light, and are unaffected. They cost one more
 pass over the town's triangles per frame (README, Benchmarks).
 
-The NPC cars have front lamps, lit at night (emissive boxes: they are seen, they light
-nothing). Colour randomisation is :mod:`drivesim.colours`.
+Colour randomisation is :mod:`drivesim.colours`.
 """
 from __future__ import annotations
 
@@ -41,8 +39,8 @@ NIGHT_SKY = np.array([0.05, 0.06, 0.12])
 HORIZON = np.array([0.78, 0.86, 0.95])  # the sky shader's horizon colour
 NOON_ELEVATION_DEG = 70.0
 RAIN_DROPOFF = 0.3  # extra LiDAR drop-off at rain 1
-HEADLIGHT = [60.0, 56.0, 48.0]  # spot light emission (warm white)
-HEADLIGHTS_BELOW_DAYLIGHT = 0.25
+HEADLIGHTS_BELOW_DAYLIGHT = 0.25  # night, for the headlights (drivesim.headlights)
+MAX_SPOT_LIGHTS = 10  # SceneBuffer.spotLights in SAPIEN's (and drivesim's) gbuffer shaders; one is the ego's
 SHADOW_MAP_SIZE = 2048
 SHADOW_DEPTH_M = 150.0  # the shadow box's reach towards and away from the sun (buildings, hills)
 
@@ -52,7 +50,9 @@ class WeatherConfig:
     """``world.weather``: ``time_of_day_h`` (0–24), ``fog_visibility_m`` (0 = clear air),
     ``rain`` (0–1); ``randomize`` draws all three per episode from its seed (hour 5–21, fog in
     30 % of episodes at 30–300 m, rain in 30 % at 0.2–1). ``shadows``: the sun casts shadows
-    within ``shadow_extent_m`` of the ego (with or without ``enabled``)."""
+    within ``shadow_extent_m`` of the ego (with or without ``enabled``). ``npc_beams``: how many
+    of the NPC cars nearest the ego light the road at night (each a spot light every pixel pays
+    for, by day too: README, Benchmarks)."""
 
     enabled: bool = False
     time_of_day_h: float = 12.0
@@ -61,6 +61,7 @@ class WeatherConfig:
     randomize: bool = False
     shadows: bool = False
     shadow_extent_m: float = 40.0
+    npc_beams: int = 2
 
     def validate(self, prefix: str) -> None:
         require(0.0 <= self.time_of_day_h <= 24.0, f"{prefix}.time_of_day_h",
@@ -68,6 +69,8 @@ class WeatherConfig:
         require(self.fog_visibility_m == 0.0 or self.fog_visibility_m >= 5.0, f"{prefix}.fog_visibility_m",
                 f"must be 0 (clear) or >= 5 m, got {self.fog_visibility_m}")
         require(0.0 <= self.rain <= 1.0, f"{prefix}.rain", f"must be in [0, 1], got {self.rain}")
+        require(0 <= self.npc_beams < MAX_SPOT_LIGHTS, f"{prefix}.npc_beams",
+                f"must be in [0, {MAX_SPOT_LIGHTS - 1}], got {self.npc_beams}")
         require(5.0 <= self.shadow_extent_m <= 500.0, f"{prefix}.shadow_extent_m",
                 f"must be in [5, 500] m, got {self.shadow_extent_m}")
 
@@ -151,49 +154,6 @@ def follow_sun(scene: Any, xy: torch.Tensor) -> None:
         x, y = points[min(k, len(points) - 1)]
         for entity, _ in _sun_entities(sub):
             entity.set_pose(sapien.Pose([x, y, 0.0], entity.pose.q))
-
-
-def add_headlights(ego: Any, front_m: float, height_m: float) -> list:
-    """A spot light on each sub-scene's ego entity, ``front_m`` ahead of the rear axle, off until
-    :func:`set_headlights`; returns the light components."""
-    import sapien
-
-    from drivesim.maniskill_adapter import actor_entities
-
-    lights = []
-    for entity in actor_entities(ego):
-        spot = sapien.render.RenderSpotLightComponent()
-        spot.color = [0.0, 0.0, 0.0]
-        spot.inner_fov, spot.outer_fov = math.radians(40.0), math.radians(80.0)
-        aim = sapien.math.shortest_rotation([1, 0, 0], [1, 0, -0.06])  # slightly down
-        spot.set_local_pose(sapien.Pose([front_m, 0.0, height_m], aim))
-        entity.add_component(spot)
-        lights.append(spot)
-    return lights
-
-
-def set_headlights(lights: list, state: WeatherState) -> None:
-    """Headlights on at night (daylight under :data:`HEADLIGHTS_BELOW_DAYLIGHT`), else off."""
-    colour = HEADLIGHT if state.daylight < HEADLIGHTS_BELOW_DAYLIGHT else [0.0, 0.0, 0.0]
-    for spot in lights:
-        spot.color = colour
-
-
-def paint_headlamps(scene: Any, state: WeatherState) -> None:
-    """The NPC cars' front lamps (`drivesim.town_builder.build_npc_car`): lit warm white at night
-    (emissive, so the cameras see them in the dark), unlit grey by day."""
-    from drivesim.maniskill_adapter import actor_entities
-
-    night = state.daylight < HEADLIGHTS_BELOW_DAYLIGHT
-    colour, emission = ([1.0, 0.95, 0.8, 1.0], [1.0, 0.95, 0.8, 2.0]) if night else ([0.7, 0.7, 0.65, 1.0], [0.0] * 4)
-    for name, actor in scene.actors.items():
-        if not name.startswith("npc_"):
-            continue
-        for entity in actor_entities(actor):
-            shapes = [s for c in entity.components for s in getattr(c, "render_shapes", ())]
-            for shape in shapes[2:]:
-                for part in shape.parts:
-                    part.material.base_color, part.material.emission = colour, emission
 
 
 def _light_pose(direction: list[float]) -> Any:

@@ -28,7 +28,8 @@ from drivesim.sensors.rig import SensorRig
 from drivesim.sensors.shader_packs import camera_setup_scope
 from drivesim.sensors.suite import SensorSuiteConfig
 from drivesim.vehicle import ACCEL, SPEED, STATE_DIM, STEER, VehicleConfig, VehicleModel
-from drivesim.weather import WeatherState, add_headlights, apply_lighting, draw_state, paint_headlamps, set_headlights
+from drivesim.headlights import add_headlights, paint_headlamps, set_headlights
+from drivesim.weather import WeatherState, apply_lighting, draw_state
 from scenes.configtools import from_dict
 
 

@@ -1,8 +1,8 @@
 """Switchable parts of a town's world (``world.traffic_lights``, ``world.pedestrians``, the sun's
-``world.weather.shadows``) and the hooks by which `DriveSimTownEnv` runs them: each builds its
-scenery, adds its metrics, resets with the episode, shows its state before a frame renders,
-advances after it (handing the NPC traffic what it must respect), counts its infractions and
-tells the expert where to stop."""
+``world.weather.shadows``, the NPCs' headlight beams) and the hooks by which `DriveSimTownEnv`
+runs them: each builds its scenery, adds its metrics, resets with the episode, shows its state
+before a frame renders, advances after it (handing the NPC traffic what it must respect), counts
+its infractions and tells the expert where to stop."""
 from __future__ import annotations
 
 from typing import Any
@@ -11,6 +11,7 @@ import numpy as np
 import torch
 
 from drivesim.geometry import obb_overlap
+from drivesim.headlights import NpcBeams, is_night
 from drivesim.pedestrians import HALF as PEDESTRIAN_HALF
 from drivesim.pedestrians import PENALTY_PEDESTRIAN, Pedestrians
 from drivesim.traffic_lights import PENALTY_RED_LIGHT, TrafficLights
@@ -154,6 +155,18 @@ class ShadowsFeature(WorldFeature):
         follow_sun(env.scene, env.vehicle.state[:, :2])
 
 
+class NpcBeamsFeature(WorldFeature):
+    """With ``world.weather``: at night the NPC cars nearest the ego light the road
+    (`drivesim.headlights.NpcBeams`), placed on the traffic as this frame shows it."""
+
+    def __init__(self, count: int) -> None:
+        super().__init__(NpcBeams(count))
+
+    def show(self, env: Any) -> None:
+        view = env.npc_view
+        self.model.show(is_night(env.weather_state), env.vehicle.state[:, :2], view["xy"], view["yaw"], view["active"])
+
+
 def world_features(world_cfg: Any, town: Any) -> list[WorldFeature]:
     """The features ``world_cfg`` turns on, in the order their hooks run."""
     features: list[WorldFeature] = []
@@ -163,4 +176,6 @@ def world_features(world_cfg: Any, town: Any) -> list[WorldFeature]:
         features.append(PedestriansFeature(Pedestrians(town, world_cfg.pedestrians)))
     if world_cfg.weather.shadows:
         features.append(ShadowsFeature())
+    if world_cfg.weather.enabled and world_cfg.weather.npc_beams:
+        features.append(NpcBeamsFeature(world_cfg.weather.npc_beams))
     return features

@@ -159,9 +159,10 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         self._reset_task(env_idx, starts, rng)
         for feature in self.features:
             feature.reset(self, env_idx, rng)
-            feature.show(self)
         self._next_npc_view = None  # the traffic was just respawned
         self._apply_npc_poses()
+        for feature in self.features:
+            feature.show(self)
         self._locate_ego()
         self._update_metrics(first=env_idx)
 

@@ -22,7 +22,8 @@ from scenes.configtools import from_dict
                                           ({"fog_visibility_m": 2.0}, "world.weather.fog_visibility_m"),
                                           ({"rain": 1.5}, "world.weather.rain"), ({"snow": 1}, "world.weather.snow"),
                                           ({"shadows": "yes"}, "world.weather.shadows"),
-                                          ({"shadow_extent_m": 1.0}, "world.weather.shadow_extent_m")])
+                                          ({"shadow_extent_m": 1.0}, "world.weather.shadow_extent_m"),
+                                          ({"npc_beams": 10}, "world.weather.npc_beams")])
 def test_bad_weather_is_refused_naming_the_key(weather, key):
     with pytest.raises(ValueError, match=f"^{key}"):
         from_dict(WorldConfig, {"weather": weather}, "world")
@@ -91,53 +92,6 @@ def test_night_is_darker_than_noon_in_the_camera_and_fog_hides_the_distance():
             assert far.any() and float(rgb[far].std(0).max()) < 3.0  # one colour: the fog's
         env.close()
     assert means["night"] < means["noon"] / 3
-
-
-@pytest.mark.slow
-def test_the_headlights_light_the_road_ahead_at_night_only():
-    lit = {}
-    for hour in (12.0, 23.0):
-        env = gym.make("DriveSim-LaneKeep-v0", town="Town01", start=1, traffic_density=0.0,
-                       world={"weather": {"enabled": True, "time_of_day_h": hour}},
-                       sensors={**NO_SENSORS, "rgb": {"enabled": True, "width": 64, "height": 64}})
-        obs, _ = env.reset(seed=0)
-        lights = env.unwrapped._headlights
-        lit[hour] = (max(lights[0].color), obs["rgb"][0].float())
-        env.close()
-    assert lit[12.0][0] == 0.0 and lit[23.0][0] > 0.0
-    night = lit[23.0][1]
-    road_ahead, sky = night[44:60, 24:40].mean(), night[:8].mean()
-    assert road_ahead > 2.0 * night[44:60, :6].mean()  # the beam's pool on the road, darker at the side
-    assert sky < 40.0
-
-
-@pytest.mark.slow
-def test_npc_cars_show_their_lamps_at_night():
-    """A car standing 15 m ahead in the oncoming lane at 23 h: its two lamps are the only bright
-    pixels above the road once the ego's own headlight pool is cut off; without the car none."""
-    env = gym.make("DriveSim-LaneKeep-v0", town="Town01", start=1, traffic_density=0.0, traffic={"max_vehicles": 1},
-                   world={"weather": {"enabled": True, "time_of_day_h": 23.0}},
-                   sensors={**NO_SENSORS, "rgb": {"enabled": True, "width": 640, "height": 480}})
-    env.reset(seed=0)
-    u = env.unwrapped
-    lanes = u.town.lanes
-    ego_lane, s_ego = int(u._ego_lane[0]), float(u._ego_s[0])
-    heading = lambda k: np.arctan2(*(lanes.lanes[k].points[-1] - lanes.lanes[k].points[0])[::-1])  # noqa: E731
-    road = lanes.lanes[ego_lane].road
-    oncoming = next(l.index for l in lanes.lanes if l.road == road and np.cos(heading(l.index) - heading(ego_lane)) < 0)
-    u.traffic.place_routed(torch.arange(1), 0, [[oncoming] + lanes.lanes[oncoming].successors],
-                           torch.tensor([oncoming]),
-                           torch.tensor([lanes.lanes[oncoming].length - s_ego - 15.0]), torch.tensor([0.0]))
-    u.traffic.speed_cmd[0, 0] = 0.0
-    bright = []
-    for shown in (True, False):
-        u.traffic.active[0, 0] = shown
-        for _ in range(2):
-            obs, *_ = env.step(torch.zeros(1, 2))
-        rgb = obs["rgb"][0].numpy()[:280]  # above the ego's headlight pool
-        bright.append(int((rgb.min(-1) > 180).sum()))
-    env.close()
-    assert bright[0] > 8 and bright[1] == 0, bright
 
 
 def _late_afternoon_frames(shadows: bool, follow: bool = True) -> list[tuple[np.ndarray, np.ndarray]]:
