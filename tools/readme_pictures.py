@@ -1,6 +1,7 @@
 """The README's pictures of the world: one junction of Town01 from the driver's seat at noon,
 dusk, night and in fog, with its traffic light and walkers, and the same frame's semantic
-classes. ``python -m tools.readme_pictures --out docs/junction_weather.png``."""
+classes and radar detections (drawn over the RGB, coloured by radial velocity).
+``python -m tools.readme_pictures --out docs/junction_weather.png``."""
 from __future__ import annotations
 
 import argparse
@@ -9,18 +10,46 @@ from pathlib import Path
 
 import numpy as np
 
-WEATHERS = {"noon": {"enabled": True, "time_of_day_h": 12.0}, "dusk (17.5 h)": {"enabled": True, "time_of_day_h": 17.5},
+WEATHERS = {"noon, shadows": {"enabled": True, "time_of_day_h": 12.0, "shadows": True},
+            "dusk (17.5 h), shadows": {"enabled": True, "time_of_day_h": 17.5, "shadows": True},
             "night (23 h)": {"enabled": True, "time_of_day_h": 23.0},
             "fog (40 m)": {"enabled": True, "fog_visibility_m": 40.0}}
 
 
+def radar_overlay(rgb: np.ndarray, detections: np.ndarray, rgb_cfg, radar_cfg) -> np.ndarray:
+    """The radar's detections (N, 4: range, azimuth + left, altitude + up, radial velocity) as
+    dots on the forward camera's picture: red closing in, blue receding, white standing still."""
+    import cv2
+
+    from drivesim.sensors.radar import ALTITUDE, AZIMUTH, RANGE, VELOCITY
+
+    img = np.ascontiguousarray(rgb.copy())
+    h, w = img.shape[:2]
+    f = (h / 2.0) / np.tan(np.radians(rgb_cfg.fov_deg) / 2.0)  # square pixels: one focal length
+    hits = detections[detections[:, RANGE] > 0]
+    r, az, el = hits[:, RANGE], hits[:, AZIMUTH], hits[:, ALTITUDE]
+    point = np.asarray(radar_cfg.mount_xyz) + np.stack([r * np.cos(el) * np.cos(az), r * np.cos(el) * np.sin(az),
+                                                         r * np.sin(el)], 1)
+    rel = point - np.asarray(rgb_cfg.mount_xyz)
+    for (x, y, z), v in zip(rel, hits[:, VELOCITY]):
+        if x <= 0.5:
+            continue
+        u, row = int(round(w / 2 - f * y / x)), int(round(h / 2 - f * z / x))
+        k = float(np.clip(abs(v) / 10.0, 0.0, 1.0))  # full colour at 10 m/s
+        colour = (255, int(255 * (1 - k)), int(255 * (1 - k))) if v < 0 else (int(255 * (1 - k)), int(255 * (1 - k)), 255)
+        cv2.circle(img, (u, row), 2, colour, -1, cv2.LINE_AA)
+    return img
+
+
 def junction_frames(width: int = 320, height: int = 240) -> list[tuple[str, np.ndarray]]:
-    """(caption, RGB) per weather and the semantic picture, 14 m before a signalised junction."""
+    """(caption, RGB) per weather, the semantic picture and the radar over the noon frame, 14 m
+    before a signalised junction."""
     import gymnasium as gym
     import torch
 
     import drivesim  # noqa: F401
     from drivesim.sensors.semantic import colourise
+    from drivesim.vehicle import SPEED
 
     frames = []
     for name, weather in WEATHERS.items():
@@ -29,7 +58,9 @@ def junction_frames(width: int = 320, height: int = 240) -> list[tuple[str, np.n
                               "pedestrians": {"enabled": True, "count": 24}},
                        sensors={"rgb": {"width": width, "height": height}, "depth": {"width": width, "height": height},
                                 "lidar": {"enabled": False},
-                                "semantic": {"enabled": name == "noon", "width": width, "height": height}})
+                                "semantic": {"enabled": name.startswith("noon"), "width": width, "height": height},
+                                "radar": {"enabled": name.startswith("noon"), "num_detections": 160,
+                                          "horizontal_fov_deg": 60.0, "cols": 64, "rows": 12}})
         env.reset(seed=1)
         u = env.unwrapped
         lane = u.town.lanes.lanes[u.lights.approaches[0].lanes[0]]
@@ -40,6 +71,13 @@ def junction_frames(width: int = 320, height: int = 240) -> list[tuple[str, np.n
         frames.append((name, obs["rgb"][0].cpu().numpy()[..., :3].astype(np.uint8)))
         if "semantic" in obs:
             frames.append(("semantic classes (noon)", colourise(obs["semantic"][0].cpu().numpy())))
+        if "radar" in obs:  # at 10 m/s, so the standing world closes in and the traffic differs from it
+            u.vehicle.state[:, SPEED] = 10.0
+            obs, *_ = env.step(torch.tensor([[0.0, 0.0]]))
+            cfg = u.sensor_cfg
+            frames.append(("radar, ego at 10 m/s (red: closing)",
+                           radar_overlay(obs["rgb"][0].cpu().numpy()[..., :3].astype(np.uint8),
+                                         obs["radar"][0].cpu().numpy(), cfg.rgb, cfg.radar)))
         env.close()
     return frames
 
