@@ -77,3 +77,41 @@ def test_a_car_past_the_route_end_is_no_leader():
         gap, _ = base.vehicle_ahead_on_route()
         assert (gap.item() < 20.0) == is_leader, (offset, gap.item())
     env.close()
+
+
+@pytest.mark.slow
+def test_the_expert_brakes_for_a_car_cutting_in():
+    """Town03 Start 1 with lane-changing traffic: the expert drives at speed when a slower car on
+    the lane to its left changes into its lane 6 m ahead of its bumper. The expert brakes below
+    the intruder's speed, keeps a gap, and no collision is counted."""
+    import gymnasium as gym
+    import torch
+
+    from drivesim.expert import ScriptedExpert
+    from drivesim.vehicle import SPEED
+
+    env = gym.make("DriveSim-LaneKeep-v0", town="Town03", start=1, traffic_density=0.0, sensors=NO_SENSORS,
+                   traffic={"max_vehicles": 1, "lane_changes": {"enabled": True}})
+    env.reset(seed=0)
+    u = env.unwrapped
+    expert = ScriptedExpert(u)
+    for _ in range(60):  # up to speed on the first lane
+        env.step(expert.act())
+    ego_lane, ego_s = int(u._ego_lane[0]), float(u._ego_s[0])
+    left = u.town.lanes.lanes[ego_lane].left
+    assert left >= 0 and float(u.vehicle.state[0, SPEED]) > 6.0
+    tr = u.traffic
+    front = ego_s + u.vehicle_cfg.length / 2 + 6.0 + tr.cfg.car_length / 2  # its rear 6 m past the ego's bumper
+    tr.place_routed(torch.arange(1), 0, [[left] + u.town.lanes.lanes[left].successors], torch.tensor([left]),
+                    torch.tensor([front]), torch.tensor([3.0]))
+    tr.speed_cmd[0, 0] = 3.0
+    tr._change_lanes(torch.tensor([[True]]), torch.tensor([[ego_lane]]), torch.tensor([[front]]))
+    gaps, speeds = [], []
+    for _ in range(80):
+        _, _, terminated, _, info = env.step(expert.act())
+        gap, _ = u.vehicle_ahead_on_route()
+        gaps.append(float(gap[0]))
+        speeds.append(float(u.vehicle.state[0, SPEED]))
+        assert not bool(info["collision_vehicle"][0]) and not bool(terminated[0])
+    assert min(gaps) > 1.0 and min(speeds) < 3.5
+    env.close()
