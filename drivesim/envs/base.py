@@ -17,8 +17,8 @@ from mani_skill.utils.structs import Actor, Pose
 from mani_skill.utils.structs.types import SimConfig
 
 from drivesim import maniskill_adapter as ms
-from drivesim.colours import randomize_colours
 from drivesim.envs.actions import ActionGate
+from drivesim.envs.appearance import WorldAppearance
 from drivesim.envs.kwargs import CONTROL_FREQ, check_maniskill_kwargs
 from drivesim.envs.world import ChaseCameraConfig, WorldConfig, build_ego, build_flat_world
 from drivesim.geometry import yaw_to_quat
@@ -28,8 +28,7 @@ from drivesim.sensors.rig import SensorRig
 from drivesim.sensors.shader_packs import camera_setup_scope
 from drivesim.sensors.suite import SensorSuiteConfig
 from drivesim.vehicle import ACCEL, SPEED, STATE_DIM, STEER, VehicleConfig, VehicleModel
-from drivesim.headlights import add_headlights, paint_headlamps, set_headlights
-from drivesim.weather import WeatherState, apply_lighting, draw_state
+from drivesim.weather import WeatherState
 from scenes.configtools import from_dict
 
 
@@ -139,9 +138,8 @@ class DriveSimBaseEnv(BaseEnv):
     def _load_scene(self, options: dict) -> None:
         self._build_world()
         self.ego, self.ego_body = build_ego(self.scene, self.vehicle_cfg)
-        v = self.vehicle_cfg
-        self._headlights = add_headlights(self.ego, v.length - v.rear_overhang, 0.7) \
-            if self.world_cfg.weather.enabled else []
+        self.appearance = WorldAppearance(self.world_cfg)
+        self.appearance.build(self.ego, self.vehicle_cfg)
         self._hidden_objects.append(self.ego_body)
         self.vehicle = VehicleModel(self.vehicle_cfg, self.num_envs, self.device)
         self.actions = ActionGate(self.num_envs, self.device)
@@ -206,16 +204,9 @@ class DriveSimBaseEnv(BaseEnv):
         self._randomize_world(env_idx)
 
     def _randomize_world(self, env_idx: torch.Tensor) -> None:
-        """``world.weather`` and ``world.randomize_colours``: one draw per reset (the scene is
-        shared), from the first reset env's episode seed, each from its own stream."""
+        """The world's look (`WorldAppearance`) from the first reset env's episode seed."""
         seed = int(np.atleast_1d(self._episode_seed)[int(env_idx[0])]) if self._episode_seed is not None else 0
-        if self.world_cfg.weather.enabled:
-            self.weather_state = draw_state(self.world_cfg.weather, np.random.default_rng([seed, 0x57]))
-            apply_lighting(self.scene, self.weather_state)
-            set_headlights(self._headlights, self.weather_state)
-            paint_headlamps(self.scene, self.weather_state)
-        if self.world_cfg.randomize_colours:
-            randomize_colours(self.scene, np.random.default_rng([seed, 0xC0]))
+        self.weather_state = self.appearance.reset(self.scene, seed)
 
     def _apply_vehicle_pose(self) -> None:
         s = self.vehicle.state
@@ -280,13 +271,8 @@ class DriveSimBaseEnv(BaseEnv):
 
     def evaluate(self) -> dict:
         s = self.vehicle.state
-        return {
-            "action_clipped": self.actions.clipped.clone(),
-            "num_clipped_actions": self.actions.num_clipped.clone(),
-            "speed": s[:, SPEED].clone(),
-            "steer": s[:, STEER].clone(),
-            "accel": s[:, ACCEL].clone(),
-        }
+        return {"action_clipped": self.actions.clipped.clone(), "num_clipped_actions": self.actions.num_clipped.clone(),
+                "speed": s[:, SPEED].clone(), "steer": s[:, STEER].clone(), "accel": s[:, ACCEL].clone()}
 
     def compute_dense_reward(self, obs: Any, action: torch.Tensor, info: dict) -> torch.Tensor:
         return torch.zeros(self.num_envs, device=self.device)

@@ -31,7 +31,7 @@ def test_the_headlights_light_the_road_ahead_at_night_only():
                        world={"weather": {"enabled": True, "time_of_day_h": hour}},
                        sensors={**NO_SENSORS, "rgb": {"enabled": True, "width": 64, "height": 64}})
         obs, _ = env.reset(seed=0)
-        lights = env.unwrapped._headlights
+        lights = env.unwrapped.appearance.headlights
         lit[hour] = (max(lights[0].color), obs["rgb"][0].float())
         env.close()
     assert lit[12.0][0] == 0.0 and lit[23.0][0] > 0.0
