@@ -11,6 +11,7 @@ clone of the repository, and its report is rebuilt from the ledger alone.
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import os
 import shutil
@@ -24,6 +25,7 @@ if TYPE_CHECKING:
     from experiments.runner import Run
 
 RUN_FILE = "run.json"
+PREPARE_FILE = "prepare.json"
 EVAL_FILE = "eval.csv"
 METRICS_FILE = "metrics.csv"
 CURVE_FILE = "curve.csv"
@@ -105,3 +107,30 @@ def record(grid: GridConfig, run: Run, commands: Sequence[Sequence[str]], eval_c
     shutil.rmtree(target, ignore_errors=True)
     os.replace(tmp, target)
     return target
+
+
+def record_prepare(grid: GridConfig, prepare_dir: Path) -> dict:
+    """After the grid's ``prepare`` steps ran: the SHA-256 of every model file (``*.pt``) they
+    made, appended to ``<results_dir>/prepare.json``. A grid resumed on another clone makes them
+    again; equal digests show that its later runs started from the same models (and so, the
+    models being trained on them, from the same data) as the earlier ones."""
+    files = {str(p.relative_to(prepare_dir)): hashlib.sha256(p.read_bytes()).hexdigest()
+             for p in sorted(prepare_dir.rglob("*.pt"))}
+    path = grid.results_dir / PREPARE_FILE
+    try:
+        history = json.loads(path.read_text())
+    except (OSError, ValueError):
+        history = []
+    entry = {"files": files, "commit": git_commit(), "finished": time.strftime("%Y-%m-%d %H:%M:%S"),
+             "machine": _machine(), "same_as_first": not history or history[0]["files"] == files}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps([*history, entry], indent=1) + "\n")
+    return entry
+
+
+def prepare_history(grid: GridConfig) -> list[dict]:
+    """Every recorded making of the prepare outputs, oldest first."""
+    try:
+        return json.loads((grid.results_dir / PREPARE_FILE).read_text())
+    except (OSError, ValueError):
+        return []

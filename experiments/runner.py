@@ -210,10 +210,16 @@ def prepare(grid: GridConfig, log: Callable[[str], None] = print) -> None:
     d.mkdir(parents=True, exist_ok=True)
     commands = [[PROGRAMS[step[0]], *(arg.format(grid_dir=str(grid.grid_dir)) for arg in step[1:])]
                 for step in grid.prepare]
+    ran = not all(step_done(d, i, c) for i, c in enumerate(commands))
     failure = _run_steps(d, commands, grid.retries, "prepare", log)
     if failure is not None:
         raise RuntimeError(f"prepare step {failure['step']} ({failure['command'][0]}) exited "
                            f"{failure['exit_code']}; no run started (log: {failure['log']})")
+    if ran:
+        entry = ledger.record_prepare(grid, d)
+        if not entry["same_as_first"]:
+            log("[experiment] prepare: its models differ from the first recorded making "
+                f"({ledger.PREPARE_FILE}); runs recorded before were made from other data")
 
 
 class LocalBackend:
