@@ -20,12 +20,14 @@ class NavigateEnv(LaneKeepEnv):
     route to a random road lane ``route_length`` metres away (default 300–900 m, through any
     number of junctions), among IDM traffic that changes lanes on multi-lane roads
     (``traffic.lane_changes``, MOBIL), with traffic lights on at the four-way junctions
-    (``world.traffic_lights``) and walkers who cross at the zebras (``world.pedestrians``); pass
-    ``{"enabled": False}`` to drive without either.
+    (``world.traffic_lights``), walkers who cross at the zebras (``world.pedestrians``) and the
+    weather on (``world.weather``; drawn per episode unless any of its keys is given); pass
+    ``{"enabled": False}`` to drive without any of them.
     ``start=1..4`` drives the town's fixed Start k route instead.
 
     **Randomizations**: the route (start spot and goal), NPC traffic, the lights' offsets, the
-    walkers' places, speeds and trips; all drawn from ``reset(seed)``.
+    walkers' places, speeds and trips, the time of day (5–21 h), fog and rain; all drawn from
+    ``reset(seed)``.
 
     **Success / termination**: success at the route's end (within 2 m); terminated on a
     collision (vehicle, static or pedestrian), driving off the road, leaving the route by more than 8 m (CARLA's route
@@ -54,7 +56,10 @@ class NavigateEnv(LaneKeepEnv):
             raise config_error("blocked_s", f"must be a number of seconds in [1, 3600], got {blocked_s!r}")
         self.route_length = (float(route_length[0]), float(route_length[1]))
         self.blocked_s = float(blocked_s)
-        world = _switched_on(world, "world", ("traffic_lights", "pedestrians"))
+        given_weather = set((world or {}).get("weather") or {}) - {"enabled"}
+        world = _switched_on(world, "world", ("traffic_lights", "pedestrians", "weather"))
+        if not given_weather:  # a new time of day, fog and rain each episode unless the weather is given
+            world["weather"] = {"randomize": True, **world["weather"]}
         traffic = _switched_on(traffic, "traffic", ("lane_changes",))
         self._nav_starts: dict[int, Any] = {}
         super().__init__(*args, start=start, world=world, traffic=traffic, **kwargs)

@@ -1,6 +1,7 @@
 """DriveSim-Navigate-v0: a random route per episode seed (the same for the same seed), the
-expert completes it through the signalised junctions without a red light, a car that stands
-still is ended as blocked, and bad kwargs are refused naming the key."""
+expert completes it through the signalised junctions without a red light, the weather is drawn
+per episode, a car that stands still is ended as blocked, and bad kwargs are refused naming the
+key."""
 import gymnasium as gym
 import pytest
 import torch
@@ -25,8 +26,26 @@ def test_routes_are_random_per_seed_and_repeat_for_a_seed():
         assert 150.0 <= key[1] <= 400.0 + 1.0
         assert firsts.setdefault(seed, key) == key
     assert firsts[0] != firsts[1]
-    assert u.lights is not None and len(u.features) == 2  # lights and walkers on by default in Navigate
+    assert u.lights is not None and u.world_cfg.pedestrians.enabled  # lights and walkers on by default in Navigate
     env.close()
+
+
+def test_the_weather_is_drawn_per_episode_unless_given():
+    env = _env()
+    hours = set()
+    for seed in range(4):
+        env.reset(seed=seed)
+        hours.add(round(env.unwrapped.weather_state.time_of_day_h, 3))
+    assert len(hours) == 4 and all(5.0 <= h <= 21.0 for h in hours)
+    env.close()
+    fixed = _env(world={"weather": {"time_of_day_h": 23.0}})
+    fixed.reset(seed=0)
+    assert fixed.unwrapped.weather_state.time_of_day_h == 23.0
+    fixed.close()
+    off = _env(world={"weather": {"enabled": False}})
+    off.reset(seed=0)
+    assert off.unwrapped.weather_state is None
+    off.close()
 
 
 def test_a_car_that_stands_still_is_ended_as_blocked():
