@@ -18,6 +18,7 @@ import numpy as np
 import sapien
 import torch
 
+from drivesim.maniskill_adapter import actor_entities
 from drivesim.weather import HEADLIGHTS_BELOW_DAYLIGHT, MAX_SPOT_LIGHTS, WeatherState
 from scenes.scenery import CAR_HALF
 
@@ -29,6 +30,7 @@ OFF = [0.0, 0.0, 0.0]
 
 
 def is_night(state: WeatherState) -> bool:
+    """Whether the headlights are on in ``state``."""
     return state.daylight < HEADLIGHTS_BELOW_DAYLIGHT
 
 
@@ -43,8 +45,6 @@ def _spot() -> Any:
 def add_headlights(ego: Any, front_m: float, height_m: float) -> list:
     """A spot light on each sub-scene's ego entity, ``front_m`` ahead of the rear axle, off until
     :func:`set_headlights`; returns the light components."""
-    from drivesim.maniskill_adapter import actor_entities
-
     lights = []
     for entity in actor_entities(ego):
         spot = _spot()
@@ -64,8 +64,6 @@ def set_headlights(lights: list, state: WeatherState) -> None:
 def paint_headlamps(scene: Any, state: WeatherState) -> None:
     """The NPC cars' front lamps (`drivesim.town_builder.build_npc_car`): lit warm white at night
     (emissive, so the cameras see them in the dark), unlit grey by day."""
-    from drivesim.maniskill_adapter import actor_entities
-
     night = is_night(state)
     colour, emission = ([1.0, 0.95, 0.8, 1.0], [1.0, 0.95, 0.8, 2.0]) if night else ([0.7, 0.7, 0.65, 1.0], [0.0] * 4)
     for name, actor in scene.actors.items():

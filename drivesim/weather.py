@@ -16,7 +16,7 @@ gets a state (fixed, or drawn from the episode's seed with ``randomize``):
 With ``shadows`` the sun casts shadows in the colour cameras (also in the fixed daylight of
 ``enabled: false``): a 2048² shadow map over a square of ``2 × shadow_extent_m`` centred on the
 ego, which follows it every step (so nothing beyond ``shadow_extent_m`` is shadowed). Depth,
-LiDAR and the semantic camera see geometry, not light, and are unaffected. They cost one more
+LiDAR and the semantic camera see geometry, not light, and are unaffected. Shadows cost one more
 pass over the town's triangles per frame (README, Benchmarks).
 
 Colour randomisation is :mod:`drivesim.colours`.
