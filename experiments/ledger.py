@@ -3,9 +3,9 @@
 A run's directory holds checkpoints, datasets and logs (gigabytes, not committed); a fresh
 checkout has none of it. When a run finishes, its evaluation CSV, its ``metrics`` CSV, its
 learning curve (the ``curve`` CSV's columns in :data:`CURVE_COLUMNS`) and a ``run.json``
-(the exact commands, each step's wall time, the commit, the machine) are copied to
-``<results_dir>/<variant>/seed<seed>/``. A run whose ledger entry was made by the very commands
-the grid would run now counts as done, so a grid stopped on one machine resumes on a fresh
+(the exact commands and the grid's ``prepare`` commands, each step's wall time, the commit, the
+machine) are copied to ``<results_dir>/<variant>/seed<seed>/``. A run whose ledger entry was made
+by the very commands the grid would run now (its own and ``prepare``'s) counts as done, so a grid stopped on one machine resumes on a fresh
 clone of the repository, and its report is rebuilt from the ledger alone.
 """
 from __future__ import annotations
@@ -38,11 +38,13 @@ def entry_dir(grid: GridConfig, run: Run) -> Path:
     return grid.results_dir / run.variant / f"seed{run.seed}"
 
 
-def recorded(grid: GridConfig, run: Run, commands: Sequence[Sequence[str]]) -> bool:
-    """Whether the ledger holds this run, made by exactly ``commands``."""
+def recorded(grid: GridConfig, run: Run, commands: Sequence[Sequence[str]],
+             prepare: Sequence[Sequence[str]]) -> bool:
+    """Whether the ledger holds this run, made by exactly ``commands`` after the ``prepare`` steps."""
     try:
         entry = json.loads((entry_dir(grid, run) / RUN_FILE).read_text())
-        return entry["commands"] == [list(c) for c in commands] and (entry_dir(grid, run) / EVAL_FILE).is_file()
+        return entry["commands"] == [list(c) for c in commands] and entry["prepare"] == [list(c) for c in prepare] \
+            and (entry_dir(grid, run) / EVAL_FILE).is_file()
     except (OSError, ValueError, KeyError, TypeError):
         return False
 
@@ -87,8 +89,8 @@ def _copy_curve(source: Path, target: Path) -> None:
         w.writerows(rows)
 
 
-def record(grid: GridConfig, run: Run, commands: Sequence[Sequence[str]], eval_csv: Path,
-           metrics_csv: Path | None, curve_csv: Path | None, seconds: Sequence[float]) -> Path:
+def record(grid: GridConfig, run: Run, commands: Sequence[Sequence[str]], prepare: Sequence[Sequence[str]],
+           eval_csv: Path, metrics_csv: Path | None, curve_csv: Path | None, seconds: Sequence[float]) -> Path:
     """Copy a finished run's small outputs into the ledger; returns its entry directory. The
     entry is written to a temporary directory first and renamed, so a killed copy leaves none."""
     target = entry_dir(grid, run)
@@ -102,6 +104,7 @@ def record(grid: GridConfig, run: Run, commands: Sequence[Sequence[str]], eval_c
         _copy_curve(curve_csv, tmp / CURVE_FILE)
     (tmp / RUN_FILE).write_text(json.dumps({
         "variant": run.variant, "seed": run.seed, "commands": [list(c) for c in commands],
+        "prepare": [list(c) for c in prepare],
         "seconds": [round(s, 1) for s in seconds], "commit": git_commit(),
         "finished": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": _machine()}, indent=1) + "\n")
     shutil.rmtree(target, ignore_errors=True)

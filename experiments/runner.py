@@ -84,7 +84,7 @@ def run_state(grid: GridConfig, run: Run) -> str:
     """``done``, ``failed``, ``running`` (a live process drives it) or ``left``."""
     d = run.run_dir
     commands = step_commands(grid, run)
-    if ledger.recorded(grid, run, commands):
+    if recorded(grid, run):
         return "done"
     if (d / "failed.json").is_file():
         return "failed"
@@ -102,9 +102,9 @@ def run_state(grid: GridConfig, run: Run) -> str:
 
 def run_seconds(grid: GridConfig, run: Run) -> float:
     """Wall seconds of the run's finished steps (the ledger's, for a run recorded there)."""
-    recorded = ledger.recorded_seconds(grid, run)
-    if recorded is not None and ledger.recorded(grid, run, step_commands(grid, run)):
-        return recorded
+    seconds = ledger.recorded_seconds(grid, run)
+    if seconds is not None and recorded(grid, run):
+        return seconds
     total = 0.0
     for p in run.run_dir.glob("step*.done"):
         try:
@@ -146,6 +146,12 @@ def _run_steps(d: Path, commands: Sequence[Sequence[str]], retries: int, label: 
     return None
 
 
+def recorded(grid: GridConfig, run: Run) -> bool:
+    """Whether the ledger holds ``run`` made by the commands (its own and the grid's ``prepare``,
+    whose data it trained on) the grid would run now."""
+    return ledger.recorded(grid, run, step_commands(grid, run), prepare_commands(grid))
+
+
 def output_path(grid: GridConfig, run: Run, template: str) -> Path | None:
     """A variant's ``metrics`` / ``curve`` template filled in for ``run`` (None when not set)."""
     if not template:
@@ -157,7 +163,7 @@ def outputs(grid: GridConfig, run: Run) -> dict[str, Path | None]:
     """A finished run's ``eval``, ``metrics`` and ``curve`` CSVs: the ledger's copies when it
     holds the run, else the run directory's (None: the variant names no such file)."""
     variant = grid.variants[run.variant]
-    if ledger.recorded(grid, run, step_commands(grid, run)):
+    if recorded(grid, run):
         entry = ledger.entry_dir(grid, run)
         return {"eval": entry / ledger.EVAL_FILE, "metrics": entry / ledger.METRICS_FILE if variant.metrics else None,
                 "curve": entry / ledger.CURVE_FILE if variant.curve else None}
@@ -167,16 +173,16 @@ def outputs(grid: GridConfig, run: Run) -> dict[str, Path | None]:
 
 def archive(grid: GridConfig, run: Run) -> bool:
     """Record a run that finished in its run directory in the ledger (once); whether it is there now."""
-    commands = step_commands(grid, run)
-    if ledger.recorded(grid, run, commands):
+    if recorded(grid, run):
         return True
+    commands = step_commands(grid, run)
     d = run.run_dir
     if not all(step_done(d, i, c) for i, c in enumerate(commands)) or not (d / f"{EVAL_STEM}.csv").is_file():
         return False
     seconds = [float(json.loads((d / f"step{i}.done").read_text())["seconds"]) for i in range(len(commands))]
     variant = grid.variants[run.variant]
-    ledger.record(grid, run, commands, d / f"{EVAL_STEM}.csv", output_path(grid, run, variant.metrics),
-                  output_path(grid, run, variant.curve), seconds)
+    ledger.record(grid, run, commands, prepare_commands(grid), d / f"{EVAL_STEM}.csv",
+                  output_path(grid, run, variant.metrics), output_path(grid, run, variant.curve), seconds)
     return True
 
 
@@ -202,14 +208,19 @@ def prepare_dir(grid: GridConfig) -> Path:
     return grid.grid_dir / "prepare"
 
 
+def prepare_commands(grid: GridConfig) -> list[list[str]]:
+    """The grid's ``prepare`` steps with ``{grid_dir}`` filled in."""
+    return [[PROGRAMS[step[0]], *(arg.format(grid_dir=str(grid.grid_dir)) for arg in step[1:])]
+            for step in grid.prepare]
+
+
 def prepare(grid: GridConfig, log: Callable[[str], None] = print) -> None:
     """The grid's ``prepare`` steps (once, resumable like a run's); raises RuntimeError when one fails."""
     if not grid.prepare:
         return
     d = prepare_dir(grid)
     d.mkdir(parents=True, exist_ok=True)
-    commands = [[PROGRAMS[step[0]], *(arg.format(grid_dir=str(grid.grid_dir)) for arg in step[1:])]
-                for step in grid.prepare]
+    commands = prepare_commands(grid)
     ran = not all(step_done(d, i, c) for i, c in enumerate(commands))
     failure = _run_steps(d, commands, grid.retries, "prepare", log)
     if failure is not None:

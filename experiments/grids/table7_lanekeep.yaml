@@ -2,9 +2,12 @@
 # holds speed, steering, acceleration and the junction command, no route geometry), each variant
 # trained on the boxed cell only, Town01 Start 1, and driven on Towns 1-4 x Start 1-4.
 #   drivesim-experiment run table7_lanekeep && drivesim-experiment report table7_lanekeep
-# Self-contained: the prepare steps record Town01 Start 1 expert episodes, a first BC model
-# (fusion full) and one DAgger round with it (mixed half and half with the expert, the expert
-# labelling every frame), once in command mode and once with the route waypoints.
+# Self-contained: the prepare steps record 8 Town01 Start 1 expert episodes, a first BC model
+# (fusion full) and one DAgger round of 8 episodes with it (mixed half and half with the expert,
+# the expert labelling every frame), once in command mode and once with the route waypoints.
+# (With 4 + 4 episodes, the first try of 2026-12-20, BC drove 11 % of its own training route
+# with RGB alone and with fusion alike, the same in every cell: too little data to tell sensors
+# apart; docs/results/table7_lanekeep_first_try.md.)
 # A run: BC on both datasets (4 epochs), then SAC from it (lanekeep_cmd_cpu's recipe: the BC
 # encoder frozen, a residual actor, the datasets in the replay) for 10,000 env steps and updates
 # on Town01 Start 1, then 16 evaluation episodes (one traffic seed per cell) of at most 3,000 steps.
@@ -26,17 +29,17 @@ evaluation:
   max_episode_steps: 3000
   train_cells: [[Town01, 1]]
 prepare:
-  - [drivesim-render, dataset, "starts=[1]", "seeds=[0,1,2,3]", --workers, "2", --out, "{grid_dir}/data/expert"]
+  - [drivesim-render, dataset, "starts=[1]", "seeds=[0,1,2,3,4,5,6,7]", --workers, "2", --out, "{grid_dir}/data/expert"]
   - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/expert", --out, "{grid_dir}/prepare/bc0",
      max_updates=600]
   - [drivesim-render, dataset, "driver.policy={grid_dir}/prepare/bc0/bc.pt", driver.expert_probability=0.5,
-     "starts=[1]", "seeds=[4,5,6,7]", --workers, "2", --out, "{grid_dir}/data/dagger"]
-  - [drivesim-render, dataset, sensors.state.route=waypoints, privileged=true, "starts=[1]", "seeds=[0,1,2,3]", --workers, "2",
+     "starts=[1]", "seeds=[8,9,10,11,12,13,14,15]", --workers, "2", --out, "{grid_dir}/data/dagger"]
+  - [drivesim-render, dataset, sensors.state.route=waypoints, privileged=true, "starts=[1]", "seeds=[0,1,2,3,4,5,6,7]", --workers, "2",
      --out, "{grid_dir}/data/expert_waypoints"]
   - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/expert_waypoints",
      --out, "{grid_dir}/prepare/bc0_waypoints", max_updates=600]
   - [drivesim-render, dataset, sensors.state.route=waypoints, privileged=true, "driver.policy={grid_dir}/prepare/bc0_waypoints/bc.pt",
-     driver.expert_probability=0.5, "starts=[1]", "seeds=[4,5,6,7]", --workers, "2",
+     driver.expert_probability=0.5, "starts=[1]", "seeds=[8,9,10,11,12,13,14,15]", --workers, "2",
      --out, "{grid_dir}/data/dagger_waypoints"]
 variants:
   rgb:

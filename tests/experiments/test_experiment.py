@@ -227,7 +227,8 @@ def _finish_by_hand(grid, run, k: int) -> None:
 def test_the_ledger_keeps_finished_runs_for_a_fresh_checkout(tmp_path):
     """Finished runs are recorded in the ledger; with the run directories gone (a fresh clone)
     they still count as done, the grid neither prepares nor reruns anything, and the report with
-    its learning curves is rebuilt from the ledger alone. An edited command voids an entry."""
+    its learning curves is rebuilt from the ledger alone. An edited command, its own or a prepare
+    step's, voids an entry."""
     import shutil
 
     from experiments.runner import archive
@@ -255,6 +256,8 @@ def test_the_ledger_keeps_finished_runs_for_a_fresh_checkout(tmp_path):
     assert last["seeds"] == 3 and last["low"] <= last["mean"] <= last["high"]
     edited = grid_config({**data, "variants": {"sac": {**variants["sac"], "steps": [["drivesim-pretrain", "seed=9"]]}}})
     assert all(run_state(edited, r) == "left" for r in plan(edited))
+    other_data = grid_config({**data, "prepare": [["drivesim-pretrain", "--data", "{grid_dir}/more"]]})
+    assert all(run_state(other_data, r) == "left" for r in plan(other_data))  # trained on other data
 
 
 def test_each_making_of_the_prepare_models_is_recorded_with_its_digests(tmp_path):
