@@ -5,8 +5,9 @@ checkout has none of it. When a run finishes, its evaluation CSV, its ``metrics`
 learning curve (the ``curve`` CSV's columns in :data:`CURVE_COLUMNS`) and a ``run.json``
 (the exact commands and the grid's ``prepare`` commands, each step's wall time, the commit, the
 machine) are copied to ``<results_dir>/<variant>/seed<seed>/``. A run whose ledger entry was made
-by the very commands the grid would run now (its own and ``prepare``'s) counts as done, so a grid stopped on one machine resumes on a fresh
-clone of the repository, and its report is rebuilt from the ledger alone.
+by the very commands the grid would run now (its own and ``prepare``'s) counts as done, so a
+grid stopped on one machine resumes on a fresh clone of the repository, and its report is
+rebuilt from the ledger alone.
 """
 from __future__ import annotations
 
@@ -112,11 +113,11 @@ def record(grid: GridConfig, run: Run, commands: Sequence[Sequence[str]], prepar
     return target
 
 
-def record_prepare(grid: GridConfig, prepare_dir: Path) -> dict:
-    """After the grid's ``prepare`` steps ran: the SHA-256 of every model file (``*.pt``) they
-    made, appended to ``<results_dir>/prepare.json``. A grid resumed on another clone makes them
-    again; equal digests show that its later runs started from the same models (and so, the
-    models being trained on them, from the same data) as the earlier ones."""
+def record_prepare(grid: GridConfig, prepare_dir: Path, commands: Sequence[Sequence[str]]) -> dict:
+    """After the grid's ``prepare`` ``commands`` ran: the SHA-256 of every model file (``*.pt``)
+    they made, appended to ``<results_dir>/prepare.json``. A grid resumed on another clone makes
+    them again; digests equal to the first making by the same commands show that its later runs
+    started from the same models (and so, the models being trained on them, from the same data)."""
     files = {str(p.relative_to(prepare_dir)): hashlib.sha256(p.read_bytes()).hexdigest()
              for p in sorted(prepare_dir.rglob("*.pt"))}
     path = grid.results_dir / PREPARE_FILE
@@ -124,16 +125,20 @@ def record_prepare(grid: GridConfig, prepare_dir: Path) -> dict:
         history = json.loads(path.read_text())
     except (OSError, ValueError):
         history = []
-    entry = {"files": files, "commit": git_commit(), "finished": time.strftime("%Y-%m-%d %H:%M:%S"),
-             "machine": _machine(), "same_as_first": not history or history[0]["files"] == files}
+    commands = [list(c) for c in commands]
+    first = next((h for h in history if h.get("commands") == commands), None)
+    entry = {"commands": commands, "files": files, "commit": git_commit(),
+             "finished": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": _machine(),
+             "same_as_first": first is None or first["files"] == files}
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps([*history, entry], indent=1) + "\n")
     return entry
 
 
-def prepare_history(grid: GridConfig) -> list[dict]:
-    """Every recorded making of the prepare outputs, oldest first."""
+def prepare_history(grid: GridConfig, commands: Sequence[Sequence[str]] | None = None) -> list[dict]:
+    """Every recorded making of the prepare outputs (by ``commands`` only, when given), oldest first."""
     try:
-        return json.loads((grid.results_dir / PREPARE_FILE).read_text())
+        history = json.loads((grid.results_dir / PREPARE_FILE).read_text())
     except (OSError, ValueError):
         return []
+    return [h for h in history if commands is None or h.get("commands") == [list(c) for c in commands]]

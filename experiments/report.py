@@ -11,7 +11,7 @@ import pandas as pd
 from experiments.config import GridConfig
 from experiments.curves import write_curves
 from experiments.ledger import git_commit, prepare_history
-from experiments.runner import outputs, plan, run_seconds, run_state
+from experiments.runner import outputs, plan, prepare_commands, run_seconds, run_state
 from experiments.stats import bootstrap_mean, interquartile_mean, paired_difference, probability_of_improvement
 
 NEGLIGIBLE = 0.01  # a difference smaller than this is not worth a claim, whatever its interval
@@ -151,7 +151,7 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
              f"{states.count('done')} of {len(runs)} runs done ({states.count('failed')} failed); "
              f"wall time of the finished steps {sum(run_seconds(grid, r) for r in runs) / 3600:.2f} h. "
              "Intervals: 95 % percentile bootstrap over training seeds; `*` marks a training cell.", ""]
-    made = prepare_history(grid)
+    made = prepare_history(grid, prepare_commands(grid))
     if made:
         same = all(m["same_as_first"] for m in made)
         lines += [f"The `prepare` steps were made {len(made)} time(s) (a grid resumed on a fresh clone makes them "

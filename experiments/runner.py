@@ -227,7 +227,7 @@ def prepare(grid: GridConfig, log: Callable[[str], None] = print) -> None:
         raise RuntimeError(f"prepare step {failure['step']} ({failure['command'][0]}) exited "
                            f"{failure['exit_code']}; no run started (log: {failure['log']})")
     if ran:
-        entry = ledger.record_prepare(grid, d)
+        entry = ledger.record_prepare(grid, d, commands)
         if not entry["same_as_first"]:
             log("[experiment] prepare: its models differ from the first recorded making "
                 f"({ledger.PREPARE_FILE}); runs recorded before were made from other data")

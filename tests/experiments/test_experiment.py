@@ -263,15 +263,20 @@ def test_the_ledger_keeps_finished_runs_for_a_fresh_checkout(tmp_path):
 def test_each_making_of_the_prepare_models_is_recorded_with_its_digests(tmp_path):
     from experiments.ledger import prepare_history, record_prepare
 
-    grid = grid_config(_grid(tmp_path, {"a": {"policy": "expert"}}, results=str(tmp_path / "ledger")))
+    from experiments.runner import prepare_commands
+
+    steps = [["drivesim-pretrain", "--out", "{grid_dir}/bc0"]]
+    grid = grid_config(_grid(tmp_path, {"a": {"policy": "expert"}}, results=str(tmp_path / "ledger"), prepare=steps))
+    commands = prepare_commands(grid)
     made = tmp_path / "prepare"
     (made / "bc0").mkdir(parents=True)
     (made / "bc0" / "bc.pt").write_bytes(b"weights")
     (made / "step0.log").write_text("timings differ every time")
-    assert record_prepare(grid, made)["same_as_first"] and record_prepare(grid, made)["same_as_first"]
+    assert record_prepare(grid, made, commands)["same_as_first"] and record_prepare(grid, made, commands)["same_as_first"]
     assert "bit-identical each time" in write_report(grid, tmp_path / "report", "test").read_text()
     (made / "bc0" / "bc.pt").write_bytes(b"other weights")
-    assert not record_prepare(grid, made)["same_as_first"]
-    history = prepare_history(grid)
-    assert len(history) == 3 and list(history[0]["files"]) == ["bc0/bc.pt"]
+    assert record_prepare(grid, made, [["tools.pretrain", "--other"]])["same_as_first"]  # other commands: a new history
+    assert not record_prepare(grid, made, commands)["same_as_first"]
+    history = prepare_history(grid, commands)
+    assert len(history) == 3 and list(history[0]["files"]) == ["bc0/bc.pt"] and len(prepare_history(grid)) == 4
     assert "**not** identical" in write_report(grid, tmp_path / "report", "test").read_text()
