@@ -36,7 +36,8 @@ def radar_overlay(rgb: np.ndarray, detections: np.ndarray, rgb_cfg, radar_cfg) -
             continue
         u, row = int(round(w / 2 - f * y / x)), int(round(h / 2 - f * z / x))
         k = float(np.clip(abs(v) / 10.0, 0.0, 1.0))  # full colour at 10 m/s
-        colour = (255, int(255 * (1 - k)), int(255 * (1 - k))) if v < 0 else (int(255 * (1 - k)), int(255 * (1 - k)), 255)
+        pale = int(255 * (1 - k))
+        colour = (255, pale, pale) if v < 0 else (pale, pale, 255)
         cv2.circle(img, (u, row), 2, colour, -1, cv2.LINE_AA)
     return img
 

@@ -272,7 +272,8 @@ def test_each_making_of_the_prepare_models_is_recorded_with_its_digests(tmp_path
     (made / "bc0").mkdir(parents=True)
     (made / "bc0" / "bc.pt").write_bytes(b"weights")
     (made / "step0.log").write_text("timings differ every time")
-    assert record_prepare(grid, made, commands)["same_as_first"] and record_prepare(grid, made, commands)["same_as_first"]
+    for _ in range(2):
+        assert record_prepare(grid, made, commands)["same_as_first"]
     assert "bit-identical each time" in write_report(grid, tmp_path / "report", "test").read_text()
     (made / "bc0" / "bc.pt").write_bytes(b"other weights")
     assert record_prepare(grid, made, [["tools.pretrain", "--other"]])["same_as_first"]  # other commands: a new history
