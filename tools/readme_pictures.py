@@ -18,10 +18,14 @@ WEATHERS = {"noon, shadows": {"enabled": True, "time_of_day_h": 12.0, "shadows":
 
 def radar_overlay(rgb: np.ndarray, detections: np.ndarray, rgb_cfg, radar_cfg) -> np.ndarray:
     """The radar's detections (N, 4: range, azimuth + left, altitude + up, radial velocity) as
-    dots on the forward camera's picture: red closing in, blue receding, white standing still."""
+    dots on the forward camera's picture: red closing in, blue receding, white standing still.
+    Both mounts must look straight ahead (no roll, pitch or yaw), as they do by default."""
     import cv2
 
     from drivesim.sensors.radar import ALTITUDE, AZIMUTH, RANGE, VELOCITY
+
+    if any(getattr(rgb_cfg, "mount_rpy_deg", (0.0,) * 3)) or any(getattr(radar_cfg, "mount_rpy_deg", (0.0,) * 3)):
+        raise ValueError("radar_overlay: the camera and the radar must look straight ahead")
 
     img = np.ascontiguousarray(rgb.copy())
     h, w = img.shape[:2]

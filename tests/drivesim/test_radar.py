@@ -104,3 +104,21 @@ def test_in_a_follow_episode_the_radar_sees_the_lead_at_its_gap_and_relative_spe
             checked += 1
     assert checked >= 4
     env.close()
+
+
+def test_the_readme_overlay_puts_a_detection_where_the_camera_sees_its_point():
+    """A detection straight ahead at the camera's height lands on the picture's centre, red when
+    closing in; one behind the camera is not drawn."""
+    import numpy as np
+
+    from drivesim.sensors.config import RadarConfig, RGBConfig
+    from tools.readme_pictures import radar_overlay
+
+    rgb_cfg, radar_cfg = RGBConfig(width=64, height=48), RadarConfig()
+    rise = rgb_cfg.mount_xyz[2] - radar_cfg.mount_xyz[2]
+    forward = 20.0 - (radar_cfg.mount_xyz[0] - rgb_cfg.mount_xyz[0])  # 20 m ahead of the camera
+    r = math.hypot(forward, rise)
+    detections = np.array([[r, 0.0, math.atan2(rise, forward), -5.0], [5.0, math.pi, 0.0, 3.0], [0.0, 0.0, 0.0, 0.0]])
+    out = radar_overlay(np.zeros((48, 64, 3), np.uint8), detections, rgb_cfg, radar_cfg)
+    assert out[24, 32, 0] == 255 and out[24, 32, 2] < 200  # red-ish at the centre
+    assert out.sum(-1).astype(bool).sum() < 30  # one small dot only
