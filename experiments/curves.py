@@ -64,7 +64,8 @@ def write_curves(grid: GridConfig, out_stem: Path) -> Path | None:
     fig, axes = plt.subplots(1, len(tables), figsize=(6.5 * len(tables), 3.8), squeeze=False)
     for ax, (metric, table) in zip(axes[0], tables.items()):
         for variant, part in table.groupby("variant", sort=False):
-            line, = ax.plot(part["env_steps"], part["mean"], label=f"{variant} ({part['seeds'].iloc[0]} seeds)")
+            n = int(part["seeds"].iloc[0])
+            line, = ax.plot(part["env_steps"], part["mean"], label=f"{variant} ({n} seed{'s' if n != 1 else ''})")
             ax.fill_between(part["env_steps"], part["low"], part["high"], color=line.get_color(), alpha=0.2)
         ax.set_xlabel("env steps")
         ax.set_ylabel(CURVE_METRICS[metric])
