@@ -104,8 +104,8 @@ class NpcBeams:
              active: torch.Tensor) -> None:
         """Put the beams on the nearest active NPCs of each env (ego ``(B, 2)``, NPCs ``(B, N, 2)``,
         ``(B, N)``, ``(B, N)``) at night; all off by day."""
-        if not self.count:
-            return
+        if not self.count or (not night and all(j == -1 for lit in self.lit for j in lit)):
+            return  # by day, once every beam is off, there is nothing to move
         dist = torch.linalg.norm(npc_xy - ego_xy[:, None, :], dim=-1)
         dist = torch.where(active & night, dist, torch.full_like(dist, math.inf))
         k = min(self.count, dist.shape[1])

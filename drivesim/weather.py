@@ -144,15 +144,21 @@ def apply_lighting(scene: Any, state: WeatherState) -> None:
             entity.set_pose(sapien.Pose(entity.pose.p, rotation))  # the position is the shadow box's centre
 
 
-def follow_sun(scene: Any, xy: torch.Tensor) -> None:
-    """Centre each sub-scene's shadow box on its ego, ``xy`` (num_envs, 2): a directional light's
-    position only places its shadow map, its light falls everywhere the same."""
+def sun_entities(scene: Any) -> list[list]:
+    """Per sub-scene, the entities holding its directional lights (looked up once, moved often)."""
+    return [[e for e, _ in _sun_entities(sub)] for sub in scene.sub_scenes]
+
+
+def follow_sun(suns: list[list], xy: torch.Tensor) -> None:
+    """Centre each sub-scene's shadow box on its ego, ``xy`` (num_envs, 2); ``suns`` from
+    :func:`sun_entities`. A directional light's position only places its shadow map, its light
+    falls everywhere the same."""
     import sapien
 
     points = xy.detach().cpu().tolist()
-    for k, sub in enumerate(scene.sub_scenes):
+    for k, entities in enumerate(suns):
         x, y = points[min(k, len(points) - 1)]
-        for entity, _ in _sun_entities(sub):
+        for entity in entities:
             entity.set_pose(sapien.Pose([x, y, 0.0], entity.pose.q))
 
 

@@ -16,7 +16,7 @@ from drivesim.pedestrians import HALF as PEDESTRIAN_HALF
 from drivesim.pedestrians import PENALTY_PEDESTRIAN, Pedestrians
 from drivesim.traffic_lights import PENALTY_RED_LIGHT, TrafficLights
 from drivesim.vehicle import SPEED
-from drivesim.weather import follow_sun
+from drivesim.weather import follow_sun, sun_entities
 
 FAR = 1e4  # where inactive NPCs are put for the walkers' gap acceptance
 
@@ -148,11 +148,14 @@ class ShadowsFeature(WorldFeature):
 
     def __init__(self) -> None:
         super().__init__(None)
+        self.suns: list[list] | None = None
 
     def build(self, scene: Any) -> None: ...
 
     def show(self, env: Any) -> None:
-        follow_sun(env.scene, env.vehicle.state[:, :2])
+        if self.suns is None:  # the sun is added after the scene is built (_load_lighting)
+            self.suns = sun_entities(env.scene)
+        follow_sun(self.suns, env.vehicle.state[:, :2])
 
 
 class NpcBeamsFeature(WorldFeature):

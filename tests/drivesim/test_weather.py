@@ -14,7 +14,7 @@ from drivesim.evaluation import NO_SENSORS
 from drivesim.sensors.config import LidarConfig
 from drivesim.sensors.lidar import LidarSampler
 from drivesim.weather import (HORIZON, NIGHT_AMBIENT, WeatherConfig, WeatherState, apply_to_colour, draw_state,
-                             follow_sun)
+                             follow_sun, sun_entities)
 from scenes.configtools import from_dict
 
 
@@ -106,7 +106,7 @@ def _late_afternoon_frames(shadows: bool, follow: bool = True) -> list[tuple[np.
     u = env.unwrapped
     if not follow:  # the shadow box back at the world origin, and kept there
         u.features = [f for f in u.features if not isinstance(f, features.ShadowsFeature)]
-        follow_sun(u.scene, torch.zeros(1, 2))
+        follow_sun(sun_entities(u.scene), torch.zeros(1, 2))
     lane = u.town.lanes.lanes[u.town.starts[0].route.lanes[0]]
     out = []
     for s_along in (30.0, 65.0):
