@@ -8,6 +8,8 @@ from typing import Sequence
 
 import pandas as pd
 
+from drivesim.evaluation.rollout import ENDINGS
+from drivesim.evaluation.tables import endings_text
 from experiments.config import GridConfig
 from experiments.curves import write_curves
 from experiments.ledger import git_commit, prepare_history
@@ -20,7 +22,8 @@ METRICS = {"route_completion": "route completion", "collision_free": "collision-
 
 
 def collect(grid: GridConfig) -> pd.DataFrame:
-    """One row per finished run × cell: variant, seed, town, start and the metrics."""
+    """One row per finished run × cell: variant, seed, town, start, the metrics and, where the run's
+    evaluation recorded them, the shares of its episodes each ending ended (``ended_<name>``)."""
     frames = []
     for run in plan(grid):
         path = outputs(grid, run)["eval"]
@@ -28,7 +31,8 @@ def collect(grid: GridConfig) -> pd.DataFrame:
             continue
         df = pd.read_csv(path)
         df = df[df["policy"] == run.variant].assign(variant=run.variant, seed=run.seed)
-        frames.append(df[["variant", "seed", "town", "start", *[m for m in METRICS if m in df]]])
+        endings = [f"ended_{n}" for n in ENDINGS if f"ended_{n}" in df]
+        frames.append(df[["variant", "seed", "town", "start", *[m for m in METRICS if m in df], *endings]])
     if not frames:
         return pd.DataFrame(columns=["variant", "seed", "town", "start", *METRICS])
     df = pd.concat(frames, ignore_index=True)
@@ -114,6 +118,26 @@ def summary_table(df: pd.DataFrame, metric: str, groups: dict[str, list[str]] | 
     return pd.DataFrame(rows)
 
 
+def endings_table(df: pd.DataFrame, grid: GridConfig) -> pd.DataFrame:
+    """Per variant, on its training cells and on the others: what ended the episodes, over the
+    cells × seeds whose evaluation recorded it (runs evaluated before it was recorded are left out)."""
+    columns = [f"ended_{n}" for n in ENDINGS]
+    if not set(columns) <= set(df.columns):
+        return pd.DataFrame()
+    train = {(t, int(s)) for t, s in grid.evaluation.train_cells}
+    is_train = pd.Series([(t, int(s)) in train for t, s in zip(df["town"], df["start"])], index=df.index)
+    rows = []
+    for variant in dict.fromkeys(df["variant"]):
+        for where, mask in (("training cells", is_train), ("other cells", ~is_train)):
+            part = df[(df["variant"] == variant) & mask].dropna(subset=columns)
+            if part.empty:
+                continue
+            rows.append({"variant": variant, "cells": where, "cells × seeds": len(part),
+                         "seeds": int(part["seed"].nunique()),
+                         "ended by": endings_text({n: float(part[f"ended_{n}"].mean()) for n in ENDINGS})})
+    return pd.DataFrame(rows)
+
+
 def offline_table(grid: GridConfig) -> pd.DataFrame:
     """Rows variant × validation set (``val``: held-out episodes, ``town``: held-out towns), columns
     each error of the last row of the variants' ``metrics`` CSVs: ``mean [low, high]`` over seeds."""
@@ -172,6 +196,13 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
         comparison = comparison_table(df, metric, town_groups(df, grid))
         if not comparison.empty:
             lines += ["Against the first variant, paired by seed:", "", markdown(comparison), ""]
+    endings = endings_table(df, grid)
+    if not endings.empty:
+        lines += ["## How the episodes ended", "",
+                  "The first that held at an episode's last step: the route's end (success), a collision, off the "
+                  "road, off the route (more than 8 m from it: a wrong turn), the lead lost, blocked, else the "
+                  "step limit (timeout). Only runs evaluated since this was recorded count.", "",
+                  markdown(endings), ""]
     curves = write_curves(grid, out_stem)
     if curves is not None:
         lines += ["## Learning curves", "", f"![learning curves]({curves.name})", ""]

@@ -68,6 +68,14 @@ class PolicySpec:
 #: per-episode metrics from ``info`` that only some tasks report (Follow's safe-gap shares)
 EXTRA_METRICS = EPISODE_SHARES
 
+#: what ended an episode, the first that holds at its last step: the route's end reached, a
+#: collision, leaving the road, leaving the route (a wrong turn), losing the lead (Follow), stuck
+#: (Navigate's blocked), else the step limit
+ENDINGS = ("success", "collision", "off_road", "off_route", "lead_lost", "blocked", "timeout")
+_ENDING_FLAGS = {"success": ("success",), "collision": ("collision_vehicle", "collision_static", "collision_pedestrian"),
+                 "off_road": ("off_road",), "off_route": ("off_route",), "lead_lost": ("lead_lost",),
+                 "blocked": ("blocked",)}
+
 
 @dataclass
 class EpisodeResult:
@@ -85,6 +93,8 @@ class EpisodeResult:
     success: bool
     red_lights: int = 0  # red lights run (only with world.traffic_lights)
     collisions_pedestrian: int = 0  # walkers hit (only with world.pedestrians)
+    ended_by: str = ""
+    """one of :data:`ENDINGS` ("" when not known)"""
     extra: dict = field(default_factory=dict)
     """the :data:`EXTRA_METRICS` the task reports"""
 
@@ -101,6 +111,14 @@ def _scalar(x: Any) -> float:
     if isinstance(x, torch.Tensor):
         return float(x.reshape(-1)[0].item())
     return float(np.asarray(x).reshape(-1)[0])
+
+
+def ending(info: Mapping[str, Any]) -> str:
+    """What ended an episode, from the ``info`` of its last step (:data:`ENDINGS`)."""
+    for name, keys in _ENDING_FLAGS.items():
+        if any(k in info and bool(_scalar(info[k])) for k in keys):
+            return name
+    return "timeout"
 
 
 def run_episode(env: gym.Env, policy: Policy, seed: int) -> EpisodeResult:
@@ -122,7 +140,8 @@ def run_episode(env: gym.Env, policy: Policy, seed: int) -> EpisodeResult:
         collisions_static=int(_scalar(info["num_collisions_static"])),
         lane_invasions=int(_scalar(info["num_lane_invasions"])), off_road=bool(_scalar(info["off_road"])),
         success=bool(_scalar(info["success"])), red_lights=int(_scalar(info.get("num_red_lights", 0))),
-        collisions_pedestrian=int(_scalar(info.get("num_collisions_pedestrian", 0))), extra=extra)
+        collisions_pedestrian=int(_scalar(info.get("num_collisions_pedestrian", 0))), ended_by=ending(info),
+        extra=extra)
 
 
 def _run_cell(env_id: str, town: str, start: Any, policy: Policy, episodes: int, seed: int,

@@ -12,7 +12,7 @@ from typing import Any, Mapping, Sequence
 
 import pandas as pd
 
-from drivesim.evaluation.rollout import EpisodeResult
+from drivesim.evaluation.rollout import ENDINGS, EpisodeResult
 
 # the per-cell CSV: column -> (episode column, reduction)
 CELL_COLUMNS = {
@@ -22,6 +22,7 @@ CELL_COLUMNS = {
     "collisions_vehicle": ("collisions_vehicle", "mean"), "collisions_static": ("collisions_static", "mean"),
     "lane_invasions": ("lane_invasions", "mean"), "red_lights": ("red_lights", "mean"),
     "collisions_pedestrian": ("collisions_pedestrian", "mean"),
+    **{f"ended_{name}": (f"ended_{name}", "mean") for name in ENDINGS},
 }
 GRID_SECTIONS = (
     ("Maximum episode reward (rows = towns, columns = start points)", "episode_return", "max"),
@@ -53,6 +54,7 @@ def episode_frame(results: Mapping[str, Sequence[EpisodeResult]]) -> pd.DataFram
         for r in res:
             row = {"policy": label, **{k: v for k, v in dataclasses.asdict(r).items() if k != "extra"}, **r.extra}
             row.update(collision_free=r.collision_free, infraction_free=r.infraction_free)
+            row.update({f"ended_{name}": r.ended_by == name for name in ENDINGS})
             rows.append(row)
     return pd.DataFrame(rows)
 
@@ -88,21 +90,29 @@ def grid_table(results: Mapping[str, Sequence[EpisodeResult]], towns: Sequence[s
     return "\n".join(lines)
 
 
+def endings_text(shares: Mapping[str, float]) -> str:
+    """``{"off_route": 0.5, "success": 0.3, ...}`` as "off route 50 %, success 30 %" (largest first, ties in
+    :data:`ENDINGS` order)."""
+    parts = sorted(((v, k) for k, v in shares.items() if v > 0), key=lambda vk: -vk[0])
+    return ", ".join(f"{k.replace('_', ' ')} {v:.0%}" for v, k in parts) or "-"
+
+
 def summary_table(results: Mapping[str, Sequence[EpisodeResult]]) -> str:
     """Markdown: per policy, episodes, mean route completion, collision-free and infraction-free
-    rates, lane invasions per episode, driving score and return."""
+    rates, lane invasions per episode, driving score, return and what ended the episodes."""
     df = episode_frame(results)
     extras = _extras(df)
     lines = ["| policy | episodes | route completion | collision-free | infraction-free | lane invasions / episode "
-             "| driving score | return |" + "".join(f" {EXTRA_SECTIONS[k][1]} |" for k in extras),
-             "|---|---|---|---|---|---|---|---|" + "---|" * len(extras)]
+             "| driving score | return | ended by |" + "".join(f" {EXTRA_SECTIONS[k][1]} |" for k in extras),
+             "|---|---|---|---|---|---|---|---|---|" + "---|" * len(extras)]
     for label in results:
         d = df[df["policy"] == label]
         # an extra is the share of all the policy's steps, not the mean of the episodes' shares
         shares = "".join(f" {(d[k] * d.steps).sum() / max(d.steps.sum(), 1):.1%} |" for k in extras)
         lines.append(f"| {label} | {len(d)} | {d.route_completion.mean():.1%} | {d.collision_free.mean():.0%} | "
                      f"{d.infraction_free.mean():.0%} | {d.lane_invasions.mean():.1f} | "
-                     f"{d.driving_score.mean():.3f} | {d.episode_return.mean():.1f} |" + shares)
+                     f"{d.driving_score.mean():.3f} | {d.episode_return.mean():.1f} | "
+                     f"{endings_text({n: d[f'ended_{n}'].mean() for n in ENDINGS})} |" + shares)
     return "\n".join(lines)
 
 

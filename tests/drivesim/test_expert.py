@@ -28,7 +28,7 @@ def test_expert_completes_every_lanekeep_route_without_infraction(lanekeep):
     expert, _ = lanekeep
     assert len(expert) == 16
     for r in expert:
-        assert r.success and r.infraction_free, r
+        assert r.success and r.infraction_free and r.ended_by == "success", r
         assert r.route_completion > 0.99 and r.driving_score > 0.99
 
 
@@ -37,6 +37,7 @@ def test_random_policy_scores_far_lower(lanekeep):
     expert, rand = lanekeep
     assert np.mean([r.driving_score for r in rand]) < 0.2 * np.mean([r.driving_score for r in expert])
     assert np.mean([r.episode_return for r in rand]) < 0.2 * np.mean([r.episode_return for r in expert])
+    assert all(r.ended_by in ("collision", "off_road", "off_route", "timeout") for r in rand), rand
 
 
 @pytest.mark.slow
@@ -47,7 +48,7 @@ def test_expert_follows_the_lead_without_collision_inside_the_safe_band():
                          env_kwargs={"sensors": NO_SENSORS, "max_episode_steps": FOLLOW_STEPS})
     print("\nFollow\n" + summary_table({"expert": expert, "random": rand}))
     for r in expert:
-        assert r.collision_free and not r.off_road, r
+        assert r.collision_free and not r.off_road and r.ended_by in ("success", "timeout"), r
         assert r.extra["safe_band_fraction"] >= 0.9, r
     assert np.mean([r.extra["safe_band_fraction"] for r in rand]) < 0.5
 

@@ -116,6 +116,7 @@ def test_a_killed_grid_finishes_the_rest_without_redoing_finished_runs(tmp_path)
     text = write_report(cfg, tmp_path / "report", "drivesim-experiment run tiny").read_text()
     assert "| expert | Town02 |" in text and "]*" in text and "| random | expert | 1 |" in text  # 1 seed each
     assert "too few seeds" in text
+    assert "## How the episodes ended" in text and "| expert | training cells | 1 | 1 | timeout 100% |" in text
     again = run_grid(cfg, LocalBackend(2), log=lambda _: None)  # nothing left: nothing redone
     assert set(again.values()) == {"done"} and first.stat().st_mtime_ns == stamp
 
@@ -185,6 +186,26 @@ def test_the_report_gathers_each_runs_offline_errors_over_seeds(tmp_path):
     text = write_report(grid, tmp_path / "report", "test").read_text()
     assert "| bc | val | 3 | 0.200 [" in text and "| bc | town | 3 | 0.500 [0.500, 0.500] |" in text
     assert "| bc | Town02 | 0.600 [" in text
+
+
+def test_the_report_says_what_ended_the_episodes_of_the_runs_that_recorded_it(tmp_path):
+    """Seed 1 was evaluated before endings were recorded (no ``ended_*`` columns): it is left out."""
+    from drivesim.evaluation.rollout import ENDINGS
+
+    evaluation = {**EVAL, "towns": ["Town01", "Town02"]}
+    grid = grid_config({**_grid(tmp_path, {"bc": {"policy": "expert"}}, seeds=(1, 2, 3)), "evaluation": evaluation})
+    for k, run in enumerate(plan(grid)):
+        run.run_dir.mkdir(parents=True)
+        (run.run_dir / "step0.done").write_text(json.dumps({"command": step_commands(grid, run)[0], "seconds": 1.0}))
+        rows = [{"policy": "bc", "town": town, "start": 1, "route_completion": 0.5} for town in ("Town01", "Town02")]
+        if k:
+            ends = ("success", "off_route") if k == 1 else ("success", "off_road")
+            for row, end in zip(rows, ends):  # Town02 Start 1 is the training cell
+                row.update({f"ended_{n}": float(n == end) for n in ENDINGS})
+        pd.DataFrame(rows).to_csv(run.run_dir / "eval.csv", index=False)
+    text = write_report(grid, tmp_path / "report", "test").read_text()
+    assert "| bc | training cells | 2 | 2 | off road 50%, off route 50% |" in text
+    assert "| bc | other cells | 2 | 2 | success 100% |" in text
 
 
 @pytest.mark.slow
