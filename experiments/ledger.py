@@ -50,12 +50,23 @@ def recorded(grid: GridConfig, run: Run, commands: Sequence[Sequence[str]],
         return False
 
 
-def recorded_seconds(grid: GridConfig, run: Run) -> float | None:
-    """The summed step wall time the ledger holds for ``run`` (None when it holds none)."""
+def recorded_seconds(grid: GridConfig, run: Run) -> list[float] | None:
+    """Each step's wall time the ledger holds for ``run`` (None when it holds none)."""
     try:
-        return float(sum(json.loads((entry_dir(grid, run) / RUN_FILE).read_text())["seconds"]))
+        return [float(s) for s in json.loads((entry_dir(grid, run) / RUN_FILE).read_text())["seconds"]]
     except (OSError, ValueError, KeyError, TypeError):
         return None
+
+
+def done_seconds(d: Path, steps: int) -> list[float]:
+    """The wall time in each of ``d``'s ``step<i>.done`` markers (0 where one is missing or unreadable)."""
+    out = []
+    for i in range(steps):
+        try:
+            out.append(float(json.loads((d / f"step{i}.done").read_text())["seconds"]))
+        except (OSError, ValueError, KeyError, TypeError):
+            out.append(0.0)
+    return out
 
 
 def git_commit() -> str:
@@ -127,7 +138,8 @@ def record_prepare(grid: GridConfig, prepare_dir: Path, commands: Sequence[Seque
         history = []
     commands = [list(c) for c in commands]
     first = next((h for h in history if h.get("commands") == commands), None)
-    entry = {"commands": commands, "files": files, "commit": git_commit(),
+    entry = {"commands": commands, "files": files, "seconds": [round(x, 1) for x in done_seconds(prepare_dir, len(commands))],
+             "commit": git_commit(),
              "finished": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": _machine(),
              "same_as_first": first is None or first["files"] == files}
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -3,6 +3,7 @@ in the paper's layout (rows variant × town, columns Start 1–4, training cells
 paired comparison of every variant with the first one on the same cells."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Sequence
 
@@ -12,8 +13,9 @@ from drivesim.evaluation.rollout import ENDINGS
 from drivesim.evaluation.tables import endings_text
 from experiments.config import GridConfig
 from experiments.curves import write_curves
-from experiments.ledger import git_commit, prepare_history
-from experiments.runner import outputs, plan, prepare_commands, run_seconds, run_state
+from experiments.ledger import RUN_FILE, entry_dir, git_commit, prepare_history
+from experiments.runner import (Run, outputs, plan, prepare_commands, run_seconds, run_state, step_commands,
+                                step_seconds)
 from experiments.stats import bootstrap_mean, interquartile_mean, paired_difference, probability_of_improvement
 
 NEGLIGIBLE = 0.01  # a difference smaller than this is not worth a claim, whatever its interval
@@ -138,6 +140,32 @@ def endings_table(df: pd.DataFrame, grid: GridConfig) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def compute_table(grid: GridConfig) -> pd.DataFrame:
+    """Per variant, over its finished runs: minutes of wall time per run (mean, min, max), the mean
+    of each step (named by its program) and the machines they ran on."""
+    rows = []
+    for variant in grid.variants:
+        runs = [r for r in plan(grid) if r.variant == variant and run_state(grid, r) == "done"]
+        if not runs:
+            continue
+        per_step = [step_seconds(grid, r) for r in runs]
+        totals = [sum(s) / 60 for s in per_step]
+        names = [c[0].rpartition(".")[2] for c in step_commands(grid, runs[0])]
+        steps = ", ".join(f"{name} {sum(s[i] for s in per_step) / len(runs) / 60:.1f}" for i, name in enumerate(names))
+        rows.append({"variant": variant, "runs": len(runs), "minutes per run": f"{sum(totals) / len(totals):.1f}",
+                     "min – max": f"{min(totals):.1f} – {max(totals):.1f}", "mean per step (minutes)": steps,
+                     "machine": ", ".join(sorted(set(filter(None, (ledger_machine(grid, r) for r in runs))))) or "–"})
+    return pd.DataFrame(rows)
+
+
+def ledger_machine(grid: GridConfig, run: Run) -> str | None:
+    """The CPU the ledger recorded for ``run`` (None for a run not in a ledger)."""
+    try:
+        return json.loads((entry_dir(grid, run) / RUN_FILE).read_text())["machine"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
 def offline_table(grid: GridConfig) -> pd.DataFrame:
     """Rows variant × validation set (``val``: held-out episodes, ``town``: held-out towns), columns
     each error of the last row of the variants' ``metrics`` CSVs: ``mean [low, high]`` over seeds."""
@@ -203,6 +231,13 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
                   "road, off the route (more than 8 m from it: a wrong turn), the lead lost, blocked, else the "
                   "step limit (timeout). Only runs evaluated since this was recorded count.", "",
                   markdown(endings), ""]
+    compute = compute_table(grid)
+    if not compute.empty:
+        lines += ["## Compute", "", "Wall time of the finished runs' steps (each beside whatever else the machine ran):",
+                  "", markdown(compute), ""]
+        if made and made[-1].get("seconds"):
+            lines += [f"The `prepare` steps took {sum(made[-1]['seconds']) / 60:.1f} minutes when last made "
+                      f"({made[-1].get('machine', '?')}).", ""]
     curves = write_curves(grid, out_stem)
     if curves is not None:
         lines += ["## Learning curves", "", f"![learning curves]({curves.name})", ""]

@@ -100,18 +100,18 @@ def run_state(grid: GridConfig, run: Run) -> str:
     return "left"
 
 
-def run_seconds(grid: GridConfig, run: Run) -> float:
-    """Wall seconds of the run's finished steps (the ledger's, for a run recorded there)."""
+def step_seconds(grid: GridConfig, run: Run) -> list[float]:
+    """Wall seconds of each of the run's steps (the ledger's, for a run recorded there; 0 for a
+    step not finished)."""
     seconds = ledger.recorded_seconds(grid, run)
     if seconds is not None and recorded(grid, run):
         return seconds
-    total = 0.0
-    for p in run.run_dir.glob("step*.done"):
-        try:
-            total += float(json.loads(p.read_text())["seconds"])
-        except (ValueError, KeyError, OSError):
-            pass
-    return total
+    return ledger.done_seconds(run.run_dir, len(step_commands(grid, run)))
+
+
+def run_seconds(grid: GridConfig, run: Run) -> float:
+    """Wall seconds of the run's finished steps."""
+    return float(sum(step_seconds(grid, run)))
 
 
 def _run_steps(d: Path, commands: Sequence[Sequence[str]], retries: int, label: str,

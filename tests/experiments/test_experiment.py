@@ -116,6 +116,7 @@ def test_a_killed_grid_finishes_the_rest_without_redoing_finished_runs(tmp_path)
     text = write_report(cfg, tmp_path / "report", "drivesim-experiment run tiny").read_text()
     assert "| expert | Town02 |" in text and "]*" in text and "| random | expert | 1 |" in text  # 1 seed each
     assert "too few seeds" in text
+    assert "## Compute" in text and re.search(r"\| expert \| 1 \| [0-9.]+ \| [0-9.]+ – [0-9.]+ \| eval [0-9.]+ \|", text)
     assert "## How the episodes ended" in text and "| expert | training cells | 1 | 1 | timeout 100% |" in text
     again = run_grid(cfg, LocalBackend(2), log=lambda _: None)  # nothing left: nothing redone
     assert set(again.values()) == {"done"} and first.stat().st_mtime_ns == stamp
@@ -293,6 +294,7 @@ def test_each_making_of_the_prepare_models_is_recorded_with_its_digests(tmp_path
     (made / "bc0").mkdir(parents=True)
     (made / "bc0" / "bc.pt").write_bytes(b"weights")
     (made / "step0.log").write_text("timings differ every time")
+    (made / "step0.done").write_text(json.dumps({"command": commands[0], "seconds": 90.0}))
     for _ in range(2):
         assert record_prepare(grid, made, commands)["same_as_first"]
     assert "bit-identical each time" in write_report(grid, tmp_path / "report", "test").read_text()
@@ -301,4 +303,5 @@ def test_each_making_of_the_prepare_models_is_recorded_with_its_digests(tmp_path
     assert not record_prepare(grid, made, commands)["same_as_first"]
     history = prepare_history(grid, commands)
     assert len(history) == 3 and list(history[0]["files"]) == ["bc0/bc.pt"] and len(prepare_history(grid)) == 4
+    assert history[0]["seconds"] == [90.0]  # each step's wall time, from its marker
     assert "**not** identical" in write_report(grid, tmp_path / "report", "test").read_text()
