@@ -4,6 +4,7 @@
     drivesim-bench env      # env steps/s, split into rendering and the rest
     drivesim-bench model    # encoder / fusion model parameters and milliseconds
     drivesim-bench sac      # SAC updates/s of a training config, variants side by side
+    drivesim-bench train    # training env steps/s and updates/s of a config, variants side by side
     drivesim-bench soak     # endurance and faults: memory, descriptors, step time, gridlock, SIGKILL
 """
 from __future__ import annotations
@@ -12,7 +13,7 @@ import importlib
 import sys
 
 TARGETS = {"render": "tools.bench_render", "env": "tools.bench_env", "model": "tools.bench_model", "sac": "tools.bench_sac",
-           "soak": "tools.soak"}
+           "train": "tools.bench_train", "soak": "tools.soak"}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -150,6 +150,25 @@ def load_latest_good(directory: str | os.PathLike, obs_spec: Mapping[str, Any] |
                         lambda e: warnings.warn(f"skipping checkpoint: {e}", RuntimeWarning, stacklevel=4))
 
 
+def load_replay(path: Path, replay: Any, iteration: int) -> bool:
+    """Refill ``replay`` from ``path`` when it was written with the checkpoint of ``iteration``;
+    a missing, stale or damaged file leaves it empty (with a warning) and never stops a resume."""
+    if not path.exists():
+        return False
+    try:
+        saved = load_torch_data(path)
+        if int(saved["iteration"]) != iteration:
+            warnings.warn(f"{path}: replay of iteration {saved['iteration']}, checkpoint {iteration}: "
+                          "starting with an empty replay", RuntimeWarning, stacklevel=2)
+            return False
+        replay.load_state_dict(saved["replay"])
+    except Exception as e:  # a damaged replay must not stop a resume
+        warnings.warn(f"{path}: replay not restored ({type(e).__name__}: {e})", RuntimeWarning, stacklevel=2)
+        replay.clear()
+        return False
+    return True
+
+
 def rng_state() -> dict[str, Any]:
     import random
 

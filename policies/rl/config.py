@@ -168,6 +168,10 @@ class TrainConfig:
     # torch intra-op threads while updating (0: keep the process's count). The env steps with its
     # own count (its torch_threads kwarg, 1 by default, as more threads fight the renderer's)
     update_threads: int = 0
+    # collect each iteration's env steps in a background thread while the updates run
+    # (policies/rl/overlap.py): rendering and learning at once, not bit-reproducible;
+    # the updates then run with the process's thread count
+    overlap_collection: bool = False
     algorithm: AlgorithmConfig = field(default_factory=AlgorithmConfig)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     replay: ReplayConfig = field(default_factory=ReplayConfig)

@@ -28,9 +28,9 @@ from policies.rl import distributed as dist_utils
 from policies.rl.builders import build_section
 from policies.rl.config import TrainConfig, to_plain, train_config
 from policies.rl.networks import FEATURES, obs_spec
+from policies.rl.overlap import OverlappedCollection
 from policies.rl.run_log import RunLogger
 from policies.rl.stop_signals import StopSignals
-from policies.safe_files import load_torch_data
 
 REPLAY_FILE = "replay.pt"
 
@@ -59,6 +59,8 @@ class OffPolicyRunner:
         self.device = torch.device(device)
         self.env = env
         self.rank, self.world_size = dist_utils.rank(), dist_utils.world_size()
+        if self.cfg.overlap_collection and self.world_size > 1:
+            raise ValueError("train.overlap_collection: not with several ranks (torchrun); set it false")
         seed = int(self.cfg.seed) + self.rank
         random.seed(seed), np.random.seed(seed), torch.manual_seed(seed)
         obs = env.reset(seed=seed) if hasattr(env, "reset") else env.get_observations()
@@ -115,54 +117,75 @@ class OffPolicyRunner:
         self._current = None
         cfg = self.cfg
         window_steps, window_updates = 0, 0
-        env_time = upd_time = 0.0
+        env_time = upd_time = busy_time = 0.0
         start_wall = time.time()
         losses: dict[str, list[float]] = collections.defaultdict(list)
         end = self.iteration + num_learning_iterations
-        while self.iteration < end:
-            t0 = time.time()
-            for _ in range(cfg.num_steps_per_env):
-                obs = self._collect_step(obs)
-            new = cfg.num_steps_per_env * self.env.num_envs
-            window_steps += new * self.world_size
-            t1 = time.time()
-            env_time += t1 - t0
-            if len(self.replay) >= max(cfg.learning_starts, 1):
-                self._update_debt += cfg.updates_per_step * new
-                n_upd = int(self._update_debt)
-                self._update_debt -= n_upd
-                with torch_threads(cfg.update_threads if n_upd else 0):
-                    for _ in range(n_upd):
-                        batch = self.replay.sample(self.alg.batch_size, self.alg.cfg.n_step, self.alg.gamma)
-                        out = self.alg.update(batch)
-                        for k, v in out.items():
-                            losses[k].append(v)
-                        if cfg.check_sync:
-                            self._check_sync()
+        overlap = OverlappedCollection(self) if cfg.overlap_collection else None
+        try:
+            while self.iteration < end:
+                t0 = time.time()
+                new = cfg.num_steps_per_env * self.env.num_envs
+                if overlap is None:  # collect, then update on everything collected so far
+                    for _ in range(cfg.num_steps_per_env):
+                        obs = self._collect_step(obs)
+                    t1 = time.time()
+                    env_time += t1 - t0
+                    n_upd = self._update(new, losses, cfg.update_threads)
+                    upd_time += time.time() - t1
+                else:  # update on what the earlier iterations collected while this one's steps are taken
+                    pending = overlap.start(obs, cfg.num_steps_per_env)
+                    n_upd = self._update(new, losses)
+                    upd_time += time.time() - t0
+                    obs, seconds = overlap.finish(pending)
+                    env_time += seconds
+                window_steps += new * self.world_size
                 window_updates += n_upd
-            upd_time += time.time() - t1
-            self.iteration += 1
-            if stops.received is not None and not dist_utils.is_distributed():
-                end = self.iteration  # log, checkpoint and return below
-            if self.iteration % cfg.log_interval == 0 or self.iteration == end:
-                row = self._row(losses, window_steps, window_updates, env_time, upd_time, time.time() - start_wall)
-                self.last_row = row
-                if self.logger is not None:
-                    self.logger.log(row)
-                stop = bool(callback(row)) if callback is not None else False
-                stop = stop or stops.received is not None
-                if dist_utils.is_distributed():  # every rank must stop at the same iteration
-                    stop = bool(dist_utils.all_sum(torch.tensor([float(stop)], device=self.device)).item() > 0)
-                if stop:
-                    end = self.iteration
-                losses.clear()
-                window_steps, window_updates, env_time, upd_time = 0, 0, 0.0, 0.0
-            if self.ckpt_dir is not None and (self.iteration % cfg.save_interval == 0 or self.iteration == end):
-                self._save_or_report(ckpt.checkpoint_path(self.ckpt_dir, self.iteration))
-                if self.logger is not None:
-                    self.logger.plot()  # the curve on disk stays current while a long run goes on
+                busy_time += time.time() - t0
+                self.iteration += 1
+                if stops.received is not None and not dist_utils.is_distributed():
+                    end = self.iteration  # log, checkpoint and return below
+                if self.iteration % cfg.log_interval == 0 or self.iteration == end:
+                    row = self._row(losses, window_steps, window_updates, env_time, upd_time, busy_time,
+                                   time.time() - start_wall)
+                    self.last_row = row
+                    if self.logger is not None:
+                        self.logger.log(row)
+                    stop = bool(callback(row)) if callback is not None else False
+                    stop = stop or stops.received is not None
+                    if dist_utils.is_distributed():  # every rank must stop at the same iteration
+                        stop = bool(dist_utils.all_sum(torch.tensor([float(stop)], device=self.device)).item() > 0)
+                    if stop:
+                        end = self.iteration
+                    losses.clear()
+                    window_steps, window_updates, env_time, upd_time, busy_time = 0, 0, 0.0, 0.0, 0.0
+                if self.ckpt_dir is not None and (self.iteration % cfg.save_interval == 0 or self.iteration == end):
+                    self._save_or_report(ckpt.checkpoint_path(self.ckpt_dir, self.iteration))
+                    if self.logger is not None:
+                        self.logger.plot()  # the curve on disk stays current while a long run goes on
+        finally:
+            if overlap is not None:
+                overlap.close()
         if self.logger is not None:
             self.logger.writer.flush()
+
+    def _update(self, new: int, losses: dict[str, list[float]], threads: int = 0) -> int:
+        """The updates due for ``new`` collected transitions (``updates_per_step`` each, fractions
+        carried to the next call; none before ``learning_starts``), with ``threads`` torch threads
+        (0: the process's count); returns how many ran."""
+        if len(self.replay) < max(self.cfg.learning_starts, 1):
+            return 0
+        self._update_debt += self.cfg.updates_per_step * new
+        n_upd = int(self._update_debt)
+        self._update_debt -= n_upd
+        with torch_threads(threads if n_upd else 0):
+            for _ in range(n_upd):
+                batch = self.replay.sample(self.alg.batch_size, self.alg.cfg.n_step, self.alg.gamma)
+                for k, v in self.alg.update(batch).items():
+                    losses[k].append(v)
+                if self.cfg.check_sync:
+                    self._check_sync()
+        return n_upd
 
     def load_prior_data(self) -> dict[str, Any]:
         """``train.prior_data``: encode the datasets' transitions into an empty replay (a resume
@@ -191,31 +214,34 @@ class OffPolicyRunner:
                       f"(mean return {fit['return_mean']:.1f})" if fit else ""), flush=True)
         return report
 
-    def _collect_step(self, obs: Any) -> Any:
-        """One env step for all envs: act, step, store the true next observation, track episodes."""
-        current = self._current if self._current is not None else self._stored_form(obs)
+    def _collect_step(self, obs: Any, policy: Any = None, store: Callable[..., None] | None = None) -> Any:
+        """One env step for all envs: act (with ``policy``, by default the learner's), step, store the
+        true next observation (with ``store``, by default into the replay), track episodes."""
+        policy = self.policy if policy is None else policy
+        store = self.replay.add if store is None else store
+        current = self._current if self._current is not None else self._stored_form(obs, policy)
         if self.total_env_steps < self.cfg.random_steps:
             actions = torch.rand(self.env.num_envs, self.num_actions, device=self.device) * 2 - 1
         else:
-            self.policy.eval()
+            policy.eval()
             if self.feature_replay:
                 with torch.no_grad():
-                    actions = self.policy.actor.sample(current[FEATURES])[0]
+                    actions = policy.actor.sample(current[FEATURES])[0]
             else:
-                actions = self.policy.act(obs)
+                actions = policy.act(obs)
         next_obs, rewards, dones, extras = self.env.step(actions)
         next_obs = next_obs.to(self.device)
         rewards, dones = rewards.to(self.device).float(), dones.to(self.device).bool()
         time_outs = extras.get("time_outs", torch.zeros_like(dones)).to(self.device).bool()
         terminated = dones & ~time_outs  # truncation is not a terminal state: it bootstraps
-        next_form = self._stored_form(next_obs)
+        next_form = self._stored_form(next_obs, policy)
         stored = next_form
         if "final_observation" in extras:  # a reset env: store its last observation, act on the new one
             mask = extras["final_mask"].to(self.device).bool()
             stored_next = next_obs.clone()
             stored_next[mask] = extras["final_observation"].to(self.device)[mask]
-            stored = self._stored_form(stored_next)
-        self.replay.add(current, actions, rewards, stored, terminated, ended=dones)
+            stored = self._stored_form(stored_next, policy)
+        store(current, actions, rewards, stored, terminated, ended=dones)
         self._current = next_form
         self.total_env_steps += self.env.num_envs * self.world_size
         self._ep_return += rewards
@@ -236,23 +262,26 @@ class OffPolicyRunner:
                 self._stats["collision_free"].append(float(coll == 0.0))
         return next_obs
 
-    def _stored_form(self, obs: Any) -> Any:
+    def _stored_form(self, obs: Any, policy: Any = None) -> Any:
         """What the replay keeps of an observation: the frozen encoder's features (feature
         replay), or the observation with the groups the encoder can precompute (derived from it
         as the replay will give it back: LiDAR points rounded to the stored dtype)."""
+        encoder = (self.policy if policy is None else policy).encoder
         if self.feature_replay:
             with torch.no_grad():  # a frozen encoder stays in eval mode (SACActorCritic.train)
-                return {FEATURES: self.policy.encoder(obs)}
+                return {FEATURES: encoder(obs)}
         if not self.precomputed:
             return obs
-        return self.policy.encoder.with_precomputed({k: self.replay.as_stored(k, obs[k]) for k in self.obs_spec})
+        return encoder.with_precomputed({k: self.replay.as_stored(k, obs[k]) for k in self.obs_spec})
 
     def _row(self, losses: Mapping[str, list[float]], steps: int, updates: int, env_time: float, upd_time: float,
-             wall: float) -> dict[str, Any]:
+             busy_time: float, wall: float) -> dict[str, Any]:
+        """A metrics row; ``env_time`` / ``upd_time``: seconds collecting / updating (which overlap
+        with ``train.overlap_collection``), ``busy_time``: the iterations' wall seconds."""
         row: dict[str, Any] = {"iteration": self.iteration, "env_steps": self.total_env_steps,
                                "updates": self.alg.num_updates, "episodes": self.episodes,
                                "env_steps_per_s": steps / max(env_time, 1e-9),
-                               "train_steps_per_s": steps / max(env_time + upd_time, 1e-9),
+                               "train_steps_per_s": steps / max(busy_time, 1e-9),
                                "updates_per_s": updates / max(upd_time, 1e-9) if updates else 0.0,
                                "nan_skips_critic": self.alg.nan_skips["critic"],
                                "nan_skips_actor": self.alg.nan_skips["actor"], "wall_time_s": wall}
@@ -327,25 +356,8 @@ class OffPolicyRunner:
         except (RuntimeError, KeyError, ValueError) as e:  # weights of another shape
             raise ckpt.CheckpointError(f"{path}: does not fit this run's policy ({str(e).splitlines()[0][:300]})") from None
         if self.cfg.save_replay:
-            self._load_replay(path.parent / REPLAY_FILE)
+            ckpt.load_replay(path.parent / REPLAY_FILE, self.replay, self.iteration)
         return path
-
-    def _load_replay(self, path: Path) -> bool:
-        """Refill the replay from ``path`` when it was written with the restored checkpoint."""
-        if not path.exists():
-            return False
-        try:
-            saved = load_torch_data(path)
-            if int(saved["iteration"]) != self.iteration:
-                warnings.warn(f"{path}: replay of iteration {saved['iteration']}, checkpoint {self.iteration}: "
-                              "starting with an empty replay", RuntimeWarning, stacklevel=2)
-                return False
-            self.replay.load_state_dict(saved["replay"])
-        except Exception as e:  # a damaged replay must not stop a resume
-            warnings.warn(f"{path}: replay not restored ({type(e).__name__}: {e})", RuntimeWarning, stacklevel=2)
-            self.replay.clear()
-            return False
-        return True
 
     def _restore(self, payload: Mapping[str, Any], load_optimizer: bool) -> None:
         state = dict(payload["algorithm"])
