@@ -33,9 +33,10 @@ class OverlappedCollection:
     def __init__(self, runner: OffPolicyRunner):
         self.runner = runner
         self.acting = copy.deepcopy(runner.policy).eval()
-        # a frozen encoder never changes: only the actor's weights need copying then
-        self._pairs = self._tensor_pairs(self.acting.actor, runner.policy.actor) if runner.feature_replay \
-            else self._tensor_pairs(self.acting, runner.policy)
+        # acting reads the encoder and the actor (not the critics), and a frozen encoder never changes
+        self.synced = ("actor",) if runner.feature_replay else ("encoder", "actor")
+        self._pairs = [pair for name in self.synced
+                       for pair in self._tensor_pairs(getattr(self.acting, name), getattr(runner.policy, name))]
         self._pool = ThreadPoolExecutor(1, thread_name_prefix="drivesim-collector")
 
     @staticmethod
@@ -44,7 +45,8 @@ class OverlappedCollection:
         return [(d[k], s[k]) for k in s]
 
     def sync(self) -> None:
-        """Copy the learner's current weights (and batch-norm statistics) into the acting copy."""
+        """Copy the learner's current weights (and batch-norm statistics) of :attr:`synced` into the
+        acting copy."""
         with torch.no_grad():
             for dst, src in self._pairs:
                 dst.copy_(src)

@@ -64,10 +64,12 @@ def test_the_acting_copy_takes_the_learners_weights_and_shares_none():
         with torch.no_grad():
             for p in runner.policy.parameters():
                 p.add_(1.0)
+        assert overlap.synced == ("encoder", "actor")  # what acting reads; the critics are the learner's
         learner, acting = runner.policy.state_dict(), overlap.acting.state_dict()
         assert all(not torch.equal(learner[k], acting[k]) for k in learner if learner[k].is_floating_point())
         overlap.sync()
-        assert all(torch.equal(learner[k], acting[k]) for k in learner)
+        for k in learner:
+            assert torch.equal(learner[k], acting[k]) == k.startswith(("encoder.", "actor.")), k
         assert not {p.data_ptr() for p in runner.policy.parameters()} & {p.data_ptr() for p in overlap.acting.parameters()}
     finally:
         overlap.close()
