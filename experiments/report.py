@@ -140,6 +140,27 @@ def endings_table(df: pd.DataFrame, grid: GridConfig) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def route_table(df: pd.DataFrame, grid: GridConfig) -> pd.DataFrame:
+    """Per evaluation cell: its route's junction commands (``drivesim-render routes``) beside each
+    variant's route completion there (mean over seeds), so a failure can be read against the turn
+    where it happened."""
+    from tools.route_table import route_rows
+
+    means = df.groupby(["variant", "town", "start"], sort=False)["route_completion"].mean()
+    rows = []
+    for r in route_rows(list(dict.fromkeys(df["town"]))):
+        if r["start"] not in grid.evaluation.starts:
+            continue
+        train = [r["town"], r["start"]] in [list(c) for c in grid.evaluation.train_cells]
+        row = {"town": r["town"], "start": f"{r['start']}{'*' if train else ''}",
+               "junctions (command @ fraction of the route)": r["junctions"] or "–"}
+        for variant in dict.fromkeys(df["variant"]):
+            value = means.get((variant, r["town"], r["start"]))
+            row[variant] = "–" if value is None else f"{value:.2f}"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 def compute_table(grid: GridConfig) -> pd.DataFrame:
     """Per variant, over its finished runs: minutes of wall time per run (mean, min, max), the mean
     of each step (named by its program) and the machines they ran on."""
@@ -224,6 +245,11 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
         comparison = comparison_table(df, metric, town_groups(df, grid))
         if not comparison.empty:
             lines += ["Against the first variant, paired by seed:", "", markdown(comparison), ""]
+    if not df.empty and "route_completion" in df:
+        lines += ["## Where the routes turn", "",
+                  "Each cell's route: the command at each junction it crosses and where, as a fraction of the "
+                  "route (`drivesim-render routes`), beside each variant's route completion there.", "",
+                  markdown(route_table(df, grid)), ""]
     endings = endings_table(df, grid)
     if not endings.empty:
         lines += ["## How the episodes ended", "",

@@ -9,6 +9,7 @@ forward camera's RGB and a colour-mapped depth image with its range in the legen
     drivesim-render --town Town01 --start 1 --sensors   # + the env's RGB / depth / LiDAR (PNG, PLY)
     drivesim-render dataset --out data/lk      # expert episodes with the sensors (drivesim-render dataset -h)
     drivesim-render video --policy expert --out ep.mp4   # an episode, chase view beside the sensors (video -h)
+    drivesim-render routes                     # each start's route: length, junction commands and where
 """
 from __future__ import annotations
 
@@ -156,6 +157,10 @@ def main(argv: list[str] | None = None) -> int:
         from tools import dataset
 
         return dataset.main(argv[1:])
+    if argv and argv[0] == "routes":  # the sub-command: the starts' routes as text (tools/route_table.py)
+        from tools import route_table
+
+        return route_table.main(argv[1:])
     if argv and argv[0] == "video":  # the sub-command: an episode as MP4 (tools/episode_video.py)
         from tools import episode_video
 

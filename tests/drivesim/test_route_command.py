@@ -129,3 +129,32 @@ def test_bad_ego_entries_are_refused_naming_the_key(ego, route, message):
 
     with pytest.raises(ValueError, match=f"sensors.state.ego: .*{message}"):
         from_dict(StateConfig, {"ego": ego, "route": route}, "sensors.state")
+
+
+def test_the_route_table_lists_the_commands_the_env_gives_along_each_route(tmp_path, capsys):
+    """`drivesim-render routes`: each start's junctions are the ones the env's route tracker holds,
+    in order, at the same fraction of the route."""
+    from tools import route_table
+
+    rows = route_table.route_rows(["Town02"])
+    assert [r["start"] for r in rows] == [1, 2, 3, 4]
+    for row in rows:
+        env = gym.make("DriveSim-LaneKeep-v0", town="Town02", start=row["start"], num_envs=1, sensors=NO_SENSORS,
+                       traffic_density=0.0)
+        try:
+            env.reset(seed=0)
+            tracker = env.unwrapped.route
+            length = float(tracker.length[0])
+            spans, turns = tracker._junction_s[0].tolist(), tracker._junction_turn[0].tolist()
+            expected = " ".join(f"{COMMANDS[t]}@{s_in / length:.2f}" for (s_in, _), t in zip(spans, turns)
+                                if s_in != float("inf"))
+        finally:
+            env.close()
+        assert row["junctions"] == expected and abs(row["length_m"] - length) < 0.1, row
+        lefts = [float(j.split("@")[1]) for j in expected.split() if j.startswith("left@")]
+        assert (row["first_left"] is None) if not lefts else abs(row["first_left"] - lefts[0]) <= 0.005
+    assert route_table.main(["--towns", "Town02", "--csv", str(tmp_path / "r.csv")]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("| town | start |") and out.count("| Town02 |") == 4
+    assert (tmp_path / "r.csv").read_text().startswith("town,start,length_m,junctions,first_left")
+    assert route_table.main(["--towns", "Nowhere"]) == 2

@@ -1,0 +1,62 @@
+"""``drivesim-render routes``: each start's route as text: its length and the junctions it crosses
+with the high-level command there (CARLA's follow / left / straight / right) and where along the
+route it lies, as a fraction of its length (what a route completion at a failure compares with).
+
+    drivesim-render routes                         # Towns 1-4, Markdown
+    drivesim-render routes --towns Town01 random:7 --csv routes.csv
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from scenes import build_town, resolve_spec
+
+
+def route_rows(towns: Sequence[str]) -> list[dict]:
+    """One row per (town, start): length (m), the junctions as ``turn@fraction`` and the fraction
+    of the first junction of each turn (None where the route has none)."""
+    rows = []
+    for name in towns:
+        town = build_town(resolve_spec(name))
+        for k, start in enumerate(town.starts, start=1):
+            length = start.route.length
+            junctions = [(s_in / length, turn) for s_in, _, turn in start.route.junctions()]
+            row = {"town": name, "start": k, "length_m": round(length, 1),
+                   "junctions": " ".join(f"{turn}@{frac:.2f}" for frac, turn in junctions)}
+            for turn in ("left", "straight", "right"):
+                row[f"first_{turn}"] = next((round(f, 3) for f, t in junctions if t == turn), None)
+            rows.append(row)
+    return rows
+
+
+def markdown(rows: Sequence[dict]) -> str:
+    lines = ["| town | start | length (m) | junctions (command @ fraction of the route) | first left turn at |",
+             "|---|---|---|---|---|"]
+    for r in rows:
+        left = "–" if r["first_left"] is None else f"{r['first_left']:.2f}"
+        lines.append(f"| {r['town']} | {r['start']} | {r['length_m']:.0f} | {r['junctions'] or '–'} | {left} |")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="drivesim-render routes", description=__doc__.split("\n\n")[0])
+    p.add_argument("--towns", nargs="+", default=["Town01", "Town02", "Town03", "Town04"])
+    p.add_argument("--csv", type=Path, help="also write the rows as CSV")
+    args = p.parse_args(argv)
+    try:
+        rows = route_rows(args.towns)
+    except (ValueError, OSError) as e:
+        print(f"drivesim-render routes: towns: {e}", file=sys.stderr)
+        return 2
+    print(markdown(rows))
+    if args.csv:
+        args.csv.parent.mkdir(parents=True, exist_ok=True)
+        with open(args.csv, "w", newline="") as f:
+            w = csv.DictWriter(f, list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+    return 0
