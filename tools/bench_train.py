@@ -23,8 +23,8 @@ from pathlib import Path
 from typing import Sequence
 
 #: what ``--no-pretrained`` sets: random weights and no datasets, at the same cost per step
-NO_PRETRAINED = ["train.policy.pretrained=null", "train.policy.pretrained_actor=false", "train.prior_data.paths=[]",
-                 "train.prior_data.critic_updates=0"]
+NO_PRETRAINED = ["train.policy.pretrained=null", "train.policy.pretrained_actor=false", "train.policy.residual_scale=0",
+                 "train.algorithm.bc_weight=0", "train.prior_data.paths=[]", "train.prior_data.critic_updates=0"]
 
 
 def steady_rates(metrics_csv: Path) -> tuple[float, float]:
