@@ -17,6 +17,7 @@ from experiments.ledger import RUN_FILE, entry_dir, git_commit, prepare_history
 from experiments.runner import (Run, outputs, plan, prepare_commands, run_seconds, run_state, step_commands,
                                 step_seconds)
 from experiments.stats import bootstrap_mean, interquartile_mean, paired_difference, probability_of_improvement
+from scenes.route_summary import route_rows
 
 NEGLIGIBLE = 0.01  # a difference smaller than this is not worth a claim, whatever its interval
 METRICS = {"route_completion": "route completion", "collision_free": "collision-free rate",
@@ -144,8 +145,6 @@ def route_table(df: pd.DataFrame, grid: GridConfig) -> pd.DataFrame:
     """Per evaluation cell: its route's junction commands (``drivesim-render routes``) beside each
     variant's route completion there (mean over seeds), so a failure can be read against the turn
     where it happened."""
-    from tools.route_table import route_rows
-
     means = df.groupby(["variant", "town", "start"], sort=False)["route_completion"].mean()
     rows = []
     for r in route_rows(list(dict.fromkeys(df["town"]))):

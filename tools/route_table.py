@@ -13,24 +13,7 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from scenes import build_town, resolve_spec
-
-
-def route_rows(towns: Sequence[str]) -> list[dict]:
-    """One row per (town, start): length (m), the junctions as ``turn@fraction`` and the fraction
-    of the first junction of each turn (None where the route has none)."""
-    rows = []
-    for name in towns:
-        town = build_town(resolve_spec(name))
-        for k, start in enumerate(town.starts, start=1):
-            length = start.route.length
-            junctions = [(s_in / length, turn) for s_in, _, turn in start.route.junctions()]
-            row = {"town": name, "start": k, "length_m": round(length, 1),
-                   "junctions": " ".join(f"{turn}@{frac:.2f}" for frac, turn in junctions)}
-            for turn in ("left", "straight", "right"):
-                row[f"first_{turn}"] = next((round(f, 3) for f, t in junctions if t == turn), None)
-            rows.append(row)
-    return rows
+from scenes.route_summary import route_rows
 
 
 def markdown(rows: Sequence[dict]) -> str:

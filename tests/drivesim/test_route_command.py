@@ -134,9 +134,10 @@ def test_bad_ego_entries_are_refused_naming_the_key(ego, route, message):
 def test_the_route_table_lists_the_commands_the_env_gives_along_each_route(tmp_path, capsys):
     """`drivesim-render routes`: each start's junctions are the ones the env's route tracker holds,
     in order, at the same fraction of the route."""
+    from scenes.route_summary import route_rows
     from tools import route_table
 
-    rows = route_table.route_rows(["Town02"])
+    rows = route_rows(["Town02"])
     assert [r["start"] for r in rows] == [1, 2, 3, 4]
     for row in rows:
         env = gym.make("DriveSim-LaneKeep-v0", town="Town02", start=row["start"], num_envs=1, sensors=NO_SENSORS,
