@@ -21,7 +21,9 @@ from scenes.route_summary import route_rows
 
 NEGLIGIBLE = 0.01  # a difference smaller than this is not worth a claim, whatever its interval
 METRICS = {"route_completion": "route completion", "collision_free": "collision-free rate",
-           "driving_score": "driving score", "max_return": "maximum episode reward"}
+           "driving_score": "driving score", "max_return": "maximum episode reward",
+           # Follow's: the share of an episode's steps in the safe gap (1-3 s moving, 2-15 m stopped)
+           "safe_band_fraction": "steps in the safe gap (Follow)"}
 
 
 def collect(grid: GridConfig) -> pd.DataFrame:
@@ -238,7 +240,7 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
     for metric, title in METRICS.items():
         if metric not in df or df.empty:
             continue
-        lines += [f"## {title.capitalize()}", "", markdown(cell_table(df, grid, metric)), "",
+        lines += [f"## {title[:1].upper() + title[1:]}", "", markdown(cell_table(df, grid, metric)), "",
                   "Per variant and town, each seed's cells averaged:", "",
                   markdown(summary_table(df, metric, town_groups(df, grid))), ""]
         comparison = comparison_table(df, metric, town_groups(df, grid))

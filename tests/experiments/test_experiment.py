@@ -183,11 +183,13 @@ def test_the_report_gathers_each_runs_offline_errors_over_seeds(tmp_path):
         pd.DataFrame([{"epoch": 1, "val_mae_steer": 9.0, "town_mae_steer": 9.0},
                       {"epoch": 2, "val_mae_steer": 0.1 * (k + 1), "town_mae_steer": 0.5}]).to_csv(
             run.run_dir / "metrics.csv", index=False)
-        pd.DataFrame([{"policy": "bc", "town": "Town02", "start": 1, "route_completion": 0.5 + 0.1 * k}]).to_csv(
-            run.run_dir / "eval.csv", index=False)
+        pd.DataFrame([{"policy": "bc", "town": "Town02", "start": 1, "route_completion": 0.5 + 0.1 * k,
+                       "safe_band_fraction": 0.7}]).to_csv(run.run_dir / "eval.csv", index=False)
     text = write_report(grid, tmp_path / "report", "test").read_text()
     assert "| bc | val | 3 | 0.200 [" in text and "| bc | town | 3 | 0.500 [0.500, 0.500] |" in text
     assert "| bc | Town02 | 0.600 [" in text
+    # a Follow evaluation's share of steps in the safe gap gets its own tables
+    assert "## Steps in the safe gap (Follow)" in text and "| bc | Town02 | 0.700 [0.700, 0.700]* |" in text
 
 
 def test_the_report_says_what_ended_the_episodes_of_the_runs_that_recorded_it(tmp_path):
@@ -206,6 +208,7 @@ def test_the_report_says_what_ended_the_episodes_of_the_runs_that_recorded_it(tm
                 row.update({f"ended_{n}": float(n == end) for n in ENDINGS})
         pd.DataFrame(rows).to_csv(run.run_dir / "eval.csv", index=False)
     text = write_report(grid, tmp_path / "report", "test").read_text()
+    assert "## Steps in the safe gap" not in text  # LaneKeep's tables have no Follow column
     assert "| bc | training cells | 2 | 2 | off road 50%, off route 50% |" in text
     assert "| bc | other cells | 2 | 2 | success 100% |" in text
 
