@@ -138,8 +138,8 @@ def record_prepare(grid: GridConfig, prepare_dir: Path, commands: Sequence[Seque
         history = []
     commands = [list(c) for c in commands]
     first = next((h for h in history if h.get("commands") == commands), None)
-    entry = {"commands": commands, "files": files, "seconds": [round(x, 1) for x in done_seconds(prepare_dir, len(commands))],
-             "commit": git_commit(),
+    seconds = [round(x, 1) for x in done_seconds(prepare_dir, len(commands))]
+    entry = {"commands": commands, "files": files, "seconds": seconds, "commit": git_commit(),
              "finished": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": _machine(),
              "same_as_first": first is None or first["files"] == files}
     path.parent.mkdir(parents=True, exist_ok=True)

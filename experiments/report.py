@@ -260,8 +260,9 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
                   markdown(endings), ""]
     compute = compute_table(grid)
     if not compute.empty:
-        lines += ["## Compute", "", "Wall time of the finished runs' steps (each beside whatever else the machine ran):",
-                  "", markdown(compute), ""]
+        lines += ["## Compute", "",
+                  "Wall time of the finished runs' steps (each beside whatever else the machine ran):", "",
+                  markdown(compute), ""]
         if made and made[-1].get("seconds"):
             lines += [f"The `prepare` steps took {sum(made[-1]['seconds']) / 60:.1f} minutes when last made "
                       f"({made[-1].get('machine', '?')}).", ""]

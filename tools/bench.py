@@ -12,8 +12,8 @@ from __future__ import annotations
 import importlib
 import sys
 
-TARGETS = {"render": "tools.bench_render", "env": "tools.bench_env", "model": "tools.bench_model", "sac": "tools.bench_sac",
-           "train": "tools.bench_train", "soak": "tools.soak"}
+TARGETS = {"render": "tools.bench_render", "env": "tools.bench_env", "model": "tools.bench_model",
+           "sac": "tools.bench_sac", "train": "tools.bench_train", "soak": "tools.soak"}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -72,7 +72,8 @@ EXTRA_METRICS = EPISODE_SHARES
 #: collision, leaving the road, leaving the route (a wrong turn), losing the lead (Follow), stuck
 #: (Navigate's blocked), else the step limit
 ENDINGS = ("success", "collision", "off_road", "off_route", "lead_lost", "blocked", "timeout")
-_ENDING_FLAGS = {"success": ("success",), "collision": ("collision_vehicle", "collision_static", "collision_pedestrian"),
+_ENDING_FLAGS = {"success": ("success",),
+                 "collision": ("collision_vehicle", "collision_static", "collision_pedestrian"),
                  "off_road": ("off_road",), "off_route": ("off_route",), "lead_lost": ("lead_lost",),
                  "blocked": ("blocked",)}
 

@@ -116,8 +116,10 @@ def test_a_killed_grid_finishes_the_rest_without_redoing_finished_runs(tmp_path)
     text = write_report(cfg, tmp_path / "report", "drivesim-experiment run tiny").read_text()
     assert "| expert | Town02 |" in text and "]*" in text and "| random | expert | 1 |" in text  # 1 seed each
     assert "too few seeds" in text
-    assert "## Compute" in text and re.search(r"\| expert \| 1 \| [0-9.]+ \| [0-9.]+ – [0-9.]+ \| eval [0-9.]+ \|", text)
-    assert "## Where the routes turn" in text and re.search(r"\| Town02 \| 1\* \| [a-z@0-9. ]+ \| 0\.\d\d \| 0\.\d\d \|", text)
+    assert "## Compute" in text
+    assert re.search(r"\| expert \| 1 \| [0-9.]+ \| [0-9.]+ – [0-9.]+ \| eval [0-9.]+ \|", text)
+    assert "## Where the routes turn" in text
+    assert re.search(r"\| Town02 \| 1\* \| [a-z@0-9. ]+ \| 0\.\d\d \| 0\.\d\d \|", text)
     assert "## How the episodes ended" in text and "| expert | training cells | 1 | 1 | timeout 100% |" in text
     again = run_grid(cfg, LocalBackend(2), log=lambda _: None)  # nothing left: nothing redone
     assert set(again.values()) == {"done"} and first.stat().st_mtime_ns == stamp

@@ -70,7 +70,8 @@ def test_the_acting_copy_takes_the_learners_weights_and_shares_none():
         overlap.sync()
         for k in learner:
             assert torch.equal(learner[k], acting[k]) == k.startswith(("encoder.", "actor.")), k
-        assert not {p.data_ptr() for p in runner.policy.parameters()} & {p.data_ptr() for p in overlap.acting.parameters()}
+        learner_storage = {p.data_ptr() for p in runner.policy.parameters()}
+        assert not learner_storage & {p.data_ptr() for p in overlap.acting.parameters()}
     finally:
         overlap.close()
 
