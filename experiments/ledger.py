@@ -39,22 +39,28 @@ def entry_dir(grid: GridConfig, run: Run) -> Path:
     return grid.results_dir / run.variant / f"seed{run.seed}"
 
 
+def entry(grid: GridConfig, run: Run) -> dict:
+    """The ``run.json`` the ledger holds for ``run`` ({} when it holds none or it cannot be read)."""
+    try:
+        data = json.loads((entry_dir(grid, run) / RUN_FILE).read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
 def recorded(grid: GridConfig, run: Run, commands: Sequence[Sequence[str]],
              prepare: Sequence[Sequence[str]]) -> bool:
     """Whether the ledger holds this run, made by exactly ``commands`` after the ``prepare`` steps."""
-    try:
-        entry = json.loads((entry_dir(grid, run) / RUN_FILE).read_text())
-        return entry["commands"] == [list(c) for c in commands] and entry["prepare"] == [list(c) for c in prepare] \
-            and (entry_dir(grid, run) / EVAL_FILE).is_file()
-    except (OSError, ValueError, KeyError, TypeError):
-        return False
+    held = entry(grid, run)
+    return held.get("commands") == [list(c) for c in commands] and held.get("prepare") == [list(c) for c in prepare] \
+        and (entry_dir(grid, run) / EVAL_FILE).is_file()
 
 
 def recorded_seconds(grid: GridConfig, run: Run) -> list[float] | None:
     """Each step's wall time the ledger holds for ``run`` (None when it holds none)."""
     try:
-        return [float(s) for s in json.loads((entry_dir(grid, run) / RUN_FILE).read_text())["seconds"]]
-    except (OSError, ValueError, KeyError, TypeError):
+        return [float(s) for s in entry(grid, run)["seconds"]]
+    except (KeyError, TypeError, ValueError):
         return None
 
 

@@ -3,7 +3,6 @@ in the paper's layout (rows variant × town, columns Start 1–4, training cells
 paired comparison of every variant with the first one on the same cells."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Sequence
 
@@ -13,8 +12,9 @@ from drivesim.evaluation.rollout import ENDINGS
 from drivesim.evaluation.tables import endings_text
 from experiments.config import GridConfig
 from experiments.curves import write_curves
-from experiments.ledger import RUN_FILE, entry_dir, git_commit, prepare_history
-from experiments.runner import (Run, outputs, plan, prepare_commands, run_seconds, run_state, step_commands,
+from experiments import ledger
+from experiments.ledger import git_commit, prepare_history
+from experiments.runner import (outputs, plan, prepare_commands, run_seconds, run_state, step_commands,
                                 step_seconds)
 from experiments.stats import bootstrap_mean, interquartile_mean, paired_difference, probability_of_improvement
 from scenes.route_summary import route_rows
@@ -46,9 +46,14 @@ def collect(grid: GridConfig) -> pd.DataFrame:
                           kind="stable", ignore_index=True)
 
 
+def training_cells(grid: GridConfig) -> set[tuple[str, int]]:
+    """The (town, start) cells the grid's variants train on (``evaluation.train_cells``)."""
+    return {(t, int(s)) for t, s in grid.evaluation.train_cells}
+
+
 def cell_table(df: pd.DataFrame, grid: GridConfig, metric: str) -> pd.DataFrame:
     """Rows variant × town, columns Start k: ``mean [low, high]`` over seeds (``*`` = a training cell)."""
-    train = {(t, int(s)) for t, s in grid.evaluation.train_cells}
+    train = training_cells(grid)
     rows = []
     for (variant, town), part in df.groupby(["variant", "town"], sort=False):
         row = {"variant": variant, "town": town}
@@ -71,7 +76,7 @@ def town_groups(df: pd.DataFrame, grid: GridConfig) -> dict[str, list[str]]:
     """Each town alone, then the towns no run trained on together (the generalisation claim)."""
     towns = list(dict.fromkeys(df["town"]))
     groups = {t: [t] for t in towns}
-    trained = {t for t, _ in grid.evaluation.train_cells}
+    trained = {t for t, _ in training_cells(grid)}
     unseen = [t for t in towns if t not in trained]
     if trained and len(unseen) > 1:
         groups[f"{', '.join(unseen)} (unseen)"] = unseen
@@ -129,7 +134,7 @@ def endings_table(df: pd.DataFrame, grid: GridConfig) -> pd.DataFrame:
     columns = [f"ended_{n}" for n in ENDINGS]
     if not set(columns) <= set(df.columns):
         return pd.DataFrame()
-    train = {(t, int(s)) for t, s in grid.evaluation.train_cells}
+    train = training_cells(grid)
     is_train = pd.Series([(t, int(s)) in train for t, s in zip(df["town"], df["start"])], index=df.index)
     rows = []
     for variant in dict.fromkeys(df["variant"]):
@@ -148,12 +153,13 @@ def route_table(df: pd.DataFrame, grid: GridConfig) -> pd.DataFrame:
     variant's route completion there (mean over seeds), so a failure can be read against the turn
     where it happened."""
     means = df.groupby(["variant", "town", "start"], sort=False)["route_completion"].mean()
+    train = training_cells(grid)
     rows = []
     for r in route_rows(list(dict.fromkeys(df["town"]))):
         if r["start"] not in grid.evaluation.starts:
             continue
-        train = [r["town"], r["start"]] in [list(c) for c in grid.evaluation.train_cells]
-        row = {"town": r["town"], "start": f"{r['start']}{'*' if train else ''}",
+        mark = "*" if (r["town"], r["start"]) in train else ""
+        row = {"town": r["town"], "start": f"{r['start']}{mark}",
                "junctions (command @ fraction of the route)": r["junctions"] or "–"}
         for variant in dict.fromkeys(df["variant"]):
             value = means.get((variant, r["town"], r["start"]))
@@ -176,16 +182,8 @@ def compute_table(grid: GridConfig) -> pd.DataFrame:
         steps = ", ".join(f"{name} {sum(s[i] for s in per_step) / len(runs) / 60:.1f}" for i, name in enumerate(names))
         rows.append({"variant": variant, "runs": len(runs), "minutes per run": f"{sum(totals) / len(totals):.1f}",
                      "min – max": f"{min(totals):.1f} – {max(totals):.1f}", "mean per step (minutes)": steps,
-                     "machine": ", ".join(sorted(set(filter(None, (ledger_machine(grid, r) for r in runs))))) or "–"})
+                     "machine": ", ".join(sorted({str(m) for r in runs if (m := ledger.entry(grid, r).get("machine"))})) or "–"})
     return pd.DataFrame(rows)
-
-
-def ledger_machine(grid: GridConfig, run: Run) -> str | None:
-    """The CPU the ledger recorded for ``run`` (None for a run not in a ledger)."""
-    try:
-        return json.loads((entry_dir(grid, run) / RUN_FILE).read_text())["machine"]
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
 
 
 def offline_table(grid: GridConfig) -> pd.DataFrame:

@@ -12,7 +12,6 @@ between the first row with updates and the last (the steady state: rendering, up
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import statistics
 import subprocess
@@ -22,6 +21,8 @@ import time
 from pathlib import Path
 from typing import Sequence
 
+from policies.rl.run_log import read_csv
+
 #: what ``--no-pretrained`` sets: random weights and no datasets, at the same cost per step
 NO_PRETRAINED = ["train.policy.pretrained=null", "train.policy.pretrained_actor=false", "train.policy.residual_scale=0",
                  "train.algorithm.bc_weight=0", "train.prior_data.paths=[]", "train.prior_data.critic_updates=0"]
@@ -29,8 +30,7 @@ NO_PRETRAINED = ["train.policy.pretrained=null", "train.policy.pretrained_actor=
 
 def steady_rates(metrics_csv: Path) -> tuple[float, float]:
     """(env steps/s, updates/s) between the first metrics row with updates and the last."""
-    with open(metrics_csv, newline="") as f:
-        rows = [r for r in csv.DictReader(f) if int(r["updates"]) > 0]
+    rows = [r for r in read_csv(metrics_csv) if int(r["updates"]) > 0]
     if len(rows) < 2:
         raise ValueError(f"{metrics_csv}: fewer than two metrics rows with updates; raise --iterations")
     first, last = rows[0], rows[-1]
