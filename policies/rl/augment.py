@@ -4,25 +4,25 @@ from __future__ import annotations
 from typing import Mapping
 
 import torch
-import torch.nn.functional as F
 
 
 def random_shift(x: torch.Tensor, pad: int) -> torch.Tensor:
-    """Shift each image of ``x`` (B, C, H, W) float by up to ±``pad`` px, edges replicated.
+    """Shift each image of ``x`` (B, C, H, W) by up to ±``pad`` px, edges replicated.
 
-    Uses one ``grid_sample`` with integer offsets, which is the same as pad-and-random-crop but
-    batched without a Python loop.
+    Pad-and-random-crop done as one gather: the crop's rows and columns are indices into ``x``
+    clamped to its edges (which is what replicate padding adds), so no padded copy is made and
+    any dtype (uint8 too) is shifted exactly. The pixels are gathered as rows of the channels-last
+    image (a view for the env's (B, H, W, C) images); the result is contiguous (B, C, H, W) of
+    ``x``'s dtype, the layout the encoders' convolutions are fastest on.
     """
-    b, _, h, w = x.shape
-    x = F.pad(x, (pad, pad, pad, pad), mode="replicate")
-    hp, wp = h + 2 * pad, w + 2 * pad
-    ys = torch.linspace(-1.0 + 1.0 / hp, 1.0 - 1.0 / hp, hp, device=x.device)[:h]
-    xs = torch.linspace(-1.0 + 1.0 / wp, 1.0 - 1.0 / wp, wp, device=x.device)[:w]
-    gy, gx = torch.meshgrid(ys, xs, indexing="ij")
-    base = torch.stack([gx, gy], dim=-1).unsqueeze(0).expand(b, h, w, 2)
-    shift = torch.randint(0, 2 * pad + 1, (b, 1, 1, 2), device=x.device).float()
-    shift = shift * torch.tensor([2.0 / wp, 2.0 / hp], device=x.device)
-    return F.grid_sample(x, base + shift, padding_mode="zeros", align_corners=False)
+    b, c, h, w = x.shape
+    shift = torch.randint(0, 2 * pad + 1, (b, 2), device=x.device)  # (x, y) offsets into the padded image
+    rows = (torch.arange(h, device=x.device) + shift[:, 1:] - pad).clamp_(0, h - 1)  # (B, H)
+    cols = (torch.arange(w, device=x.device) + shift[:, :1] - pad).clamp_(0, w - 1)  # (B, W)
+    first = torch.arange(b, device=x.device)[:, None, None] * (h * w)
+    pixels = (first + rows[:, :, None] * w + cols[:, None, :]).reshape(-1)  # (B * H * W,)
+    picked = x.permute(0, 2, 3, 1).reshape(b * h * w, c).index_select(0, pixels)
+    return picked.view(b, h, w, c).permute(0, 3, 1, 2).contiguous()
 
 
 def augment_images(obs: Mapping[str, torch.Tensor], pad: int) -> dict[str, torch.Tensor]:
@@ -33,11 +33,11 @@ def augment_images(obs: Mapping[str, torch.Tensor], pad: int) -> dict[str, torch
         return out
     if "rgb" in obs:
         rgb = obs["rgb"]
-        x = rgb.permute(0, 3, 1, 2).float() / 255.0 if rgb.shape[-1] == 3 else rgb.float()
-        out["rgb"] = random_shift(x, pad)
+        channels_first = rgb.permute(0, 3, 1, 2) if rgb.shape[-1] == 3 else rgb
+        out["rgb"] = random_shift(channels_first, pad).float() / (255.0 if rgb.dtype == torch.uint8 else 1.0)
     if "depth" in obs:
         d = obs["depth"].float()
         d = d.unsqueeze(1) if d.dim() == 3 else d
-        # inf (no hit) would turn into NaN inside the interpolation; the encoders clip to their range
+        # no hit (inf / NaN) as a large finite range, as the encoders clip it
         out["depth"] = random_shift(torch.nan_to_num(d, nan=1e4, posinf=1e4), pad)
     return out

@@ -262,11 +262,11 @@ class SACActorCritic(nn.Module):
         pairs = [(self.critic, self.critic_target)]
         if not self.freeze_encoder:  # a frozen encoder is its own target
             pairs.insert(0, (self.encoder, self.encoder_target))
-        for src, dst in pairs:
-            for p, tp in zip(src.parameters(), dst.parameters()):
-                tp.lerp_(p, tau)
-            for b, tb in zip(src.buffers(), dst.buffers()):  # BatchNorm statistics follow exactly
-                tb.copy_(b)
+        for src, dst in pairs:  # one multi-tensor kernel per group instead of one call per tensor
+            if params := list(src.parameters()):  # (a state-only encoder has none)
+                torch._foreach_lerp_(list(dst.parameters()), params, tau)
+            if buffers := list(src.buffers()):  # BatchNorm statistics follow exactly
+                torch._foreach_copy_(list(dst.buffers()), buffers)
 
     @torch.no_grad()
     def act(self, obs: Mapping[str, torch.Tensor]) -> torch.Tensor:

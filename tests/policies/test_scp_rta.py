@@ -100,3 +100,19 @@ def test_rta_with_other_modality_counts() -> None:
     assert two([torch.randn(2, 8), torch.randn(2, 4)]).shape == (2, 12)
     with pytest.raises(ValueError, match="rta"):
         two([torch.randn(2, 8)])
+
+
+def test_channel_attention_equals_the_explicit_map_forward_and_backward() -> None:
+    """The fused form gives eq. 9's softmax(q k^T / sqrt(C)) v and the same gradients."""
+    from policies.fusion.rta import channel_attention
+
+    g = torch.Generator().manual_seed(0)
+    qkv = [torch.randn(5, 40, generator=g, dtype=torch.float64, requires_grad=True) for _ in range(3)]
+    scale = 40 ** -0.5
+    explicit = (torch.softmax(qkv[0].unsqueeze(2) * qkv[1].unsqueeze(1) * scale, -1) @ qkv[2].unsqueeze(2)).squeeze(2)
+    grads_explicit = torch.autograd.grad(explicit.sin().sum(), qkv)
+    fused = channel_attention(*qkv, scale)
+    grads_fused = torch.autograd.grad(fused.sin().sum(), qkv)
+    assert torch.allclose(fused, explicit, atol=1e-12)
+    for a, b in zip(grads_fused, grads_explicit):
+        assert torch.allclose(a, b, atol=1e-12)

@@ -71,6 +71,20 @@ def test_random_shift_moves_images_by_whole_pixels_within_pad():
     assert augment_images(raw, 0)["rgb"] is raw["rgb"]  # pad 0: augmentation off
 
 
+
+def test_random_shift_is_a_replicate_padded_random_crop_of_any_dtype():
+    """Each image equals its crop of the edge-replicated padding at the drawn offsets, exactly."""
+    x = torch.randint(0, 256, (6, 3, 9, 11), dtype=torch.uint8)
+    torch.manual_seed(3)
+    y = random_shift(x, 2)
+    torch.manual_seed(3)
+    offsets = torch.randint(0, 5, (6, 2))  # the same draw: (x, y) per image
+    padded = torch.nn.functional.pad(x.float(), (2, 2, 2, 2), mode="replicate").to(torch.uint8)
+    assert y.dtype == torch.uint8 and y.shape == x.shape
+    for i, (ox, oy) in enumerate(offsets.tolist()):
+        assert torch.equal(y[i], padded[i, :, oy:oy + 9, ox:ox + 11])
+    assert len({tuple(o) for o in offsets.tolist()}) > 1
+
 @pytest.mark.parametrize("over,key", [({"algorithm": {"tau": 0.0}}, "algorithm.tau"),
                                       ({"algorithm": {"target_entropy": "high"}}, "algorithm.target_entropy"),
                                       ({"algorithm": {"batch_size": 0}}, "algorithm.batch_size")])

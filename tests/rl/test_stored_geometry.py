@@ -108,3 +108,21 @@ def test_an_update_on_stored_geometry_moves_the_weights_as_one_that_computes_it(
         assert out_a.keys() == out_b.keys() and out_a["critic_loss"] > 0
     for (name, a), b in zip(computing.policy.state_dict().items(), reading.policy.state_dict().values()):
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6, msg=name)
+
+
+def test_the_policy_acts_on_the_stored_grouping_instead_of_grouping_each_cloud_again(monkeypatch):
+    from policies.encoders.pointnet2 import SetAbstraction
+
+    grouped_in_forward = []
+    forward = SetAbstraction.forward
+
+    def counting(self, xyz, feats, index=None):
+        grouped_in_forward.append(index is None)
+        return forward(self, xyz, feats, index)
+
+    monkeypatch.setattr(SetAbstraction, "forward", counting)
+    runner = _runner(CloudEnv())
+    runner.cfg.random_steps = 0  # the policy acts from the first step
+    runner.cfg.learning_starts = 10**6  # collection only: no update encodes batches
+    runner.learn(6)
+    assert len(grouped_in_forward) >= 6 and not any(grouped_in_forward)
