@@ -12,11 +12,14 @@ dotted overrides of ``train.policy`` / ``train.algorithm`` (``base`` = the confi
 A frozen-encoder variant is timed twice: on observations (one gradient-free encoder pass over
 s and s') and on stored features (the runner's feature replay: the MLP heads only). A trained
 encoder with LiDAR is timed twice too: computing the clouds' sampling and grouping in the
-update, and reading them from the batch (the runner's replay stores them).
+update, and reading them from the batch (the runner's replay stores them). ``--textbook`` adds a
+twin of every variant that runs the textbook forms of the update's fast paths
+(:mod:`policies.rl.textbook_forms`), so a speed-up is measured side by side in one process.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import sys
 import time
@@ -25,6 +28,9 @@ from typing import Any, Sequence
 import torch
 
 from policies.rl.networks import FEATURES
+from policies.rl.textbook_forms import textbook_forms
+
+TEXTBOOK = " (textbook forms)"
 
 DEFAULT_VARIANTS = ["train_encoder_loop_adam=train.policy.freeze_encoder=false,train.algorithm.fused_adam=false",
                     "train_encoder=train.policy.freeze_encoder=false", "frozen_encoder=train.policy.freeze_encoder=true"]
@@ -88,6 +94,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--no-pretrained", action="store_true",
                    help="ignore train.policy.pretrained (random weights: same cost)")
+    p.add_argument("--textbook", action="store_true",
+                   help="also time each variant with the textbook forms of RTA's attention and the random shift")
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     variants = {}
@@ -114,15 +122,24 @@ def main(argv: Sequence[str] | None = None) -> int:
                 **batches[name], **{key: alg.policy.encoder.with_precomputed(batches[name][key])
                                     for key in ("obs", "next_obs")}}
 
+    if args.textbook:
+        for name in list(variants):
+            variants[name + TEXTBOOK], batches[name + TEXTBOOK] = variants[name], batches[name]
+
+    def forms(name: str) -> contextlib.AbstractContextManager:
+        return textbook_forms() if name.endswith(TEXTBOOK) else contextlib.nullcontext()
+
     times: dict[str, list[float]] = {name: [] for name in variants}
     for name, (alg, _) in variants.items():  # warm-up
-        alg.update(batches[name])
+        with forms(name):
+            alg.update(batches[name])
     for _ in range(args.rounds):
         for name, (alg, _) in variants.items():
-            t0 = time.perf_counter()
-            for _ in range(args.updates):
-                alg.update(batches[name])
-            times[name].append((time.perf_counter() - t0) / args.updates)
+            with forms(name):
+                t0 = time.perf_counter()
+                for _ in range(args.updates):
+                    alg.update(batches[name])
+                times[name].append((time.perf_counter() - t0) / args.updates)
     base = statistics.median(next(iter(times.values())))
     print(f"SAC update of {args.config}, batch {next(iter(variants.values()))[0].batch_size}, {args.threads} thread(s), "
           f"{args.rounds} interleaved rounds x {args.updates} updates")

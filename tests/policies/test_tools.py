@@ -64,3 +64,28 @@ def test_bench_model_reports_every_part(tmp_path) -> None:
     assert fusion["params"] == sum(p.numel() for p in FusionModel.from_config("cpu").parameters())
     assert data["fps_ms_min"] > 0
     assert len(list(csv.DictReader((tmp_path / "b.csv").open()))) == 4
+
+
+def test_bench_sac_times_each_variant_beside_its_textbook_twin(capsys) -> None:
+    from policies.fusion import rta
+    from policies.rl import augment, textbook_forms
+    from tools import bench_sac
+
+    calls = []
+    explicit = textbook_forms.explicit_channel_attention
+
+    def counted(*args):
+        calls.append(1)
+        return explicit(*args)
+
+    textbook_forms.explicit_channel_attention = counted
+    try:
+        assert bench_sac.main(["lanekeep_cpu", "--variant", "base=", "--rounds", "1", "--updates", "1",
+                               "--textbook"]) == 0
+    finally:
+        textbook_forms.explicit_channel_attention = explicit
+    rows = [line.split("|")[1].strip() for line in capsys.readouterr().out.splitlines() if line.startswith("| base")]
+    assert rows == ["base", "base (stored geometry)", "base (textbook forms)", "base (stored geometry) (textbook forms)"]
+    assert calls  # the twins ran the explicit attention ...
+    assert rta.channel_attention.__module__ == "policies.fusion.rta"  # ... and the fast forms are back
+    assert augment.random_shift.__module__ == "policies.rl.augment"
