@@ -26,6 +26,7 @@ import time
 from typing import Any, Sequence
 
 import torch
+from torch.utils.flop_counter import FlopCounterMode
 
 from policies.rl.networks import FEATURES
 from policies.rl.textbook_forms import textbook_forms
@@ -130,9 +131,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return textbook_forms() if name.endswith(TEXTBOOK) else contextlib.nullcontext()
 
     times: dict[str, list[float]] = {name: [] for name in variants}
-    for name, (alg, _) in variants.items():  # warm-up
-        with forms(name):
+    flops: dict[str, int] = {}
+    for name, (alg, _) in variants.items():  # warm-up, counting the floating-point work once
+        with forms(name), FlopCounterMode(display=False) as counter:
             alg.update(batches[name])
+        flops[name] = counter.get_total_flops()
     for _ in range(args.rounds):
         for name, (alg, _) in variants.items():
             with forms(name):
@@ -143,10 +146,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     base = statistics.median(next(iter(times.values())))
     print(f"SAC update of {args.config}, batch {next(iter(variants.values()))[0].batch_size}, {args.threads} thread(s), "
           f"{args.rounds} interleaved rounds x {args.updates} updates")
-    print("| variant | ms / update (median) | min | updates/s | speed-up |\n|---|---|---|---|---|")
+    print("| variant | ms / update (median) | min | updates/s | speed-up | GFLOP / update | GFLOP/s |\n"
+          "|---|---|---|---|---|---|---|")
     for name, ts in times.items():
         med = statistics.median(ts)
-        print(f"| {name} | {1000 * med:.0f} | {1000 * min(ts):.0f} | {1 / med:.2f} | {base / med:.2f}x |")
+        print(f"| {name} | {1000 * med:.0f} | {1000 * min(ts):.0f} | {1 / med:.2f} | {base / med:.2f}x "
+              f"| {flops[name] / 1e9:.2f} | {flops[name] / med / 1e9:.1f} |")
+    print("GFLOP: the matrix products, convolutions and attention torch's FlopCounterMode counts; the rest of an "
+          "update (norms, pools, gathers, element-wise) moves memory and is not in it")
     return 0
 
 
