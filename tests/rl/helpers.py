@@ -1,4 +1,5 @@
-"""Tiny sensor and fusion configs shared by the drivesim training tests."""
+"""Tiny sensor and fusion configs, and a tiny fusion SAC, shared by the drivesim training tests."""
+import torch
 
 TINY_SENSORS = {"rgb": {"width": 32, "height": 32}, "depth": {"width": 32, "height": 32},
                 "lidar": {"num_points": 128, "channels": 8, "horizontal_resolution_deg": 4.0,
@@ -13,3 +14,29 @@ TINY_FUSION = {
                   "global_mlp": [32], "head": [], "dropout": 0.0, "out_dim": 32},
     "radarnet": {"point_mlp": [16, 32], "out_dim": 32},
     "scp": {"k": 16}, "rta": {"dim": 32}}
+
+
+#: observation layout of :func:`fusion_sac` (32 px images, 128 LiDAR points)
+FUSION_SAC_SPEC = {"rgb": ((32, 32, 3), torch.uint8), "depth": ((32, 32), torch.float32),
+                   "lidar": ((128, 3), torch.float32), "state": ((11,), torch.float32)}
+
+
+def fusion_sac_obs(b: int) -> dict:
+    return {"rgb": torch.randint(0, 256, (b, 32, 32, 3), dtype=torch.uint8), "depth": torch.rand(b, 32, 32) * 40,
+            "lidar": torch.randn(b, 128, 3) * 10, "state": torch.randn(b, 11)}
+
+
+def fusion_sac_batch(b: int = 8) -> dict:
+    return {"obs": fusion_sac_obs(b), "next_obs": fusion_sac_obs(b), "actions": torch.rand(b, 2) * 2 - 1,
+            "rewards": torch.randn(b, 1), "terminated": torch.zeros(b, 1)}
+
+
+def fusion_sac(**kw):
+    """SAC over the tiny fusion model (seeded): ``kw`` are algorithm settings."""
+    from policies.rl.networks import SACActorCritic
+    from policies.rl.sac import SAC
+
+    torch.manual_seed(0)
+    pol = SACActorCritic(FUSION_SAC_SPEC, 2, fusion="cpu", fusion_overrides=TINY_FUSION, latent_dim=16,
+                         actor_hidden_dims=[32], critic_hidden_dims=[32])
+    return SAC(pol, "cpu", actor_lr=1e-2, critic_lr=1e-2, **kw)

@@ -8,27 +8,8 @@ from policies.rl.augment import augment_images, random_shift
 from policies.rl.networks import SACActorCritic
 from policies.rl.config import train_config
 from policies.rl.sac import SAC
-from tests.rl.helpers import TINY_FUSION
-
-SPEC = {"rgb": ((32, 32, 3), torch.uint8), "depth": ((32, 32), torch.float32), "lidar": ((128, 3), torch.float32),
-        "state": ((11,), torch.float32)}
-
-
-def _obs(b):
-    return {"rgb": torch.randint(0, 256, (b, 32, 32, 3), dtype=torch.uint8), "depth": torch.rand(b, 32, 32) * 40,
-            "lidar": torch.randn(b, 128, 3) * 10, "state": torch.randn(b, 11)}
-
-
-def _batch(b=8):
-    return {"obs": _obs(b), "next_obs": _obs(b), "actions": torch.rand(b, 2) * 2 - 1, "rewards": torch.randn(b, 1),
-            "terminated": torch.zeros(b, 1)}
-
-
-def _alg(**kw):
-    torch.manual_seed(0)
-    pol = SACActorCritic(SPEC, 2, fusion="cpu", fusion_overrides=TINY_FUSION, latent_dim=16,
-                         actor_hidden_dims=[32], critic_hidden_dims=[32])
-    return SAC(pol, "cpu", actor_lr=1e-2, critic_lr=1e-2, **kw)
+from tests.rl.helpers import FUSION_SAC_SPEC as SPEC, TINY_FUSION
+from tests.rl.helpers import fusion_sac as _alg, fusion_sac_batch as _batch, fusion_sac_obs as _obs
 
 
 def _snap(module):

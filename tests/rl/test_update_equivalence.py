@@ -9,7 +9,7 @@ import torch
 
 from policies.rl import augment
 from policies.rl.textbook_forms import grid_sample_shift, textbook_forms
-from tests.rl.test_sac_units import _alg, _batch
+from tests.rl.helpers import fusion_sac as _alg, fusion_sac_batch as _batch
 
 
 def _one_sgd_update(alg, batch) -> list[torch.Tensor]:
