@@ -71,6 +71,23 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return p.parse_intermixed_args(argv)  # overrides may come after the flags
 
 
+def update_thread_warnings(update_threads: int, wait_policy: str, load: float, cores: int) -> list[str]:
+    """Why ``train.update_threads`` > 1 would make the updates slower here, if it would: OpenMP's
+    passive wait, or cores already busy (measured, README Benchmarks: beside another job, two
+    update threads trained ``lanekeep_cpu`` 1.5-2.3x slower than one)."""
+    if update_threads <= 1:
+        return []
+    out = []
+    if wait_policy.upper() == "PASSIVE":
+        out.append(f"train.update_threads={update_threads} under OMP_WAIT_POLICY=PASSIVE: sleeping OpenMP workers "
+                   "make multi-threaded updates slower than one thread (docs/architecture.md); unset it for training")
+    if cores - load < update_threads - 0.5:
+        out.append(f"train.update_threads={update_threads} with a load average of {load:.1f} on {cores} cores: "
+                   "threads that share busy cores make the updates slower than one thread; "
+                   "set train.update_threads=1 beside other work")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
@@ -88,10 +105,9 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(int(exp.torch_threads))
-    if cfg.train.update_threads > 1 and os.environ.get("OMP_WAIT_POLICY", "").upper() == "PASSIVE":
-        print(f"drivesim-train: warning: train.update_threads={cfg.train.update_threads} under "
-              "OMP_WAIT_POLICY=PASSIVE: sleeping OpenMP workers make multi-threaded updates slower than "
-              "one thread (docs/architecture.md); unset it for training", file=sys.stderr)
+    for warning in update_thread_warnings(cfg.train.update_threads, os.environ.get("OMP_WAIT_POLICY", ""),
+                                          os.getloadavg()[0], os.cpu_count() or 1):
+        print(f"drivesim-train: warning: {warning}", file=sys.stderr)
     from policies.rl import distributed as dist_utils
     from policies.rl.runner import OffPolicyRunner
 

@@ -85,7 +85,8 @@ def test_bench_sac_times_each_variant_beside_its_textbook_twin(capsys) -> None:
     finally:
         textbook_forms.explicit_channel_attention = explicit
     rows = [line.split("|")[1].strip() for line in capsys.readouterr().out.splitlines() if line.startswith("| base")]
-    assert rows == ["base", "base (stored geometry)", "base (textbook forms)", "base (stored geometry) (textbook forms)"]
+    assert rows == ["base", "base (stored geometry)", "base (textbook forms)",
+                    "base (stored geometry) (textbook forms)"]
     assert calls  # the twins ran the explicit attention ...
     assert rta.channel_attention.__module__ == "policies.fusion.rta"  # ... and the fast forms are back
     assert augment.random_shift.__module__ == "policies.rl.augment"

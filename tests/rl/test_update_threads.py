@@ -26,3 +26,15 @@ def test_updates_run_with_their_thread_count_and_env_steps_with_the_process_coun
 def test_a_negative_thread_count_names_the_key():
     with pytest.raises(ValueError, match="update_threads"):
         OffPolicyRunner(GymnasiumVecEnv("Pendulum-v1", num_envs=1), pendulum_cfg(update_threads=-1), None, "cpu")
+
+
+def test_several_update_threads_are_warned_against_on_busy_cores_or_a_passive_wait():
+    from tools.train import update_thread_warnings
+
+    assert update_thread_warnings(2, "", 0.1, 2) == []  # an idle two-core machine: both cores for the updates
+    assert update_thread_warnings(1, "PASSIVE", 3.0, 2) == []  # one thread is never slowed
+    (busy,) = update_thread_warnings(2, "", 1.2, 2)
+    assert "load average of 1.2 on 2 cores" in busy and "train.update_threads=1" in busy
+    assert update_thread_warnings(2, "", 1.2, 4) == []  # cores to spare
+    (passive,) = update_thread_warnings(2, "passive", 0.0, 2)
+    assert "OMP_WAIT_POLICY=PASSIVE" in passive
