@@ -66,7 +66,7 @@ def test_bench_model_reports_every_part(tmp_path) -> None:
     assert len(list(csv.DictReader((tmp_path / "b.csv").open()))) == 4
 
 
-def test_bench_sac_times_each_variant_beside_its_textbook_twin(capsys) -> None:
+def test_bench_sac_times_each_variant_beside_its_textbook_twin(capsys, monkeypatch) -> None:
     from policies.fusion import rta
     from policies.rl import augment, textbook_forms
     from tools import bench_sac
@@ -78,12 +78,8 @@ def test_bench_sac_times_each_variant_beside_its_textbook_twin(capsys) -> None:
         calls.append(1)
         return explicit(*args)
 
-    textbook_forms.explicit_channel_attention = counted
-    try:
-        assert bench_sac.main(["lanekeep_cpu", "--variant", "base=", "--rounds", "1", "--updates", "1",
-                               "--textbook"]) == 0
-    finally:
-        textbook_forms.explicit_channel_attention = explicit
+    monkeypatch.setattr(textbook_forms, "explicit_channel_attention", counted)
+    assert bench_sac.main(["lanekeep_cpu", "--variant", "base=", "--rounds", "1", "--updates", "1", "--textbook"]) == 0
     rows = [line.split("|")[1].strip() for line in capsys.readouterr().out.splitlines() if line.startswith("| base")]
     assert rows == ["base", "base (stored geometry)", "base (textbook forms)",
                     "base (stored geometry) (textbook forms)"]

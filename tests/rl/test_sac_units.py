@@ -52,7 +52,6 @@ def test_random_shift_moves_images_by_whole_pixels_within_pad():
     assert augment_images(raw, 0)["rgb"] is raw["rgb"]  # pad 0: augmentation off
 
 
-
 def test_random_shift_is_a_replicate_padded_random_crop_of_any_dtype():
     """Each image equals its crop of the edge-replicated padding at the drawn offsets, exactly."""
     x = torch.randint(0, 256, (6, 3, 9, 11), dtype=torch.uint8)
@@ -65,6 +64,7 @@ def test_random_shift_is_a_replicate_padded_random_crop_of_any_dtype():
     for i, (ox, oy) in enumerate(offsets.tolist()):
         assert torch.equal(y[i], padded[i, :, oy:oy + 9, ox:ox + 11])
     assert len({tuple(o) for o in offsets.tolist()}) > 1
+
 
 @pytest.mark.parametrize("over,key", [({"algorithm": {"tau": 0.0}}, "algorithm.tau"),
                                       ({"algorithm": {"target_entropy": "high"}}, "algorithm.target_entropy"),

@@ -3,8 +3,6 @@ channel attention of RTA (against the explicit softmax map) and the gathered ran
 (against DrQ's pad + grid_sample)."""
 from __future__ import annotations
 
-import math
-
 import torch
 
 from policies.rl import augment
@@ -42,4 +40,5 @@ def test_grid_sample_shift_and_the_gathered_shift_agree_on_the_same_draw():
     torch.manual_seed(7)
     gathered = augment.random_shift(x, 3)
     torch.manual_seed(7)
-    torch.testing.assert_close(gathered, grid_sample_shift(x, 3), rtol=0, atol=1e-4 * math.sqrt(40))
+    # values up to 40: the bilinear weights' float rounding at whole-pixel offsets
+    torch.testing.assert_close(gathered, grid_sample_shift(x, 3), rtol=0, atol=4e-4)
