@@ -180,9 +180,10 @@ def compute_table(grid: GridConfig) -> pd.DataFrame:
         totals = [sum(s) / 60 for s in per_step]
         names = [c[0].rpartition(".")[2] for c in step_commands(grid, runs[0])]
         steps = ", ".join(f"{name} {sum(s[i] for s in per_step) / len(runs) / 60:.1f}" for i, name in enumerate(names))
+        machines = {str(m) for m in (ledger.entry(grid, r).get("machine") for r in runs) if m}
         rows.append({"variant": variant, "runs": len(runs), "minutes per run": f"{sum(totals) / len(totals):.1f}",
                      "min – max": f"{min(totals):.1f} – {max(totals):.1f}", "mean per step (minutes)": steps,
-                     "machine": ", ".join(sorted({str(m) for r in runs if (m := ledger.entry(grid, r).get("machine"))})) or "–"})
+                     "machine": ", ".join(sorted(machines)) or "–"})
     return pd.DataFrame(rows)
 
 

@@ -33,8 +33,8 @@ def augment_images(obs: Mapping[str, torch.Tensor], pad: int) -> dict[str, torch
         return out
     if "rgb" in obs:
         rgb = obs["rgb"]
-        channels_first = rgb.permute(0, 3, 1, 2) if rgb.shape[-1] == 3 else rgb
-        out["rgb"] = random_shift(channels_first, pad).float() / (255.0 if rgb.dtype == torch.uint8 else 1.0)
+        shifted = random_shift(rgb.permute(0, 3, 1, 2) if rgb.shape[-1] == 3 else rgb, pad)
+        out["rgb"] = shifted.float().div_(255.0) if rgb.dtype == torch.uint8 else shifted.float()
     if "depth" in obs:
         d = obs["depth"].float()
         d = d.unsqueeze(1) if d.dim() == 3 else d

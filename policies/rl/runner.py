@@ -228,7 +228,7 @@ class OffPolicyRunner:
                 with torch.no_grad():
                     actions = policy.actor.sample(current[FEATURES])[0]
             else:  # on the stored form: the clouds' grouping, computed once for the replay, is reused
-                actions = policy.act(current if self.precomputed else obs)
+                actions = policy.act(current)
         next_obs, rewards, dones, extras = self.env.step(actions)
         next_obs = next_obs.to(self.device)
         rewards, dones = rewards.to(self.device).float(), dones.to(self.device).bool()

@@ -1,6 +1,9 @@
 """Tiny sensor and fusion configs, and a tiny fusion SAC, shared by the drivesim training tests."""
 import torch
 
+from policies.rl.networks import SACActorCritic
+from policies.rl.sac import SAC
+
 TINY_SENSORS = {"rgb": {"width": 32, "height": 32}, "depth": {"width": 32, "height": 32},
                 "lidar": {"num_points": 128, "channels": 8, "horizontal_resolution_deg": 4.0,
                           "ring_width": 32, "ring_height": 8},
@@ -33,9 +36,6 @@ def fusion_sac_batch(b: int = 8) -> dict:
 
 def fusion_sac(**kw):
     """SAC over the tiny fusion model (seeded): ``kw`` are algorithm settings."""
-    from policies.rl.networks import SACActorCritic
-    from policies.rl.sac import SAC
-
     torch.manual_seed(0)
     pol = SACActorCritic(FUSION_SAC_SPEC, 2, fusion="cpu", fusion_overrides=TINY_FUSION, latent_dim=16,
                          actor_hidden_dims=[32], critic_hidden_dims=[32])
