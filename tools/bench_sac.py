@@ -70,7 +70,20 @@ def synthetic_batch(spec: dict[str, Any], batch: int, num_actions: int, seed: in
             "rewards": torch.randn(batch, 1, generator=g), "terminated": torch.zeros(batch, 1)}
 
 
-def build(config: str, overrides: list[str]) -> Any:
+def to_device(batch: Any, device: torch.device) -> Any:
+    """``batch`` (nested dicts of tensors) on ``device``."""
+    if isinstance(batch, dict):
+        return {k: to_device(v, device) for k, v in batch.items()}
+    return batch.to(device)
+
+
+def synchronize(device: torch.device) -> None:
+    """Wait for the device's queued work, so a timer stops when the update has run."""
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def build(config: str, overrides: list[str], device: str = "cpu") -> Any:
     from policies.rl.networks import SACActorCritic
     from policies.rl.sac import SAC
     from tools.train import build_config, resolve_config_path
@@ -82,7 +95,7 @@ def build(config: str, overrides: list[str]) -> Any:
     _, pkw = section_kwargs(cfg.train.policy)
     _, akw = section_kwargs(cfg.train.algorithm)
     policy = SACActorCritic(spec, 2, **pkw)
-    return SAC(policy, "cpu", **akw), spec
+    return SAC(policy, device, **akw), spec
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -93,20 +106,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--rounds", type=int, default=5)
     p.add_argument("--updates", type=int, default=5, help="updates timed per variant and round")
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--device", default="cpu", help="where the update runs: cpu, cuda or cuda:N")
     p.add_argument("--no-pretrained", action="store_true",
                    help="ignore train.policy.pretrained (random weights: same cost)")
     p.add_argument("--textbook", action="store_true",
                    help="also time each variant with the textbook forms of RTA's attention and the random shift")
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
+    device = torch.device(args.device)
     variants = {}
     for item in args.variant or DEFAULT_VARIANTS:
         name, _, over = item.partition("=")
         overrides = [o for o in over.split(",") if o]
         if args.no_pretrained:
             overrides += ["train.policy.pretrained=null", "train.policy.pretrained_actor=false"]
-        variants[name] = build(args.config, overrides)
-    batches = {name: synthetic_batch(spec, alg.batch_size, 2) for name, (alg, spec) in variants.items()}
+        variants[name] = build(args.config, overrides, args.device)
+    batches = {name: to_device(synthetic_batch(spec, alg.batch_size, 2), device)
+               for name, (alg, spec) in variants.items()}
     for name in [n for n, (alg, _) in variants.items() if alg.policy.freeze_encoder]:
         # what the runner's feature replay hands the update: the frozen encoder's output
         alg, spec = variants[name]
@@ -132,19 +148,24 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     times: dict[str, list[float]] = {name: [] for name in variants}
     flops: dict[str, int] = {}
-    for name, (alg, _) in variants.items():  # warm-up, counting the floating-point work once
+    for name, (alg, _) in variants.items():  # warm-up (compiling, if asked), then the work counted once
+        with forms(name):
+            alg.update(batches[name])
         with forms(name), FlopCounterMode(display=False) as counter:
             alg.update(batches[name])
         flops[name] = counter.get_total_flops()
     for _ in range(args.rounds):
         for name, (alg, _) in variants.items():
             with forms(name):
+                synchronize(device)
                 t0 = time.perf_counter()
                 for _ in range(args.updates):
                     alg.update(batches[name])
+                synchronize(device)
                 times[name].append((time.perf_counter() - t0) / args.updates)
     base = statistics.median(next(iter(times.values())))
-    print(f"SAC update of {args.config}, batch {next(iter(variants.values()))[0].batch_size}, {args.threads} thread(s), "
+    print(f"SAC update of {args.config} on {device}, batch {next(iter(variants.values()))[0].batch_size}, "
+          f"{args.threads} thread(s), "
           f"{args.rounds} interleaved rounds x {args.updates} updates")
     print("| variant | ms / update (median) | min | updates/s | speed-up | GFLOP / update | GFLOP/s |\n"
           "|---|---|---|---|---|---|---|")

@@ -2,7 +2,8 @@
 # Idempotent set-up for drivesim on a fresh Debian 12 (bookworm) or 13 (trixie) machine.
 #  - system packages: Mesa lavapipe >= 24.3 (SAPIEN needs VK_KHR_external_semaphore_fd;
 #    Debian 12's own Mesa 22.3 lacks it, so on bookworm it comes from bookworm-backports),
-#    the Vulkan loader, libusb-1.0-0 (open3d), libegl1 / libgl1 for the renderer;
+#    the Vulkan loader, libusb-1.0-0 (open3d), libegl1 / libgl1 for the renderer, and g++ with
+#    Python's headers (torch.compile's CPU kernels: train.algorithm.compile_encoder);
 #  - a virtual environment (default .venv, override with DRIVESIM_VENV) with the project
 #    installed editable and its versions pinned (torch==2.13.0 CPU build from the local disk).
 # Safe to run again: it skips what is already done.
@@ -15,16 +16,22 @@ log() { printf '[setup] %s\n' "$*"; }
 
 as_root() { if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi; }
 
-mesa_ok() {
-  # lavapipe's ICD present and its package at >= 24.3
+system_ok() {
+  # lavapipe's ICD present and its package at >= 24.3, the other libraries, the toolchain
   local v
   v=$(dpkg-query -W -f='${Version}' mesa-vulkan-drivers 2>/dev/null || true)
-  [ -n "$v" ] && dpkg --compare-versions "$v" ge 24.3 && dpkg -s libvulkan1 libusb-1.0-0 >/dev/null 2>&1
+  [ -n "$v" ] && dpkg --compare-versions "$v" ge 24.3 && dpkg -s libvulkan1 libusb-1.0-0 >/dev/null 2>&1 && toolchain_ok
+}
+
+toolchain_ok() {
+  # a C++ compiler and the headers of the Python the venv is made from
+  command -v g++ >/dev/null 2>&1 && "$PY" -c 'import os, sysconfig, sys
+sys.exit(not os.path.isfile(os.path.join(sysconfig.get_paths()["include"], "Python.h")))'
 }
 
 install_system() {
   if [ "${DRIVESIM_SKIP_APT:-0}" = 1 ]; then log "DRIVESIM_SKIP_APT=1: not touching system packages"; return; fi
-  if mesa_ok; then log "system packages present (mesa-vulkan-drivers $(dpkg-query -W -f='${Version}' mesa-vulkan-drivers))"; return; fi
+  if system_ok; then log "system packages present (mesa-vulkan-drivers $(dpkg-query -W -f='${Version}' mesa-vulkan-drivers))"; return; fi
   local codename
   codename=$(. /etc/os-release && echo "${VERSION_CODENAME:-}")
   export DEBIAN_FRONTEND=noninteractive
@@ -41,7 +48,8 @@ install_system() {
   log "installing mesa-vulkan-drivers libvulkan1 libusb-1.0-0 libegl1 libgl1 ${target[*]}"
   as_root apt-get install -y -qq --no-install-recommends "${target[@]}" mesa-vulkan-drivers libvulkan1
   as_root apt-get install -y -qq --no-install-recommends libusb-1.0-0 libegl1 libgl1 libgomp1
-  mesa_ok || { log "ERROR: mesa-vulkan-drivers >= 24.3 could not be installed"; exit 1; }
+  toolchain_ok || as_root apt-get install -y -qq --no-install-recommends g++ python3-dev
+  system_ok || { log "ERROR: mesa-vulkan-drivers >= 24.3, g++ or Python's headers could not be installed"; exit 1; }
 }
 
 install_python() {

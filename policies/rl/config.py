@@ -59,6 +59,7 @@ class AlgorithmConfig:
     awac_lambda: float = 1.0  # AWAC's temperature: weights exp(A / lambda), normalised over the batch
     n_step: int = 1  # TD targets over n rewards along the episode (the replay stops at its end)
     fused_adam: bool = True  # torch's fused Adam kernel: the same update, 4-5x cheaper on the CPU than the loop
+    compile_encoder: bool = False  # torch.compile the update's encoder passes (needs a C++ compiler)
 
     def validate(self, prefix: str = "algorithm") -> None:
         require(0.0 <= self.gamma <= 1.0, f"{prefix}.gamma", f"must be in [0, 1], got {self.gamma}")
@@ -75,6 +76,11 @@ class AlgorithmConfig:
                 f"must be 'sac' or 'awac', got {self.actor_objective!r}")
         require(self.awac_lambda > 0, f"{prefix}.awac_lambda", f"must be > 0, got {self.awac_lambda}")
         require(self.bc_weight >= 0, f"{prefix}.bc_weight", f"must be >= 0 (0 = off), got {self.bc_weight}")
+        if self.compile_encoder:
+            from policies.rl.compiled import compiler_problem
+
+            problem = compiler_problem()
+            require(problem is None, f"{prefix}.compile_encoder", str(problem))
         require(self.max_grad_norm >= 0, f"{prefix}.max_grad_norm", f"must be >= 0 (0 = off), got {self.max_grad_norm}")
         for i, beta in enumerate(self.adam_betas):
             require(0.0 <= beta < 1.0, f"{prefix}.adam_betas[{i}]", f"must be in [0, 1), got {beta}")

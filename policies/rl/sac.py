@@ -28,6 +28,7 @@ import torch.nn.functional as F
 
 from policies.rl import distributed as dist_utils
 from policies.rl.augment import augment_images
+from policies.rl.compiled import compiled
 from policies.rl.config import AlgorithmConfig
 from policies.rl.networks import FEATURES, SACActorCritic
 from scenes.configtools import from_dict
@@ -49,6 +50,10 @@ class SAC:
         target_entropy = -float(policy.num_actions) if cfg.target_entropy == "auto" else cfg.target_entropy
         self.device = torch.device(device)
         self.policy = policy.to(self.device)
+        # the update's encoder passes (compiled with algorithm.compile_encoder; acting stays eager)
+        self._encode, self._encode_target = policy.encoder, policy.encoder_target
+        if cfg.compile_encoder:
+            self._encode, self._encode_target = compiled(policy.encoder), compiled(policy.encoder_target)
         self.gamma, self.tau, self.batch_size = cfg.gamma, cfg.tau, cfg.batch_size
         self.actor_update_freq, self.target_update_freq = cfg.actor_update_freq, cfg.target_update_freq
         self.actor_warmup_updates = cfg.actor_warmup_updates
@@ -94,12 +99,12 @@ class SAC:
                 h, h_next = obs[FEATURES], next_obs[FEATURES]
             else:  # one gradient-free pass over s and s' together
                 with torch.no_grad():
-                    h_both = pol.encoder({k: torch.cat([obs[k], next_obs[k]]) for k in obs})
+                    h_both = self._encode({k: torch.cat([obs[k], next_obs[k]]) for k in obs})
                 h, h_next = h_both.split([len(action), len(action)])
             y = self.td_target_from_features(reward, terminated, h_next, discount)
         else:
             y = self.td_target(reward, terminated, next_obs, discount)
-            h = pol.encoder(obs)
+            h = self._encode(obs)
         q1, q2 = pol.critic(h, action)
         critic_loss = F.mse_loss(q1, y) + F.mse_loss(q2, y)
         if not self._finite(critic_loss):
@@ -180,7 +185,7 @@ class SAC:
         """``r + γ (1 − terminated) (min Q̄(s', a') − α log π(a'|s'))``, a' ~ π(s'); (B, 1).
         ``discount``: the bootstrap's factor per sample instead of γ (n-step batches)."""
         # the target encoder's features also pick a': one encoder pass on s' instead of two
-        return self.td_target_from_features(reward, terminated, self.policy.encoder_target(next_obs), discount)
+        return self.td_target_from_features(reward, terminated, self._encode_target(next_obs), discount)
 
     @torch.no_grad()
     def td_target_from_features(self, reward: torch.Tensor, terminated: torch.Tensor, h_next: torch.Tensor,

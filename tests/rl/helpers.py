@@ -40,3 +40,14 @@ def fusion_sac(**kw):
     pol = SACActorCritic(FUSION_SAC_SPEC, 2, fusion="cpu", fusion_overrides=TINY_FUSION, latent_dim=16,
                          actor_hidden_dims=[32], critic_hidden_dims=[32])
     return SAC(pol, "cpu", actor_lr=1e-2, critic_lr=1e-2, **kw)
+
+
+def one_sgd_update(alg, batch) -> list[torch.Tensor]:
+    """Parameters after one update with plain SGD: Adam's first step is lr * sign(grad), which
+    would turn float rounding in a near-zero gradient into a whole step."""
+    alg.critic_optimizer = torch.optim.SGD(alg.policy.critic_parameters(), lr=0.1)
+    alg.actor_optimizer = torch.optim.SGD(list(alg.policy.actor.parameters()), lr=0.1)
+    alg.alpha_optimizer = torch.optim.SGD([alg.log_alpha], lr=0.1)
+    torch.manual_seed(1)
+    alg.update(batch)
+    return [p.detach().clone() for p in alg.policy.parameters()]

@@ -7,18 +7,7 @@ import torch
 
 from policies.rl import augment
 from policies.rl.textbook_forms import grid_sample_shift, textbook_forms
-from tests.rl.helpers import fusion_sac as _alg, fusion_sac_batch as _batch
-
-
-def _one_sgd_update(alg, batch) -> list[torch.Tensor]:
-    """Parameters after one update with plain SGD: Adam's first step is lr * sign(grad), which
-    would turn float rounding in a near-zero gradient into a whole step."""
-    alg.critic_optimizer = torch.optim.SGD(alg.policy.critic_parameters(), lr=0.1)
-    alg.actor_optimizer = torch.optim.SGD(list(alg.policy.actor.parameters()), lr=0.1)
-    alg.alpha_optimizer = torch.optim.SGD([alg.log_alpha], lr=0.1)
-    torch.manual_seed(1)
-    alg.update(batch)
-    return [p.detach().clone() for p in alg.policy.parameters()]
+from tests.rl.helpers import fusion_sac as _alg, fusion_sac_batch as _batch, one_sgd_update as _one_sgd_update
 
 
 def test_the_fast_update_moves_the_weights_as_the_textbook_one():
