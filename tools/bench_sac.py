@@ -54,6 +54,29 @@ def observation_spec(sensors: dict[str, Any]) -> dict[str, tuple[tuple[int, ...]
     return spec
 
 
+def format_spec(spec: dict[str, tuple[tuple[int, ...], torch.dtype]]) -> str:
+    """``spec`` as ``--obs`` takes it: ``rgb=64x64x3:uint8 depth=64x64 ...``."""
+    return " ".join(f"{k}={'x'.join(map(str, shape))}{':uint8' if dtype == torch.uint8 else ''}"
+                    for k, (shape, dtype) in spec.items())
+
+
+def parse_spec(items: list[str]) -> dict[str, tuple[tuple[int, ...], torch.dtype]]:
+    """``--obs NAME=AxB[:uint8]`` items as an observation layout; a malformed item raises
+    ValueError naming it."""
+    spec = {}
+    for item in items:
+        name, _, rest = item.partition("=")
+        shape, _, dtype = rest.partition(":")
+        try:
+            dims = tuple(int(d) for d in shape.split("x"))
+        except ValueError:
+            dims = ()
+        if not name or not dims or min(dims) < 1 or dtype not in ("", "uint8", "float32"):
+            raise ValueError(f"--obs {item!r}: expected NAME=AxB[xC][:uint8|:float32], e.g. rgb=64x64x3:uint8")
+        spec[name] = (dims, torch.uint8 if dtype == "uint8" else torch.float32)
+    return spec
+
+
 def synthetic_batch(spec: dict[str, Any], batch: int, num_actions: int, seed: int = 0) -> dict[str, Any]:
     g = torch.Generator().manual_seed(seed)
 
@@ -83,13 +106,15 @@ def synchronize(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
-def build(config: str, overrides: list[str], device: str = "cpu") -> Any:
+def build(config: str, overrides: list[str], device: str = "cpu", spec: dict[str, Any] | None = None) -> Any:
+    """SAC of ``config`` with ``overrides`` on ``device``, and its observation layout: ``spec``, or
+    the one of the config's sensors (which needs drivesim's sensor stack, SAPIEN included)."""
     from policies.rl.networks import SACActorCritic
     from policies.rl.sac import SAC
     from tools.train import build_config, resolve_config_path
 
     cfg = build_config(resolve_config_path(config), overrides)
-    spec = observation_spec(cfg.env.kwargs.get("sensors", {}))
+    spec = spec or observation_spec(cfg.env.kwargs.get("sensors", {}))
     from policies.rl.config import section_kwargs
 
     _, pkw = section_kwargs(cfg.train.policy)
@@ -107,6 +132,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--updates", type=int, default=5, help="updates timed per variant and round")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--device", default="cpu", help="where the update runs: cpu, cuda or cuda:N")
+    p.add_argument("--obs", action="append", metavar="NAME=AxB[:uint8]",
+                   help="the observation layout instead of the config's sensors (repeatable), for a machine "
+                        "without SAPIEN; the report's first line prints the layout a config gives")
     p.add_argument("--no-pretrained", action="store_true",
                    help="ignore train.policy.pretrained (random weights: same cost)")
     p.add_argument("--textbook", action="store_true",
@@ -114,13 +142,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     device = torch.device(args.device)
+    try:
+        spec = parse_spec(args.obs) if args.obs else None
+    except ValueError as e:
+        p.error(str(e))
     variants = {}
     for item in args.variant or DEFAULT_VARIANTS:
         name, _, over = item.partition("=")
         overrides = [o for o in over.split(",") if o]
         if args.no_pretrained:
             overrides += ["train.policy.pretrained=null", "train.policy.pretrained_actor=false"]
-        variants[name] = build(args.config, overrides, args.device)
+        variants[name] = build(args.config, overrides, args.device, spec)
     batches = {name: to_device(synthetic_batch(spec, alg.batch_size, 2), device)
                for name, (alg, spec) in variants.items()}
     for name in [n for n, (alg, _) in variants.items() if alg.policy.freeze_encoder]:
@@ -166,7 +198,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     base = statistics.median(next(iter(times.values())))
     print(f"SAC update of {args.config} on {device}, batch {next(iter(variants.values()))[0].batch_size}, "
           f"{args.threads} thread(s), "
-          f"{args.rounds} interleaved rounds x {args.updates} updates")
+          f"{args.rounds} interleaved rounds x {args.updates} updates; observations: "
+          f"{format_spec(next(iter(variants.values()))[1])}")
     print("| variant | ms / update (median) | min | updates/s | speed-up | GFLOP / update | GFLOP/s |\n"
           "|---|---|---|---|---|---|---|")
     for name, ts in times.items():

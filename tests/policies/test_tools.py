@@ -3,6 +3,9 @@ from __future__ import annotations
 
 import csv
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 import torch
@@ -10,6 +13,8 @@ import torch
 from policies.configs import get_config, parse_overrides
 from policies.fusion import FusionModel
 from tools import bench_model, pretrain
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.parametrize("main", [pretrain.main, bench_model.main])
@@ -64,6 +69,35 @@ def test_bench_model_reports_every_part(tmp_path) -> None:
     assert fusion["params"] == sum(p.numel() for p in FusionModel.from_config("cpu").parameters())
     assert data["fps_ms_min"] > 0
     assert len(list(csv.DictReader((tmp_path / "b.csv").open()))) == 4
+
+
+BENCH_WITHOUT_THE_RENDERER = """
+import sys
+for name in ("sapien", "mani_skill", "open3d"):  # as on a GPU machine without drivesim's sensor stack
+    sys.modules[name] = None
+from tools.bench_sac import main
+sys.exit(main(["lanekeep_cpu", "--variant", "base=", "--rounds", "1", "--updates", "1", *sys.argv[1:]]))
+"""
+
+
+def test_bench_sac_runs_on_a_given_observation_layout_without_the_renderer() -> None:
+    from tools import bench_sac
+
+    layout = bench_sac.format_spec(bench_sac.observation_spec(
+        {"rgb": {"width": 64, "height": 64}, "depth": {"width": 64, "height": 64}, "lidar": {"num_points": 512},
+         "state": {"num_waypoints": 10}}))
+    assert layout == "rgb=64x64x3:uint8 depth=64x64 lidar=512x3 state=23"
+    assert bench_sac.parse_spec(layout.split()) == bench_sac.observation_spec(
+        {"rgb": {"width": 64, "height": 64}, "depth": {"width": 64, "height": 64}, "lidar": {"num_points": 512},
+         "state": {"num_waypoints": 10}})
+    obs = [arg for item in layout.split() for arg in ("--obs", item)]
+    run = subprocess.run([sys.executable, "-c", BENCH_WITHOUT_THE_RENDERER, *obs], capture_output=True, text=True,
+                         timeout=300, cwd=REPO)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert f"observations: {layout}" in run.stdout and "| base (stored geometry) |" in run.stdout
+    bad = subprocess.run([sys.executable, "-c", BENCH_WITHOUT_THE_RENDERER, "--obs", "rgb=64xa"], capture_output=True,
+                         text=True, timeout=300, cwd=REPO)
+    assert bad.returncode == 2 and "--obs 'rgb=64xa'" in bad.stderr.strip().splitlines()[-1]
 
 
 def test_bench_sac_times_each_variant_beside_its_textbook_twin(capsys, monkeypatch) -> None:
