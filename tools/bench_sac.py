@@ -12,7 +12,8 @@ dotted overrides of ``train.policy`` / ``train.algorithm`` (``base`` = the confi
 A frozen-encoder variant is timed twice: on observations (one gradient-free encoder pass over
 s and s') and on stored features (the runner's feature replay: the MLP heads only). A trained
 encoder with LiDAR is timed twice too: computing the clouds' sampling and grouping in the
-update, and reading them from the batch (the runner's replay stores them). ``--textbook`` adds a
+update, and reading them from the batch (the runner's replay stores them). ``--obs`` gives the
+observation layout where drivesim's sensor stack (SAPIEN) is not installed. ``--textbook`` adds a
 twin of every variant that runs the textbook forms of the update's fast paths
 (:mod:`policies.rl.textbook_forms`), so a speed-up is measured side by side in one process.
 """
@@ -143,7 +144,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     device = torch.device(args.device)
     try:
-        spec = parse_spec(args.obs) if args.obs else None
+        given_layout = parse_spec(args.obs) if args.obs else None
     except ValueError as e:
         p.error(str(e))
     variants = {}
@@ -152,7 +153,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         overrides = [o for o in over.split(",") if o]
         if args.no_pretrained:
             overrides += ["train.policy.pretrained=null", "train.policy.pretrained_actor=false"]
-        variants[name] = build(args.config, overrides, args.device, spec)
+        variants[name] = build(args.config, overrides, args.device, given_layout)
     batches = {name: to_device(synthetic_batch(spec, alg.batch_size, 2), device)
                for name, (alg, spec) in variants.items()}
     for name in [n for n, (alg, _) in variants.items() if alg.policy.freeze_encoder]:
