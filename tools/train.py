@@ -73,8 +73,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def update_thread_warnings(update_threads: int, wait_policy: str, load: float, cores: int) -> list[str]:
     """Why ``train.update_threads`` > 1 would make the updates slower here, if it would: OpenMP's
-    passive wait, or cores already busy (measured, README Benchmarks: beside another job, two
-    update threads trained ``lanekeep_cpu`` 1.5-2.3x slower than one)."""
+    passive wait, or cores already busy (README Benchmarks has the measurements)."""
     if update_threads <= 1:
         return []
     out = []

@@ -3,9 +3,9 @@
 Inductor turns each encoder's forward and backward into fused C++ loops (batch norm with its
 ReLU, the max pools, the element-wise work around the matrix products), so the update reads and
 writes less memory and dispatches fewer ops. The maths is the same up to float rounding
-(``tests/rl/test_compiled_update.py``). The first update of each shape compiles (minutes on two
-cores; inductor caches the result on disk for the next run). Acting keeps the eager modules: at
-batch 1 a compiled pass was not faster. Inductor needs a C++ compiler and Python's headers;
+(``tests/rl/test_compiled_update.py``). The first update of each shape compiles (inductor caches
+the result on disk for the next run; README Benchmarks has the cost and the gain). Acting keeps
+the eager modules: at batch 1 a compiled pass was not faster. Inductor needs a C++ compiler and Python's headers;
 :func:`compiler_problem` says which is missing, so a config that asks for it is refused before
 any env is built.
 """

@@ -83,13 +83,11 @@ sys.exit(main(["lanekeep_cpu", "--variant", "base=", "--rounds", "1", "--updates
 def test_bench_sac_runs_on_a_given_observation_layout_without_the_renderer() -> None:
     from tools import bench_sac
 
-    layout = bench_sac.format_spec(bench_sac.observation_spec(
-        {"rgb": {"width": 64, "height": 64}, "depth": {"width": 64, "height": 64}, "lidar": {"num_points": 512},
-         "state": {"num_waypoints": 10}}))
+    spec = bench_sac.observation_spec({"rgb": {"width": 64, "height": 64}, "depth": {"width": 64, "height": 64},
+                                       "lidar": {"num_points": 512}, "state": {"num_waypoints": 10}})
+    layout = bench_sac.format_spec(spec)
     assert layout == "rgb=64x64x3:uint8 depth=64x64 lidar=512x3 state=23"
-    assert bench_sac.parse_spec(layout.split()) == bench_sac.observation_spec(
-        {"rgb": {"width": 64, "height": 64}, "depth": {"width": 64, "height": 64}, "lidar": {"num_points": 512},
-         "state": {"num_waypoints": 10}})
+    assert bench_sac.parse_spec(layout.split()) == spec
     obs = [arg for item in layout.split() for arg in ("--obs", item)]
     run = subprocess.run([sys.executable, "-c", BENCH_WITHOUT_THE_RENDERER, *obs], capture_output=True, text=True,
                          timeout=300, cwd=REPO)
