@@ -65,8 +65,9 @@ class PolicySpec:
     """what it was made from (a checkpoint path, "expert", ...), for the report"""
 
 
-#: per-episode metrics from ``info`` that only some tasks report (Follow's safe-gap shares)
-EXTRA_METRICS = EPISODE_SHARES
+#: per-episode metrics that only some tasks have: Follow's safe-gap shares (from ``info``) and
+#: whether it followed safely (:func:`followed_safely`, from the episode's end)
+EXTRA_METRICS = (*EPISODE_SHARES, "followed_safely")
 
 #: what ended an episode, the first that holds at its last step: the route's end reached, a
 #: collision, leaving the road, leaving the route (a wrong turn), losing the lead (Follow), stuck
@@ -134,7 +135,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int) -> EpisodeResult:
             break
     extra = {k: _scalar(info[k]) for k in EXTRA_METRICS if k in info}
     base = env.unwrapped
-    return EpisodeResult(
+    result = EpisodeResult(
         town=base.town.name, start=int(_scalar(info["start"])), seed=seed, episode_return=total, steps=steps,
         route_completion=_scalar(info["route_completion"]), driving_score=_scalar(info["driving_score"]),
         collisions_vehicle=int(_scalar(info["num_collisions_vehicle"])),
@@ -143,6 +144,16 @@ def run_episode(env: gym.Env, policy: Policy, seed: int) -> EpisodeResult:
         success=bool(_scalar(info["success"])), red_lights=int(_scalar(info.get("num_red_lights", 0))),
         collisions_pedestrian=int(_scalar(info.get("num_collisions_pedestrian", 0))), ended_by=ending(info),
         extra=extra)
+    if "lead_lost" in info:  # a task with a lead to keep (Follow)
+        result.extra["followed_safely"] = float(followed_safely(result))
+    return result
+
+
+def followed_safely(result: EpisodeResult) -> bool:
+    """Follow's success: the lead kept to the episode's end (the route's end or the step limit) with
+    no collision. Losing the lead, leaving the road or the route end it early and fail, so a
+    policy cannot win it by failing (a random one loses the lead without ever touching it)."""
+    return result.ended_by in ("success", "timeout") and result.collision_free
 
 
 def _run_cell(env_id: str, town: str, start: Any, policy: Policy, episodes: int, seed: int,

@@ -21,7 +21,7 @@ CELL_COLUMNS = {
     "driving_score": ("driving_score", "mean"), "success": ("success", "mean"),
     "collisions_vehicle": ("collisions_vehicle", "mean"), "collisions_static": ("collisions_static", "mean"),
     "lane_invasions": ("lane_invasions", "mean"), "red_lights": ("red_lights", "mean"),
-    "collisions_pedestrian": ("collisions_pedestrian", "mean"),
+    "collisions_pedestrian": ("collisions_pedestrian", "mean"), "steps": ("steps", "sum"),
     **{f"ended_{name}": (f"ended_{name}", "mean") for name in ENDINGS},
 }
 GRID_SECTIONS = (
@@ -39,7 +39,12 @@ EXTRA_SECTIONS = {
                            "steps)", "steps in the safe gap"),
     "too_close_fraction": ("Steps closer than the safe gap (Follow; share of the episode's steps)", "too close"),
     "too_far_fraction": ("Steps further than the safe gap (Follow; share of the episode's steps)", "too far"),
+    "followed_safely": ("Followed safely (Follow: the lead kept to the end, no collision; share of episodes)",
+                        "followed safely"),
 }
+#: the extras that are shares of an episode's steps: a cell's or a policy's share weights each
+#: episode by its steps (the others, like ``followed_safely``, are per-episode rates)
+STEP_SHARES = ("safe_band_fraction", "too_close_fraction", "too_far_fraction")
 
 
 def _extras(df: pd.DataFrame) -> list[str]:
@@ -64,10 +69,15 @@ def cell_table(results: Mapping[str, Sequence[EpisodeResult]]) -> pd.DataFrame:
     df = episode_frame(results)
     if df.empty:
         return pd.DataFrame(columns=["policy", "town", "start", "episodes", *CELL_COLUMNS])
+    shares = [k for k in _extras(df) if k in STEP_SHARES]
+    df = df.assign(**{f"_{k}_steps": df[k] * df["steps"] for k in shares})
     g = df.groupby(["policy", "town", "start"], sort=False)
-    columns = {**CELL_COLUMNS, **{k: (k, "mean") for k in _extras(df)}}
+    columns = {**CELL_COLUMNS, **{k: (k, "mean") for k in _extras(df) if k not in STEP_SHARES},
+               **{f"_{k}_steps": (f"_{k}_steps", "sum") for k in shares}}
     out = g.agg(episodes=("seed", "size"), **{k: (col, red) for k, (col, red) in columns.items()})
-    out = out.astype({k: float for k in columns}).reset_index()
+    for k in shares:  # the cell's share of all its steps, not the mean of its episodes' shares
+        out[k] = out.pop(f"_{k}_steps") / out["steps"].clip(lower=1)
+    out = out.astype({k: float for k in [*CELL_COLUMNS, *_extras(df)]}).reset_index()
     # policies and towns in the order they ran, starts ascending
     rank = {c: {v: i for i, v in enumerate(df[c].drop_duplicates())} for c in ("policy", "town")}
     order = out.assign(_p=out.policy.map(rank["policy"]), _t=out.town.map(rank["town"]))
@@ -77,11 +87,17 @@ def cell_table(results: Mapping[str, Sequence[EpisodeResult]]) -> pd.DataFrame:
 def grid_table(results: Mapping[str, Sequence[EpisodeResult]], towns: Sequence[str], starts: Sequence[int],
                value: str = "episode_return", reduce: str = "max") -> str:
     """Markdown: rows = policy × town, columns = Start 1..4, cell = ``reduce`` of ``value`` over
-    the cell's episodes ("-" where it has none)."""
+    the cell's episodes (a share of steps: weighted by the episodes' steps; "-" where it has none)."""
     df = episode_frame(results)
     head = "| policy | town | " + " | ".join(f"Start {s}" for s in starts) + " |"
     lines = [head, "|" + "---|" * (len(starts) + 2)]
-    cells = df.groupby(["policy", "town", "start"])[value].agg(reduce) if not df.empty else pd.Series(dtype=float)
+    keys = ["policy", "town", "start"]
+    if df.empty:
+        cells = pd.Series(dtype=float)
+    elif value in STEP_SHARES:  # the cell's share of all its steps
+        cells = (df[value] * df["steps"]).groupby([df[k] for k in keys]).sum() / df.groupby(keys)["steps"].sum()
+    else:
+        cells = df.groupby(keys)[value].agg(reduce)
     for label in results:
         for town in towns:
             vals = [cells.get((label, town, s)) for s in starts]
@@ -108,7 +124,8 @@ def summary_table(results: Mapping[str, Sequence[EpisodeResult]]) -> str:
     for label in results:
         d = df[df["policy"] == label]
         # an extra is the share of all the policy's steps, not the mean of the episodes' shares
-        shares = "".join(f" {(d[k] * d.steps).sum() / max(d.steps.sum(), 1):.1%} |" for k in extras)
+        shares = "".join(f" {(d[k] * d.steps).sum() / max(d.steps.sum(), 1):.1%} |" if k in STEP_SHARES
+                         else f" {d[k].mean():.1%} |" for k in extras)
         lines.append(f"| {label} | {len(d)} | {d.route_completion.mean():.1%} | {d.collision_free.mean():.0%} | "
                      f"{d.infraction_free.mean():.0%} | {d.lane_invasions.mean():.1f} | "
                      f"{d.driving_score.mean():.3f} | {d.episode_return.mean():.1f} | "

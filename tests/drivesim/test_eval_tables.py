@@ -1,5 +1,5 @@
 """Evaluation tables: a task's extra per-episode metric (Follow's safe-gap share) gets its own
-grid section, a CSV column, and a step-weighted share in the summary."""
+grid section, a CSV column, and a step-weighted share in each cell and in the summary."""
 from __future__ import annotations
 
 import pandas as pd
@@ -20,11 +20,11 @@ def test_follow_safe_gap_share_is_tabulated_per_cell_and_weighted_by_steps(tmp_p
     md, csv = write_tables(results, ["Town01"], [1, 2], tmp_path / "follow")
     text = md.read_text()
     assert "## Steps in the safe gap" in text
-    assert "| bc | Town01 | 0.70 | 1.00 |" in text  # cell means of the episodes' shares
+    assert "| bc | Town01 | 0.60 | 1.00 |" in text  # (0.9*100 + 0.5*300) / 400 steps, not the episodes' mean 0.7
     # the summary: (0.9*100 + 0.5*300 + 1.0*200) / 600 steps = 73.3 %
     assert text.splitlines()[-1].endswith(" 73.3% |")
     cells = pd.read_csv(csv)
-    assert cells.safe_band_fraction.tolist() == [0.7, 1.0]
+    assert cells.safe_band_fraction.tolist() == [0.6, 1.0] and cells.steps.tolist() == [400, 200]
 
 
 def test_tasks_without_the_metric_keep_the_plain_tables(tmp_path):
