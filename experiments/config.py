@@ -27,6 +27,7 @@ from typing import Any
 
 import yaml
 
+from experiments.data_sources import foreign_dagger_data
 from scenes.configtools import config_error, from_dict, require
 
 #: the programs a step may run, and their modules (``python -m``)
@@ -65,13 +66,15 @@ class VariantConfig:
     grid's (e.g. ``[0]`` for a reference row that nothing trains). ``metrics`` names a CSV a step
     writes (e.g. ``{run_dir}/bc/metrics.csv``); its last row goes into the report's offline table.
     ``curve`` names a training log (an SAC run's ``{run_dir}/sac/metrics.csv``) for the report's
-    learning curves."""
+    learning curves. ``shared_dagger_driver``: why this variant may train on DAgger data another
+    policy drove (refused without it: :mod:`experiments.data_sources`)."""
 
     policy: str
     steps: tuple[tuple[str, ...], ...] = ()
     seeds: tuple[int, ...] | None = None
     metrics: str = ""
     curve: str = ""
+    shared_dagger_driver: str = ""
 
     def validate(self, prefix: str) -> None:
         _check_steps(self.steps, f"{prefix}.steps", PLACEHOLDERS)
@@ -107,8 +110,15 @@ class GridConfig:
         require(NAME.fullmatch(self.name) is not None, f"{at}name", "letters, digits, '_', '.', '-' only")
         require(bool(self.variants), f"{at}variants", "must name at least one variant")
         _check_steps(self.prepare, f"{at}prepare", ("grid_dir",))
-        for name in self.variants:
+        for name, variant in self.variants.items():
             require(NAME.fullmatch(name) is not None, f"{at}variants.{name}", "letters, digits, '_', '.', '-' only")
+            foreign = foreign_dagger_data(self.prepare, variant.steps)
+            if foreign and not variant.shared_dagger_driver.strip():
+                i, data, driver = foreign[0]
+                raise config_error(f"{at}variants.{name}.steps[{i}]",
+                                   f"trains on {data}, DAgger data driven by {driver}, not by this run's own "
+                                   "policy: drive it with a policy under {run_dir}, or say why in "
+                                   f"variants.{name}.shared_dagger_driver")
         require(bool(self.seeds) and len(set(self.seeds)) == len(self.seeds), f"{at}seeds",
                 f"must be distinct and not empty, got {list(self.seeds)}")
         require(self.workers >= 1, f"{at}workers", f"must be >= 1, got {self.workers}")

@@ -1,5 +1,6 @@
 """A grid's learning curves: per variant, a training metric against env steps, the mean over
-training seeds with its 95 % bootstrap band (each seed's log smoothed and put on one step axis)."""
+training seeds with its band (a 95 % bootstrap from ``MIN_SEEDS`` seeds, else the seeds' range;
+each seed's log smoothed and put on one step axis)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,7 +10,7 @@ import pandas as pd
 
 from experiments.config import GridConfig
 from experiments.runner import outputs, plan, run_state
-from experiments.stats import bootstrap_mean
+from experiments.stats import MIN_SEEDS, band
 
 CURVE_METRICS = {"route_completion": "route completion (training episodes)", "return_mean": "episode return"}
 POINTS = 40  # the common step axis
@@ -44,9 +45,9 @@ def curve_table(grid: GridConfig, metric: str) -> pd.DataFrame:
         start = max(steps[0] for steps, _ in curves)
         for step in np.linspace(start, end, POINTS):
             values = [np.interp(step, steps, y) for steps, y in curves]
-            band = bootstrap_mean(values, resamples=RESAMPLES)
-            rows.append({"variant": variant, "env_steps": round(float(step)), "mean": band.value,
-                         "low": band.low, "high": band.high, "seeds": len(values)})
+            mean, low, high = band(values, resamples=RESAMPLES)
+            rows.append({"variant": variant, "env_steps": round(float(step)), "mean": mean,
+                         "low": low, "high": high, "seeds": len(values)})
     return pd.DataFrame(rows)
 
 
@@ -71,7 +72,8 @@ def write_curves(grid: GridConfig, out_stem: Path) -> Path | None:
         ax.set_ylabel(CURVE_METRICS[metric])
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle(f"{grid.name}: mean over training seeds, 95 % bootstrap band")
+    fig.suptitle(f"{grid.name}: mean over training seeds; band: 95 % bootstrap from {MIN_SEEDS} seeds, "
+                 "else the seeds' range")
     fig.tight_layout()
     png = Path(f"{out_stem}_curves.png")
     fig.savefig(png, dpi=110)

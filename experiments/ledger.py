@@ -3,8 +3,8 @@
 A run's directory holds checkpoints, datasets and logs (gigabytes, not committed); a fresh
 checkout has none of it. When a run finishes, its evaluation CSV, its ``metrics`` CSV, its
 learning curve (the ``curve`` CSV's columns in :data:`CURVE_COLUMNS`) and a ``run.json``
-(the exact commands and the grid's ``prepare`` commands, each step's wall time, the commit, the
-machine) are copied to ``<results_dir>/<variant>/seed<seed>/``. A run whose ledger entry was made
+(the exact commands and the grid's ``prepare`` commands, each step's wall time, the code each
+step ran on and the digests of the files it read, the machine) are copied to ``<results_dir>/<variant>/seed<seed>/``. A run whose ledger entry was made
 by the very commands the grid would run now (its own and ``prepare``'s) counts as done, so a
 grid stopped on one machine resumes on a fresh clone of the repository, and its report is
 rebuilt from the ledger alone.
@@ -75,6 +75,14 @@ def done_seconds(d: Path, steps: int) -> list[float]:
     return out
 
 
+def _marker(d: Path, i: int) -> dict:
+    try:
+        data = json.loads((d / f"step{i}.done").read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
 def git_commit() -> str:
     """The checkout's short commit (``unknown`` outside git)."""
     try:
@@ -108,9 +116,10 @@ def _copy_curve(source: Path, target: Path) -> None:
 
 
 def record(grid: GridConfig, run: Run, commands: Sequence[Sequence[str]], prepare: Sequence[Sequence[str]],
-           eval_csv: Path, metrics_csv: Path | None, curve_csv: Path | None, seconds: Sequence[float]) -> Path:
-    """Copy a finished run's small outputs into the ledger; returns its entry directory. The
-    entry is written to a temporary directory first and renamed, so a killed copy leaves none."""
+           eval_csv: Path, metrics_csv: Path | None, curve_csv: Path | None, markers: Sequence[dict]) -> Path:
+    """Copy a finished run's small outputs into the ledger; returns its entry directory. ``markers``:
+    each step's ``step<i>.done`` (wall time, the code it ran on, the digests of what it read).
+    The entry is written to a temporary directory first and renamed, so a killed copy leaves none."""
     target = entry_dir(grid, run)
     tmp = target.with_name(target.name + ".tmp")
     shutil.rmtree(tmp, ignore_errors=True)
@@ -120,10 +129,14 @@ def record(grid: GridConfig, run: Run, commands: Sequence[Sequence[str]], prepar
         shutil.copyfile(metrics_csv, tmp / METRICS_FILE)
     if curve_csv is not None and curve_csv.is_file():
         _copy_curve(curve_csv, tmp / CURVE_FILE)
+    codes = [m.get("code") for m in markers]
     (tmp / RUN_FILE).write_text(json.dumps({
         "variant": run.variant, "seed": run.seed, "commands": [list(c) for c in commands],
         "prepare": [list(c) for c in prepare],
-        "seconds": [round(s, 1) for s in seconds], "commit": git_commit(),
+        "seconds": [round(float(m["seconds"]), 1) for m in markers],
+        "commit": codes[0]["commit"] if codes and codes[0] else git_commit(),
+        "code": codes, "code_unchanged": [m.get("code_unchanged") for m in markers],
+        "inputs": [m.get("inputs", {}) for m in markers],
         "finished": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": _machine()}, indent=1) + "\n")
     shutil.rmtree(target, ignore_errors=True)
     os.replace(tmp, target)
@@ -145,7 +158,8 @@ def record_prepare(grid: GridConfig, prepare_dir: Path, commands: Sequence[Seque
     commands = [list(c) for c in commands]
     first = next((h for h in history if h.get("commands") == commands), None)
     seconds = [round(x, 1) for x in done_seconds(prepare_dir, len(commands))]
-    entry = {"commands": commands, "files": files, "seconds": seconds, "commit": git_commit(),
+    codes = [_marker(prepare_dir, i).get("code") for i in range(len(commands))]
+    entry = {"commands": commands, "files": files, "seconds": seconds, "commit": git_commit(), "code": codes,
              "finished": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": _machine(),
              "same_as_first": first is None or first["files"] == files}
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -1,34 +1,44 @@
-"""A grid's tables: per cell and variant the mean over training seeds with its bootstrap interval,
-in the paper's layout (rows variant × town, columns Start 1–4, training cells marked), and the
-paired comparison of every variant with the first one on the same cells."""
+"""A grid's tables: per cell and variant the mean over training seeds, in the paper's layout (rows
+variant × town, columns Start 1–4, training cells marked), per town group the stratified and
+crossed bootstraps over seeds × cells, the paired comparison of every variant with the first one
+on the same seeds and cells (:mod:`experiments.stats`), what ended the episodes, and the code and
+data every run came from."""
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Sequence
 
+import numpy as np
 import pandas as pd
 
 from drivesim.evaluation.rollout import ENDINGS
-from drivesim.evaluation.tables import endings_text
+from drivesim.evaluation.tables import STEP_SHARES, endings_text
 from experiments.config import GridConfig
 from experiments.curves import write_curves
 from experiments import ledger
 from experiments.ledger import git_commit, prepare_history
 from experiments.runner import (outputs, plan, prepare_commands, run_seconds, run_state, step_commands,
                                 step_seconds)
-from experiments.stats import bootstrap_mean, interquartile_mean, paired_difference, probability_of_improvement
+from experiments.report_provenance import provenance_lines
+from experiments.stats import (MIN_SEEDS, MIN_TRAFFIC_SEEDS, NEGLIGIBLE, compare, fmt_p, min_permutation_p,
+                               summarise)
 from scenes.route_summary import route_rows
 
-NEGLIGIBLE = 0.01  # a difference smaller than this is not worth a claim, whatever its interval
-METRICS = {"route_completion": "route completion", "collision_free": "collision-free rate",
-           "driving_score": "driving score", "max_return": "maximum episode reward",
-           # Follow's: the share of an episode's steps in the safe gap (1-3 s moving, 2-15 m stopped)
-           "safe_band_fraction": "steps in the safe gap (Follow)"}
+#: the metrics a report tabulates, where the runs' evaluations have them; Follow's
+#: ``collision_free`` is left out where ``followed_safely`` exists (losing the lead is not safe)
+METRICS = {"route_completion": "route completion", "driving_score": "driving score",
+           "collision_free": "collision-free rate",
+           "followed_safely": "followed safely (Follow: the lead kept to the end, no collision)",
+           # Follow's: the share of the steps in the safe gap (1-3 s moving, 2-15 m stopped), weighted by steps
+           "safe_band_fraction": "steps in the safe gap (Follow)",
+           "max_return": "maximum episode reward"}
+CELL_COUNTS = ("episodes", "steps")
 
 
 def collect(grid: GridConfig) -> pd.DataFrame:
-    """One row per finished run × cell: variant, seed, town, start, the metrics and, where the run's
-    evaluation recorded them, the shares of its episodes each ending ended (``ended_<name>``)."""
+    """One row per finished run × cell: variant, seed, town, start, its episodes and steps, the
+    metrics and, where the run's evaluation recorded them, the shares of its episodes each ending
+    ended (``ended_<name>``)."""
     frames = []
     for run in plan(grid):
         path = outputs(grid, run)["eval"]
@@ -37,7 +47,8 @@ def collect(grid: GridConfig) -> pd.DataFrame:
         df = pd.read_csv(path)
         df = df[df["policy"] == run.variant].assign(variant=run.variant, seed=run.seed)
         endings = [f"ended_{n}" for n in ENDINGS if f"ended_{n}" in df]
-        frames.append(df[["variant", "seed", "town", "start", *[m for m in METRICS if m in df], *endings]])
+        keep = [c for c in (*CELL_COUNTS, *METRICS) if c in df]
+        frames.append(df[["variant", "seed", "town", "start", *keep, *endings]])
     if not frames:
         return pd.DataFrame(columns=["variant", "seed", "town", "start", *METRICS])
     df = pd.concat(frames, ignore_index=True)
@@ -46,30 +57,58 @@ def collect(grid: GridConfig) -> pd.DataFrame:
                           kind="stable", ignore_index=True)
 
 
+def report_metrics(df: pd.DataFrame) -> dict[str, str]:
+    """The :data:`METRICS` the rows have (Follow's collision-free rate left out beside followed-safely)."""
+    present = {m: t for m, t in METRICS.items() if m in df and df[m].notna().any()}
+    if "followed_safely" in present:
+        present.pop("collision_free", None)
+    return present
+
+
 def training_cells(grid: GridConfig) -> set[tuple[str, int]]:
     """The (town, start) cells the grid's variants train on (``evaluation.train_cells``)."""
     return {(t, int(s)) for t, s in grid.evaluation.train_cells}
 
 
+def traffic_seeds(df: pd.DataFrame) -> int:
+    """The fewest episodes (traffic seeds) any cell of the rows had (1 where not recorded)."""
+    if "episodes" not in df or df["episodes"].isna().all():
+        return 1
+    return int(df["episodes"].min())
+
+
+def score_matrix(df: pd.DataFrame, variant: str, metric: str, towns: Sequence[str] | None = None,
+                 seeds: Sequence[int] | None = None, cells: Sequence[tuple] | None = None
+                 ) -> tuple[np.ndarray, np.ndarray | None, list[int], list[tuple]]:
+    """``variant``'s seeds × cells matrix of ``metric`` (the cells of ``towns``; only ``seeds`` and
+    ``cells`` when given), its step weights for a share of steps (else None), the seeds and the cells."""
+    part = df[df["variant"] == variant]
+    if towns is not None:
+        part = part[part["town"].isin(list(towns))]
+    table = part.pivot_table(index="seed", columns=["town", "start"], values=metric, aggfunc="mean")
+    weights = None
+    if metric in STEP_SHARES and "steps" in part and part["steps"].notna().all():
+        weights = part.pivot_table(index="seed", columns=["town", "start"], values="steps", aggfunc="sum")
+    table = table.loc[list(seeds) if seeds is not None else table.index,
+                      list(cells) if cells is not None else table.columns].dropna(axis=0, how="any")
+    w = None if weights is None else weights.loc[table.index, table.columns].to_numpy(float)
+    return table.to_numpy(float), w, [int(s) for s in table.index], list(table.columns)
+
+
 def cell_table(df: pd.DataFrame, grid: GridConfig, metric: str) -> pd.DataFrame:
-    """Rows variant × town, columns Start k: ``mean [low, high]`` over seeds (``*`` = a training cell)."""
+    """Rows variant × town, columns Start k: the mean over seeds, with its 95 % interval from
+    :data:`MIN_SEEDS` seeds, else the seeds' range (``*`` = a training cell)."""
     train = training_cells(grid)
     rows = []
     for (variant, town), part in df.groupby(["variant", "town"], sort=False):
         row = {"variant": variant, "town": town}
         for start in grid.evaluation.starts:
-            values = part[part["start"] == start][metric].to_numpy()
+            values = part[part["start"] == start][metric].dropna().to_numpy()
             mark = "*" if (town, start) in train else ""
-            row[f"Start {start}"] = f"{bootstrap_mean(values)}{mark}" if len(values) else "–"
+            row[f"Start {start}"] = f"{summarise(values).text()}{mark}" if len(values) else "–"
         row["seeds"] = int(part["seed"].nunique())
         rows.append(row)
     return pd.DataFrame(rows)
-
-
-def seed_scores(df: pd.DataFrame, metric: str, towns: Sequence[str] | None = None) -> pd.Series:
-    """Per (variant, seed): the metric averaged over its cells (of ``towns``)."""
-    part = df if towns is None else df[df["town"].isin(list(towns))]
-    return part.groupby(["variant", "seed"])[metric].mean()
 
 
 def town_groups(df: pd.DataFrame, grid: GridConfig) -> dict[str, list[str]]:
@@ -83,49 +122,61 @@ def town_groups(df: pd.DataFrame, grid: GridConfig) -> dict[str, list[str]]:
     return groups
 
 
-def comparison_table(df: pd.DataFrame, metric: str, groups: dict[str, list[str]] | None = None) -> pd.DataFrame:
-    """Every variant against the first, per town: the mean paired difference over the seeds both
-    ran (each seed's cells averaged) with its interval, and the probability of improvement."""
-    variants = list(dict.fromkeys(df["variant"]))
+def summary_table(df: pd.DataFrame, metric: str, groups: dict[str, list[str]]) -> pd.DataFrame:
+    """Per variant × town group over seeds × cells: the mean (its stratified interval from
+    :data:`MIN_SEEDS` seeds, else the seeds' range), the crossed interval, the IQM, the worst seed."""
     rows = []
-    for town, towns in (groups or {t: [t] for t in dict.fromkeys(df["town"])}).items():
-        scores = seed_scores(df, metric, towns)
-        base = scores.get(variants[0])
-        for v in variants[1:]:
-            other = scores.get(v)
-            if base is None or other is None:
-                continue
-            seeds = sorted(set(base.index) & set(other.index))
+    for town, towns in groups.items():
+        for variant in dict.fromkeys(df["variant"]):
+            x, w, seeds, cells = score_matrix(df, variant, metric, towns)
             if not seeds:
                 continue
-            diff = paired_difference(other.loc[seeds].to_numpy(), base.loc[seeds].to_numpy())
-            real = _verdict(diff) if len(seeds) >= 3 else "too few seeds"
-            rows.append({"town": town, "variant": v, "against": variants[0], "seeds": len(seeds),
-                         "mean difference [95% CI]": str(diff),
-                         "real": real,
-                         "P(improvement)": round(probability_of_improvement(other.to_numpy(), base.to_numpy()), 3)})
+            s = summarise(x, w)
+            crossed = "–" if s.crossed is None else f"[{s.crossed[0]:.3f}, {s.crossed[1]:.3f}]"
+            rows.append({"variant": variant, "town": town, "seeds": len(seeds), "cells": len(cells),
+                         "traffic seeds / cell": traffic_seeds(df[(df["variant"] == variant) & df["town"].isin(towns)]),
+                         "mean [stratified 95 %]": s.text(), "crossed 95 %": crossed, "IQM": round(s.iqm, 3),
+                         "worst seed": round(min(s.seed_means), 3)})
     return pd.DataFrame(rows)
 
 
-def _verdict(diff) -> str:
-    """``yes`` when the interval excludes 0, ``negligible`` when it does by less than 0.01, else ``no``."""
-    if diff.low > 0 or diff.high < 0:
-        return "yes" if abs(diff.value) >= NEGLIGIBLE else "negligible"
-    return "no"
-
-
-def summary_table(df: pd.DataFrame, metric: str, groups: dict[str, list[str]] | None = None) -> pd.DataFrame:
-    """Per variant × town over seeds: mean with interval, the interquartile mean, worst seed."""
+def comparison_table(df: pd.DataFrame, metric: str, groups: dict[str, list[str]]) -> pd.DataFrame:
+    """Every variant against the first, per town group, paired by seed and cell: the mean
+    difference, how many seeds agree, both intervals, the tests and the verdict."""
+    variants = list(dict.fromkeys(df["variant"]))
     rows = []
-    for town, towns in (groups or {t: [t] for t in dict.fromkeys(df["town"])}).items():
-        scores = seed_scores(df, metric, towns)
-        for variant in dict.fromkeys(df["variant"]):
-            if variant not in scores.index.get_level_values(0):
+    for town, towns in groups.items():
+        base, _, base_seeds, base_cells = score_matrix(df, variants[0], metric, towns)
+        for v in variants[1:]:
+            _, _, seeds, cells = score_matrix(df, v, metric, towns)
+            seeds = [s for s in seeds if s in base_seeds]
+            cells = [c for c in cells if c in base_cells]
+            if not seeds or not cells:
                 continue
-            x = scores.loc[variant].to_numpy()
-            rows.append({"variant": variant, "town": town, "seeds": len(x), "mean [95% CI]": str(bootstrap_mean(x)),
-                         "IQM": round(interquartile_mean(x), 3), "worst seed": round(float(x.min()), 3)})
+            x, wx, _, _ = score_matrix(df, v, metric, towns, seeds, cells)
+            y, wy, _, _ = score_matrix(df, variants[0], metric, towns, seeds, cells)
+            part = df[df["variant"].isin([v, variants[0]]) & df["town"].isin(towns) & df["seed"].isin(seeds)]
+            c = compare(x, y, traffic_seeds(part), wx, wy)
+            rows.append({"town": town, "variant": v, "against": variants[0], "seeds": c.n_seeds,
+                         "difference": f"{c.difference:+.3f}", "by seed": c.seeds_words(),
+                         "95 % stratified / crossed": c.interval_text(),
+                         "p (seeds: permutation, sign)": f"{fmt_p(c.permutation_p)}, {fmt_p(c.sign_p)}",
+                         "seed × cell pairs higher / lower (sign p)":
+                             f"{c.pairs_higher} / {c.pairs_lower} ({fmt_p(c.pairs_sign_p)})",
+                         "verdict": c.verdict()})
     return pd.DataFrame(rows)
+
+
+def sample_sizes(df: pd.DataFrame) -> str:
+    """A sentence naming each variant's training seeds and the traffic seeds per cell, against the
+    floor below which no difference is tested."""
+    seeds = ", ".join(f"{v} {df[df['variant'] == v]['seed'].nunique()}" for v in dict.fromkeys(df["variant"]))
+    return (f"Sample sizes: training seeds {seeds}; traffic seeds per cell {traffic_seeds(df)}. A difference is "
+            f"tested only with at least {MIN_SEEDS} training seeds and {MIN_TRAFFIC_SEEDS} traffic seeds per cell, "
+            f"and called significant only when both its stratified and its crossed 95 % intervals exclude 0 by "
+            f"{NEGLIGIBLE} or more; below {MIN_SEEDS} seeds a value shows the seeds' range and a difference the "
+            f"number of seeds that agree (\"k of n seeds\"), never an interval. With n seeds the exact two-sided "
+            f"permutation p cannot fall below 2/2^n ({min_permutation_p(MIN_SEEDS):.4f} at {MIN_SEEDS}).")
 
 
 def endings_table(df: pd.DataFrame, grid: GridConfig) -> pd.DataFrame:
@@ -189,7 +240,7 @@ def compute_table(grid: GridConfig) -> pd.DataFrame:
 
 def offline_table(grid: GridConfig) -> pd.DataFrame:
     """Rows variant × validation set (``val``: held-out episodes, ``town``: held-out towns), columns
-    each error of the last row of the variants' ``metrics`` CSVs: ``mean [low, high]`` over seeds."""
+    each error of the last row of the variants' ``metrics`` CSVs over seeds (:meth:`Summary.text`)."""
     values: dict[tuple[str, str], dict[str, list[float]]] = {}
     for run in plan(grid):
         path = outputs(grid, run)["metrics"]
@@ -201,7 +252,7 @@ def offline_table(grid: GridConfig) -> pd.DataFrame:
             if name and split in ("val", "town"):
                 values.setdefault((run.variant, split), {}).setdefault(name, []).append(float(value))
     rows = [{"variant": v, "validation": split, "seeds": max(len(x) for x in cols.values()),
-             **{name: str(bootstrap_mean(x)) for name, x in cols.items()}}
+             **{name: summarise(x).text() for name, x in cols.items()}}
             for (v, split), cols in values.items()]
     return pd.DataFrame(rows)
 
@@ -223,7 +274,10 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
     lines = [f"# {grid.name}", "", f"Made by `{command}` at commit `{git_commit()}`.", "",
              f"{states.count('done')} of {len(runs)} runs done ({states.count('failed')} failed); "
              f"wall time of the finished steps {sum(run_seconds(grid, r) for r in runs) / 3600:.2f} h. "
-             "Intervals: 95 % percentile bootstrap over training seeds; `*` marks a training cell.", ""]
+             "`*` marks a training cell.", ""]
+    if not df.empty:
+        lines += [sample_sizes(df), ""]
+    lines += provenance_lines(grid)
     made = prepare_history(grid, prepare_commands(grid))
     if made:
         same = all(m["same_as_first"] for m in made)
@@ -236,15 +290,17 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
         lines += ["## Offline errors (mean absolute, last epoch)", "",
                   "`val`: held-out episodes of the training towns; `town`: towns no model trained on.", "",
                   markdown(offline), ""]
-    for metric, title in METRICS.items():
-        if metric not in df or df.empty:
-            continue
+    for metric, title in ({} if df.empty else report_metrics(df)).items():
         lines += [f"## {title[:1].upper() + title[1:]}", "", markdown(cell_table(df, grid, metric)), "",
-                  "Per variant and town, each seed's cells averaged:", "",
+                  "Per variant and town over seeds × cells (stratified: seeds resampled within each cell; "
+                  "crossed: seeds and cells resampled; each at 95 %" + (", weighted by steps" if metric in STEP_SHARES
+                                                                         else "") + "):", "",
                   markdown(summary_table(df, metric, town_groups(df, grid))), ""]
         comparison = comparison_table(df, metric, town_groups(df, grid))
         if not comparison.empty:
-            lines += ["Against the first variant, paired by seed:", "", markdown(comparison), ""]
+            lines += ["Against the first variant, paired by training seed and cell (p: exact two-sided tests over "
+                      "the seeds' mean differences; the seed × cell pairs' sign test treats pairs as independent, "
+                      "which they are not, and is for reading only):", "", markdown(comparison), ""]
     if not df.empty and "route_completion" in df:
         lines += ["## Where the routes turn", "",
                   "Each cell's route: the command at each junction it crosses and where, as a fraction of the "

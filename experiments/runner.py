@@ -25,8 +25,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
-from experiments import ledger
+from experiments import ledger, provenance
 from experiments.config import PROGRAMS, GridConfig
+from experiments.data_sources import foreign_drivers_on_disk
 
 EVAL_STEM = "eval"  # <run_dir>/eval.csv and eval.md: the run's evaluation tables
 
@@ -115,9 +116,13 @@ def run_seconds(grid: GridConfig, run: Run) -> float:
 
 
 def _run_steps(d: Path, commands: Sequence[Sequence[str]], retries: int, label: str,
-               log: Callable[[str], None]) -> dict | None:
+               log: Callable[[str], None], outputs_dirs: Sequence[Path] = (),
+               check: Callable[[Sequence[str]], str | None] | None = None) -> dict | None:
     """Run the commands not yet marked done in ``d``, in order, each retried ``retries`` times;
-    returns None when all are done, else the failure (step, command, exit code, log)."""
+    returns None when all are done, else the failure (step, command, exit code, log). A finished
+    step's marker records the code it ran on (before it, and whether it was the same after it:
+    ``outputs_dirs`` do not count as code) and the digests of the files its arguments name.
+    ``check`` may refuse a step just before it runs (a reason: the run fails without retries)."""
     changed = False
     for i, command in enumerate(commands):
         done = d / f"step{i}.done"
@@ -128,16 +133,25 @@ def _run_steps(d: Path, commands: Sequence[Sequence[str]], retries: int, label: 
                 "has another command than when it ran") + "; running it again")
             done.unlink()
         changed = True
+        refusal = check(command) if check is not None else None
+        if refusal:
+            log(f"[experiment] {label}: step {i} ({command[0]}) refused: {refusal}")
+            return {"step": i, "command": list(command), "exit_code": None, "refused": refusal,
+                    "log": str(d / f"step{i}.log")}
         argv = [sys.executable, "-m", *command]
         for attempt in range(retries + 1):
+            code = provenance.code_state(outputs_dirs)
+            inputs = provenance.input_digests(command)
             t0 = time.time()
             with open(d / f"step{i}.log", "a") as out:
                 out.write(f"$ {' '.join(argv)}   # attempt {attempt + 1}\n")
                 out.flush()
                 rc = subprocess.call(argv, stdout=out, stderr=subprocess.STDOUT, cwd=os.getcwd())
             if rc == 0:
-                done.write_text(json.dumps({"command": list(command), "seconds": time.time() - t0,
-                                            "attempts": attempt + 1}))
+                seconds = time.time() - t0
+                unchanged = provenance.same_code(code, provenance.code_state(outputs_dirs))
+                done.write_text(json.dumps({"command": list(command), "seconds": seconds, "attempts": attempt + 1,
+                                            "code": code, "code_unchanged": unchanged, "inputs": inputs}))
                 break
             log(f"[experiment] {label}: step {i} ({command[0]}) exited {rc}"
                 + (", retrying" if attempt < retries else f"; see {d / f'step{i}.log'}"))
@@ -179,11 +193,27 @@ def archive(grid: GridConfig, run: Run) -> bool:
     d = run.run_dir
     if not all(step_done(d, i, c) for i, c in enumerate(commands)) or not (d / f"{EVAL_STEM}.csv").is_file():
         return False
-    seconds = [float(json.loads((d / f"step{i}.done").read_text())["seconds"]) for i in range(len(commands))]
+    markers = [json.loads((d / f"step{i}.done").read_text()) for i in range(len(commands))]
     variant = grid.variants[run.variant]
     ledger.record(grid, run, commands, prepare_commands(grid), d / f"{EVAL_STEM}.csv",
-                  output_path(grid, run, variant.metrics), output_path(grid, run, variant.curve), seconds)
+                  output_path(grid, run, variant.metrics), output_path(grid, run, variant.curve), markers)
     return True
+
+
+def _data_check(grid: GridConfig, run: Run) -> Callable[[Sequence[str]], str | None] | None:
+    """Refuses a step of ``run`` that reads DAgger data another policy drove (unless the variant
+    says why it may: ``shared_dagger_driver``)."""
+    if grid.variants[run.variant].shared_dagger_driver.strip():
+        return None
+
+    def check(command: Sequence[str]) -> str | None:
+        foreign = foreign_drivers_on_disk(command, run.run_dir)
+        if not foreign:
+            return None
+        data, driver = foreign[0]
+        return (f"reads {data}, DAgger data driven by {driver}, not by this run's own policy "
+                f"(say why in variants.{run.variant}.shared_dagger_driver if that is the design)")
+    return check
 
 
 def execute(grid: GridConfig, run: Run, log: Callable[[str], None] = print) -> str:
@@ -193,7 +223,8 @@ def execute(grid: GridConfig, run: Run, log: Callable[[str], None] = print) -> s
     (d / "failed.json").unlink(missing_ok=True)  # a rerun of the grid retries a failed run
     (d / "running.json").write_text(json.dumps({"pid": os.getpid(), "started": time.time()}))
     try:
-        failure = _run_steps(d, step_commands(grid, run), grid.retries, run.label, log)
+        failure = _run_steps(d, step_commands(grid, run), grid.retries, run.label, log, output_dirs(grid),
+                             _data_check(grid, run))
         if failure is not None:
             (d / "failed.json").write_text(json.dumps(failure))
             return "failed"
@@ -202,6 +233,11 @@ def execute(grid: GridConfig, run: Run, log: Callable[[str], None] = print) -> s
         return "done"
     finally:
         (d / "running.json").unlink(missing_ok=True)
+
+
+def output_dirs(grid: GridConfig) -> list[Path]:
+    """The grid's own outputs (run directories, ledger): changes under them are not code changes."""
+    return [grid.grid_dir, grid.results_dir]
 
 
 def prepare_dir(grid: GridConfig) -> Path:
@@ -222,7 +258,7 @@ def prepare(grid: GridConfig, log: Callable[[str], None] = print) -> None:
     d.mkdir(parents=True, exist_ok=True)
     commands = prepare_commands(grid)
     ran = not all(step_done(d, i, c) for i, c in enumerate(commands))
-    failure = _run_steps(d, commands, grid.retries, "prepare", log)
+    failure = _run_steps(d, commands, grid.retries, "prepare", log, output_dirs(grid))
     if failure is not None:
         raise RuntimeError(f"prepare step {failure['step']} ({failure['command'][0]}) exited "
                            f"{failure['exit_code']}; no run started (log: {failure['log']})")
@@ -272,14 +308,18 @@ def _execute_remote(grid: GridConfig, run: Run, cwd: str) -> str:
     return execute(grid, run, log=lambda line: print(line, flush=True))
 
 
-def run_grid(grid: GridConfig, backend: LocalBackend | RayBackend,
-             log: Callable[[str], None] = print) -> dict[Run, str]:
-    """Every run not done yet, on ``backend``; returns each run's state afterwards."""
+def run_grid(grid: GridConfig, backend: LocalBackend | RayBackend, log: Callable[[str], None] = print,
+             allow_dirty: bool = False, allow_other_code: bool = False) -> dict[Run, str]:
+    """Every run not done yet, on ``backend``; returns each run's state afterwards. Before any
+    work the grid is pinned to this checkout's code (:func:`experiments.provenance.pin`: a dirty
+    tree, or code other than the pin, raises :class:`~experiments.provenance.ProvenanceError`
+    unless allowed)."""
     runs = plan(grid)
     for run in runs:
         archive(grid, run)  # runs finished by a grid process killed before it could record them
     todo = [r for r in runs if run_state(grid, r) in ("left", "failed")]
     if todo:
+        provenance.pin(grid.results_dir, provenance.code_state(output_dirs(grid)), allow_dirty, allow_other_code)
         prepare(grid, log)
     log(f"[experiment] {grid.name}: {len(runs)} runs, {len(runs) - len(todo)} done or running, {len(todo)} to run")
     results = backend.map(grid, todo, log) if todo else {}

@@ -1,7 +1,8 @@
 """drivesim-experiment: run a grid of variants × training seeds × evaluation cells, resumably,
-and write its tables with confidence intervals.
+and write its tables: intervals where the seeds allow them, paired tests, provenance.
 
     drivesim-experiment run GRID.yaml                  # local processes (grid.workers at once)
+    drivesim-experiment run GRID.yaml --allow-dirty    # uncommitted changes: recorded, and said in the report
     drivesim-experiment run GRID.yaml --backend ray --address auto   # each run a Ray task
     drivesim-experiment status GRID.yaml               # done / running / left / failed, ETA
     drivesim-experiment report GRID.yaml --out docs/results/NAME
@@ -40,6 +41,12 @@ def _status(grid) -> int:
     return 0
 
 
+def _states(grid) -> list[str]:
+    from experiments.runner import plan, run_state
+
+    return [run_state(grid, r) for r in plan(grid)]
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     p = argparse.ArgumentParser(prog="drivesim-experiment", description=__doc__.split("\n\n")[0],
@@ -50,6 +57,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--address", default=None, help="Ray cluster address (e.g. auto); default: a local Ray")
     p.add_argument("--workers", type=int, default=None, help="runs at once on the local backend (default: the grid's)")
     p.add_argument("--out", type=Path, default=None, help="report: output stem (default docs/results/<grid name>)")
+    p.add_argument("--allow-dirty", action="store_true",
+                   help="run: on a tree with uncommitted changes (the diff's hash is recorded, the report says so)")
+    p.add_argument("--allow-other-code", action="store_true",
+                   help="run: on other code than the grid is pinned to (the report flags those runs)")
     args = p.parse_args(argv)
     from experiments.config import load_grid
 
@@ -71,15 +82,21 @@ def main(argv: list[str] | None = None) -> int:
         path = write_report(grid, stem, "drivesim-experiment " + " ".join(shlex.quote(a) for a in argv))
         print(f"report: {path} (rows: {stem.with_suffix('.csv')})")
         return 0
-    from experiments.runner import LocalBackend, RayBackend, run_grid
+    from experiments.provenance import ProvenanceError, code_state, pin
+    from experiments.runner import LocalBackend, RayBackend, output_dirs, run_grid
 
     try:
+        if any(s in ("left", "failed") for s in _states(grid)):  # the pin is checked before any work
+            pin(grid.results_dir, code_state(output_dirs(grid)), args.allow_dirty, args.allow_other_code)
         backend = RayBackend(args.address) if args.backend == "ray" else LocalBackend(grid.workers)
     except RuntimeError as e:
         print(f"drivesim-experiment: error: {e}", file=sys.stderr)
         return 2
     try:
-        states = run_grid(grid, backend)
+        states = run_grid(grid, backend, allow_dirty=args.allow_dirty, allow_other_code=args.allow_other_code)
+    except ProvenanceError as e:
+        print(f"drivesim-experiment: error: {e}", file=sys.stderr)
+        return 2
     except RuntimeError as e:
         print(f"drivesim-experiment: error: {e}", file=sys.stderr)
         return 1

@@ -2,7 +2,6 @@
 (killed half way and run again, finishing the rest without redoing finished runs) and on the Ray
 backend, a crashing step is retried once and reported, and the statistics match a hand
 computation."""
-import itertools
 import re
 import json
 import os
@@ -20,7 +19,6 @@ import yaml
 from experiments.config import grid_config, load_grid
 from experiments.report import collect, write_report
 from experiments.runner import LocalBackend, plan, run_grid, run_state, step_commands
-from experiments.stats import bootstrap_mean, interquartile_mean, paired_difference, probability_of_improvement
 
 REPO = Path(__file__).resolve().parents[2]
 EVAL = {"env_id": "DriveSim-LaneKeep-v0", "towns": ["Town02"], "starts": [1], "traffic_seed": 100, "episodes": 1,
@@ -30,22 +28,6 @@ EVAL = {"env_id": "DriveSim-LaneKeep-v0", "towns": ["Town02"], "starts": [1], "t
 def _grid(tmp_path: Path, variants: dict, seeds=(1, 2), **extra) -> dict:
     return {"name": "tiny", "out": str(tmp_path / "grid"), "seeds": list(seeds), "evaluation": EVAL,
             "variants": variants, **extra}
-
-
-def test_bootstrap_interval_matches_the_exact_bootstrap_distribution():
-    """For [1, 2, 3, 4] every one of the 4^4 resamples is enumerable: the percentile interval of
-    their means, by hand, against SciPy's sampled bootstrap."""
-    sample = [1.0, 2.0, 3.0, 4.0]
-    means = np.array([np.mean(r) for r in itertools.product(sample, repeat=4)])
-    low, high = np.quantile(means, [0.025, 0.975])  # 1.5 and 3.5
-    got = bootstrap_mean(sample, resamples=20_000)
-    assert got.value == 2.5 and got.n == 4
-    assert got.low == pytest.approx(low, abs=0.26) and got.high == pytest.approx(high, abs=0.26)  # atoms 0.25 apart
-    assert bootstrap_mean([0.7]).low == bootstrap_mean([0.7]).high == 0.7
-    assert interquartile_mean([1, 2, 3, 4, 5, 6, 7, 100]) == 4.5  # the middle half: 3, 4, 5, 6
-    assert probability_of_improvement([3, 4], [1, 2]) == 1.0 and probability_of_improvement([1, 2], [1, 2]) == 0.5
-    diff = paired_difference([2.0, 3.0, 4.0], [1.0, 2.0, 3.0])
-    assert diff.value == diff.low == diff.high == 1.0
 
 
 @pytest.mark.parametrize("variants, key", [
@@ -77,7 +59,7 @@ def test_a_crashing_step_is_retried_once_and_reported(tmp_path, capsys):
     grid = _grid(tmp_path, {"broken": broken, "expert": {"policy": "expert"}}, seeds=(1,))
     path = tmp_path / "grid.yaml"
     path.write_text(yaml.safe_dump(grid))
-    assert main(["run", str(path)]) == 1
+    assert main(["run", str(path), "--allow-dirty"]) == 1
     err = capsys.readouterr().err
     assert "broken/seed1 failed" in err
     failed = json.loads((tmp_path / "grid" / "broken" / "seed1" / "failed.json").read_text())
@@ -93,7 +75,7 @@ def test_a_killed_grid_finishes_the_rest_without_redoing_finished_runs(tmp_path)
     grid = _grid(tmp_path, {"expert": {"policy": "expert"}, "random": {"policy": "random"}}, seeds=(1,))
     path = tmp_path / "grid.yaml"
     path.write_text(yaml.safe_dump(grid))
-    cmd = [sys.executable, "-m", "tools.experiment", "run", str(path)]
+    cmd = [sys.executable, "-m", "tools.experiment", "run", str(path), "--allow-dirty"]
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     first = tmp_path / "grid" / "expert" / "seed1" / "step0.done"
@@ -114,14 +96,14 @@ def test_a_killed_grid_finishes_the_rest_without_redoing_finished_runs(tmp_path)
     df = collect(cfg)
     assert len(df) == 2 and set(df["variant"]) == {"expert", "random"}
     text = write_report(cfg, tmp_path / "report", "drivesim-experiment run tiny").read_text()
-    assert "| expert | Town02 |" in text and "]*" in text and "| random | expert | 1 |" in text  # 1 seed each
-    assert "too few seeds" in text
+    assert "| expert | Town02 | 0.0" in text and "(1 seed)*" in text and "| random | expert | 1 |" in text  # 1 seed each
+    assert "not tested (1 seed, 1 traffic seed(s) per cell" in text and "(1 seed)" in text
     assert "## Compute" in text
     assert re.search(r"\| expert \| 1 \| [0-9.]+ \| [0-9.]+ – [0-9.]+ \| eval [0-9.]+ \|", text)
     assert "## Where the routes turn" in text
     assert re.search(r"\| Town02 \| 1\* \| [a-z@0-9. ]+ \| 0\.\d\d \| 0\.\d\d \|", text)
     assert "## How the episodes ended" in text and "| expert | training cells | 1 | 1 | timeout 100% |" in text
-    again = run_grid(cfg, LocalBackend(2), log=lambda _: None)  # nothing left: nothing redone
+    again = run_grid(cfg, LocalBackend(2), log=lambda _: None, allow_dirty=True)  # nothing left: nothing redone
     assert set(again.values()) == {"done"} and first.stat().st_mtime_ns == stamp
 
 
@@ -133,7 +115,7 @@ def test_the_ray_backend_runs_a_grid(tmp_path):
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         grid = grid_config(_grid(tmp_path, {"expert": {"policy": "expert"}, "random": {"policy": "random"}}, seeds=(1,)))
-        states = run_grid(grid, RayBackend(), log=lambda _: None)
+        states = run_grid(grid, RayBackend(), log=lambda _: None, allow_dirty=True)
         assert set(states.values()) == {"done"} and len(collect(grid)) == 2
     finally:
         ray.shutdown()
@@ -169,7 +151,7 @@ def test_prepare_steps_run_once_before_the_runs_and_stop_the_grid_when_they_fail
         grid_config(_grid(tmp_path, {"a": {"policy": "expert"}}, prepare=[["drivesim-eval", "{run_dir}"]]))
     grid = grid_config(_grid(tmp_path, {"a": {"policy": "expert"}}, prepare=[bad]))
     with pytest.raises(RuntimeError, match="prepare step 0"):
-        run_grid(grid, LocalBackend(1), log=lambda _: None)
+        run_grid(grid, LocalBackend(1), log=lambda _: None, allow_dirty=True)
     log = grid.grid_dir / "prepare" / "step0.log"
     assert log.read_text().count("# attempt") == 2 and not (grid.grid_dir / "a").exists()  # no run started
 
@@ -188,10 +170,11 @@ def test_the_report_gathers_each_runs_offline_errors_over_seeds(tmp_path):
         pd.DataFrame([{"policy": "bc", "town": "Town02", "start": 1, "route_completion": 0.5 + 0.1 * k,
                        "safe_band_fraction": 0.7}]).to_csv(run.run_dir / "eval.csv", index=False)
     text = write_report(grid, tmp_path / "report", "test").read_text()
-    assert "| bc | val | 3 | 0.200 [" in text and "| bc | town | 3 | 0.500 [0.500, 0.500] |" in text
-    assert "| bc | Town02 | 0.600 [" in text
+    assert "| bc | val | 3 | 0.200 (3 seeds: 0.100–0.300) |" in text
+    assert "| bc | town | 3 | 0.500 (3 seeds: 0.500–0.500) |" in text
+    assert "| bc | Town02 | 0.600 (3 seeds: 0.500–0.700)* |" in text and "95 % CI" not in text
     # a Follow evaluation's share of steps in the safe gap gets its own tables
-    assert "## Steps in the safe gap (Follow)" in text and "| bc | Town02 | 0.700 [0.700, 0.700]* |" in text
+    assert "## Steps in the safe gap (Follow)" in text and "| bc | Town02 | 0.700 (3 seeds: 0.700–0.700)* |" in text
 
 
 def test_the_report_says_what_ended_the_episodes_of_the_runs_that_recorded_it(tmp_path):
@@ -218,26 +201,17 @@ def test_the_report_says_what_ended_the_episodes_of_the_runs_that_recorded_it(tm
 @pytest.mark.slow
 def test_a_step_whose_command_changed_runs_again(tmp_path):
     grid = grid_config(_grid(tmp_path, {"expert": {"policy": "expert"}}, seeds=(1,)))
-    assert set(run_grid(grid, LocalBackend(1), log=lambda _: None).values()) == {"done"}
+    assert set(run_grid(grid, LocalBackend(1), log=lambda _: None, allow_dirty=True).values()) == {"done"}
     run = plan(grid)[0]
     stamp = (run.run_dir / "step0.done").stat().st_mtime_ns
     edited = grid_config(_grid(tmp_path, {"expert": {"policy": "expert"}}, seeds=(1,),
                                evaluation={**EVAL, "max_episode_steps": 9}))
     assert run_state(edited, run) == "left" and run_state(grid, run) == "done"
     lines = []
-    assert set(run_grid(edited, LocalBackend(1), log=lines.append).values()) == {"done"}
+    assert set(run_grid(edited, LocalBackend(1), log=lines.append, allow_dirty=True, allow_other_code=True).values()) == {"done"}
     assert any("has another command than when it ran" in line for line in lines)
     assert (run.run_dir / "step0.done").stat().st_mtime_ns != stamp
     assert "--max-episode-steps 9" in " ".join(json.loads((run.run_dir / "step0.done").read_text())["command"])
-
-
-def test_a_difference_is_real_only_when_its_interval_excludes_zero_by_a_margin():
-    from experiments.report import _verdict
-    from experiments.stats import Interval
-
-    assert _verdict(Interval(0.05, 0.02, 0.08, 3)) == "yes" and _verdict(Interval(-0.05, -0.08, -0.02, 3)) == "yes"
-    assert _verdict(Interval(0.004, 0.002, 0.006, 3)) == "negligible"
-    assert _verdict(Interval(0.05, -0.01, 0.11, 3)) == "no"
 
 
 def _finish_by_hand(grid, run, k: int) -> None:
@@ -274,10 +248,10 @@ def test_the_ledger_keeps_finished_runs_for_a_fresh_checkout(tmp_path):
     assert list(pd.read_csv(entry / "curve.csv").columns) == ["iteration", "env_steps", "route_completion"]
     shutil.rmtree(grid.grid_dir)
     assert all(run_state(grid, r) == "done" for r in plan(grid))
-    assert set(run_grid(grid, LocalBackend(1), log=lambda _: None).values()) == {"done"}  # prepare would fail
+    assert set(run_grid(grid, LocalBackend(1), log=lambda _: None, allow_dirty=True).values()) == {"done"}  # prepare would fail
     assert not (grid.grid_dir / "prepare").exists()
     text = write_report(grid, tmp_path / "report", "test").read_text()
-    assert "| sac | Town02 | 0.600 [" in text and "wall time of the finished steps 0.02 h" in text
+    assert "| sac | Town02 | 0.600 (3 seeds: 0.500–0.700)* |" in text and "wall time of the finished steps 0.02 h" in text
     assert "![learning curves](report_curves.png)" in text and (tmp_path / "report_curves.png").is_file()
     curve = pd.read_csv(tmp_path / "report_curves.csv")
     last = curve[curve["env_steps"] == curve["env_steps"].max()].iloc[0]

@@ -1,0 +1,157 @@
+"""A grid is tied to its code and its data: a dirty tree is refused (or recorded when allowed),
+code other than the pin is refused (or flagged in the report when allowed), every step records
+its code and the digests of what it read, and a variant may not learn from DAgger data another
+variant's policy drove."""
+import json
+import os
+import re
+import subprocess
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from experiments.config import grid_config
+from experiments.provenance import ProvenanceError, code_state, input_digests, pin
+from experiments.report import write_report
+from experiments.runner import LocalBackend, execute, plan, run_grid
+
+EVAL = {"env_id": "DriveSim-LaneKeep-v0", "towns": ["Town02"], "starts": [1], "episodes": 1, "max_episode_steps": 8}
+
+
+def _repo(path: Path) -> Path:
+    path.mkdir()
+    for args in (["init", "-q"], ["config", "user.email", "t@t"], ["config", "user.name", "t"]):
+        subprocess.run(["git", *args], cwd=path, check=True)
+    (path / "code.py").write_text("x = 1\n")
+    subprocess.run(["git", "add", "."], cwd=path, check=True)
+    subprocess.run(["git", "commit", "-qm", "one"], cwd=path, check=True)
+    return path
+
+
+def test_a_dirty_tree_is_refused_or_recorded_and_other_code_is_refused(tmp_path, monkeypatch):
+    repo = _repo(tmp_path / "repo")
+    monkeypatch.chdir(repo)
+    results = repo / "ledger"
+    clean = code_state([results])
+    assert not clean["dirty"] and len(clean["commit"]) == 40
+    (results / "rgb").mkdir(parents=True)
+    (results / "rgb" / "eval.csv").write_text("a\n")  # the grid's own outputs are not code
+    assert not code_state([results])["dirty"]
+    (repo / "code.py").write_text("x = 2\n")
+    dirty = code_state([results])
+    assert dirty["dirty"] and dirty["changed"] == ["code.py"] and dirty["diff_sha256"]
+    with pytest.raises(ProvenanceError, match=r"uncommitted changes \(code\.py\).*--allow-dirty"):
+        pin(results, dirty)
+    assert not (results / "grid.json").exists()  # refused before anything was written
+    pinned = pin(results, dirty, allow_dirty=True)
+    assert pinned["dirty"] and pinned["diff_sha256"] == dirty["diff_sha256"]
+    (repo / "code.py").write_text("x = 3\n")  # another diff on the same commit is other code
+    with pytest.raises(ProvenanceError, match="pinned to .* \\+ diff .*git worktree add"):
+        pin(results, code_state([results]), allow_dirty=True)
+    assert pin(results, code_state([results]), allow_dirty=True, allow_other_code=True) == pinned
+
+
+def _finished_by_hand(grid, run, code: dict, k: int) -> None:
+    run.run_dir.mkdir(parents=True)
+    from experiments.runner import step_commands
+
+    for i, command in enumerate(step_commands(grid, run)):
+        (run.run_dir / f"step{i}.done").write_text(json.dumps({
+            "command": command, "seconds": 1.0, "code": code, "code_unchanged": True,
+            "inputs": {f"{grid.grid_dir}/data/expert": "ab" * 32}}))
+    pd.DataFrame([{"policy": run.variant, "town": "Town02", "start": 1, "episodes": 1, "steps": 8,
+                   "route_completion": 0.1 * k}]).to_csv(run.run_dir / "eval.csv", index=False)
+
+
+def test_the_report_names_the_pin_and_flags_a_run_made_by_other_code(tmp_path):
+    from experiments.runner import archive
+
+    grid = grid_config({"name": "g", "out": str(tmp_path / "grid"), "results": str(tmp_path / "ledger"),
+                        "seeds": [1, 2], "evaluation": EVAL, "variants": {"bc": {"policy": "expert"}}})
+    ours = {"commit": "a" * 40, "dirty": False, "diff_sha256": None, "changed": []}
+    theirs = {"commit": "b" * 40, "dirty": True, "diff_sha256": "c" * 64, "changed": ["x.py"]}
+    pin(grid.results_dir, ours)
+    for k, (run, code) in enumerate(zip(plan(grid), (ours, theirs))):
+        _finished_by_hand(grid, run, code, k)
+        assert archive(grid, run)
+    entry = json.loads((grid.results_dir / "bc" / "seed2" / "run.json").read_text())
+    assert entry["code"][0] == theirs and entry["inputs"][0] == {f"{grid.grid_dir}/data/expert": "ab" * 32}
+    text = write_report(grid, tmp_path / "report", "test").read_text()
+    assert f"Pinned to `{'a' * 10}`, a clean tree" in text
+    assert "1 of 2 finished runs ran on the pinned code; flagged: bc/seed2." in text
+    assert f"| bc/seed2 | **other code: {'b' * 10} + diff cccccccc** | `{{grid_dir}}/data/expert` abababab" in text
+
+
+def test_every_step_records_its_code_and_the_digests_of_what_it_read(tmp_path, monkeypatch):
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "ep0.h5").write_bytes(b"frames")
+    (data / "card.json").write_text("{}")  # timings: not part of the digest
+    digests = input_digests(["tools.pretrain", "--data", str(data), "--out", str(tmp_path), "seed=1"])
+    assert list(digests) == [str(data)]
+    (data / "card.json").write_text('{"wall": 3}')
+    assert input_digests(["tools.pretrain", "--data", str(data)]) == digests
+    (data / "ep0.h5").write_bytes(b"other frames")
+    assert input_digests(["tools.pretrain", "--data", str(data)]) != digests
+
+    grid = grid_config({"name": "g", "out": str(tmp_path / "grid"), "seeds": [1], "evaluation": EVAL,
+                        "variants": {"random": {"policy": "random"}}})
+    calls = []
+    monkeypatch.setattr("experiments.runner.subprocess.call", lambda argv, **kw: calls.append(argv) or 0)
+    monkeypatch.setattr("experiments.runner.archive", lambda grid, run: True)
+    run = plan(grid)[0]
+    assert execute(grid, run, log=lambda _: None) == "done" and len(calls) == 1
+    marker = json.loads((run.run_dir / "step0.done").read_text())
+    assert marker["code"] == code_state([grid.grid_dir, grid.results_dir]) and marker["code_unchanged"] is True
+
+
+def test_a_grid_whose_dagger_driver_is_another_variants_policy_is_refused(tmp_path):
+    shared = [["drivesim-render", "dataset", "driver.policy={grid_dir}/prepare/bc0/bc.pt", "--out", "{grid_dir}/dagger"]]
+    reads = {"policy": "{run_dir}/bc/bc.pt", "steps": [
+        ["drivesim-pretrain", "--data", "{grid_dir}/expert", "{grid_dir}/dagger", "--out", "{run_dir}/bc"]]}
+    base = {"name": "g", "out": str(tmp_path / "grid"), "evaluation": EVAL, "prepare": shared}
+    with pytest.raises(ValueError, match=re.escape("variants.rgb.steps[0]: trains on {grid_dir}/dagger, DAgger data "
+                                                   "driven by {grid_dir}/prepare/bc0/bc.pt")):
+        grid_config({**base, "variants": {"rgb": reads}})
+    other = {"policy": "{run_dir}/sac", "steps": [
+        ["drivesim-train", "x", "train.prior_data.paths=[{grid_dir}/expert,{grid_dir}/dagger]"]]}
+    with pytest.raises(ValueError, match=re.escape("variants.rgb.steps[0]")):
+        grid_config({**base, "variants": {"rgb": other}})
+    # named as a deliberate design, it loads; its own policy's data always does
+    grid_config({**base, "variants": {"rgb": {**reads, "shared_dagger_driver": "one driver for all, by design"}}})
+    own = {"policy": "{run_dir}/bc/bc.pt", "steps": [
+        ["drivesim-render", "dataset", "driver.policy={run_dir}/bc0/bc.pt", "--out", "{run_dir}/dagger"],
+        ["drivesim-pretrain", "--data", "{run_dir}/dagger", "--out", "{run_dir}/bc"]]}
+    grid_config({**base, "prepare": [], "variants": {"rgb": own}})
+
+
+def test_data_from_outside_the_grid_driven_by_another_policy_is_refused_before_the_step(tmp_path, monkeypatch):
+    outside = tmp_path / "make_run_dagger"
+    outside.mkdir()
+    (outside / "dataset.yaml").write_text(yaml.safe_dump({"driver": {"policy": "runs/make_run/bc0/bc.pt"}}))
+    grid = grid_config({"name": "g", "out": str(tmp_path / "grid"), "seeds": [1], "evaluation": EVAL,
+                        "variants": {"bc": {"policy": "{run_dir}/bc/bc.pt", "steps": [
+                            ["drivesim-pretrain", "--data", str(outside), "--out", "{run_dir}/bc"]]}}})
+    monkeypatch.setattr("experiments.runner.subprocess.call", lambda *a, **kw: pytest.fail("the step ran"))
+    lines = []
+    states = run_grid(grid, LocalBackend(1), log=lines.append, allow_dirty=True)
+    assert set(states.values()) == {"failed"}
+    failed = json.loads((plan(grid)[0].run_dir / "failed.json").read_text())
+    assert "driven by runs/make_run/bc0/bc.pt" in failed["refused"] and any("refused" in line for line in lines)
+
+
+def test_the_cli_refuses_a_dirty_tree_in_one_line_before_any_work(tmp_path):
+    repo = _repo(tmp_path / "repo")
+    (repo / "code.py").write_text("x = 2\n")
+    grid = {"name": "g", "out": str(tmp_path / "grid"), "results": str(tmp_path / "ledger"), "seeds": [1],
+            "evaluation": EVAL, "variants": {"random": {"policy": "random"}}}
+    path = tmp_path / "grid.yaml"
+    path.write_text(yaml.safe_dump(grid))
+    root = Path(__file__).resolve().parents[2]
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    out = subprocess.run([os.sys.executable, "-m", "tools.experiment", "run", str(path)], cwd=repo, env=env,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and out.stderr.count("\n") == 1 and "uncommitted changes (code.py)" in out.stderr
+    assert not (tmp_path / "grid").exists() and not (tmp_path / "ledger").exists()
