@@ -19,9 +19,10 @@ from experiments import ledger
 from experiments.ledger import git_commit, prepare_history
 from experiments.runner import (outputs, plan, prepare_commands, run_seconds, run_state, step_commands,
                                 step_seconds)
+from experiments.report_headline import headline_lines, missing_endings
 from experiments.report_provenance import provenance_lines
-from experiments.stats import (MIN_SEEDS, MIN_TRAFFIC_SEEDS, NEGLIGIBLE, compare, fmt_p, min_permutation_p,
-                               summarise)
+from experiments.stats import (MIN_SEEDS, MIN_TRAFFIC_SEEDS, NEGLIGIBLE, PERMUTATION_LEVEL, compare, fmt_p,
+                               min_permutation_p, summarise)
 from scenes.route_summary import route_rows
 
 #: the metrics a report tabulates, where the runs' evaluations have them; Follow's
@@ -174,14 +175,15 @@ def sample_sizes(df: pd.DataFrame) -> str:
     return (f"Sample sizes: training seeds {seeds}; traffic seeds per cell {traffic_seeds(df)}. A difference is "
             f"tested only with at least {MIN_SEEDS} training seeds and {MIN_TRAFFIC_SEEDS} traffic seeds per cell, "
             f"and called significant only when both its stratified and its crossed 95 % intervals exclude 0 by "
-            f"{NEGLIGIBLE} or more; below {MIN_SEEDS} seeds a value shows the seeds' range and a difference the "
+            f"{NEGLIGIBLE} or more and the exact permutation p over seeds is under {PERMUTATION_LEVEL} (at "
+            f"{MIN_SEEDS} seeds: every seed agrees); below {MIN_SEEDS} seeds a value shows the seeds' range and a difference the "
             f"number of seeds that agree (\"k of n seeds\"), never an interval. With n seeds the exact two-sided "
             f"permutation p cannot fall below 2/2^n ({min_permutation_p(MIN_SEEDS):.4f} at {MIN_SEEDS}).")
 
 
 def endings_table(df: pd.DataFrame, grid: GridConfig) -> pd.DataFrame:
     """Per variant, on its training cells and on the others: what ended the episodes, over the
-    cells × seeds whose evaluation recorded it (runs evaluated before it was recorded are left out)."""
+    cells × seeds whose evaluation recorded it (:func:`missing_endings` names the others)."""
     columns = [f"ended_{n}" for n in ENDINGS]
     if not set(columns) <= set(df.columns):
         return pd.DataFrame()
@@ -277,7 +279,7 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
              "`*` marks a training cell.", ""]
     if not df.empty:
         lines += [sample_sizes(df), ""]
-    lines += provenance_lines(grid)
+    lines += headline_lines(df, grid) + provenance_lines(grid)
     made = prepare_history(grid, prepare_commands(grid))
     if made:
         same = all(m["same_as_first"] for m in made)
@@ -311,8 +313,11 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
         lines += ["## How the episodes ended", "",
                   "The first that held at an episode's last step: the route's end (success), a collision, off the "
                   "road, off the route (more than 8 m from it: a wrong turn), the lead lost, blocked, else the "
-                  "step limit (timeout). Only runs evaluated since this was recorded count.", "",
-                  markdown(endings), ""]
+                  "step limit (timeout).", "", markdown(endings), ""]
+    lacking = missing_endings(df)
+    if lacking:
+        lines += [f"**{len(lacking)} run(s) recorded no endings** (evaluated before endings were recorded; left out "
+                  f"above): {', '.join(lacking)}.", ""]
     compute = compute_table(grid)
     if not compute.empty:
         lines += ["## Compute", "",

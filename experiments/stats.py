@@ -33,6 +33,9 @@ RESAMPLES = 10_000
 MIN_SEEDS = 5  # training seeds a headline comparison needs before it is tested
 MIN_TRAFFIC_SEEDS = 3  # traffic seeds (episodes) per cell it needs
 NEGLIGIBLE = 0.01  # a difference smaller than this is not worth a claim, whatever its interval
+#: the exact seed-level permutation p a significant difference needs beside its intervals: at 5
+#: seeds the two-sided floor is 2/32 = 0.0625, so there it means every seed agrees
+PERMUTATION_LEVEL = 0.1
 EXACT_FLIPS = 16  # up to this many seeds the permutation test enumerates every sign flip
 
 
@@ -213,14 +216,14 @@ class Comparison:
                 f"[{self.crossed[0]:+.3f}, {self.crossed[1]:+.3f}]")
 
     def verdict(self) -> str:
-        """``significant`` only with enough samples and both intervals excluding 0 by at least
-        :data:`NEGLIGIBLE`; else why not."""
+        """``significant`` only with enough samples, both intervals excluding 0 by at least
+        :data:`NEGLIGIBLE` and the seeds' permutation p under :data:`PERMUTATION_LEVEL`; else why not."""
         if self.n_seeds < MIN_SEEDS or self.traffic_seeds < MIN_TRAFFIC_SEEDS:
             return (f"not tested ({seeds_text(self.n_seeds)}, {self.traffic_seeds} traffic seed(s) per cell; "
                     f"needs {MIN_SEEDS} and {MIN_TRAFFIC_SEEDS})")
         assert self.stratified is not None and self.crossed is not None
         excludes = all(lo > 0 or hi < 0 for lo, hi in (self.stratified, self.crossed))
-        if not excludes:
+        if not excludes or self.permutation_p >= PERMUTATION_LEVEL:
             return "not significant"
         return "significant" if abs(self.difference) >= NEGLIGIBLE else "negligible"
 
@@ -260,4 +263,5 @@ def band(sample: Sequence[float], resamples: int = RESAMPLES, seed: int = 0) -> 
 
 
 def fmt_p(p: float) -> str:
-    return "1" if p >= 0.9995 else f"{p:.3f}" if p >= 0.001 else f"{p:.1e}"
+    """A p-value in three significant digits (``0.0625``, ``1``)."""
+    return "1" if p >= 0.9995 else f"{p:.3g}"

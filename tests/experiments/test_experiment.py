@@ -196,6 +196,7 @@ def test_the_report_says_what_ended_the_episodes_of_the_runs_that_recorded_it(tm
     assert "## Steps in the safe gap" not in text  # LaneKeep's tables have no Follow column
     assert "| bc | training cells | 2 | 2 | off road 50%, off route 50% |" in text
     assert "| bc | other cells | 2 | 2 | success 100% |" in text
+    assert "**1 run(s) recorded no endings** (evaluated before endings were recorded; left out above): bc/seed1." in text
 
 
 @pytest.mark.slow
@@ -285,3 +286,25 @@ def test_each_making_of_the_prepare_models_is_recorded_with_its_digests(tmp_path
     assert len(history) == 3 and list(history[0]["files"]) == ["bc0/bc.pt"] and len(prepare_history(grid)) == 4
     assert history[0]["seconds"] == [90.0]  # each step's wall time, from its marker
     assert "**not** identical" in write_report(grid, tmp_path / "report", "test").read_text()
+
+
+def test_the_headline_reads_the_main_metric_where_trained_and_unseen_in_the_words_the_seeds_allow(tmp_path):
+    """Three seeds of two variants on a trained and an unseen town: means with the seeds' range,
+    "k of n seeds", no interval and no verdict of significance; Follow's success leads when present."""
+    evaluation = {**EVAL, "towns": ["Town01", "Town02"], "train_cells": [["Town01", 1]], "episodes": 3}
+    grid = grid_config({**_grid(tmp_path, {"rgb": {"policy": "expert"}, "fusion": {"policy": "expert"}},
+                                seeds=(1, 2, 3)), "evaluation": evaluation})
+    for k, run in enumerate(plan(grid)):
+        run.run_dir.mkdir(parents=True)
+        (run.run_dir / "step0.done").write_text(json.dumps({"command": step_commands(grid, run)[0], "seconds": 1.0}))
+        gain = 0.1 if run.variant == "fusion" else 0.0
+        pd.DataFrame([{"policy": run.variant, "town": t, "start": 1, "episodes": 3, "steps": 300,
+                       "route_completion": 0.2 + 0.1 * run.seed + gain, "followed_safely": 0.5 + gain,
+                       "collision_free": 1.0}
+                      for t in ("Town01", "Town02")]).to_csv(run.run_dir / "eval.csv", index=False)
+    text = write_report(grid, tmp_path / "report", "test").read_text()
+    head = text[text.index("## Headline"):text.index("## Provenance")]
+    assert "`followed_safely`" in head and "| rgb | 0.500 (3 seeds: 0.500–0.500) | 0.500 (3 seeds" in head
+    assert "- fusion − rgb, unseen towns: +0.100, 3 of 3 seeds higher; no interval; not tested (3 seeds" in head
+    assert "collision-free" not in text.lower()  # Follow's success replaces it
+    assert "95 % CI" not in text and "significant" not in head.replace("not tested", "")

@@ -76,6 +76,11 @@ def test_three_seeds_give_k_of_n_and_no_interval_five_give_one():
     assert compare(base + 0.1, base, traffic_seeds=1).verdict().startswith("not tested")  # one traffic seed
     noisy = compare(base + rng.normal(0, 0.2, size=base.shape), base, traffic_seeds=3)
     assert noisy.verdict() == "not significant"
+    # 4 of 5 seeds higher: the intervals may exclude 0, but the exact test over seeds (p 0.125) does not agree
+    four = base + np.array([0.10, 0.12, 0.11, 0.09, -0.005])[:, None]
+    mixed = compare(four, base, traffic_seeds=3)
+    assert mixed.permutation_p == 0.125 and mixed.seeds_words() == "4 of 5 seeds higher, 1 lower"
+    assert mixed.verdict() == "not significant"
     assert compare(base + 0.004, base, traffic_seeds=3).verdict() == "negligible"
     assert summarise(base).text().endswith("]") and summarise(base).stratified is not None
 
