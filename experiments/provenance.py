@@ -30,18 +30,20 @@ class ProvenanceError(RuntimeError):
     """The code is not what the grid may run on (dirty, or other than its pin)."""
 
 
-def _git(*args: str) -> str:
-    return subprocess.run(["git", *args], capture_output=True, text=True, check=True).stdout
+def _git(*args: str, root: Path | None = None) -> str:
+    where = ["-C", str(root)] if root is not None else []
+    return subprocess.run(["git", *where, *args], capture_output=True, text=True, check=True).stdout
 
 
-def code_state(exclude: Sequence[str | Path] = ()) -> dict:
-    """``{"commit", "dirty", "diff_sha256", "changed"}`` of the checkout in the working directory:
+def code_state(exclude: Sequence[str | Path] = (), root: Path | None = None) -> dict:
+    """``{"commit", "dirty", "diff_sha256", "changed"}`` of the checkout at ``root`` (default: the
+    working directory's):
     ``changed`` lists the modified or untracked files (outside ``exclude``), ``diff_sha256``
     hashes their changes, so two dirty states are told apart. ``commit`` is ``unknown`` outside git."""
     try:
-        commit = _git("rev-parse", "HEAD").strip()
-        top = Path(_git("rev-parse", "--show-toplevel").strip())
-        status = _git("status", "--porcelain=v1", "-z", "--untracked-files=all")
+        commit = _git("rev-parse", "HEAD", root=root).strip()
+        top = Path(_git("rev-parse", "--show-toplevel", root=root).strip())
+        status = _git("status", "--porcelain=v1", "-z", "--untracked-files=all", root=root)
     except (OSError, subprocess.CalledProcessError):
         return {"commit": "unknown", "dirty": False, "diff_sha256": None, "changed": []}
     skip = []
@@ -164,3 +166,26 @@ def input_digests(command: Sequence[str], skip: Sequence[str] = ()) -> dict[str,
                 if digest is not None:
                     out[value] = digest
     return out
+
+
+def pinned_checkout(results_dir: Path, where: Path) -> Path:
+    """A worktree of the grid's pinned commit under ``where`` (made once, ``git worktree add``), so
+    a grid goes on with the code it started on from any later checkout. Raises
+    :class:`ProvenanceError` when there is no pin or the pin was a dirty tree (not recreatable)."""
+    pinned = read_pin(results_dir)
+    if pinned is None:
+        raise ProvenanceError(f"--at-pin: the grid has no pin yet ({Path(results_dir) / PIN_FILE}); run it once first")
+    if pinned.get("dirty"):
+        raise ProvenanceError(f"--at-pin: the pin {code_text(pinned)} was a dirty tree, which git cannot recreate")
+    commit = str(pinned["commit"])
+    target = Path(where) / commit[:12]
+    if not (target / ".git").exists():
+        target.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            subprocess.run(["git", "worktree", "add", "--detach", str(target), commit], capture_output=True, text=True,
+                           check=True)
+        except (OSError, subprocess.CalledProcessError) as e:
+            detail = getattr(e, "stderr", "") or str(e)
+            raise ProvenanceError(f"--at-pin: cannot check out {commit[:10]} into {target}: "
+                                  f"{detail.strip().splitlines()[-1] if detail.strip() else e}") from None
+    return target

@@ -117,12 +117,14 @@ def run_seconds(grid: GridConfig, run: Run) -> float:
 
 def _run_steps(d: Path, commands: Sequence[Sequence[str]], retries: int, label: str,
                log: Callable[[str], None], outputs_dirs: Sequence[Path] = (),
-               check: Callable[[Sequence[str]], str | None] | None = None) -> dict | None:
+               check: Callable[[Sequence[str]], str | None] | None = None, code_dir: Path | None = None
+               ) -> dict | None:
     """Run the commands not yet marked done in ``d``, in order, each retried ``retries`` times;
     returns None when all are done, else the failure (step, command, exit code, log). A finished
     step's marker records the code it ran on (before it, and whether it was the same after it:
     ``outputs_dirs`` do not count as code) and the digests of the files its arguments name.
-    ``check`` may refuse a step just before it runs (a reason: the run fails without retries)."""
+    ``check`` may refuse a step just before it runs (a reason: the run fails without retries).
+    ``code_dir``: a checkout whose code the steps run (see :func:`step_argv`), else this one's."""
     changed = False
     for i, command in enumerate(commands):
         done = d / f"step{i}.done"
@@ -138,18 +140,18 @@ def _run_steps(d: Path, commands: Sequence[Sequence[str]], retries: int, label: 
             log(f"[experiment] {label}: step {i} ({command[0]}) refused: {refusal}")
             return {"step": i, "command": list(command), "exit_code": None, "refused": refusal,
                     "log": str(d / f"step{i}.log")}
-        argv = [sys.executable, "-m", *command]
+        argv, env = step_argv(command, code_dir)
         for attempt in range(retries + 1):
-            code = provenance.code_state(outputs_dirs)
+            code = provenance.code_state(outputs_dirs, code_dir)
             inputs = provenance.input_digests(command)
             t0 = time.time()
             with open(d / f"step{i}.log", "a") as out:
                 out.write(f"$ {' '.join(argv)}   # attempt {attempt + 1}\n")
                 out.flush()
-                rc = subprocess.call(argv, stdout=out, stderr=subprocess.STDOUT, cwd=os.getcwd())
+                rc = subprocess.call(argv, stdout=out, stderr=subprocess.STDOUT, cwd=os.getcwd(), env=env)
             if rc == 0:
                 seconds = time.time() - t0
-                unchanged = provenance.same_code(code, provenance.code_state(outputs_dirs))
+                unchanged = provenance.same_code(code, provenance.code_state(outputs_dirs, code_dir))
                 done.write_text(json.dumps({"command": list(command), "seconds": seconds, "attempts": attempt + 1,
                                             "code": code, "code_unchanged": unchanged, "inputs": inputs}))
                 break
@@ -216,7 +218,18 @@ def _data_check(grid: GridConfig, run: Run) -> Callable[[Sequence[str]], str | N
     return check
 
 
-def execute(grid: GridConfig, run: Run, log: Callable[[str], None] = print) -> str:
+def step_argv(command: Sequence[str], code_dir: Path | None) -> tuple[list[str], dict | None]:
+    """The argv and environment of a step: ``python -m <program> ...`` in this checkout's code, or
+    with ``code_dir`` (e.g. a worktree of the grid's pinned commit) first on the path and the
+    working directory kept off it (``-P``), so the code is that checkout's while every path
+    (run directories, ledger) stays relative to this one."""
+    if code_dir is None:
+        return [sys.executable, "-m", *command], None
+    path = os.pathsep.join([str(Path(code_dir).resolve()), *filter(None, [os.environ.get("PYTHONPATH")])])
+    return [sys.executable, "-P", "-m", *command], {**os.environ, "PYTHONPATH": path}
+
+
+def execute(grid: GridConfig, run: Run, log: Callable[[str], None] = print, code_dir: Path | None = None) -> str:
     """Run the unfinished steps of ``run`` in order; returns its final state (``done``/``failed``)."""
     d = run.run_dir
     d.mkdir(parents=True, exist_ok=True)
@@ -224,7 +237,7 @@ def execute(grid: GridConfig, run: Run, log: Callable[[str], None] = print) -> s
     (d / "running.json").write_text(json.dumps({"pid": os.getpid(), "started": time.time()}))
     try:
         failure = _run_steps(d, step_commands(grid, run), grid.retries, run.label, log, output_dirs(grid),
-                             _data_check(grid, run))
+                             _data_check(grid, run), code_dir)
         if failure is not None:
             (d / "failed.json").write_text(json.dumps(failure))
             return "failed"
@@ -250,7 +263,7 @@ def prepare_commands(grid: GridConfig) -> list[list[str]]:
             for step in grid.prepare]
 
 
-def prepare(grid: GridConfig, log: Callable[[str], None] = print) -> None:
+def prepare(grid: GridConfig, log: Callable[[str], None] = print, code_dir: Path | None = None) -> None:
     """The grid's ``prepare`` steps (once, resumable like a run's); raises RuntimeError when one fails."""
     if not grid.prepare:
         return
@@ -258,7 +271,7 @@ def prepare(grid: GridConfig, log: Callable[[str], None] = print) -> None:
     d.mkdir(parents=True, exist_ok=True)
     commands = prepare_commands(grid)
     ran = not all(step_done(d, i, c) for i, c in enumerate(commands))
-    failure = _run_steps(d, commands, grid.retries, "prepare", log, output_dirs(grid))
+    failure = _run_steps(d, commands, grid.retries, "prepare", log, output_dirs(grid), code_dir=code_dir)
     if failure is not None:
         raise RuntimeError(f"prepare step {failure['step']} ({failure['command'][0]}) exited "
                            f"{failure['exit_code']}; no run started (log: {failure['log']})")
@@ -275,9 +288,10 @@ class LocalBackend:
     def __init__(self, workers: int):
         self.workers = workers
 
-    def map(self, grid: GridConfig, runs: Sequence[Run], log: Callable[[str], None]) -> dict[Run, str]:
+    def map(self, grid: GridConfig, runs: Sequence[Run], log: Callable[[str], None],
+            code_dir: Path | None = None) -> dict[Run, str]:
         with ThreadPoolExecutor(max_workers=self.workers) as pool:  # each thread waits on subprocesses
-            return dict(zip(runs, pool.map(lambda r: execute(grid, r, log), runs)))
+            return dict(zip(runs, pool.map(lambda r: execute(grid, r, log, code_dir), runs)))
 
 
 class RayBackend:
@@ -293,34 +307,37 @@ class RayBackend:
         if not ray.is_initialized():
             ray.init(address=address, include_dashboard=False, log_to_driver=False)
 
-    def map(self, grid: GridConfig, runs: Sequence[Run], log: Callable[[str], None]) -> dict[Run, str]:
+    def map(self, grid: GridConfig, runs: Sequence[Run], log: Callable[[str], None],
+            code_dir: Path | None = None) -> dict[Run, str]:
         task = self.ray.remote(num_cpus=grid.cpus_per_run)(_execute_remote)
         cwd = os.getcwd()
-        refs = [task.remote(grid, run, cwd) for run in runs]
+        refs = [task.remote(grid, run, cwd, code_dir) for run in runs]
         states = self.ray.get(refs)
         for run, state in zip(runs, states):
             log(f"[experiment] {run.label}: {state}")
         return dict(zip(runs, states))
 
 
-def _execute_remote(grid: GridConfig, run: Run, cwd: str) -> str:
+def _execute_remote(grid: GridConfig, run: Run, cwd: str, code_dir: Path | None) -> str:
     os.chdir(cwd)
-    return execute(grid, run, log=lambda line: print(line, flush=True))
+    return execute(grid, run, lambda line: print(line, flush=True), code_dir)
 
 
 def run_grid(grid: GridConfig, backend: LocalBackend | RayBackend, log: Callable[[str], None] = print,
-             allow_dirty: bool = False, allow_other_code: bool = False) -> dict[Run, str]:
+             allow_dirty: bool = False, allow_other_code: bool = False, code_dir: Path | None = None
+             ) -> dict[Run, str]:
     """Every run not done yet, on ``backend``; returns each run's state afterwards. Before any
-    work the grid is pinned to this checkout's code (:func:`experiments.provenance.pin`: a dirty
-    tree, or code other than the pin, raises :class:`~experiments.provenance.ProvenanceError`
-    unless allowed)."""
+    work the grid is pinned to the code its steps run (this checkout's, or ``code_dir``'s:
+    :func:`experiments.provenance.pin`; a dirty tree, or code other than the pin, raises
+    :class:`~experiments.provenance.ProvenanceError` unless allowed)."""
     runs = plan(grid)
     for run in runs:
         archive(grid, run)  # runs finished by a grid process killed before it could record them
     todo = [r for r in runs if run_state(grid, r) in ("left", "failed")]
     if todo:
-        provenance.pin(grid.results_dir, provenance.code_state(output_dirs(grid)), allow_dirty, allow_other_code)
-        prepare(grid, log)
+        provenance.pin(grid.results_dir, provenance.code_state(output_dirs(grid), code_dir), allow_dirty,
+                       allow_other_code)
+        prepare(grid, log, code_dir)
     log(f"[experiment] {grid.name}: {len(runs)} runs, {len(runs) - len(todo)} done or running, {len(todo)} to run")
-    results = backend.map(grid, todo, log) if todo else {}
+    results = backend.map(grid, todo, log, code_dir) if todo else {}
     return {r: results.get(r, run_state(grid, r)) for r in runs}

@@ -3,6 +3,7 @@ and write its tables: intervals where the seeds allow them, paired tests, proven
 
     drivesim-experiment run GRID.yaml                  # local processes (grid.workers at once)
     drivesim-experiment run GRID.yaml --allow-dirty    # uncommitted changes: recorded, and said in the report
+    drivesim-experiment run GRID.yaml --at-pin         # go on from a later checkout with the pinned code
     drivesim-experiment run GRID.yaml --backend ray --address auto   # each run a Ray task
     drivesim-experiment status GRID.yaml               # done / running / left / failed, ETA
     drivesim-experiment report GRID.yaml --out docs/results/NAME
@@ -61,6 +62,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="run: on a tree with uncommitted changes (the diff's hash is recorded, the report says so)")
     p.add_argument("--allow-other-code", action="store_true",
                    help="run: on other code than the grid is pinned to (the report flags those runs)")
+    p.add_argument("--at-pin", action="store_true",
+                   help="run: the steps run the code of the grid's pinned commit (a worktree under runs/code/), "
+                        "so a grid goes on from a later checkout; its run directories and ledger stay here")
     args = p.parse_args(argv)
     from experiments.config import load_grid
 
@@ -82,18 +86,26 @@ def main(argv: list[str] | None = None) -> int:
         path = write_report(grid, stem, "drivesim-experiment " + " ".join(shlex.quote(a) for a in argv))
         print(f"report: {path} (rows: {stem.with_suffix('.csv')})")
         return 0
-    from experiments.provenance import ProvenanceError, code_state, pin
+    from experiments.provenance import ProvenanceError, code_state, pin, pinned_checkout
     from experiments.runner import LocalBackend, RayBackend, output_dirs, run_grid
 
+    code_dir = None
     try:
         if any(s in ("left", "failed") for s in _states(grid)):  # the pin is checked before any work
-            pin(grid.results_dir, code_state(output_dirs(grid)), args.allow_dirty, args.allow_other_code)
+            if args.at_pin:  # the pinned commit's code and, for a shipped grid, its grid file
+                code_dir = pinned_checkout(grid.results_dir, Path("runs/code"))
+                if not Path(args.grid).is_file():
+                    workers = grid.workers
+                    grid = load_grid(code_dir / "experiments" / "grids" / f"{grid.name}.yaml")
+                    grid.workers = workers
+            pin(grid.results_dir, code_state(output_dirs(grid), code_dir), args.allow_dirty, args.allow_other_code)
         backend = RayBackend(args.address) if args.backend == "ray" else LocalBackend(grid.workers)
     except RuntimeError as e:
         print(f"drivesim-experiment: error: {e}", file=sys.stderr)
         return 2
     try:
-        states = run_grid(grid, backend, allow_dirty=args.allow_dirty, allow_other_code=args.allow_other_code)
+        states = run_grid(grid, backend, allow_dirty=args.allow_dirty, allow_other_code=args.allow_other_code,
+                          code_dir=code_dir)
     except ProvenanceError as e:
         print(f"drivesim-experiment: error: {e}", file=sys.stderr)
         return 2

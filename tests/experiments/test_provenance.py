@@ -155,3 +155,27 @@ def test_the_cli_refuses_a_dirty_tree_in_one_line_before_any_work(tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "uncommitted changes (code.py)" in out.stderr
     assert not (tmp_path / "grid").exists() and not (tmp_path / "ledger").exists()
+
+
+def test_at_pin_runs_the_steps_with_the_pinned_commits_code_from_a_later_checkout(tmp_path, monkeypatch):
+    from experiments.provenance import pinned_checkout
+    from experiments.runner import step_argv
+
+    repo = _repo(tmp_path / "repo")
+    (repo / "probe.py").write_text("import pathlib; print(pathlib.Path(__file__).resolve().parent.name, 'one')\n")
+    subprocess.run(["git", "add", "."], cwd=repo, check=True)
+    subprocess.run(["git", "commit", "-qm", "probe"], cwd=repo, check=True)
+    monkeypatch.chdir(repo)
+    results = repo / "ledger"
+    with pytest.raises(ProvenanceError, match="no pin yet"):
+        pinned_checkout(results, repo / "runs" / "code")
+    pinned = pin(results, code_state([results]))
+    (repo / "probe.py").write_text("print('two')\n")  # a later commit
+    subprocess.run(["git", "commit", "-qam", "later"], cwd=repo, check=True)
+    checkout = pinned_checkout(results, repo / "runs" / "code")
+    assert checkout == repo / "runs" / "code" / pinned["commit"][:12]
+    assert pinned_checkout(results, repo / "runs" / "code") == checkout  # made once
+    assert code_state([], checkout)["commit"] == pinned["commit"] and not code_state([], checkout)["dirty"]
+    argv, env = step_argv(["probe"], checkout)
+    out = subprocess.run(argv, env=env, capture_output=True, text=True, check=True).stdout.split()
+    assert out == [checkout.name, "one"]  # the pinned code ran, not the working directory's probe.py
