@@ -23,6 +23,7 @@ from pathlib import Path
 import yaml
 
 from tools.output_paths import require_writable
+from tools.run_lock import lock_or_exit
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -78,6 +79,7 @@ def main(argv: list[str] | None = None) -> int:
 
             driver_policy(cfg.driver.policy, cfg.sensors)  # refused here, before any scene is built
             driver_loader = partial(driver_policy, sensors=cfg.sensors)
+        lock_or_exit("drivesim-render dataset", args.out)  # one collection per folder at a time
         prepare_root(args.out, cfg)
     except (ValueError, OSError) as e:
         print(f"drivesim-render dataset: {e}", file=sys.stderr)

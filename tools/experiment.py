@@ -89,6 +89,9 @@ def main(argv: list[str] | None = None) -> int:
     from experiments.provenance import ProvenanceError, code_state, pin, pinned_checkout
     from experiments.runner import LocalBackend, RayBackend, output_dirs, run_grid
 
+    from tools.run_lock import lock_or_exit
+
+    lock_or_exit("drivesim-experiment", grid.grid_dir)  # one grid process per grid at a time
     code_dir = None
     try:
         if any(s in ("left", "failed") for s in _states(grid)):  # the pin is checked before any work

@@ -23,6 +23,7 @@ from pathlib import Path
 import yaml
 
 from tools.output_paths import require_writable
+from tools.run_lock import lock_or_exit
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
@@ -117,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, ShardError, OSError) as e:
         print(f"drivesim-pretrain: error: {e}", file=sys.stderr)
         return 2
+    lock_or_exit("drivesim-pretrain", args.out)  # one BC run per folder at a time
     import torch
 
     from drivesim.sensors.suite import SensorSuiteConfig
@@ -142,7 +144,6 @@ def main(argv: list[str] | None = None) -> int:
     print(f"BC on {len(train)} frames of {len(train_paths)} episodes; validation: "
           + ", ".join(f"{k} {len(v)} frames" for k, v in validations.items()) + f" (loaded in {time.time() - t0:.0f} s)",
           flush=True)
-    args.out.mkdir(parents=True, exist_ok=True)
     run = {"config": to_plain(cfg), "data": [str(d) for d in args.data], "towns": args.towns, "val_data": str(args.val_data or ""),
            "train_episodes": [str(p) for p in train_paths], "val_episodes": [str(p) for p in held_out]}
     (args.out / "pretrain.yaml").write_text(yaml.safe_dump(run, sort_keys=False))

@@ -20,6 +20,7 @@ from typing import Any, Mapping
 import yaml
 
 from tools.output_paths import require_writable
+from tools.run_lock import lock_or_exit
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
@@ -128,6 +129,8 @@ def main(argv: list[str] | None = None) -> int:
         except BCFileError as e:
             print(f"drivesim-train: train.policy.pretrained: {e}", file=sys.stderr)
             return 2
+    if rank == 0:
+        lock_or_exit("drivesim-train", run_dir)  # one training per run directory at a time
     found = None
     if args.resume:  # a checkpoint of another policy shape or sensor suite is refused before the env is built
         from policies.rl.resume_check import check_resume
@@ -138,7 +141,6 @@ def main(argv: list[str] | None = None) -> int:
             print(f"drivesim-train: --resume: {e}", file=sys.stderr)
             return 2
     if rank == 0:
-        run_dir.mkdir(parents=True, exist_ok=True)
         saved = run_dir / "config.yaml"
         if args.resume and saved.exists():
             old = yaml.safe_load(saved.read_text())
