@@ -5,7 +5,8 @@ The lock is ``<folder>/.drivesim.lock``, held with an exclusive ``flock`` for th
 process (the kernel lets go of it when the process dies, however it dies) and holding the owner's
 pid, host, start time and command. A second process is refused with one line naming the holder.
 A lock left by a process that died without letting go (its file still names it, but nobody holds
-the ``flock``) is taken over, and the taker says so. A clean exit empties the file.
+the ``flock``) is taken over, and the taker says so. A clean exit empties the file. A process
+that asks again for a folder it holds gets its lock back.
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ import time
 from pathlib import Path
 
 LOCK_NAME = ".drivesim.lock"
+_HELD: dict[Path, "FolderLock"] = {}  # the locks this process holds, by their file
 
 
 class FolderLocked(RuntimeError):
@@ -60,6 +62,9 @@ def lock_folder(folder: str | os.PathLike, command: str | None = None) -> Folder
     """Take the lock of ``folder`` (made if missing) for this process, released at exit; raises
     :class:`FolderLocked` naming the holder when a live process has it."""
     path = Path(folder) / LOCK_NAME
+    held = _HELD.get(path.resolve())
+    if held is not None and held._fd >= 0:  # this process has it already (a program's main run twice)
+        return held
     path.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
@@ -76,6 +81,7 @@ def lock_folder(folder: str | os.PathLike, command: str | None = None) -> Folder
     os.write(fd, json.dumps(record).encode())
     os.fsync(fd)
     lock = FolderLock(path, fd, took_over)
+    _HELD[path.resolve()] = lock
     atexit.register(lock.release)
     return lock
 

@@ -2,7 +2,7 @@
 
     drivesim-bench soak env       # 10,000 LaneKeep steps with resets, then 50 env rebuilds across towns
     drivesim-bench soak traffic   # dense traffic on every preset: gridlocks and collisions
-    drivesim-bench soak train     # SIGKILL at random moments, --resume each time
+    drivesim-bench soak train     # SIGKILL at random moments, --resume-or-start each time
     drivesim-bench soak all --json soak.json
 
 ``env``: random actions (episodes end often, so resets are exercised), the default sensors.

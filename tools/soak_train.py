@@ -1,6 +1,6 @@
 """Training under SIGKILL: a run killed at random moments and resumed each time.
 
-Each round starts ``drivesim-train CONFIG --resume`` in a subprocess, waits until it has
+Each round starts ``drivesim-train CONFIG --resume-or-start`` in a subprocess, waits until it has
 logged progress, sleeps a random fraction of a second (with a save every few iterations, many
 kills land inside a save) and sends SIGKILL. Then it checks the newest good checkpoint: at most
 one save interval may be lost. A last round runs to the end. The metrics must then have one
@@ -47,7 +47,8 @@ def kill_and_resume(work: Path, kills: int, seed: int = 0, iterations: int = 800
     work.mkdir(parents=True, exist_ok=True)
     cfg_path, run = work / "config.yaml", work / "run"
     cfg_path.write_text(yaml.safe_dump(config or pendulum_config(iterations, save_interval)))
-    command = [sys.executable, "-m", "tools.train", str(cfg_path), "--run-dir", str(run), "--no-progress", "--resume"]
+    command = [sys.executable, "-m", "tools.train", str(cfg_path), "--run-dir", str(run), "--no-progress",
+               "--resume-or-start"]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}
     rng = random.Random(seed)
     rounds: list[dict[str, int]] = []

@@ -64,7 +64,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("config", help="YAML file or shipped config name (lanekeep_cpu, follow_cpu, lanekeep_paper)")
     p.add_argument("overrides", nargs="*", help="dotted overrides key.path=value (values parsed as YAML)")
     p.add_argument("--run-dir", help="run directory (default: experiment.run_dir/experiment.name)")
-    p.add_argument("--resume", action="store_true", help="continue from the newest good checkpoint in the run dir")
+    resume = p.add_mutually_exclusive_group()
+    resume.add_argument("--resume", action="store_true",
+                        help="continue from the newest good checkpoint in the run dir (refused if there is none)")
+    resume.add_argument("--resume-or-start", action="store_true",
+                        help="continue from the newest good checkpoint, or start fresh where there is none "
+                             "(a kill-and-resume loop)")
     p.add_argument("--no-eval", action="store_true", help="skip the evaluation table at the end")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (log lines instead)")
     p.add_argument("--print-config", action="store_true",
@@ -132,17 +137,19 @@ def main(argv: list[str] | None = None) -> int:
     if rank == 0:
         lock_or_exit("drivesim-train", run_dir)  # one training per run directory at a time
     found = None
-    if args.resume:  # a checkpoint of another policy shape or sensor suite is refused before the env is built
+    resuming = args.resume or args.resume_or_start
+    if resuming:  # a checkpoint of another policy shape or sensor suite is refused before the env is built
         from policies.rl.resume_check import check_resume
 
         try:
-            found = check_resume(run_dir / "checkpoints", to_plain(cfg.train.policy), cfg.env.id, cfg.env.kwargs)
+            found = check_resume(run_dir / "checkpoints", to_plain(cfg.train.policy), cfg.env.id, cfg.env.kwargs,
+                                 required=args.resume)
         except CheckpointError as e:
             print(f"drivesim-train: --resume: {e}", file=sys.stderr)
             return 2
     if rank == 0:
         saved = run_dir / "config.yaml"
-        if args.resume and saved.exists():
+        if resuming and saved.exists():
             old = yaml.safe_load(saved.read_text())
             if old.get("train", {}).get("policy") != to_plain(cfg.train.policy):
                 print(f"drivesim-train: warning: {saved} has another policy config; the checkpoint decides",
@@ -161,12 +168,12 @@ def main(argv: list[str] | None = None) -> int:
     if rank != 0:
         runner.ckpt_dir = run_dir / "checkpoints"  # every rank resumes from the same files
     try:
-        resumed = runner.resume(found) if args.resume else None
+        resumed = runner.resume(found) if found is not None else None  # read once, by check_resume
     except CheckpointError as e:  # what the pre-check could not see (weights of another shape)
         print(f"drivesim-train: --resume: {e}", file=sys.stderr)
         env.close()
         return 2
-    if args.resume and rank == 0:
+    if resuming and rank == 0:
         print(f"resumed from {resumed} (iteration {runner.iteration}, {runner.total_env_steps} env steps)"
               if resumed else "no usable checkpoint to resume from: starting fresh", flush=True)
     remaining = exp.iterations - runner.iteration

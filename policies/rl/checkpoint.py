@@ -142,12 +142,17 @@ def first_usable(paths: Iterable[Path], load_one: Callable[[Path], Any],
 
 
 def load_latest_good(directory: str | os.PathLike, obs_spec: Mapping[str, Any] | None = None,
-                     num_actions: int | None = None, map_location: str | torch.device = "cpu"
-                     ) -> tuple[Path, dict[str, Any]] | None:
-    """The newest checkpoint that loads and matches; each refused one is reported as a warning."""
+                     num_actions: int | None = None, map_location: str | torch.device = "cpu",
+                     refused: list[CheckpointError] | None = None) -> tuple[Path, dict[str, Any]] | None:
+    """The newest checkpoint that loads and matches; each refused one is reported as a warning
+    and, when ``refused`` is given, appended to it."""
+    def report(e: CheckpointError) -> None:
+        warnings.warn(f"skipping checkpoint: {e}", RuntimeWarning, stacklevel=5)
+        if refused is not None:
+            refused.append(e)
+
     return first_usable(reversed(list_checkpoints(directory)),
-                        lambda path: load(path, obs_spec, num_actions, map_location),
-                        lambda e: warnings.warn(f"skipping checkpoint: {e}", RuntimeWarning, stacklevel=4))
+                        lambda path: load(path, obs_spec, num_actions, map_location), report)
 
 
 def load_replay(path: Path, replay: Any, iteration: int) -> bool:

@@ -42,13 +42,19 @@ def mismatched_keys(payload: Mapping[str, Any], policy: Mapping[str, Any], env_i
 
 
 def check_resume(ckpt_dir: str | Path, policy: Mapping[str, Any], env_id: str,
-                 env_kwargs: Mapping[str, Any]) -> tuple[Path, dict[str, Any]] | None:
+                 env_kwargs: Mapping[str, Any], required: bool = False) -> tuple[Path, dict[str, Any]] | None:
     """The checkpoint ``--resume`` will use, ``(path, payload)`` for
-    :meth:`OffPolicyRunner.resume` (None if there is none); a
+    :meth:`OffPolicyRunner.resume` (None if there is none and not ``required``); a
     :class:`~policies.rl.checkpoint.CheckpointError` naming it and the mismatching keys if it
-    does not fit the config."""
-    found = ckpt.load_latest_good(ckpt_dir)
+    does not fit the config, and, when ``required``, naming the folder and every refused file
+    if none is usable."""
+    refused: list[ckpt.CheckpointError] = []
+    found = ckpt.load_latest_good(ckpt_dir, refused=refused)
     if found is None:
+        if required:
+            what = "no checkpoint" if not refused else "no usable checkpoint (refused: " + "; ".join(
+                str(e) for e in refused) + ")"
+            raise ckpt.CheckpointError(f"{ckpt_dir}: {what}; use --resume-or-start to start a fresh run there")
         return None
     path, payload = found
     bad = mismatched_keys(payload, policy, env_id, env_kwargs)

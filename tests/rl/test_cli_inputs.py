@@ -160,3 +160,34 @@ def test_bench_user_errors_are_one_line_and_exit_2(capsys):
         assert bench.main(argv) == 2
         err = capsys.readouterr().err.strip()
         assert err.startswith(needle) and len(err.splitlines()) == 1 and "Traceback" not in err, err
+
+
+def test_resume_means_it_a_folder_without_a_usable_checkpoint_is_refused_naming_the_files(tmp_path, capsys,
+                                                                                         monkeypatch):
+    cfg = pendulum_yaml(tmp_path / "p.yaml", 20, random_steps=10, learning_starts=10, log_interval=10,
+                        save_interval=10)
+
+    def no_env(*a, **k):
+        raise AssertionError("env built")
+
+    monkeypatch.setattr(train, "make_env", no_env)
+    missing = tmp_path / "nothing_here"
+    assert train.main([cfg, "--run-dir", str(missing), "--resume", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{missing / 'checkpoints'}: no checkpoint" in err
+    assert "--resume-or-start" in err and not (missing / "config.yaml").exists()
+    broken = tmp_path / "broken"
+    (broken / "checkpoints").mkdir(parents=True)
+    for name in ("model_00000010.pt", "model_00000020.pt"):
+        (broken / "checkpoints" / name).write_bytes(b"not a checkpoint")
+    with pytest.warns(RuntimeWarning) as warned:
+        assert train.main([cfg, "--run-dir", str(broken), "--resume", "--no-progress"]) == 2
+    assert len(warned) == 2  # each file read once
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no usable checkpoint (refused: " in err
+    assert "model_00000010.pt" in err and "model_00000020.pt" in err and not (broken / "config.yaml").exists()
+    monkeypatch.undo()
+    fresh = tmp_path / "fresh"
+    assert train.main([cfg, "--run-dir", str(fresh), "--resume-or-start", "--no-progress", "--no-eval"]) == 0
+    assert "no usable checkpoint to resume from: starting fresh" in capsys.readouterr().out
+    assert ckpt.list_checkpoints(fresh / "checkpoints")
