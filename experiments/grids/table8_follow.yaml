@@ -43,7 +43,7 @@ variants:
          --workers, "1", --out, "{run_dir}/data/dagger2"]
       - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/expert", "{run_dir}/data/dagger1",
          "{run_dir}/data/dagger2", --out, "{run_dir}/bc", --threads, "1", epochs=4, "seed={seed}", policy.fusion_overrides.fusion=baseline, "policy.fusion_overrides.modalities=[rgb]"]
-      - [drivesim-train, follow_cmd_cpu, --run-dir, "{run_dir}/sac", --resume, --no-eval, --no-progress,
+      - [drivesim-train, follow_cmd_cpu, --run-dir, "{run_dir}/sac", --resume-or-start, --no-eval, --no-progress,
          experiment.iterations=10000, train.save_interval=2000, train.keep_checkpoints=2, "train.seed={seed}",
          env.kwargs.start=1, "train.policy.pretrained={run_dir}/bc/bc.pt", train.prior_data.critic_updates=2000,
          "train.prior_data.paths=[{grid_dir}/data/expert,{run_dir}/data/dagger1,{run_dir}/data/dagger2]",
@@ -64,7 +64,7 @@ variants:
          --workers, "1", --out, "{run_dir}/data/dagger2"]
       - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/expert", "{run_dir}/data/dagger1",
          "{run_dir}/data/dagger2", --out, "{run_dir}/bc", --threads, "1", epochs=4, "seed={seed}", policy.fusion_overrides.fusion=full, "policy.fusion_overrides.modalities=[rgb,depth,lidar,radar]"]
-      - [drivesim-train, follow_cmd_cpu, --run-dir, "{run_dir}/sac", --resume, --no-eval, --no-progress,
+      - [drivesim-train, follow_cmd_cpu, --run-dir, "{run_dir}/sac", --resume-or-start, --no-eval, --no-progress,
          experiment.iterations=10000, train.save_interval=2000, train.keep_checkpoints=2, "train.seed={seed}",
          env.kwargs.start=1, "train.policy.pretrained={run_dir}/bc/bc.pt", train.prior_data.critic_updates=2000,
          "train.prior_data.paths=[{grid_dir}/data/expert,{run_dir}/data/dagger1,{run_dir}/data/dagger2]",
