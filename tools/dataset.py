@@ -60,6 +60,9 @@ def load_config(items: list[str]):  # -> DatasetConfig
 
 
 def main(argv: list[str] | None = None) -> int:
+    from policies.rl.bc_file import BCFileError
+    from policies.rl.checkpoint import CheckpointError
+
     args = parse_args(argv)
     require_writable("drivesim-render dataset", "--out", args.out)
     try:
@@ -81,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
             driver_loader = partial(driver_policy, sensors=cfg.sensors)
         lock_or_exit("drivesim-render dataset", args.out)  # one collection per folder at a time
         prepare_root(args.out, cfg)
-    except (ValueError, OSError) as e:
+    except (ValueError, OSError, CheckpointError, BCFileError) as e:  # a refused driver file too
         print(f"drivesim-render dataset: {e}", file=sys.stderr)
         return 2
     from drivesim.dataset import collect

@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import drivesim  # noqa: F401  (registers the envs)
     from drivesim.evaluation import evaluate_policies, write_tables
-    from drivesim.evaluation.rollout import EvaluationInterrupted, check_grid
+    from drivesim.evaluation.rollout import EvaluationInterrupted, check_env_id, check_grid
     from policies.evaluation import policy_label, resolve_policy
     from policies.rl.checkpoint import CheckpointError
 
@@ -72,6 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs["traffic_density"] = args.traffic_density
     out = Path(args.out)
     try:
+        check_env_id(args.env_id)
         check_grid(args.towns, args.starts)
         policies = {label: resolve_policy(spec, args.device, args.seed) for label, spec in labelled}
         for label, resolved in policies.items():

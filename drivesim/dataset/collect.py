@@ -79,6 +79,13 @@ class DatasetConfig:
             require(1 <= start <= 4, f"{at}starts[{i}]", f"must be 1-4, got {start}")
         for name in ("tasks", "towns", "starts", "seeds"):
             require(len(getattr(self, name)) > 0, f"{at}{name}", "must not be empty")
+        from scenes import resolve_spec
+
+        for i, town in enumerate(self.towns):  # here, not in a worker after the first scenes are built
+            try:
+                resolve_spec(town)
+            except (ValueError, OSError) as e:
+                raise config_error(f"{at}towns[{i}]", str(e).removeprefix("town: ")) from None
         require(self.max_episode_steps >= 1, f"{at}max_episode_steps", f"must be >= 1, got {self.max_episode_steps}")
         require(self.compact_float in COMPACT_FLOATS, f"{at}compact_float",
                 f"must be one of {', '.join(COMPACT_FLOATS)}, got {self.compact_float!r}")

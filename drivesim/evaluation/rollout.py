@@ -209,6 +209,13 @@ class EvaluationInterrupted(KeyboardInterrupt):
         self.results = results
 
 
+def check_env_id(env_id: str) -> None:
+    """``ValueError`` naming ``env_id`` when no env is registered under it (before any episode)."""
+    if env_id not in gym.registry:
+        known = sorted(k for k in gym.registry if k.startswith("DriveSim-"))
+        raise ValueError(f"--env-id: {env_id!r} is not a registered env (drivesim's: {', '.join(known)})")
+
+
 def check_grid(towns: list[str], starts: list[Any]) -> None:
     """Every town and start of a grid resolves (``ValueError`` naming the first bad one), so a
     typo is found before any episode runs."""
@@ -241,6 +248,7 @@ def evaluate_policies(policies: Mapping[str, PolicySpec], env_id: str, towns: li
 
     from drivesim.evaluation.video import EpisodeRecorder
 
+    check_env_id(env_id)
     check_grid(towns, starts)
     results: dict[str, list[EpisodeResult]] = {}
     bar = tqdm(total=len(policies) * len(towns) * len(starts) * episodes, unit="ep", desc="eval",

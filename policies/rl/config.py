@@ -289,8 +289,12 @@ def run_config(data: Mapping[str, Any] | RunConfig | None) -> RunConfig:
 
 def load_run_config(path: str | os.PathLike, overrides: list[str] | None = None) -> RunConfig:
     """Defaults <- the YAML file at ``path`` <- dotted ``overrides``, checked."""
-    with open(path) as f:
-        data = yaml.safe_load(f) or {}
+    try:
+        with open(path) as f:
+            data = yaml.safe_load(f) or {}
+    except yaml.YAMLError as e:  # a python tag among them: safe_load refuses to build the object
+        first = str(e).splitlines()
+        raise ValueError(f"{path}: not a plain YAML config ({' '.join(line.strip() for line in first[:2])})") from None
     require(isinstance(data, dict), str(path), "the config file must hold a mapping")
     return run_config(deep_update(data, parse_overrides(overrides or [])))
 

@@ -191,3 +191,35 @@ def test_resume_means_it_a_folder_without_a_usable_checkpoint_is_refused_naming_
     assert train.main([cfg, "--run-dir", str(fresh), "--resume-or-start", "--no-progress", "--no-eval"]) == 0
     assert "no usable checkpoint to resume from: starting fresh" in capsys.readouterr().out
     assert ckpt.list_checkpoints(fresh / "checkpoints")
+
+
+def _returns_2_in_one_line(capsys, code: int, *needles: str) -> None:
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    for needle in needles:
+        assert needle in err, err
+
+
+def test_bad_towns_ids_driver_files_and_yaml_tags_are_one_line_before_any_work(tmp_path, capsys, monkeypatch):
+    """What used to surface as a traceback (a worker's, after scenes were built) or as an
+    'incomplete' evaluation: each is refused in the parent, naming the culprit."""
+    monkeypatch.setattr("drivesim.dataset.collect", lambda *a, **k: pytest.fail("collection started"))
+    monkeypatch.setattr(rollout, "_run_cell", lambda *a, **k: pytest.fail("an episode ran"))
+    out = tmp_path / "out"
+    _returns_2_in_one_line(capsys, dataset.main(["towns=[Town01,Town99]", "--out", str(out)]),
+                           "towns[1]: unknown town 'Town99'")
+    crafted = tmp_path / "crafted.pt"
+
+    class Runs:
+        def __reduce__(self):
+            return (print, ("ran",))
+
+    torch.save({"policy": Runs()}, crafted)
+    _returns_2_in_one_line(capsys, dataset.main([f"driver.policy={crafted}", "--out", str(out)]),
+                           str(crafted), "refused")
+    _returns_2_in_one_line(capsys, eval_cli.main(["--env-id", "DriveSim-Bogus-v0", "--policy", "random", "--out",
+                                                  str(out / "t")]), "--env-id: 'DriveSim-Bogus-v0'")
+    tagged = tmp_path / "tagged.yaml"
+    tagged.write_text('experiment: !!python/object/apply:print ["ran"]\n')
+    _returns_2_in_one_line(capsys, train.main([str(tagged)]), str(tagged), "not a plain YAML config")
+    assert not out.exists()
