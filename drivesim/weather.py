@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -53,6 +53,9 @@ class WeatherConfig:
     within ``shadow_extent_m`` of the ego (with or without ``enabled``). ``npc_beams``: how many
     of the NPC cars nearest the ego light the road at night (each a spot light every pixel pays
     for, by day too: README, Benchmarks)."""
+
+    #: what acts with or without ``enabled`` (configtools does not refuse it while weather is off)
+    ACTIVE_WHEN_OFF: ClassVar[tuple[str, ...]] = ("shadows", "shadow_extent_m")
 
     enabled: bool = False
     time_of_day_h: float = 12.0

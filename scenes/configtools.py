@@ -114,9 +114,31 @@ def from_dict(cls: type[T], data: Mapping[str, Any] | T | None, prefix: str = ""
     if missing:
         raise config_error(_join(prefix, missing[0]), "missing")
     obj = cls(**kwargs)
+    _refuse_settings_of_a_section_that_is_off(obj, fields, kwargs, prefix)
     if validate and hasattr(obj, "validate"):
         obj.validate(prefix)
     return obj
+
+
+def _refuse_settings_of_a_section_that_is_off(obj: Any, fields: Mapping[str, dataclasses.Field],
+                                              given: Mapping[str, Any], prefix: str) -> None:
+    """A section that is off by default (an ``enabled`` field defaulting to False: the radar, the
+    semantic camera, weather, walkers ...) left off while other settings of it were given: those
+    settings would do nothing, silently. Refused, naming the first, rather than turned on, so a
+    run's sensors and world never change without ``enabled`` saying so."""
+    flag = fields.get("enabled")
+    if flag is None or flag.default is not False or getattr(obj, "enabled", True):
+        return
+    for name, value in given.items():
+        if name == "enabled" or name in getattr(type(obj), "ACTIVE_WHEN_OFF", ()):
+            continue
+        field = fields[name]
+        default = field.default if field.default is not dataclasses.MISSING else (
+            field.default_factory() if field.default_factory is not dataclasses.MISSING else dataclasses.MISSING)
+        if value != default:
+            section = prefix or type(obj).__name__
+            raise config_error(_join(prefix, name), f"set while {section} is off (enabled defaults to false): "
+                               f"add {section}.enabled=true, or leave the setting out")
 
 
 def to_plain(cfg: Any) -> Any:

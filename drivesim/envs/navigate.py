@@ -58,7 +58,8 @@ class NavigateEnv(LaneKeepEnv):
         self.blocked_s = float(blocked_s)
         given_weather = set((world or {}).get("weather") or {}) - {"enabled"}
         world = _switched_on(world, "world", ("traffic_lights", "pedestrians", "weather"))
-        if not given_weather:  # a new time of day, fog and rain each episode unless the weather is given
+        if not given_weather and world["weather"].get("enabled"):  # a new time of day, fog and rain each episode
+            # unless the weather is given (or turned off)
             world["weather"] = {"randomize": True, **world["weather"]}
         traffic = _switched_on(traffic, "traffic", ("lane_changes",))
         self._nav_starts: dict[int, Any] = {}

@@ -71,3 +71,27 @@ def test_vehicle_config_validation():
         VehicleConfig.from_dict({"wheelbase": 0})
     with pytest.raises(ValueError, match=r"^vehicle\.mass:"):
         VehicleConfig.from_dict({"mass": 1500})
+
+
+def test_settings_of_a_section_that_is_off_are_refused_not_ignored():
+    """Settings for a sensor or world feature that is off by default, left off, would do nothing:
+    refused naming the key; with enabled they take effect; a saved config round-trips."""
+    import pytest
+
+    from drivesim.sensors.suite import SensorSuiteConfig
+    from drivesim.weather import WeatherConfig
+    from scenes.configtools import from_dict
+
+    with pytest.raises(ValueError, match=r"^sensors\.semantic\.width: set while sensors\.semantic is off"):
+        SensorSuiteConfig.from_dict({"semantic": {"width": 64, "height": 64}})
+    with pytest.raises(ValueError, match=r"^sensors\.radar\.num_detections: .*add sensors\.radar\.enabled=true"):
+        SensorSuiteConfig.from_dict({"radar": {"enabled": False, "num_detections": 128}})
+    on = SensorSuiteConfig.from_dict({"semantic": {"enabled": True, "width": 64, "height": 64}})
+    assert "semantic" in on.enabled and on.configs["semantic"].width == 64
+    assert SensorSuiteConfig.from_dict(SensorSuiteConfig.from_dict(None).to_dict()) == SensorSuiteConfig.from_dict(None)
+    field = next(f for f in WeatherConfig.__dataclass_fields__ if f != "enabled")
+    default = getattr(WeatherConfig(), field)
+    other = (not default) if isinstance(default, bool) else (default + 1 if isinstance(default, (int, float)) else None)
+    if other is not None:
+        with pytest.raises(ValueError, match=rf"^world\.weather\.{field}: set while world\.weather is off"):
+            from_dict(WeatherConfig, {field: other}, "world.weather")
