@@ -16,6 +16,7 @@ episodes and on ``--val-data`` (a dataset of towns it does not train on). Writes
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 from pathlib import Path
@@ -40,6 +41,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--out", type=Path, default=Path("runs/bc"))
     p.add_argument("--threads", type=int, default=1,
                    help="torch intra-op threads (default 1: on two shared cores one thread ran a BC update 1.7x faster than two)")
+    resume = p.add_mutually_exclusive_group()
+    resume.add_argument("--resume", action="store_true",
+                        help="go on from --out's resume point (refused where there is none)")
+    resume.add_argument("--resume-or-start", action="store_true",
+                        help="go on from --out's resume point, or start where there is none")
     args = p.parse_intermixed_args(argv)
     # ``--data A B epochs=4``: the greedy --data list took the config items that followed it
     taken = [d for d in args.data if not d.is_dir() and ("=" in str(d) or d.suffix == ".yaml")]
@@ -121,6 +127,9 @@ def main(argv: list[str] | None = None) -> int:
     lock_or_exit("drivesim-pretrain", args.out)  # one BC run per folder at a time
     import torch
 
+    from policies.pretrain import bc_resume
+    from policies.pretrain.driving_train import BCStopped
+
     from drivesim.sensors.suite import SensorSuiteConfig
     from policies.pretrain.driving import DrivingDataset
     from policies.pretrain.driving_train import train_bc
@@ -128,6 +137,13 @@ def main(argv: list[str] | None = None) -> int:
 
     torch.set_num_threads(args.threads)
     train_paths, held_out = split_episodes(paths, cfg.val_fraction, cfg.seed)
+    made_with = bc_resume.fingerprint(to_plain(cfg), train_paths)
+    try:  # before any data is loaded
+        resume_from = bc_resume.read(args.out, made_with, required=args.resume) \
+            if args.resume or args.resume_or_start else None
+    except bc_resume.BCResumeError as e:
+        print(f"drivesim-pretrain: error: --resume: {e}", file=sys.stderr)
+        return 2
     t0 = time.time()
     state = SensorSuiteConfig.from_dict(sensors).state
     layout = state.layout() if state.enabled else None
@@ -147,8 +163,16 @@ def main(argv: list[str] | None = None) -> int:
     run = {"config": to_plain(cfg), "data": [str(d) for d in args.data], "towns": args.towns, "val_data": str(args.val_data or ""),
            "train_episodes": [str(p) for p in train_paths], "val_episodes": [str(p) for p in held_out]}
     (args.out / "pretrain.yaml").write_text(yaml.safe_dump(run, sort_keys=False))
-    row = train_bc(train, validations, cfg, args.out,
-                   extra={"sensors": sensors, "state_layout": layout or []})
+    try:
+        row = train_bc(train, validations, cfg, args.out, extra={"sensors": sensors, "state_layout": layout or []},
+                       made_with=made_with, resume_from=resume_from)
+    except BCStopped as stop:
+        print(f"{stop}; resume point saved in {bc_resume.path(args.out)}; continue with --resume", flush=True)
+        return 128 + int(getattr(signal, stop.signal_name))  # the shell's code for a signalled stop
+    except OSError as e:  # a full disk: the previous resume point is whole (written atomically)
+        print(f"drivesim-pretrain: error: cannot write to {args.out}: {e.strerror or e}; its last resume point is "
+              "intact: continue with --resume", file=sys.stderr)
+        return 1
     print(f"done: {row['updates']} updates in {row['seconds']:.0f} s; weights {args.out / 'bc.pt'}")
     return 0
 

@@ -13,9 +13,11 @@ from typing import Any, Callable, Mapping
 import numpy as np
 import torch
 
+from policies.pretrain import bc_resume
 from policies.pretrain.driving import DrivingDataset
 from policies.pretrain.driving_model import AUX_LABELS, DrivingModel
 from policies.rl.config import PolicyConfig
+from policies.rl.stop_signals import StopSignals
 from scenes.configtools import require
 
 
@@ -35,6 +37,7 @@ class BCConfig:
     balance_power: float = 0.0
     balance_bins: int = 8  # bins per action dimension of that frequency histogram
     random_shift_pad: int = 4  # as the SAC configs
+    save_interval: int = 500  # updates between resume points (and one at every epoch's end); 0 = epochs only
     val_fraction: float = 0.15  # held-out episodes of the training towns
     seed: int = 0
     # overrides of the datasets' sensor config for the model; only the state may change, to
@@ -53,6 +56,7 @@ class BCConfig:
         require(0.0 <= self.balance_power <= 1.0, f"{at}balance_power", f"must be in [0, 1], got {self.balance_power}")
         require(self.balance_bins >= 2, f"{at}balance_bins", f"must be >= 2, got {self.balance_bins}")
         require(self.random_shift_pad >= 0, f"{at}random_shift_pad", f"must be >= 0, got {self.random_shift_pad}")
+        require(self.save_interval >= 0, f"{at}save_interval", f"must be >= 0, got {self.save_interval}")
         require(0.0 <= self.val_fraction < 1.0, f"{at}val_fraction", f"must be in [0, 1), got {self.val_fraction}")
         self.policy.validate(f"{at}policy")
 
@@ -107,10 +111,24 @@ def evaluate(model: DrivingModel, ds: DrivingDataset, batch_size: int = 128) -> 
     return {f"mae_{k}": float(torch.cat(v).mean()) for k, v in err.items()}
 
 
+class BCStopped(Exception):
+    """A stop signal (SIGTERM, Ctrl-C) ended a BC run after it saved its resume point."""
+
+    def __init__(self, signal_name: str, updates: int):
+        super().__init__(f"stopped by {signal_name} at update {updates}")
+        self.signal_name, self.updates = signal_name, updates
+
+
 def train_bc(train: DrivingDataset, validations: Mapping[str, DrivingDataset], cfg: BCConfig, out: Path,
-             extra: Mapping[str, Any] | None = None, log: Callable[[str], None] = print) -> dict[str, Any]:
+             extra: Mapping[str, Any] | None = None, log: Callable[[str], None] = print,
+             made_with: Mapping[str, Any] | None = None, resume_from: Mapping[str, Any] | None = None
+             ) -> dict[str, Any]:
     """Train, evaluating after every epoch; writes ``metrics.csv`` and ``bc.pt`` (last epoch) under
-    ``out``. Returns the last metrics row."""
+    ``out``. Returns the last metrics row. Every ``cfg.save_interval`` updates, at every epoch's end
+    and on SIGTERM / Ctrl-C (then :class:`BCStopped` is raised) the resume point is saved
+    (:mod:`policies.pretrain.bc_resume`, with ``made_with``); ``resume_from`` (one read by
+    :func:`bc_resume.read`) goes on from it, and the run ends as an uninterrupted one would
+    (bit-identical on one thread)."""
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     spec = {g: (tuple(v.shape[1:]), v.dtype) for g, v in train.obs.items()}
@@ -122,39 +140,55 @@ def train_bc(train: DrivingDataset, validations: Mapping[str, DrivingDataset], c
     total = cfg.epochs * per_epoch if not cfg.max_updates else min(cfg.max_updates, cfg.epochs * per_epoch)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=total, pct_start=0.1)
     out.mkdir(parents=True, exist_ok=True)
-    rows: list[dict[str, Any]] = []
-    updates, t0 = 0, time.time()
     gen = torch.Generator().manual_seed(cfg.seed)
     weights = action_balance_weights(train.action, cfg.balance_bins, cfg.balance_power) if cfg.balance_power else None
-    for epoch in range(1, cfg.epochs + 1):
-        model.train()
-        sums: dict[str, float] = {}
-        batches = 0
-        order = torch.randperm(len(train), generator=gen) if weights is None else \
-            torch.multinomial(weights, len(train), replacement=True, generator=gen)
-        for i in range(0, len(order), cfg.batch_size):
-            if updates >= total:
+    made_with = dict(made_with or {})
+    p = bc_resume.restore(resume_from, model, opt, sched, gen) if resume_from else bc_resume.Progress()
+    if resume_from:
+        log(f"resumed at epoch {p.epoch}, update {p.updates} of {total}")
+    t0 = time.time() - p.seconds
+
+    def save() -> None:
+        p.seconds = time.time() - t0
+        bc_resume.save(out, model, opt, sched, gen, p, made_with)
+
+    with StopSignals() as signals:
+        while p.epoch <= cfg.epochs and (p.updates < total or p.order is not None):
+            model.train()
+            if p.order is None:
+                p.order = torch.randperm(len(train), generator=gen) if weights is None else \
+                    torch.multinomial(weights, len(train), replacement=True, generator=gen)
+                p.position, p.sums, p.batches = 0, {}, 0
+            while p.position < len(p.order) and p.updates < total:
+                obs, action, labels = train.batch(p.order[p.position:p.position + cfg.batch_size])
+                loss, parts = losses(model, obs, action, labels, cfg.aux_weight)
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(params, 10.0)
+                opt.step()
+                sched.step()
+                p.position += cfg.batch_size
+                p.updates += 1
+                p.batches += 1
+                for k, v in parts.items():
+                    p.sums[k] = p.sums.get(k, 0.0) + v
+                if signals.received is not None:
+                    save()
+                    raise BCStopped(signals.name, p.updates)
+                if cfg.save_interval and p.updates % cfg.save_interval == 0:
+                    save()
+            row: dict[str, Any] = {"epoch": p.epoch, "updates": p.updates,
+                                   **{f"train_{k}": v / max(p.batches, 1) for k, v in p.sums.items()}}
+            for name, ds in validations.items():
+                row.update({f"{name}_{k}": v for k, v in evaluate(model, ds).items()})
+            row["seconds"] = time.time() - t0
+            p.rows.append(row)
+            log(_row_line(row))
+            p.order, p.epoch = None, p.epoch + 1
+            save()
+            if p.updates >= total:
                 break
-            obs, action, labels = train.batch(order[i:i + cfg.batch_size])
-            loss, parts = losses(model, obs, action, labels, cfg.aux_weight)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(params, 10.0)
-            opt.step()
-            sched.step()
-            updates += 1
-            batches += 1
-            for k, v in parts.items():
-                sums[k] = sums.get(k, 0.0) + v
-        row: dict[str, Any] = {"epoch": epoch, "updates": updates,
-                               **{f"train_{k}": v / max(batches, 1) for k, v in sums.items()}}
-        for name, ds in validations.items():
-            row.update({f"{name}_{k}": v for k, v in evaluate(model, ds).items()})
-        row["seconds"] = time.time() - t0
-        rows.append(row)
-        log(_row_line(row))
-        if updates >= total:
-            break
+    rows = p.rows
     with open(out / "metrics.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[-1]))
         writer.writeheader()
