@@ -17,13 +17,15 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 from experiments import ledger, provenance
 from experiments.config import PROGRAMS, GridConfig
@@ -82,7 +84,8 @@ def step_done(d: Path, i: int, command: Sequence[str]) -> bool:
 
 
 def run_state(grid: GridConfig, run: Run) -> str:
-    """``done``, ``failed``, ``running`` (a live process drives it) or ``left``."""
+    """``done``, ``failed``, ``running`` (a live process drives it) or ``left`` (a run a stopped
+    grid interrupted is left: the next ``run`` goes on with it)."""
     d = run.run_dir
     commands = step_commands(grid, run)
     if recorded(grid, run):
@@ -135,6 +138,8 @@ def _run_steps(d: Path, commands: Sequence[Sequence[str]], retries: int, label: 
                 "has another command than when it ran") + "; running it again")
             done.unlink()
         changed = True
+        if STOP.is_set():
+            return {"step": i, "command": list(command), "stopped": True}
         refusal = check(command) if check is not None else None
         if refusal:
             log(f"[experiment] {label}: step {i} ({command[0]}) refused: {refusal}")
@@ -148,13 +153,16 @@ def _run_steps(d: Path, commands: Sequence[Sequence[str]], retries: int, label: 
             with open(d / f"step{i}.log", "a") as out:
                 out.write(f"$ {' '.join(argv)}   # attempt {attempt + 1}\n")
                 out.flush()
-                rc = subprocess.call(argv, stdout=out, stderr=subprocess.STDOUT, cwd=os.getcwd(), env=env)
+                rc = _call(argv, out, env)
             if rc == 0:
                 seconds = time.time() - t0
                 unchanged = provenance.same_code(code, provenance.code_state(outputs_dirs, code_dir))
                 done.write_text(json.dumps({"command": list(command), "seconds": seconds, "attempts": attempt + 1,
                                             "code": code, "code_unchanged": unchanged, "inputs": inputs}))
                 break
+            if STOP.is_set():  # the step was asked to stop (it saved what it could): not a failure
+                log(f"[experiment] {label}: step {i} ({command[0]}) stopped (exit {rc})")
+                return {"step": i, "command": list(command), "stopped": True}
             log(f"[experiment] {label}: step {i} ({command[0]}) exited {rc}"
                 + (", retrying" if attempt < retries else f"; see {d / f'step{i}.log'}"))
         else:
@@ -218,6 +226,37 @@ def _data_check(grid: GridConfig, run: Run) -> Callable[[Sequence[str]], str | N
     return check
 
 
+#: set by :func:`stop` (SIGTERM to the grid): no step starts after it, and a step it interrupts
+#: is neither retried nor counted as failed
+STOP = threading.Event()
+_RUNNING: set[subprocess.Popen] = set()
+_RUNNING_LOCK = threading.Lock()
+
+
+def _call(argv: Sequence[str], out: Any, env: dict | None) -> int:
+    """Run one step's process to its end (tracked, so :func:`stop` can pass a signal on to it)."""
+    with _RUNNING_LOCK:
+        if STOP.is_set():
+            return 128 + signal.SIGTERM
+        proc = subprocess.Popen(list(argv), stdout=out, stderr=subprocess.STDOUT, cwd=os.getcwd(), env=env)
+        _RUNNING.add(proc)
+    try:
+        return proc.wait()
+    finally:
+        with _RUNNING_LOCK:
+            _RUNNING.discard(proc)
+
+
+def stop(signum: int = signal.SIGTERM) -> None:
+    """Stop the grid gracefully: no new step starts, and each running step gets ``signum`` (a
+    training or BC step saves its checkpoint and exits; the next ``run`` goes on from it)."""
+    STOP.set()
+    with _RUNNING_LOCK:
+        for proc in _RUNNING:
+            if proc.poll() is None:
+                proc.send_signal(signum)
+
+
 def step_argv(command: Sequence[str], code_dir: Path | None) -> tuple[list[str], dict | None]:
     """The argv and environment of a step: ``python -m <program> ...`` in this checkout's code, or
     with ``code_dir`` (e.g. a worktree of the grid's pinned commit) first on the path and the
@@ -238,6 +277,8 @@ def execute(grid: GridConfig, run: Run, log: Callable[[str], None] = print, code
     try:
         failure = _run_steps(d, step_commands(grid, run), grid.retries, run.label, log, output_dirs(grid),
                              _data_check(grid, run), code_dir)
+        if failure is not None and failure.get("stopped"):
+            return "stopped"
         if failure is not None:
             (d / "failed.json").write_text(json.dumps(failure))
             return "failed"
@@ -272,6 +313,8 @@ def prepare(grid: GridConfig, log: Callable[[str], None] = print, code_dir: Path
     commands = prepare_commands(grid)
     ran = not all(step_done(d, i, c) for i, c in enumerate(commands))
     failure = _run_steps(d, commands, grid.retries, "prepare", log, output_dirs(grid), code_dir=code_dir)
+    if failure is not None and failure.get("stopped"):
+        return
     if failure is not None:
         raise RuntimeError(f"prepare step {failure['step']} ({failure['command'][0]}) exited "
                            f"{failure['exit_code']}; no run started (log: {failure['log']})")
@@ -339,5 +382,5 @@ def run_grid(grid: GridConfig, backend: LocalBackend | RayBackend, log: Callable
                        allow_other_code)
         prepare(grid, log, code_dir)
     log(f"[experiment] {grid.name}: {len(runs)} runs, {len(runs) - len(todo)} done or running, {len(todo)} to run")
-    results = backend.map(grid, todo, log, code_dir) if todo else {}
+    results = backend.map(grid, todo, log, code_dir) if todo and not STOP.is_set() else {}
     return {r: results.get(r, run_state(grid, r)) for r in runs}

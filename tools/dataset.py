@@ -89,8 +89,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     from drivesim.dataset import collect
 
-    card = collect(args.out, cfg, workers=args.workers, show_progress=not args.no_progress,
-                   driver_loader=driver_loader)
+    try:
+        card = collect(args.out, cfg, workers=args.workers, show_progress=not args.no_progress,
+                       driver_loader=driver_loader)
+    except OSError as e:  # a full disk: finished shards are whole, the one being written is not kept
+        print(f"drivesim-render dataset: error: cannot write to {args.out}: {e.strerror or e}; the finished "
+              "episodes are kept: run the same command again to go on", file=sys.stderr)
+        return 1
     print((Path(args.out) / "card.md").read_text(), end="")
     print(f"\n{card['episodes']} episodes, {card['frames']} frames in {os.path.abspath(args.out)}")
     return 0

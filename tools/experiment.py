@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import shlex
+import signal
 import sys
 from pathlib import Path
 
@@ -106,6 +107,10 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as e:
         print(f"drivesim-experiment: error: {e}", file=sys.stderr)
         return 2
+    from experiments.runner import STOP, stop
+
+
+    signal.signal(signal.SIGTERM, lambda signum, frame: stop(signum))  # pass it on to the running steps
     try:
         states = run_grid(grid, backend, allow_dirty=args.allow_dirty, allow_other_code=args.allow_other_code,
                           code_dir=code_dir)
@@ -115,6 +120,10 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as e:
         print(f"drivesim-experiment: error: {e}", file=sys.stderr)
         return 1
+    if STOP.is_set():
+        print(f"{grid.name}: stopped by SIGTERM ({sum(s == 'done' for s in states.values())} of {len(states)} runs "
+              "done); run it again to go on", file=sys.stderr)
+        return 128 + signal.SIGTERM
     failed = [r for r, s in states.items() if s == "failed"]
     for run in failed:
         print(f"drivesim-experiment: {run.label} failed; see {run.run_dir}/failed.json", file=sys.stderr)

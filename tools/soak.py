@@ -3,6 +3,8 @@
     drivesim-bench soak env       # 10,000 LaneKeep steps with resets, then 50 env rebuilds across towns
     drivesim-bench soak traffic   # dense traffic on every preset: gridlocks and collisions
     drivesim-bench soak train     # SIGKILL at random moments, --resume-or-start each time
+    drivesim-bench soak bc        # the same for a small BC run: its end bit-identical to an uninterrupted one
+    drivesim-bench soak dataset   # the same for a small collection: every shard whole and as uninterrupted
     drivesim-bench soak all --json soak.json
 
 ``env``: random actions (episodes end often, so resets are exercised), the default sensors.
@@ -11,7 +13,7 @@ and after the rebuilds, and the step time p50/p99 over the first and last 10 % o
 ``traffic``: NPCs only, on each preset, at ``--density`` vehicles per km for ``--seconds``
 simulated seconds. A gridlock is an NPC standing for more than 60 s
 (:class:`drivesim.traffic_watch.GridlockWatch`); overlapping NPC boxes count as collisions.
-``train``: see :mod:`tools.soak_train`.
+``train``: see :mod:`tools.soak_train`; ``bc`` and ``dataset``: see :mod:`tools.soak_bc`.
 """
 from __future__ import annotations
 
@@ -145,6 +147,18 @@ def _markdown(results: dict[str, Any]) -> str:
         lines += [f"| {t} | {r['vehicles']} | {r['simulated_s']:.0f} | {r['gridlocks']} | {r['longest_stop_s']} | "
                   f"{r['collision_steps']} | {r['mean_speed_mps']} |" for t, r in results["traffic"].items()]
         lines.append("")
+    if "bc" in results:
+        b = results["bc"]
+        lines += ["## bc", "", f"kills: {b['kills']} ({b['killed_mid_run']} mid-run); final exit code "
+                  f"{b['final_exit_code']}; end bit-identical to an uninterrupted run: {b['bit_identical']}; "
+                  f"resume point (updates) at each restart: {b['resume_points_at_restart']} (save interval "
+                  f"{b['save_interval']}); temp files left: {len(b['temp_files_left'])}", ""]
+    if "dataset" in results:
+        d = results["dataset"]
+        lines += ["## dataset", "", f"kills: {d['kills']} ({d['killed_mid_run']} mid-run); final exit code "
+                  f"{d['final_exit_code']}; episodes {d['episodes']} of {d['episodes_expected']}, readable "
+                  f"{d['shards_readable']}, on the card {d['card_episodes']}; shards equal to an uninterrupted "
+                  f"collection's: {d['same_as_uninterrupted']}; temp files left: {len(d['temp_files_left'])}", ""]
     if "train" in results:
         t = results["train"]
         lines += ["## train", "", f"kills survived / tried: {t['survived']} / {t['kills']}; most iterations lost "
@@ -153,16 +167,20 @@ def _markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _work(what: str) -> Path:
+    return Path(os.environ.get("TMPDIR", "/tmp")) / f"drivesim_soak_{what}_{os.getpid()}"
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="drivesim-bench soak", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
-    p.add_argument("what", choices=["env", "traffic", "train", "all"])
+    p.add_argument("what", choices=["env", "traffic", "train", "bc", "dataset", "all"])
     p.add_argument("--steps", type=int, default=10000, help="env: steps (default 10,000)")
     p.add_argument("--rebuilds", type=int, default=50, help="env: env rebuilds after the steps (default 50)")
     p.add_argument("--towns", nargs="+", default=list(PRESETS))
     p.add_argument("--density", type=float, default=12.0, help="traffic: NPC vehicles per km (default 12)")
     p.add_argument("--seconds", type=float, default=600.0, help="traffic: simulated seconds per town")
-    p.add_argument("--kills", type=int, default=10, help="train: SIGKILLs (default 10)")
+    p.add_argument("--kills", type=int, default=10, help="train, bc, dataset: SIGKILLs (default 10)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     args = p.parse_args(argv)
@@ -188,8 +206,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.what in ("train", "all"):
         from tools.soak_train import kill_and_resume
 
-        work = Path(os.environ.get("TMPDIR", "/tmp")) / f"drivesim_soak_{os.getpid()}"
-        results["train"] = kill_and_resume(work, args.kills, seed=args.seed)
+        results["train"] = kill_and_resume(_work("train"), args.kills, seed=args.seed)
+    if args.what in ("bc", "all"):
+        from tools.soak_bc import kill_and_resume_bc
+
+        results["bc"] = kill_and_resume_bc(_work("bc"), args.kills, seed=args.seed)
+    if args.what in ("dataset", "all"):
+        from tools.soak_bc import kill_and_resume_dataset
+
+        results["dataset"] = kill_and_resume_dataset(_work("dataset"), args.kills, seed=args.seed)
     print(_markdown(results))
     if args.json is not None:
         args.json.write_text(json.dumps(results, indent=2))

@@ -39,15 +39,20 @@ def _write_group(group: h5py.Group, arrays: Mapping[str, np.ndarray], compressio
 
 def write_episode(path: str | os.PathLike, obs: Mapping[str, np.ndarray], arrays: Mapping[str, np.ndarray],
                   labels: Mapping[str, np.ndarray], meta: Mapping[str, Any], compression: str | None = "gzip") -> Path:
-    """Write one episode to ``path`` atomically (a ``.tmp`` file renamed into place)."""
+    """Write one episode to ``path`` atomically (a ``.tmp`` file renamed into place; a failed
+    write, a full disk say, removes its temp file and leaves no shard under the final name)."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    with h5py.File(tmp, "w") as f:
-        f.attrs["format"] = FORMAT
-        f.attrs["meta"] = json.dumps(dict(meta), sort_keys=True)
-        _write_group(f.create_group("obs"), obs, compression)
-        _write_group(f, arrays, compression)
-        _write_group(f.create_group("labels"), labels, compression)
+    try:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["format"] = FORMAT
+            f.attrs["meta"] = json.dumps(dict(meta), sort_keys=True)
+            _write_group(f.create_group("obs"), obs, compression)
+            _write_group(f, arrays, compression)
+            _write_group(f.create_group("labels"), labels, compression)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     os.replace(tmp, path)
     return path
 

@@ -86,6 +86,8 @@ def read(out: Path, made_with: Mapping[str, Any], required: bool) -> dict | None
     """The resume point of ``out`` made with ``made_with`` (None where there is none, unless
     ``required``); :class:`BCResumeError` when it is of another run, unreadable or refused."""
     p = path(out)
+    if Path(out).is_dir():
+        ckpt.remove_stale_temps(out)  # a kill mid-save left its temp file
     if not p.is_file():
         if required:
             raise BCResumeError(f"{out}: no resume point ({RESUME_FILE}); use --resume-or-start to start a fresh run")

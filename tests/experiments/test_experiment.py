@@ -308,3 +308,37 @@ def test_the_headline_reads_the_main_metric_where_trained_and_unseen_in_the_word
     assert "- fusion − rgb, unseen towns: +0.100, 3 of 3 seeds higher; no interval; not tested (3 seeds" in head
     assert "collision-free" not in text.lower()  # Follow's success replaces it
     assert "95 % CI" not in text and "significant" not in head.replace("not tested", "")
+
+
+@pytest.mark.slow
+def test_sigterm_stops_a_grid_gracefully_and_the_next_run_goes_on(tmp_path):
+    """SIGTERM to the grid passes on to the running BC step, which saves its resume point and
+    exits; the grid exits 128 + 15 without marking the step done or the run failed, and run
+    again it resumes the step and finishes."""
+    from tools.soak_bc import TINY_BC, synthetic_dataset
+
+    data = synthetic_dataset(tmp_path / "data", episodes=3, steps=40)
+    (tmp_path / "bc.yaml").write_text(yaml.safe_dump({**TINY_BC, "epochs": 60, "save_interval": 5}))
+    step = ["drivesim-pretrain", "--dataset", "drivesim", "--data", str(data), str(tmp_path / "bc.yaml"),
+            "--out", "{run_dir}/bc", "--resume-or-start"]
+    grid = _grid(tmp_path, {"bc": {"policy": "random", "steps": [step]}}, seeds=(1,))
+    path = tmp_path / "grid.yaml"
+    path.write_text(yaml.safe_dump(grid))
+    cmd = [sys.executable, "-m", "tools.experiment", "run", str(path), "--allow-dirty"]
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    run_dir = tmp_path / "grid" / "bc" / "seed1"
+    deadline = time.time() + 240
+    while not (run_dir / "bc" / "resume.pt").exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    assert (run_dir / "bc" / "resume.pt").exists(), "the BC step saved no resume point"
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, out
+    assert "stopped by SIGTERM" in out and not (run_dir / "failed.json").exists() and not (run_dir / "step0.done").exists()
+    log = (run_dir / "step0.log").read_text()
+    assert "stopped by SIGTERM at update" in log and log.count("# attempt") == 1  # saved, not retried
+    cfg = load_grid(path)
+    assert run_state(cfg, plan(cfg)[0]) == "left"
+    again = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=900)
+    assert again.returncode == 0, again.stdout + again.stderr
+    assert "resumed at epoch" in (run_dir / "step0.log").read_text() and run_state(cfg, plan(cfg)[0]) == "done"

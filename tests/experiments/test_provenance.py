@@ -99,7 +99,7 @@ def test_every_step_records_its_code_and_the_digests_of_what_it_read(tmp_path, m
     grid = grid_config({"name": "g", "out": str(tmp_path / "grid"), "seeds": [1], "evaluation": EVAL,
                         "variants": {"random": {"policy": "random"}}})
     calls = []
-    monkeypatch.setattr("experiments.runner.subprocess.call", lambda argv, **kw: calls.append(argv) or 0)
+    monkeypatch.setattr("experiments.runner._call", lambda argv, out, env: calls.append(argv) or 0)
     monkeypatch.setattr("experiments.runner.archive", lambda grid, run: True)
     run = plan(grid)[0]
     assert execute(grid, run, log=lambda _: None) == "done" and len(calls) == 1
@@ -134,7 +134,7 @@ def test_data_from_outside_the_grid_driven_by_another_policy_is_refused_before_t
     grid = grid_config({"name": "g", "out": str(tmp_path / "grid"), "seeds": [1], "evaluation": EVAL,
                         "variants": {"bc": {"policy": "{run_dir}/bc/bc.pt", "steps": [
                             ["drivesim-pretrain", "--data", str(outside), "--out", "{run_dir}/bc"]]}}})
-    monkeypatch.setattr("experiments.runner.subprocess.call", lambda *a, **kw: pytest.fail("the step ran"))
+    monkeypatch.setattr("experiments.runner._call", lambda *a, **kw: pytest.fail("the step ran"))
     lines = []
     states = run_grid(grid, LocalBackend(1), log=lines.append, allow_dirty=True)
     assert set(states.values()) == {"failed"}
@@ -154,7 +154,9 @@ def test_the_cli_refuses_a_dirty_tree_in_one_line_before_any_work(tmp_path):
     out = subprocess.run([os.sys.executable, "-m", "tools.experiment", "run", str(path)], cwd=repo, env=env,
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "uncommitted changes (code.py)" in out.stderr
-    assert not (tmp_path / "grid").exists() and not (tmp_path / "ledger").exists()
+    assert not (tmp_path / "ledger").exists()  # no pin written
+    assert [p.name for p in (tmp_path / "grid").iterdir()] == [".drivesim.lock"]  # only the released lock
+    assert (tmp_path / "grid" / ".drivesim.lock").read_text() == ""
 
 
 def test_at_pin_runs_the_steps_with_the_pinned_commits_code_from_a_later_checkout(tmp_path, monkeypatch):
