@@ -147,18 +147,16 @@ def _markdown(results: dict[str, Any]) -> str:
         lines += [f"| {t} | {r['vehicles']} | {r['simulated_s']:.0f} | {r['gridlocks']} | {r['longest_stop_s']} | "
                   f"{r['collision_steps']} | {r['mean_speed_mps']} |" for t, r in results["traffic"].items()]
         lines.append("")
-    if "bc" in results:
-        b = results["bc"]
-        lines += ["## bc", "", f"kills: {b['kills']} ({b['killed_mid_run']} mid-run); final exit code "
-                  f"{b['final_exit_code']}; end bit-identical to an uninterrupted run: {b['bit_identical']}; "
-                  f"resume point (updates) at each restart: {b['resume_points_at_restart']} (save interval "
-                  f"{b['save_interval']}); temp files left: {len(b['temp_files_left'])}", ""]
-    if "dataset" in results:
-        d = results["dataset"]
-        lines += ["## dataset", "", f"kills: {d['kills']} ({d['killed_mid_run']} mid-run); final exit code "
-                  f"{d['final_exit_code']}; episodes {d['episodes']} of {d['episodes_expected']}, readable "
-                  f"{d['shards_readable']}, on the card {d['card_episodes']}; shards equal to an uninterrupted "
-                  f"collection's: {d['same_as_uninterrupted']}; temp files left: {len(d['temp_files_left'])}", ""]
+    for what, detail in (("bc", lambda r: f"end bit-identical to an uninterrupted run: {r['bit_identical']}; "
+                                           f"resume point (updates) at each restart: {r['resume_points_at_restart']} "
+                                           f"(save interval {r['save_interval']})"),
+                         ("dataset", lambda r: f"episodes {r['episodes']} of {r['episodes_expected']}, readable "
+                                               f"{r['shards_readable']}, on the card {r['card_episodes']}; shards equal "
+                                               f"to an uninterrupted collection's: {r['same_as_uninterrupted']}")):
+        if what in results:
+            r = results[what]
+            lines += [f"## {what}", "", f"kills: {r['kills']} ({r['killed_mid_run']} mid-run); final exit code "
+                      f"{r['final_exit_code']}; {detail(r)}; temp files left: {len(r['temp_files_left'])}", ""]
     if "train" in results:
         t = results["train"]
         lines += ["## train", "", f"kills survived / tried: {t['survived']} / {t['kills']}; most iterations lost "
