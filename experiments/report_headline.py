@@ -3,6 +3,8 @@ not, and every variant against the first there, in the words :mod:`experiments.s
 The README's results summary quotes these lines verbatim (a test holds them to the report)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import pandas as pd
 
 from experiments.config import GridConfig
@@ -78,3 +80,17 @@ def missing_endings(df: pd.DataFrame) -> list[str]:
         return []
     lacking = df[df[columns].isna().any(axis=1)] if columns else df
     return [f"{v}/seed{s}" for v, s in dict.fromkeys(zip(lacking["variant"], lacking["seed"]))]
+
+
+def quote_in_readme(readme: Path, name: str, report: Path) -> bool:
+    """Replace the README's ``<!-- headline: NAME -->`` block with the report's headline (its lines
+    after the title); whether the README has such a block."""
+    text = readme.read_text()
+    start, end = f"<!-- headline: {name} -->\n", "<!-- /headline -->"
+    if start not in text:
+        return False
+    body = report.read_text().split("## Headline\n", 1)
+    quoted = body[1].split("\n## ", 1)[0].strip("\n") + "\n" if len(body) == 2 else ""
+    head, rest = text.split(start, 1)
+    readme.write_text(head + start + quoted + end + rest.split(end, 1)[1])
+    return True

@@ -86,6 +86,10 @@ def main(argv: list[str] | None = None) -> int:
         stem = args.out or Path("docs/results") / grid.name
         path = write_report(grid, stem, "drivesim-experiment " + " ".join(shlex.quote(a) for a in argv))
         print(f"report: {path} (rows: {stem.with_suffix('.csv')})")
+        from experiments.report_headline import quote_in_readme
+
+        if args.out is None and Path("README.md").is_file() and quote_in_readme(Path("README.md"), grid.name, path):
+            print("README.md: its headline quote updated")
         return 0
     from experiments.provenance import ProvenanceError, code_state, pin, pinned_checkout
     from experiments.runner import LocalBackend, RayBackend, output_dirs, run_grid

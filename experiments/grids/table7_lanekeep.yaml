@@ -13,8 +13,8 @@
 # steps and updates on Town01 Start 1; then 48 evaluation episodes of at most 3,000 steps.
 # Cut to keep 5 seeds affordable: the concatenation baseline (SCP / RTA is Table 6's question,
 # asked on held-out towns) and the privileged waypoints row (a reference, no sensor question).
-# Expected: about 35 min of steps per RGB run and 50 per fusion run beside a second run, so
-# 10 runs take about 5 h of wall time on two cores at 2 runs at once.
+# Expected (timed on seed 1, beside a second run): 26 min of steps per RGB run and 44 per fusion
+# run, so the 10 runs take about 3 h of wall time on two cores at 2 runs at once.
 name: table7_lanekeep
 seeds: [1, 2, 3, 4, 5]
 workers: 2

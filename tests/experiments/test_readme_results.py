@@ -30,3 +30,14 @@ def test_every_quoted_headline_is_its_reports_line_for_line():
     for name, quoted in blocks:
         assert (REPO / "experiments" / "grids" / f"{name}.yaml").is_file(), f"no grid named {name}"
         assert _lines(quoted) == report_headline(name), f"README's {name} headline differs from its report"
+
+
+def test_the_report_command_quotes_its_headline_into_the_readme(tmp_path):
+    from experiments.report_headline import quote_in_readme
+
+    readme, report = tmp_path / "README.md", tmp_path / "g.md"
+    readme.write_text("intro\n<!-- headline: g -->\nold line\n<!-- /headline -->\nafter\n")
+    report.write_text("# g\n\n## Headline\n\n| a | b |\n|---|---|\n\n- x − y: +0.1.\n\n## Provenance\n\nz\n")
+    assert quote_in_readme(readme, "g", report) and not quote_in_readme(readme, "other", report)
+    assert readme.read_text() == "intro\n<!-- headline: g -->\n| a | b |\n|---|---|\n\n- x − y: +0.1.\n" \
+                                 "<!-- /headline -->\nafter\n"
