@@ -176,8 +176,8 @@ def sample_sizes(df: pd.DataFrame) -> str:
             f"tested only with at least {MIN_SEEDS} training seeds and {MIN_TRAFFIC_SEEDS} traffic seeds per cell, "
             f"and called significant only when both its stratified and its crossed 95 % intervals exclude 0 by "
             f"{NEGLIGIBLE} or more and the exact permutation p over seeds is under {PERMUTATION_LEVEL} (at "
-            f"{MIN_SEEDS} seeds: every seed agrees); below {MIN_SEEDS} seeds a value shows the seeds' range and a difference the "
-            f"number of seeds that agree (\"k of n seeds\"), never an interval. With n seeds the exact two-sided "
+            f"{MIN_SEEDS} seeds: every seed agrees); below {MIN_SEEDS} seeds a value shows the seeds' range and a "
+            f"difference the number of seeds that agree (\"k of n seeds\"), never an interval. With n seeds the exact two-sided "
             f"permutation p cannot fall below 2/2^n ({min_permutation_p(MIN_SEEDS):.4f} at {MIN_SEEDS}).")
 
 
