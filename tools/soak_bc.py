@@ -1,8 +1,8 @@
 """BC and dataset collection under SIGKILL: each killed at random moments and resumed each time.
 
 ``bc``: ``drivesim-pretrain --resume-or-start`` on a small synthetic dataset (frames of random
-pixels, depth, points and actions; a tiny fusion model), SIGKILLed ``kills`` times at random
-moments, then run to its end; its ``bc.pt`` is compared with an uninterrupted run's (one torch
+pixels, depth, points and actions; a tiny fusion model), SIGKILLed ``kills`` times, each at a
+random moment after the run has saved one more resume point, then run to its end; its ``bc.pt`` is compared with an uninterrupted run's (one torch
 thread each): the weights must be bit-identical. The resume point's update count at each
 restart shows what a kill lost (at most one ``save_interval``).
 
@@ -21,7 +21,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import yaml
@@ -71,13 +71,18 @@ def synthetic_dataset(root: Path, episodes: int = 3, steps: int = 40, seed: int 
     return root
 
 
-def _run(command: Sequence[str], log: Any, kill_after: float | None) -> int:
-    """Run ``command``; SIGKILL it ``kill_after`` seconds in (None: let it finish)."""
+def _run(command: Sequence[str], log: Any, kill_after: float | None,
+         progressed: Callable[[], bool] | None = None) -> int:
+    """Run ``command``; SIGKILL it ``kill_after`` seconds in (None: let it finish), counted from
+    when ``progressed()`` first holds, if given (so the kill lands mid-run, not at start-up)."""
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}
     proc = subprocess.Popen(command, cwd=REPO, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     try:
         if kill_after is None:
             return proc.wait(timeout=900)
+        deadline = time.time() + 900
+        while progressed is not None and not progressed() and proc.poll() is None and time.time() < deadline:
+            time.sleep(0.02)
         try:
             return proc.wait(timeout=kill_after)
         except subprocess.TimeoutExpired:
@@ -88,6 +93,12 @@ def _run(command: Sequence[str], log: Any, kill_after: float | None) -> int:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+
+
+def _saved_since(path: Path) -> Callable[[], bool]:
+    """Whether ``path`` was written after this call (a new resume point)."""
+    before = path.stat().st_mtime_ns if path.exists() else 0
+    return lambda: path.exists() and path.stat().st_mtime_ns != before
 
 
 def _updates_at_resume_point(out: Path) -> int:
@@ -116,8 +127,9 @@ def kill_and_resume_bc(work: Path, kills: int, seed: int = 0) -> dict[str, Any]:
         resumed_at, killed = [], 0
         for _ in range(kills):
             resumed_at.append(_updates_at_resume_point(work / "killed"))
+            # killed at a random moment after the run has saved once more: mid-training, never at start-up
             code = _run([*base, str(work / "bc.yaml"), "--out", str(work / "killed"), "--resume-or-start"], log,
-                        rng.uniform(0.3, 1.0) * one_run)
+                        rng.uniform(0.0, 0.05) * one_run, _saved_since(work / "killed" / "resume.pt"))
             killed += code == -9
         final = _run([*base, str(work / "bc.yaml"), "--out", str(work / "killed"), "--resume-or-start"], log, None)
     got = read_bc_file(work / "killed" / "bc.pt")["state_dict"] if final == 0 else {}

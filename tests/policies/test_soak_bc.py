@@ -15,8 +15,8 @@ from tools.soak_bc import kill_and_resume_bc, kill_and_resume_dataset
 def test_bc_killed_ten_times_ends_bit_identical(tmp_path):
     r = kill_and_resume_bc(tmp_path, kills=10, seed=0)
     assert r["final_exit_code"] == 0 and r["bit_identical"], r
-    assert r["killed_mid_run"] >= 5 and r["monotonic"] and r["temp_files_left"] == [], r
-    assert max(r["resume_points_at_restart"]) > 0  # some kills came after a resume point was saved
+    assert r["killed_mid_run"] == 10 and r["monotonic"] and r["temp_files_left"] == [], r
+    assert len(set(r["resume_points_at_restart"])) == 10  # each kill came after one more resume point
 
 
 @pytest.mark.slow
