@@ -92,8 +92,7 @@ def main(argv: list[str] | None = None) -> int:
             print("README.md: its headline quote updated")
         return 0
     from experiments.provenance import ProvenanceError, code_state, pin, pinned_checkout
-    from experiments.runner import LocalBackend, RayBackend, output_dirs, run_grid
-
+    from experiments.runner import STOP, LocalBackend, RayBackend, output_dirs, run_grid, stop
     from tools.run_lock import lock_or_exit
 
     lock_or_exit("drivesim-experiment", grid.grid_dir)  # one grid process per grid at a time
@@ -111,9 +110,6 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as e:
         print(f"drivesim-experiment: error: {e}", file=sys.stderr)
         return 2
-    from experiments.runner import STOP, stop
-
-
     signal.signal(signal.SIGTERM, lambda signum, frame: stop(signum))  # pass it on to the running steps
     try:
         states = run_grid(grid, backend, allow_dirty=args.allow_dirty, allow_other_code=args.allow_other_code,

@@ -127,12 +127,10 @@ def main(argv: list[str] | None = None) -> int:
     lock_or_exit("drivesim-pretrain", args.out)  # one BC run per folder at a time
     import torch
 
-    from policies.pretrain import bc_resume
-    from policies.pretrain.driving_train import BCStopped
-
     from drivesim.sensors.suite import SensorSuiteConfig
+    from policies.pretrain import bc_resume
     from policies.pretrain.driving import DrivingDataset
-    from policies.pretrain.driving_train import train_bc
+    from policies.pretrain.driving_train import BCStopped, train_bc
     from scenes.configtools import to_plain
 
     torch.set_num_threads(args.threads)
