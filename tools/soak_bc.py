@@ -6,8 +6,8 @@ random moment after the run has saved one more resume point, then run to its end
 thread each): the weights must be bit-identical. The resume point's update count at each
 restart shows what a kill lost (at most one ``save_interval``).
 
-``dataset``: ``drivesim-render dataset`` of a few short, small-sensor episodes, SIGKILLed at
-random moments and run again; at the end every shard must read as a whole episode (none half
+``dataset``: ``drivesim-render dataset`` of short, small-sensor episodes, SIGKILLed at a random
+moment after each run has written one more episode, and run again; at the end every shard must read as a whole episode (none half
 written under its final name), no temp file may remain, the card must count every episode, and
 each shard's arrays must equal an uninterrupted collection's.
 """
@@ -159,11 +159,22 @@ def _shard_digest(path: Path) -> str:
     return h.hexdigest()
 
 
-def kill_and_resume_dataset(work: Path, kills: int, seed: int = 0, episodes: int = 4,
-                            max_episode_steps: int = 40) -> dict[str, Any]:
-    """SIGKILL a small collection ``kills`` times and run it again; compare with an uninterrupted one."""
+def _shards_since(root: Path) -> Callable[[], bool]:
+    """Whether ``root`` holds more finished shards than at this call (one more episode written)."""
+    from drivesim.dataset import list_episodes
+
+    before = len(list_episodes(root)) if root.exists() else 0
+    return lambda: root.exists() and len(list_episodes(root)) > before
+
+
+def kill_and_resume_dataset(work: Path, kills: int, seed: int = 0, episodes: int | None = None,
+                            max_episode_steps: int = 20) -> dict[str, Any]:
+    """SIGKILL a small collection ``kills`` times, each at a random moment after it has written one
+    more episode (so mid-collection), and run it again; compare with an uninterrupted one.
+    ``episodes`` defaults to ``kills + 2``."""
     from drivesim.dataset import list_episodes, read_meta
 
+    episodes = kills + 2 if episodes is None else episodes
     work.mkdir(parents=True, exist_ok=True)
     config = {"towns": ["Town02"], "starts": [1], "seeds": list(range(episodes)), "max_episode_steps": max_episode_steps,
               "sensors": SMALL_SENSORS}
@@ -171,13 +182,13 @@ def kill_and_resume_dataset(work: Path, kills: int, seed: int = 0, episodes: int
     base = [sys.executable, "-m", "tools.render", "dataset", str(work / "dataset.yaml"), "--workers", "1",
             "--no-progress"]
     rng = random.Random(seed)
-    t0 = time.time()
     with open(work / "log.txt", "wb") as log:
         _run([*base, "--out", str(work / "whole")], log, None)
-        one_run = time.time() - t0
         killed = 0
         for _ in range(kills):
-            killed += _run([*base, "--out", str(work / "killed")], log, rng.uniform(0.2, 0.9) * one_run) == -9
+            # an episode here takes about a second once the scene is built: 0-0.3 s after a shard is mid-episode
+            killed += _run([*base, "--out", str(work / "killed")], log, rng.uniform(0.0, 0.3),
+                           _shards_since(work / "killed")) == -9
         final = _run([*base, "--out", str(work / "killed")], log, None)
     shards = list_episodes(work / "killed")
     whole = {p.name: _shard_digest(p) for p in list_episodes(work / "whole")}

@@ -21,7 +21,7 @@ def test_bc_killed_ten_times_ends_bit_identical(tmp_path):
 
 @pytest.mark.slow
 def test_a_collection_killed_at_random_moments_loses_no_episode(tmp_path):
-    r = kill_and_resume_dataset(tmp_path, kills=2, seed=1, episodes=3, max_episode_steps=30)
+    r = kill_and_resume_dataset(tmp_path, kills=2, seed=1)
     assert r["final_exit_code"] == 0 and r["killed_mid_run"] == 2, r
     assert r["episodes"] == r["shards_readable"] == r["card_episodes"] == r["episodes_expected"], r
     assert r["same_as_uninterrupted"] and r["temp_files_left"] == [], r
