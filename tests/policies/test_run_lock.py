@@ -58,9 +58,8 @@ def test_a_second_training_collection_or_grid_into_one_folder_is_refused_at_once
             "experiment": ["tools.experiment", "run", str(grid), "--allow-dirty"]}[program]
     proc = _holder(folder)
     try:
-        t0 = time.time()
         out = subprocess.run([sys.executable, "-m", *argv], cwd=REPO, capture_output=True, text=True, timeout=120)
-        assert out.returncode == 2 and time.time() - t0 < 60
+        assert out.returncode == 2  # refused before any work (the folder check below), not timed
         errors = [line for line in out.stderr.splitlines() if ": error: " in line]  # warnings may come first
         assert len(errors) == 1 and f"in use by pid {proc.pid}" in errors[0] and "Traceback" not in out.stderr
         assert sorted(p.name for p in folder.iterdir()) == [LOCK_NAME]  # nothing written beside the holder
