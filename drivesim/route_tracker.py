@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from drivesim.geometry import resample_polyline
+from drivesim.route_plan import DEFAULT_SPACING_M, RoutePlan
 from drivesim.route_tensors import RouteTensors
 from scenes.polyline import arc_length
 
@@ -36,11 +37,14 @@ class Polyline:
 
 class RouteTracker(RouteTensors):
     """Routes of B envs (see :class:`RouteTensors`), the ego's progress ``s`` (B,) along them and
-    a waypoint cursor over the route resampled every ``waypoint_spacing`` metres."""
+    a waypoint cursor over the route resampled every ``waypoint_spacing`` metres, and the sparse
+    plan (:class:`~drivesim.route_plan.RoutePlan`, a point every ``plan_spacing`` metres)."""
 
-    def __init__(self, num_envs: int, device: torch.device | str, waypoint_spacing: float, max_points: int = 2):
+    def __init__(self, num_envs: int, device: torch.device | str, waypoint_spacing: float, max_points: int = 2,
+                 plan_spacing: float = DEFAULT_SPACING_M):
         super().__init__(num_envs, max_points, device)
         self.waypoint_spacing = waypoint_spacing
+        self.plan = RoutePlan(num_envs, self.device, plan_spacing)
         self.s = torch.zeros(num_envs, device=self.device)
         self._routes: list[Any] = [None] * num_envs
         self._waypoints: torch.Tensor | None = None  # (B, W, 2) padded with the last point
@@ -73,6 +77,7 @@ class RouteTracker(RouteTensors):
         self.s[env_idx] = 0.0
         self._set_waypoints(env_idx, [resample_polyline(r.points, self.waypoint_spacing) for r in routes])
         self._set_junctions(env_idx, [r.junctions() if hasattr(r, "junctions") else [] for r in routes])
+        self.plan.set(env_idx, routes)
 
     def advance(self, xy: torch.Tensor, back: float, ahead: float) -> tuple[torch.Tensor, torch.Tensor]:
         """Project points ``xy`` (B, 2) onto the routes within [s - back, s + ahead] and move ``s``

@@ -99,7 +99,7 @@ class DatasetConfig:
 
         suite = SensorSuiteConfig.from_dict(self.sensors, prefix=f"{at}sensors")
         require(self.privileged or not suite.state.enabled or not suite.state.privileged, f"{at}sensors.state.route",
-                "a dataset records what the sensors see: use route 'command' or 'none', not the waypoints "
+                "a dataset records what the sensors see: use route 'command', 'target' or 'none', not the waypoints "
                 "(or privileged=true for a privileged baseline's data)")
 
     def episode_keys(self) -> list[tuple[str, str, int, int]]:

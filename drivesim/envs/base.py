@@ -143,7 +143,9 @@ class DriveSimBaseEnv(BaseEnv):
         self._hidden_objects.append(self.ego_body)
         self.vehicle = VehicleModel(self.vehicle_cfg, self.num_envs, self.device)
         self.actions = ActionGate(self.num_envs, self.device)
-        self.route = RouteTracker(self.num_envs, self.device, self.sensor_cfg.state.waypoint_spacing_m)
+        state_cfg = self.sensor_cfg.state
+        self.route = RouteTracker(self.num_envs, self.device, state_cfg.waypoint_spacing_m,
+                                  plan_spacing=state_cfg.target_spacing_m)
         self.sensor_rig = SensorRig(self.sensor_cfg, self.device)
         self.timing = self.sensor_rig.timing  # the tasks add their phases (drivesim-bench env reads it)
 

@@ -17,7 +17,8 @@ from drivesim.sensors.ring import ring_vertical_tangents
 from scenes.configtools import require
 
 #: route signals of the ``state`` sensor (``waypoints`` is privileged: it hands over the geometry)
-ROUTE_SIGNALS = ("waypoints", "command", "none")
+ROUTE_SIGNALS = ("waypoints", "command", "target", "none")
+COMMAND_NAMES = ["command_follow", "command_left", "command_straight", "command_right", "junction_distance"]
 #: the ego entries the ``state`` sensor can hold, in their order in the vector
 EGO_ENTRIES = ("speed", "steering", "acceleration")
 
@@ -169,7 +170,11 @@ class StateConfig:
     (x, y) in the ego frame, ``waypoint_spacing_m`` apart: the route's geometry, a *privileged*
     signal), ``command`` (CARLA's high-level command at the next junction, one-hot
     follow / left / straight / right, and the distance to it in metres, capped at
-    ``command_horizon_m``: no geometry) or ``none``. ``traffic_light`` appends the colour of
+    ``command_horizon_m``: no geometry), ``target`` (the leaderboard's signal: the next point
+    of the sparse route plan (:mod:`drivesim.route_plan`: a point every ``target_spacing_m``
+    metres and at each junction's entry and exit) at least ``target_min_ahead_m`` metres of route
+    ahead, (x, y) in the ego frame, measured from a GPS-like position with Gaussian noise of
+    ``target_noise_m`` per axis, then the command as above: no lane geometry) or ``none``. ``traffic_light`` appends the colour of
     the ego's traffic light one-hot (green / amber / red; all 0 where its lane has none) and the
     distance to its stop line, capped like the command's: what the camera shows, so a privileged
     shortcut. See :meth:`layout`."""
@@ -180,6 +185,9 @@ class StateConfig:
     num_waypoints: int = 10
     waypoint_spacing_m: float = 2.0
     command_horizon_m: float = 50.0
+    target_spacing_m: float = 50.0
+    target_min_ahead_m: float = 7.5
+    target_noise_m: float = 0.0
     traffic_light: bool = False
 
     def layout(self) -> list[str]:
@@ -188,7 +196,9 @@ class StateConfig:
         if self.route == "waypoints":
             names += [f"waypoint{i}_{axis}" for i in range(self.num_waypoints) for axis in ("x", "y")]
         elif self.route == "command":
-            names += ["command_follow", "command_left", "command_straight", "command_right", "junction_distance"]
+            names += COMMAND_NAMES
+        elif self.route == "target":
+            names += ["target_x", "target_y", *COMMAND_NAMES]
         if self.traffic_light:
             names += ["light_green", "light_amber", "light_red", "stop_line_distance"]
         return names
@@ -215,6 +225,11 @@ class StateConfig:
                 f"must be > 0, got {self.waypoint_spacing_m}")
         require(self.command_horizon_m > 0.0, f"{prefix}.command_horizon_m",
                 f"must be > 0, got {self.command_horizon_m}")
+        require(self.target_spacing_m >= 5.0, f"{prefix}.target_spacing_m",
+                f"must be >= 5 m, got {self.target_spacing_m}")
+        require(0.0 <= self.target_min_ahead_m < self.target_spacing_m, f"{prefix}.target_min_ahead_m",
+                f"must be in [0, target_spacing_m), got {self.target_min_ahead_m}")
+        require(self.target_noise_m >= 0.0, f"{prefix}.target_noise_m", f"must be >= 0, got {self.target_noise_m}")
 
 
 @dataclass

@@ -9,6 +9,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from drivesim.route_plan import to_ego_frame
 from drivesim.route_tracker import COMMANDS
 from drivesim.sensors.base import Pictures, Sensor, register_sensor
 from drivesim.sensors.config import EGO_ENTRIES, StateConfig
@@ -22,7 +23,8 @@ class StateSensor(Sensor):
     next K route waypoints
     (x, y) in the ego frame (2K values: the route's geometry, a privileged signal); ``route:
     command`` appends the next junction's command one-hot (follow, left, straight, right) and the
-    distance to its entry (5 values, no geometry); ``traffic_light`` the ego's light one-hot and
+    distance to its entry (5 values, no geometry); ``route: target`` the sparse plan's next point
+    (x, y) in the ego frame, then the command (7 values, no lane geometry); ``traffic_light`` the ego's light one-hot and
     the stop line's distance (4 values, privileged). Computed from the simulator state while the
     frame renders; after a reset, when it is read."""
 
@@ -37,13 +39,20 @@ class StateSensor(Sensor):
     def space(self) -> gym.Space:
         return gym.spaces.Box(-np.inf, np.inf, (self.cfg.dim,), np.float32)
 
-    def vector(self, env: Any) -> torch.Tensor:
+    def vector(self, env: Any, generator: torch.Generator | None = None) -> torch.Tensor:
         s = env.vehicle.state
         k = self.cfg.num_waypoints
         parts = [s[:, self._ego_columns]]
         if self.cfg.route == "waypoints" and k > 0:
             parts.append(env.route.next_waypoints_ego(k, s).reshape(env.num_envs, 2 * k))
-        elif self.cfg.route == "command":
+        if self.cfg.route == "target":
+            noise = None
+            if self.cfg.target_noise_m > 0.0:
+                noise = torch.randn(s.shape[0], 2, generator=generator, device=s.device, dtype=s.dtype) \
+                    * self.cfg.target_noise_m
+            target = env.route.plan.target(env.route.s, self.cfg.target_min_ahead_m)
+            parts.append(to_ego_frame(target, s, noise).to(s.dtype))
+        if self.cfg.route in ("command", "target"):
             command, distance = env.route.command(self.cfg.command_horizon_m)
             parts += [F.one_hot(command, len(COMMANDS)).to(s.dtype), distance[:, None].to(s.dtype)]
         if self.cfg.traffic_light:
@@ -63,8 +72,8 @@ class StateSensor(Sensor):
         return torch.cat([one_hot, line.clamp(-5.0, horizon)[:, None].to(dtype)], 1)
 
     def during_render(self, env: Any, generator: torch.Generator | None) -> None:
-        self._prepared = self.vector(env)
+        self._prepared = self.vector(env, generator)
 
     def read(self, pictures: Pictures, env: Any, generator: torch.Generator | None) -> torch.Tensor:
         out, self._prepared = self._prepared, None
-        return out if out is not None else self.vector(env)
+        return out if out is not None else self.vector(env, generator)
