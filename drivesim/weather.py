@@ -43,6 +43,11 @@ HEADLIGHTS_BELOW_DAYLIGHT = 0.25  # night, for the headlights (drivesim.headligh
 MAX_SPOT_LIGHTS = 10  # SceneBuffer.spotLights in SAPIEN's (and drivesim's) gbuffer shaders; one is the ego's
 SHADOW_MAP_SIZE = 2048
 SHADOW_DEPTH_M = 150.0  # the shadow box's reach towards and away from the sun (buildings, hills)
+#: what ``randomize`` draws from: the hours, and the fog and rain of the episodes that have them
+RANDOM_HOURS = (5.0, 21.0)
+RANDOM_FOG_M = (30.0, 300.0)
+RANDOM_RAIN = (0.2, 1.0)
+RANDOM_FOG_SHARE = RANDOM_RAIN_SHARE = 0.3
 
 
 @dataclass
@@ -123,10 +128,17 @@ def draw_state(cfg: WeatherConfig, rng: np.random.Generator) -> WeatherState:
     if not cfg.randomize:
         fog = cfg.fog_visibility_m if cfg.fog_visibility_m > 0 else math.inf
         return WeatherState(cfg.time_of_day_h, fog, cfg.rain)
-    hour = float(rng.uniform(5.0, 21.0))
-    fog = float(rng.uniform(30.0, 300.0)) if rng.random() < 0.3 else math.inf
-    rain = float(rng.uniform(0.2, 1.0)) if rng.random() < 0.3 else 0.0
+    hour = float(rng.uniform(*RANDOM_HOURS))
+    fog = float(rng.uniform(*RANDOM_FOG_M)) if rng.random() < RANDOM_FOG_SHARE else math.inf
+    rain = float(rng.uniform(*RANDOM_RAIN)) if rng.random() < RANDOM_RAIN_SHARE else 0.0
     return WeatherState(hour, fog, rain)
+
+
+def randomize_can_draw(state: WeatherState) -> bool:
+    """Whether ``randomize`` can draw ``state`` (to within its ranges' closure)."""
+    fog_ok = math.isinf(state.fog_visibility_m) or RANDOM_FOG_M[0] <= state.fog_visibility_m <= RANDOM_FOG_M[1]
+    rain_ok = state.rain == 0.0 or RANDOM_RAIN[0] <= state.rain <= RANDOM_RAIN[1]
+    return RANDOM_HOURS[0] <= state.time_of_day_h <= RANDOM_HOURS[1] and fog_ok and rain_ok
 
 
 def _sun_entities(sub: Any) -> list:

@@ -12,8 +12,17 @@ from scenes.town import Town, build_town
 
 PRESET_DIR = Path(__file__).parent / "presets"
 PRESETS = ("Town01", "Town02", "Town03", "Town04")
-# Disjoint seed ranges for random towns, so a policy can be tested on towns it never saw.
-SPLITS = {"train": (0, 1_000_000), "test": (1_000_000, 2_000_000)}
+# Disjoint seed ranges for random towns, so a policy can be tested on towns it never saw and
+# chosen on others ("val") than those it is tested on.
+SPLITS = {"train": (0, 1_000_000), "test": (1_000_000, 2_000_000), "val": (2_000_000, 3_000_000)}
+
+
+def town_split(town: str) -> str | None:
+    """The split of a random town's seed ("random:SEED"); None for a preset or a file."""
+    if not town.startswith("random:"):
+        return None
+    seed = int(town.split(":", 1)[1])
+    return next((name for name, (lo, hi) in SPLITS.items() if lo <= seed < hi), None)
 
 
 def preset_spec(name: str) -> TownSpec:

@@ -88,6 +88,19 @@ def build_town(spec: TownSpec) -> Town:
                 obstacles=obstacles, starts=starts, bounds=bounds)
 
 
+def build_lane_graph(spec: TownSpec) -> LaneGraph:
+    """The lane graph of ``spec``'s town alone (no scenery): the same graph as `build_town`'s, in
+    a fraction of its time, for what needs only the roads (a route's fingerprint)."""
+    net_rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(spec.seed).spawn(3)[0]))
+    return build_lanes(build_network(spec, net_rng), spec)[0]
+
+
+def seeded_route(graph: LaneGraph, route_seed: int, min_length: float, max_length: float) -> Start:
+    """The `random_route` that ``route_seed`` names: the same route for the same town, whatever
+    else an episode draws (a benchmark suite's fixed routes)."""
+    return random_route(graph, np.random.default_rng([ROUTE_SEED_KEY, int(route_seed)]), min_length, max_length)
+
+
 def _choose_starts(graph: LaneGraph, rng: np.random.Generator, spec: TownSpec) -> list[Start]:
     """Four starts on distinct roads, each with a route of >= 300 m through at least one
     junction turn (left or right at a junction of three or more roads)."""
@@ -109,6 +122,9 @@ def _choose_starts(graph: LaneGraph, rng: np.random.Generator, spec: TownSpec) -
             return starts
     raise ValueError(f"town {spec.name!r} (seed {spec.seed}): could not find {len(START_NAMES)} starts with "
                      f"routes of >= {MIN_ROUTE_LENGTH:.0f} m and a junction turn; make the town larger")
+
+
+ROUTE_SEED_KEY = 0x5017E  # keeps seeded routes' streams apart from every other use of the seed
 
 
 def random_route(graph: LaneGraph, rng: np.random.Generator, min_length: float = MIN_ROUTE_LENGTH,

@@ -2,6 +2,10 @@
 
     drivesim-eval --policy expert random runs/lanekeep_cpu/checkpoints/model_00002000.pt \\
         --towns Town01 Town02 --starts 1 2 3 4 --out runs/eval --video
+    drivesim-eval --suite test --policy expert random --workers 2 --out runs/suite/test
+
+``--suite NAME`` drives a benchmark suite's fixed routes instead (``drivesim/suites``: ``test``
+to report results, ``dev`` to choose models) and writes the leaderboard's figures; it resumes.
 
 A policy is ``expert`` (the scripted driver), ``random``, a checkpoint file, or a run directory
 (its newest checkpoint); ``name=spec`` sets the row label. Tables: cell = maximum episode reward
@@ -45,7 +49,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--video-policy", action="append", metavar="LABEL",
                    help="with --video: record only this policy (repeatable; default: all)")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--suite", help="a benchmark suite (shipped name or YAML): its routes replace the grid")
+    p.add_argument("--routes", nargs="+", help="with --suite: only these route ids (a smoke run; reported partial)")
     args = p.parse_args(argv)
+    given = [a.split("=", 1)[0] for a in (sys.argv[1:] if argv is None else argv) if a.startswith("--")]
+    if args.routes and not args.suite:
+        p.error("--routes needs --suite")
     for flag, value in (("--episodes", args.episodes), ("--workers", args.workers),
                         ("--max-episode-steps", args.max_episode_steps)):
         if value is not None and value < 1:
@@ -53,6 +62,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.video_policy and not args.video:
         p.error("--video-policy needs --video")
     require_writable("drivesim-eval", "--out", Path(args.out).parent)
+    if args.suite:
+        from tools import eval_suite
+
+        return eval_suite.run(args, given)
     import torch
 
     import drivesim  # noqa: F401  (registers the envs)

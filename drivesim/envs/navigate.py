@@ -9,7 +9,7 @@ from mani_skill.utils.registration import register_env
 
 from drivesim.envs.lane_keep import LaneKeepEnv
 from scenes.configtools import config_error
-from scenes.town import random_route
+from scenes.town import random_route, seeded_route
 
 
 @register_env("DriveSim-Navigate-v0", max_episode_steps=6000)
@@ -23,7 +23,9 @@ class NavigateEnv(LaneKeepEnv):
     (``world.traffic_lights``), walkers who cross at the zebras (``world.pedestrians``) and the
     weather on (``world.weather``; drawn per episode unless any of its keys is given); pass
     ``{"enabled": False}`` to drive without any of them.
-    ``start=1..4`` drives the town's fixed Start k route instead.
+    ``start=1..4`` drives the town's fixed Start k route instead; ``reset(options={"route_seed":
+    N})`` drives the route that N names (`scenes.town.seeded_route`: the same for every traffic
+    seed, as a benchmark suite's routes are).
 
     **Randomizations**: the route (start spot and goal), NPC traffic, the lights' offsets, the
     walkers' places, speeds and trips, the time of day (5–21 h), fog and rain; all drawn from
@@ -63,6 +65,7 @@ class NavigateEnv(LaneKeepEnv):
             world["weather"] = {"randomize": True, **world["weather"]}
         traffic = _switched_on(traffic, "traffic", ("lane_changes",))
         self._nav_starts: dict[int, Any] = {}
+        self._route_seed: int | None = None
         super().__init__(*args, start=start, world=world, traffic=traffic, **kwargs)
 
     def _load_scene(self, options: dict) -> None:
@@ -70,13 +73,24 @@ class NavigateEnv(LaneKeepEnv):
         z = lambda dtype=torch.float32: torch.zeros(self.num_envs, dtype=dtype, device=self.device)  # noqa: E731
         self.m.update(blocked=z(torch.bool), _stalled_steps=z(torch.int32), _stall_progress=z())
 
+    def _initialize_episode(self, env_idx: torch.Tensor, options: dict) -> None:
+        route_seed = (options or {}).get("route_seed")
+        if route_seed is not None and (isinstance(route_seed, bool) or not isinstance(route_seed, (int, np.integer))
+                                       or route_seed < 0):
+            raise config_error("options.route_seed", f"must be a non-negative integer, got {route_seed!r}")
+        self._route_seed = None if route_seed is None else int(route_seed)
+        super()._initialize_episode(env_idx, options)
+
     def _sample_start_poses(self, env_idx: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         if self.start_choice != "random":
             return super()._sample_start_poses(env_idx)
         self._start_idx[env_idx] = 0
         for e in env_idx.tolist():
-            rng = np.random.default_rng(int(self._batched_episode_rng[e].randint(2**31)))
-            self._nav_starts[e] = random_route(self.town.lanes, rng, *self.route_length)
+            draw = int(self._batched_episode_rng[e].randint(2**31))  # drawn either way: the traffic's stream
+            if self._route_seed is not None:
+                self._nav_starts[e] = seeded_route(self.town.lanes, self._route_seed, *self.route_length)
+            else:
+                self._nav_starts[e] = random_route(self.town.lanes, np.random.default_rng(draw), *self.route_length)
             self.route.reserve(len(self._nav_starts[e].route.points) + 1)
         starts = [self._nav_starts[e] for e in env_idx.tolist()]
         xy = torch.tensor(np.stack([s.position for s in starts]), dtype=torch.float32, device=self.device)

@@ -33,22 +33,25 @@ def expert_policy(obs: Any, env: Any) -> torch.Tensor:
 
 
 class RandomPolicy:
-    """Uniform actions in [-1, 1]², from a generator seeded with ``seed`` anew for every env it
-    meets (one per grid cell), so a cell's draws do not depend on which cells ran before it or
-    in which process. Picklable, so it runs in :func:`evaluate_grid`'s worker processes."""
+    """Uniform actions in [-1, 1]², from a generator seeded anew for every episode from ``seed``
+    and the episode's seed (:meth:`reset_episode`), so an episode's draws do not depend on which
+    episodes ran before it, in which process, or whether a resumed evaluation skipped them.
+    Picklable, so it runs in :func:`evaluate_grid`'s worker processes."""
 
     def __init__(self, seed: int = 0):
         self.seed = seed
-        self._env_id: int | None = None
         self._gen: torch.Generator | None = None
 
+    def reset_episode(self, episode_seed: int) -> None:
+        self._gen = torch.Generator().manual_seed(self.seed * 1_000_003 + int(episode_seed))
+
     def __call__(self, obs: Any, env: Any) -> torch.Tensor:
-        if self._gen is None or id(env) != self._env_id:
-            self._env_id, self._gen = id(env), torch.Generator().manual_seed(self.seed)
+        if self._gen is None:
+            self.reset_episode(0)
         return torch.rand(env.unwrapped.num_envs, 2, generator=self._gen) * 2.0 - 1.0
 
     def __getstate__(self) -> dict:
-        return {"seed": self.seed, "_env_id": None, "_gen": None}
+        return {"seed": self.seed, "_gen": None}
 
 
 def make_random_policy(seed: int = 0) -> Policy:
@@ -123,9 +126,12 @@ def ending(info: Mapping[str, Any]) -> str:
     return "timeout"
 
 
-def run_episode(env: gym.Env, policy: Policy, seed: int) -> EpisodeResult:
-    """One episode of a single-env (num_envs=1) DriveSim task env."""
-    obs, info = env.reset(seed=seed)
+def run_episode(env: gym.Env, policy: Policy, seed: int, options: dict | None = None) -> EpisodeResult:
+    """One episode of a single-env (num_envs=1) DriveSim task env (``options``: the reset's). A
+    policy with a ``reset_episode(seed)`` method hears of the episode's start."""
+    if hasattr(policy, "reset_episode"):
+        policy.reset_episode(seed)
+    obs, info = env.reset(seed=seed, options=options)
     total, steps = 0.0, 0
     while True:
         obs, reward, terminated, truncated, info = env.step(policy(obs, env))

@@ -1,0 +1,93 @@
+"""``drivesim-eval --suite NAME``: policies on a benchmark suite's fixed routes, leaderboard figures.
+
+    drivesim-eval --suite test --policy expert random --workers 2 --out runs/suite/test
+
+Resumable: run it again with the same ``--out`` and it drives only the episodes it has not.
+Writes ``report.md``, ``summary.json`` and ``episodes.csv`` in ``--out`` (a folder).
+"""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+#: drivesim-eval's grid flags, which a suite fixes itself
+GRID_FLAGS = ("--towns", "--starts", "--episodes", "--seed", "--env-id", "--max-episode-steps", "--traffic-density",
+              "--video", "--video-policy")
+
+
+def run(args: Any, given: list[str]) -> int:
+    """The suite branch of drivesim-eval (``given``: the flags on the command line)."""
+    clash = [flag for flag in GRID_FLAGS if flag in given]
+    if clash:
+        print(f"drivesim-eval: {clash[0]}: a suite fixes its routes, weathers and seeds; leave it out with --suite",
+              file=sys.stderr)
+        return 2
+    import torch
+
+    from drivesim.evaluation.suite import load_suite, verify_routes
+    from drivesim.evaluation.suite_report import write_report
+    from drivesim.evaluation.suite_run import read_episodes, run_suite, start_run
+    from experiments.provenance import code_state, code_text, path_digest
+    from policies.evaluation import policy_label, resolve_policy
+    from policies.rl.checkpoint import CheckpointError
+
+    torch.set_num_threads(1)
+    out = Path(args.out if args.out != "eval/eval" else f"runs/suite/{Path(args.suite).stem}")
+    try:
+        suite = load_suite(args.suite)
+        verify_routes(suite)
+        if args.routes:
+            unknown = [r for r in args.routes if r not in {route.id for route in suite.routes}]
+            if unknown:
+                raise ValueError(f"--routes: {unknown[0]!r} is not a route of suite {suite.label}")
+            suite = _subset(suite, args.routes)
+        labelled = dict(policy_label(item) for item in args.policy)
+        if len(labelled) < len(args.policy):
+            raise ValueError("--policy: two policies share a label; name them label=spec")
+        sources = {}
+        for label, spec in labelled.items():
+            resolved = resolve_policy(spec, args.device, 0)  # refuses a bad file here, before any work
+            digest = path_digest(Path(spec)) if Path(spec).exists() else None
+            sources[label] = {"source": resolved.source, "sha256": digest}
+            print(f"policy {label}: {resolved.source}", flush=True)
+        start_run(out, suite, sources)
+    except (ValueError, CheckpointError) as e:
+        print(f"drivesim-eval: {e}", file=sys.stderr)
+        return 2
+    state = code_state(exclude=[out])
+    full = len(load_suite(args.suite).routes)
+    t0 = time.time()
+
+    def progress(done: int, total: int) -> None:
+        if not args.no_progress:
+            print(f"suite {suite.label}: {done}/{total} episodes ({time.time() - t0:.0f} s)", flush=True)
+
+    try:
+        run_suite(suite, labelled, out, resolve_policy, workers=args.workers, device=args.device, progress=progress)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: the finished episodes are kept in {out}; run again to continue", file=sys.stderr)
+        return 130
+    records = [r for r in read_episodes(out) if r["policy"] in labelled]
+    header = [f"Suite `{suite.label}` (`{suite.path.name}`, SHA-256 `{suite.sha256[:16]}`), "
+              f"{len(suite.routes)} routes × traffic seeds {list(suite.traffic_seeds)}; "
+              f"held-out weathers: {', '.join(suite.held_out_weathers) or 'none'}.",
+              f"Code: {code_text(state)}."] + ([f"SMOKE RUN: {len(suite.routes)} of the suite's {full} routes "
+                                                 "(--routes); not a suite result."] if args.routes else []) + [f"Policy `{label}`: {src['source']}"
+                                                + (f" (SHA-256 `{src['sha256'][:16]}`)" if src["sha256"] else "")
+                                                for label, src in sources.items()]
+    summary = write_report(out, suite, records, list(labelled), header)
+    print((out / "report.md").read_text())
+    incomplete = [label for label, p in summary["policies"].items() if not p["complete"]]
+    if incomplete:
+        print(f"drivesim-eval: incomplete: {', '.join(incomplete)} (run again to continue)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _subset(suite: Any, route_ids: list[str]) -> Any:
+    """``suite`` with only ``route_ids`` (a smoke run; its report says how many routes it holds)."""
+    from dataclasses import replace
+
+    return replace(suite, routes=tuple(r for r in suite.routes if r.id in route_ids))
