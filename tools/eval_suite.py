@@ -73,10 +73,12 @@ def run(args: Any, given: list[str]) -> int:
     header = [f"Suite `{suite.label}` (`{suite.path.name}`, SHA-256 `{suite.sha256[:16]}`), "
               f"{len(suite.routes)} routes × traffic seeds {list(suite.traffic_seeds)}; "
               f"held-out weathers: {', '.join(suite.held_out_weathers) or 'none'}.",
-              f"Code: {code_text(state)}."] + ([f"SMOKE RUN: {len(suite.routes)} of the suite's {full} routes "
-                                                 "(--routes); not a suite result."] if args.routes else []) + [f"Policy `{label}`: {src['source']}"
-                                                + (f" (SHA-256 `{src['sha256'][:16]}`)" if src["sha256"] else "")
-                                                for label, src in sources.items()]
+              f"Code: {code_text(state)}."]
+    if args.routes:
+        header.append(f"SMOKE RUN: {len(suite.routes)} of the suite's {full} routes (--routes); not a suite result.")
+    for label, src in sources.items():
+        digest = f" (SHA-256 `{src['sha256'][:16]}`)" if src["sha256"] else ""
+        header.append(f"Policy `{label}`: {src['source']}{digest}")
     summary = write_report(out, suite, records, list(labelled), header)
     print((out / "report.md").read_text())
     incomplete = [label for label, p in summary["policies"].items() if not p["complete"]]

@@ -160,7 +160,8 @@ def _routes(raw: Any, purpose: str, weathers: dict, need: Any) -> tuple[SuiteRou
     routes, seen = [], set()
     for i, r in enumerate(raw):
         at = f"routes[{i}]"
-        need(isinstance(r, dict) and set(r) == set(ROUTE_KEYS), at, f"must have exactly the keys {', '.join(ROUTE_KEYS)}")
+        need(isinstance(r, dict) and set(r) == set(ROUTE_KEYS), at,
+             f"must have exactly the keys {', '.join(ROUTE_KEYS)}")
         need(isinstance(r["id"], str) and r["id"] not in seen, f"{at}.id", f"must be a unique string, got {r['id']!r}")
         seen.add(r["id"])
         try:

@@ -47,7 +47,8 @@ def totals(records: list[dict[str, Any]]) -> dict[str, Any]:
         "route_completion": sum(r["route_completion"] for r in records) / n,
         "infraction_penalty": sum(infraction_penalty(r) for r in records) / n,
         "km_driven": km,
-        "per_km": {name: (sum(count(r) for r in records) / km if km > 0 else None) for name, count in INFRACTIONS.items()},
+        "per_km": {name: (sum(count(r) for r in records) / km if km > 0 else None)
+                   for name, count in INFRACTIONS.items()},
         "endings": {e: c for e, c in Counter(r["ended_by"] for r in records).items()},
     }
     return out

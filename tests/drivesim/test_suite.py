@@ -117,7 +117,8 @@ def test_leaderboard_figures_from_episode_records():
     assert t["km_driven"] == pytest.approx(0.7)
     assert t["route_completion"] == pytest.approx(0.5) and t["driving_score"] == pytest.approx(1.0 / 3)
     assert t["infraction_penalty"] == pytest.approx((0.7 + 0.6 + 1.0) / 3)
-    assert t["per_km"]["red_light"] == pytest.approx(1 / 0.7) and t["per_km"]["collisions_vehicle"] == pytest.approx(1 / 0.7)
+    assert t["per_km"]["red_light"] == pytest.approx(1 / 0.7)
+    assert t["per_km"]["collisions_vehicle"] == pytest.approx(1 / 0.7)
     assert t["per_km"]["off_road"] == pytest.approx(1 / 0.7) and t["per_km"]["agent_blocked"] == 0.0
     assert t["endings"] == {"success": 1, "collision": 1, "off_road": 1}
     assert infraction_penalty({**base, "collisions_pedestrian": 1, "collisions_static": 2}) == \
