@@ -51,6 +51,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--suite", help="a benchmark suite (shipped name or YAML): its routes replace the grid")
     p.add_argument("--routes", nargs="+", help="with --suite: only these route ids (a smoke run; reported partial)")
+    p.add_argument("--allow-seen", action="store_true",
+                   help="with --suite test: run a policy trained on some of its towns or weathers (reported so)")
     args = p.parse_args(argv)
     given = [a.split("=", 1)[0] for a in (sys.argv[1:] if argv is None else argv) if a.startswith("--")]
     if args.routes and not args.suite:

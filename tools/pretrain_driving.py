@@ -130,6 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     from drivesim.sensors.suite import SensorSuiteConfig
     from policies.pretrain import bc_resume
     from policies.pretrain.driving import DrivingDataset
+    from policies.exposure import episodes_exposure
     from policies.pretrain.driving_train import BCStopped, train_bc
     from scenes.configtools import to_plain
 
@@ -162,7 +163,9 @@ def main(argv: list[str] | None = None) -> int:
            "train_episodes": [str(p) for p in train_paths], "val_episodes": [str(p) for p in held_out]}
     (args.out / "pretrain.yaml").write_text(yaml.safe_dump(run, sort_keys=False))
     try:
-        row = train_bc(train, validations, cfg, args.out, extra={"sensors": sensors, "state_layout": layout or []},
+        exposure = episodes_exposure(train_paths, [*held_out, *val_paths])  # towns and weathers it learnt from
+        row = train_bc(train, validations, cfg, args.out, extra={"sensors": sensors, "state_layout": layout or [],
+                                                                 "trained_on": exposure},
                        made_with=made_with, resume_from=resume_from)
     except BCStopped as stop:
         print(f"{stop}; resume point saved in {bc_resume.path(args.out)}; continue with --resume", flush=True)

@@ -15,6 +15,8 @@ without duplicating or losing one. A ``dataset.yaml`` (the resolved config) and 
 """
 from __future__ import annotations
 
+import math
+
 import multiprocessing
 import time
 import zlib
@@ -178,13 +180,23 @@ def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, i
             "success": bool(scalar("success")), "collisions": int(scalar("num_collisions_vehicle"))
             + int(scalar("num_collisions_static")), "noisy_fraction": float(np.mean(noisy)),
             "driver": cfg.driver.policy or "expert", "expert_driven_fraction": float(np.mean(by_expert)),
-            "terminated": bool(terminated[0]), "collection_seconds": seconds,
+            "terminated": bool(terminated[0]), "collection_seconds": seconds, "weather": _weather(base),
             "state_layout": base.sensor_cfg.state.layout() if base.sensor_cfg.state.enabled else []}
     return {"obs": {k: np.stack([f[k] for f in frames]) for k in frames[0]},
             "arrays": {"action": np.stack(clean).astype(np.float32), "applied_action": np.stack(applied).astype(np.float32),
                        "noisy": np.asarray(noisy, dtype=bool),
                        "expert_driven": np.asarray(by_expert, dtype=bool), "reward": np.asarray(rewards, dtype=np.float32)},
             "labels": {k: np.stack([l[k] for l in labels]) for k in labels[0]}, "meta": meta}
+
+
+def _weather(env: Any) -> dict[str, float] | None:
+    """The episode's weather (None: the fixed daylight of world.weather off), as a suite names one."""
+    state = getattr(env, "weather_state", None)
+    if state is None:
+        return None
+    fog = state.fog_visibility_m
+    return {"time_of_day_h": round(state.time_of_day_h, 3),
+            "fog_visibility_m": 0.0 if math.isinf(fog) else round(fog, 2), "rain": round(state.rain, 3)}
 
 
 def _require_loader(cfg: DatasetConfig, driver_loader: DriverLoader | None) -> None:

@@ -54,9 +54,11 @@ def totals(records: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def summarise(suite: Suite, records: Iterable[dict[str, Any]], labels: list[str]) -> dict[str, Any]:
-    """Per policy: totals over all routes and over the held-out-weather routes, and per route."""
-    records = list(records)
+def summarise(suite: Suite, records: Iterable[dict[str, Any]], labels: list[str],
+              seen: dict[str, dict[str, list[str]]] | None = None) -> dict[str, Any]:
+    """Per policy: totals over all routes, the held-out-weather routes, the training-weather ones
+    and (where ``seen`` names routes a policy's training saw) the routes held out for it; per route."""
+    records, seen = list(records), seen or {}
     expected = len(suite.routes) * len(suite.traffic_seeds)
     out: dict[str, Any] = {"suite": suite.label, "suite_sha256": suite.sha256, "policies": {}}
     for label in labels:
@@ -65,7 +67,11 @@ def summarise(suite: Suite, records: Iterable[dict[str, Any]], labels: list[str]
         out["policies"][label] = {
             "complete": len(mine) == expected, "episodes": len(mine), "expected": expected,
             "total": totals(mine), "held_out_weather": totals([r for r in mine if r["held_out_weather"]]),
-            "seen_weather": totals([r for r in mine if not r["held_out_weather"]]), "routes": routes}
+            "seen_weather": totals([r for r in mine if not r["held_out_weather"]]), "routes": routes,
+            "not_held_out": seen.get(label, {})}
+        unknown = any("unknown" in why for why in seen.get(label, {}).values())
+        if seen.get(label) and not unknown:
+            out["policies"][label]["held_out_routes"] = totals([r for r in mine if r["route_id"] not in seen[label]])
     return out
 
 
@@ -83,9 +89,9 @@ def markdown(suite: Suite, summary: dict[str, Any], header: list[str]) -> str:
     lines += ["| policy | episodes | driving score | route completion | infraction penalty | km driven | endings |",
               "|---|---|---|---|---|---|---|"]
     for label, p in summary["policies"].items():
-        for part, name in (("total", "all routes"), ("held_out_weather", "held-out weathers"),
-                           ("seen_weather", "training weathers")):
-            t = p[part]
+        for part, name in (("total", "all routes"), ("held_out_routes", "routes held out for it"),
+                           ("held_out_weather", "held-out weathers"), ("seen_weather", "training weathers")):
+            t = p.get(part, {"episodes": 0})
             if not t["episodes"]:
                 continue
             flag = "" if p["complete"] or part != "total" else f" (PARTIAL: {p['episodes']} of {p['expected']})"
@@ -113,9 +119,9 @@ def markdown(suite: Suite, summary: dict[str, Any], header: list[str]) -> str:
 
 
 def write_report(out: Path, suite: Suite, records: list[dict[str, Any]], labels: list[str],
-                 header: list[str]) -> dict[str, Any]:
+                 header: list[str], seen: dict[str, dict[str, list[str]]] | None = None) -> dict[str, Any]:
     """``report.md``, ``summary.json`` and ``episodes.csv`` in ``out``; returns the summary."""
-    summary = summarise(suite, records, labels)
+    summary = summarise(suite, records, labels, seen)
     (out / "report.md").write_text(markdown(suite, summary, header))
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     keys = ["policy", "route_id", "traffic_seed", "town", "weather", "held_out_weather", "route_length_m",
