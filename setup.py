@@ -11,8 +11,8 @@ setup(
         "scenes": ["presets/*.yaml"],
         "tools": ["configs/*.yaml"],
         "experiments": ["grids/*.yaml"],
-        "drivesim": ["suites/*.yaml", "sensors/shaders/*/*.vert", "sensors/shaders/*/*.frag",
-                     "sensors/shaders/*/*.glsl", "sensors/shaders/*/*"],
+        "drivesim": ["suites/*.yaml", "dataset/configs/*.yaml", "sensors/shaders/*/*.vert",
+                     "sensors/shaders/*/*.frag", "sensors/shaders/*/*.glsl", "sensors/shaders/*/*"],
     },
     # every third-party package drivesim imports, pinned as tools/setup.sh installs them
     # (requirements.txt holds the same list; tests/test_packaging.py keeps them equal)

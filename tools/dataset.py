@@ -3,6 +3,7 @@
     drivesim-render dataset --out data/lanekeep_town01                      # the defaults
     drivesim-render dataset "towns=[Town01,Town02]" "seeds=[0,1,2]" --out data/lk --workers 2
     drivesim-render dataset my_dataset.yaml noise.probability=0.05 --out data/lk
+    drivesim-render dataset navigate_diverse random_towns=4 --out data/nav  # a shipped config
     drivesim-render dataset driver.policy=runs/bc/bc.pt driver.expert_probability=0.3 "seeds=[2,3]" --out data/lk_dagger1
 
 With ``driver.policy`` (a ``bc.pt`` or a SAC checkpoint / run directory) that policy drives,
@@ -24,6 +25,9 @@ import yaml
 
 from tools.output_paths import require_writable
 from tools.run_lock import lock_or_exit
+
+
+SHIPPED = Path(__file__).resolve().parent.parent / "drivesim" / "dataset" / "configs"
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -50,8 +54,12 @@ def load_config(items: list[str]):  # -> DatasetConfig
     data: dict = {}
     if items and "=" not in items[0]:
         path = Path(items[0])
+        if not path.is_file() and path.suffix == "" and (SHIPPED / f"{items[0]}.yaml").is_file():
+            path = SHIPPED / f"{items[0]}.yaml"  # a shipped config by name
         if not path.is_file():
-            raise config_error(items[0], "no such config file (overrides look like key=value)")
+            known = ", ".join(sorted(p.stem for p in SHIPPED.glob("*.yaml")))
+            raise config_error(items[0], f"no such config file or shipped config ({known}); overrides look like "
+                                         "key=value")
         data = yaml.safe_load(path.read_text()) or {}
         if not isinstance(data, dict):
             raise config_error(items[0], "the config file must hold a mapping")

@@ -27,7 +27,25 @@ def dataset_summary(root: str | Path) -> dict[str, Any]:
             "mean_route_completion": sum(m["route_completion"] for m in metas) / len(metas) if metas else 0.0,
             "episodes_with_collision": sum(m["collisions"] > 0 for m in metas),
             "frames_per_s_per_worker": frames / seconds if seconds else 0.0,
-            "state_layout": metas[0]["state_layout"] if metas else []}
+            "state_layout": metas[0]["state_layout"] if metas else [],
+            "commands": dict(sum((Counter(m.get("command_counts", {})) for m in metas), Counter())),
+            "weathers": dict(Counter(weather_kind(m.get("weather", "unrecorded")) for m in metas))}
+
+
+def weather_kind(weather: Any) -> str:
+    """An episode's weather in a word or two, for the card (night before fog before rain)."""
+    if weather == "unrecorded":
+        return "unrecorded"
+    if weather is None:
+        return "fixed daylight"
+    kinds = [name for name, on in (("night", not 6.0 <= weather["time_of_day_h"] <= 18.0),
+                                   ("fog", weather["fog_visibility_m"] > 0), ("rain", weather["rain"] > 0)) if on]
+    return "+".join(kinds) or "clear day"
+
+
+def _shares(counts: dict[str, int]) -> str:
+    total = sum(counts.values())
+    return ", ".join(f"{k} {v} ({v / total:.0%})" for k, v in counts.items()) if total else "not recorded"
 
 
 def write_card(root: str | Path, wall_seconds: float, new_episodes: list[Path]) -> dict[str, Any]:
@@ -55,6 +73,8 @@ def write_card(root: str | Path, wall_seconds: float, new_episodes: list[Path]) 
              f"| last run | {episodes_this_run} episodes in {wall_seconds:.0f} s, "
              f"{card['last_run']['frames_per_s']:.1f} frames/s overall |",
              f"| state layout | {', '.join(card['state_layout'])} |",
+             f"| frames per command | {_shares(card['commands'])} |",
+             f"| episodes per weather | {_shares(card['weathers'])} |",
              *(["| **privileged** | the state holds the route waypoints: data for a privileged baseline |"]
                if any(n.startswith("waypoint") for n in card["state_layout"]) else []), "",
              "Config: `dataset.yaml`. Shard layout: `drivesim/dataset/shards.py`."]

@@ -36,7 +36,7 @@ DATASET_SENSORS = {"rgb": {"width": 64, "height": 64}, "depth": {"width": 64, "h
                    "lidar": {"num_points": 512, "channels": 16, "horizontal_resolution_deg": 2.0,
                              "ring_width": 64, "ring_height": 20},
                    "state": {"route": "command"}}
-TASKS = ("DriveSim-LaneKeep-v0", "DriveSim-Follow-v0")
+TASKS = ("DriveSim-LaneKeep-v0", "DriveSim-Follow-v0", "DriveSim-Navigate-v0")
 COMPACT_FLOATS = ("float16", "float32")
 #: ``driver_loader(path) -> policy``; ``policy(obs, env) -> action (num_envs, 2)``; picklable (spawned workers load it)
 DriverLoader = Callable[[str], Callable[[Any, Any], Any]]
@@ -58,11 +58,18 @@ class DriverConfig:
 @dataclass
 class DatasetConfig:
     """What to collect. Episodes are the product ``tasks × towns × starts × seeds`` (the seed is
-    the traffic seed of the env's reset and of the noise)."""
+    the traffic seed of the env's reset and of the noise). ``towns`` are followed by
+    ``random_towns`` procedural towns of the train split (seeds ``random_towns_offset`` on);
+    no dataset may use a town of the test or validation splits. A start is 1-4 or ``random``
+    (Navigate: a new random route per episode, drawn from its seed). ``traffic_densities``, when
+    given, are cycled over the towns (the env's default otherwise)."""
 
     tasks: tuple[str, ...] = ("DriveSim-LaneKeep-v0",)
     towns: tuple[str, ...] = ("Town01",)
-    starts: tuple[int, ...] = (1, 2, 3, 4)
+    random_towns: int = 0
+    random_towns_offset: int = 0
+    traffic_densities: tuple[float, ...] = ()
+    starts: tuple[int | str, ...] = (1, 2, 3, 4)
     seeds: tuple[int, ...] = (0, 1)
     max_episode_steps: int = 1500
     sensors: dict = field(default_factory=lambda: dict(DATASET_SENSORS))
@@ -78,16 +85,27 @@ class DatasetConfig:
         for i, task in enumerate(self.tasks):
             require(task in TASKS, f"{at}tasks[{i}]", f"must be one of {', '.join(TASKS)}, got {task!r}")
         for i, start in enumerate(self.starts):
-            require(1 <= start <= 4, f"{at}starts[{i}]", f"must be 1-4, got {start}")
-        for name in ("tasks", "towns", "starts", "seeds"):
+            require(start == "random" or (isinstance(start, int) and 1 <= start <= 4), f"{at}starts[{i}]",
+                    f"must be 1-4 or random, got {start!r}")
+        require(self.random_towns >= 0 and self.random_towns_offset >= 0, f"{at}random_towns",
+                "random_towns and random_towns_offset must be >= 0")
+        for i, density in enumerate(self.traffic_densities):
+            require(0.0 <= density <= 20.0, f"{at}traffic_densities[{i}]", f"must be in [0, 20], got {density}")
+        require(not (self.traffic_densities and "traffic_density" in self.env_kwargs), f"{at}traffic_densities",
+                "set beside env_kwargs.traffic_density: give one of them")
+        for name in ("tasks", "starts", "seeds"):
             require(len(getattr(self, name)) > 0, f"{at}{name}", "must not be empty")
+        require(len(self.all_towns()) > 0, f"{at}towns", "must not be empty (or give random_towns)")
         from scenes import resolve_spec
+        from scenes.presets import town_split
 
         for i, town in enumerate(self.towns):  # here, not in a worker after the first scenes are built
             try:
                 resolve_spec(town)
             except (ValueError, OSError) as e:
                 raise config_error(f"{at}towns[{i}]", str(e).removeprefix("town: ")) from None
+            require(town_split(town) not in ("test", "val"), f"{at}towns[{i}]",
+                    f"{town} is a {town_split(town)}-split town: training data never holds one")
         require(self.max_episode_steps >= 1, f"{at}max_episode_steps", f"must be >= 1, got {self.max_episode_steps}")
         require(self.compact_float in COMPACT_FLOATS, f"{at}compact_float",
                 f"must be one of {', '.join(COMPACT_FLOATS)}, got {self.compact_float!r}")
@@ -105,7 +123,21 @@ class DatasetConfig:
                 "(or privileged=true for a privileged baseline's data)")
 
     def episode_keys(self) -> list[tuple[str, str, int, int]]:
-        return [(t, town, s, seed) for t in self.tasks for town in self.towns for s in self.starts for seed in self.seeds]
+        return [(t, town, s, seed) for t in self.tasks for town in self.all_towns() for s in self.starts
+                for seed in self.seeds]
+
+    def all_towns(self) -> list[str]:
+        """``towns``, then the ``random_towns`` of the train split."""
+        from scenes.presets import split_seeds
+
+        return [*self.towns, *(f"random:{s}" for s in split_seeds("train", self.random_towns, self.random_towns_offset))]
+
+    def cell_kwargs(self, town: str) -> dict[str, Any]:
+        """The env kwargs of ``town``'s cells: ``env_kwargs`` and its traffic density, if cycled."""
+        if not self.traffic_densities:
+            return dict(self.env_kwargs)
+        density = self.traffic_densities[self.all_towns().index(town) % len(self.traffic_densities)]
+        return {**self.env_kwargs, "traffic_density": density}
 
 
 def dataset_config(data: Any) -> DatasetConfig:
@@ -141,7 +173,7 @@ def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, i
 
     task, town, start, seed = key
     base = env.unwrapped
-    entropy = [seed, start, zlib.crc32(f"{task}/{town}".encode())]
+    entropy = [seed, 0 if start == "random" else start, zlib.crc32(f"{task}/{town}".encode())]
     noise = BurstNoise(cfg.noise, np.random.SeedSequence(entropy))
     mixing = np.random.default_rng(np.random.SeedSequence(entropy + [1]))
     compact = np.dtype(cfg.compact_float)
@@ -181,12 +213,21 @@ def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, i
             + int(scalar("num_collisions_static")), "noisy_fraction": float(np.mean(noisy)),
             "driver": cfg.driver.policy or "expert", "expert_driven_fraction": float(np.mean(by_expert)),
             "terminated": bool(terminated[0]), "collection_seconds": seconds, "weather": _weather(base),
-            "state_layout": base.sensor_cfg.state.layout() if base.sensor_cfg.state.enabled else []}
+            "state_layout": base.sensor_cfg.state.layout() if base.sensor_cfg.state.enabled else [],
+            "route_length_m": float(base.route.length[0]), "command_counts": _command_counts(labels)}
     return {"obs": {k: np.stack([f[k] for f in frames]) for k in frames[0]},
             "arrays": {"action": np.stack(clean).astype(np.float32), "applied_action": np.stack(applied).astype(np.float32),
                        "noisy": np.asarray(noisy, dtype=bool),
                        "expert_driven": np.asarray(by_expert, dtype=bool), "reward": np.asarray(rewards, dtype=np.float32)},
             "labels": {k: np.stack([l[k] for l in labels]) for k in labels[0]}, "meta": meta}
+
+
+def _command_counts(labels: list[dict[str, np.ndarray]]) -> dict[str, int]:
+    """Frames per high-level command (the card's histogram)."""
+    from drivesim.route_tracker import COMMANDS
+
+    counts = np.bincount([int(l["command"]) for l in labels], minlength=len(COMMANDS))
+    return {name: int(n) for name, n in zip(COMMANDS, counts)}
 
 
 def _weather(env: Any) -> dict[str, float] | None:
@@ -226,7 +267,7 @@ def collect_cell(root: str, cfg_data: dict, task: str, town: str, start: int, se
         return 0
     driver = _driver(cfg, driver_loader)
     env = gym.make(task, town=town, start=start, num_envs=1, sensors=cfg.sensors,
-                   max_episode_steps=cfg.max_episode_steps, **cfg.env_kwargs)
+                   max_episode_steps=cfg.max_episode_steps, **cfg.cell_kwargs(town))
     try:
         for seed in todo:
             ep = run_expert_episode(env, cfg, (task, town, start, seed), driver)

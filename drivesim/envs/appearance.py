@@ -25,15 +25,16 @@ class WorldAppearance:
         if self.cfg.weather.enabled:
             self.headlights = add_headlights(ego, vehicle_cfg.length - vehicle_cfg.rear_overhang, HEADLIGHT_HEIGHT_M)
 
-    def reset(self, scene: Any, seed: int) -> WeatherState | None:
-        """One draw per reset (the scene is shared by its envs) from ``seed``, weather and colours
-        each from their own stream; returns the weather (None when it is off)."""
+    def reset(self, scene: Any, seed: int, salt: int = 0) -> WeatherState | None:
+        """One draw per reset (the scene is shared by its envs) from ``seed`` and the world's
+        ``salt`` (its town: so seed 0 of two towns has two weathers), weather and colours each
+        from their own stream; returns the weather (None when it is off)."""
         state = None
         if self.cfg.weather.enabled:
-            state = draw_state(self.cfg.weather, np.random.default_rng([seed, 0x57]))
+            state = draw_state(self.cfg.weather, np.random.default_rng([seed, 0x57, salt]))
             apply_lighting(scene, state)
             set_headlights(self.headlights, state)
             paint_headlamps(scene, state)
         if self.cfg.randomize_colours:
-            randomize_colours(scene, np.random.default_rng([seed, 0xC0]))
+            randomize_colours(scene, np.random.default_rng([seed, 0xC0, salt]))
         return state

@@ -208,7 +208,11 @@ class DriveSimBaseEnv(BaseEnv):
     def _randomize_world(self, env_idx: torch.Tensor) -> None:
         """The world's look (`WorldAppearance`) from the first reset env's episode seed."""
         seed = int(np.atleast_1d(self._episode_seed)[int(env_idx[0])]) if self._episode_seed is not None else 0
-        self.weather_state = self.appearance.reset(self.scene, seed)
+        self.weather_state = self.appearance.reset(self.scene, seed, self._world_salt())
+
+    def _world_salt(self) -> int:
+        """What besides the episode seed the world's look is drawn from (a town env: its town)."""
+        return 0
 
     def _apply_vehicle_pose(self) -> None:
         s = self.vehicle.state

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import time
+import zlib
 from typing import Any, Mapping
 
 import numpy as np
@@ -131,6 +132,9 @@ class DriveSimTownEnv(DriveSimBaseEnv):
         self._ego_s = z()
 
     # ------------------------------------------------------------------ episodes
+    def _world_salt(self) -> int:
+        return zlib.crc32(self.town.name.encode())
+
     def _sample_start_poses(self, env_idx: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         if self.start_choice == "random":
             picks = torch.as_tensor(self._batched_episode_rng[env_idx.cpu().numpy()].randint(0, 4), dtype=torch.long)

@@ -1,7 +1,10 @@
-"""Tiny encoder configs that train in seconds on two CPU cores."""
+"""Tiny encoder configs that train in seconds on two CPU cores, and synthetic BC episodes."""
 from __future__ import annotations
 
+import numpy as np
+
 from policies.configs import DenseNetConfig, PointNet2Config, SALevel, ViTConfig
+from policies.pretrain.driving_model import AUX_LABELS
 
 
 def tiny_vit(**kw) -> ViTConfig:
@@ -20,3 +23,26 @@ def tiny_pointnet2(**kw) -> PointNet2Config:
     base = dict(num_points=256, levels=(SALevel(32, 0.3, 16, (32, 32, 64)), SALevel(8, 0.6, 8, (64, 64, 128))),
                 global_mlp=(128,), head=(), dropout=0.0, out_dim=64)
     return PointNet2Config(**{**base, **kw})
+
+
+COMMAND_LAYOUT = ["speed", "steering", "acceleration", "command_follow", "command_left", "command_straight",
+                  "command_right", "junction_distance"]
+
+
+def synthetic_episode(rng: np.random.Generator, steps: int) -> dict:
+    """Frames whose steering is readable from the image (brightness of the left half) and whose
+    lateral error from the depth: a task the fusion model can learn in a few hundred updates."""
+    b = rng.random(steps).astype(np.float32)
+    rgb = np.zeros((steps, 32, 32, 3), np.uint8)
+    rgb[:, :, :16] = (b * 255).astype(np.uint8)[:, None, None, None]
+    depth = np.repeat(rng.uniform(2, 20, steps).astype(np.float16)[:, None, None], 32, 1).repeat(32, 2)
+    lidar = rng.normal(0, 5, (steps, 128, 3)).astype(np.float16)
+    state = np.zeros((steps, 8), np.float32)
+    state[:, 3] = 1.0
+    labels = {k: rng.normal(0, 1, steps).astype(np.float32) for k in AUX_LABELS}
+    labels["lateral_error"] = (depth[:, 0, 0].astype(np.float32) - 11.0) / 9.0
+    labels.update(speed=np.zeros(steps, np.float32), command=np.zeros(steps, np.int64))
+    action = np.stack([2 * b - 1, np.full(steps, 0.3, np.float32)], 1)
+    arrays = {"action": action, "applied_action": action, "noisy": np.zeros(steps, bool),
+              "reward": np.zeros(steps, np.float32)}
+    return {"obs": {"rgb": rgb, "depth": depth, "lidar": lidar, "state": state}, "arrays": arrays, "labels": labels}

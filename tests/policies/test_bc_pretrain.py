@@ -15,29 +15,13 @@ from policies.pretrain.driving_train import BCConfig, evaluate, train_bc
 from policies.rl.bc_file import BCFileError, read_bc_file
 from policies.rl.config import PolicyConfig, train_config
 from policies.rl.networks import SACActorCritic
+from tests.policies.helpers import COMMAND_LAYOUT, synthetic_episode as _episode
 from tests.rl.helpers import TINY_FUSION
 
 POLICY = {"fusion": "cpu", "fusion_overrides": TINY_FUSION, "latent_dim": 16, "actor_hidden_dims": [32],
           "critic_hidden_dims": [32]}
 
 
-def _episode(rng: np.random.Generator, steps: int) -> dict:
-    """Frames whose steering is readable from the image (brightness of the left half) and whose
-    lateral error from the depth: a task the fusion model can learn in a few hundred updates."""
-    b = rng.random(steps).astype(np.float32)
-    rgb = np.zeros((steps, 32, 32, 3), np.uint8)
-    rgb[:, :, :16] = (b * 255).astype(np.uint8)[:, None, None, None]
-    depth = np.repeat(rng.uniform(2, 20, steps).astype(np.float16)[:, None, None], 32, 1).repeat(32, 2)
-    lidar = rng.normal(0, 5, (steps, 128, 3)).astype(np.float16)
-    state = np.zeros((steps, 8), np.float32)
-    state[:, 3] = 1.0
-    labels = {k: rng.normal(0, 1, steps).astype(np.float32) for k in AUX_LABELS}
-    labels["lateral_error"] = (depth[:, 0, 0].astype(np.float32) - 11.0) / 9.0
-    labels.update(speed=np.zeros(steps, np.float32), command=np.zeros(steps, np.int64))
-    action = np.stack([2 * b - 1, np.full(steps, 0.3, np.float32)], 1)
-    arrays = {"action": action, "applied_action": action, "noisy": np.zeros(steps, bool),
-              "reward": np.zeros(steps, np.float32)}
-    return {"obs": {"rgb": rgb, "depth": depth, "lidar": lidar, "state": state}, "arrays": arrays, "labels": labels}
 
 
 @pytest.fixture(scope="module")
@@ -209,8 +193,6 @@ def test_balanced_training_runs_and_draws_by_weight(synthetic_dataset, tmp_path,
     assert drawn == [len(train)] and last["updates"] == 2 and (tmp_path / "bc.pt").is_file()
 
 
-COMMAND_LAYOUT = ["speed", "steering", "acceleration", "command_follow", "command_left", "command_straight",
-                  "command_right", "junction_distance"]
 
 
 @pytest.fixture(scope="module")

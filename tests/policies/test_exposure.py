@@ -7,7 +7,7 @@ import torch
 from drivesim.dataset import write_episode
 from drivesim.evaluation.suite import load_suite
 from policies.exposure import episodes_exposure, seen_by, training_exposure
-from tests.policies.test_bc_pretrain import COMMAND_LAYOUT, _episode
+from tests.policies.helpers import COMMAND_LAYOUT, synthetic_episode as _episode
 from tests.rl.helpers import TINY_FUSION
 from tools.eval_suite import describe, not_held_out
 
