@@ -6,6 +6,7 @@
     drivesim-bench sac      # SAC updates/s of a training config, variants side by side
     drivesim-bench train    # training env steps/s and updates/s of a config, variants side by side
     drivesim-bench soak     # endurance and faults: memory, descriptors, step time, gridlock, SIGKILL
+    drivesim-bench bc-memory  # BC training's peak memory as the dataset grows, in memory and streamed
 """
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ import importlib
 import sys
 
 TARGETS = {"render": "tools.bench_render", "env": "tools.bench_env", "model": "tools.bench_model",
-           "sac": "tools.bench_sac", "train": "tools.bench_train", "soak": "tools.soak"}
+           "sac": "tools.bench_sac", "train": "tools.bench_train", "soak": "tools.soak",
+           "bc-memory": "tools.bench_bc_memory"}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -20,6 +20,7 @@ import signal
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -146,13 +147,21 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.time()
     state = SensorSuiteConfig.from_dict(sensors).state
     layout = state.layout() if state.enabled else None
+    if cfg.stream_window:  # the sensor frames stay in the shards, a window of episodes decoded at a time
+        from functools import partial
+
+        from policies.pretrain.streaming import StreamingDrivingDataset
+
+        Frames: Any = partial(StreamingDrivingDataset, window=cfg.stream_window)
+    else:
+        Frames = DrivingDataset
     try:
-        train = DrivingDataset(train_paths, random_shift_pad=cfg.random_shift_pad, state_layout=layout)
+        train = Frames(train_paths, random_shift_pad=cfg.random_shift_pad, state_layout=layout)
         validations = {}
         if held_out:
-            validations["val"] = DrivingDataset(held_out, groups=train.groups, state_layout=layout)
+            validations["val"] = Frames(held_out, groups=train.groups, state_layout=layout)
         if val_paths:
-            validations["town"] = DrivingDataset(val_paths, groups=train.groups, state_layout=layout)
+            validations["town"] = Frames(val_paths, groups=train.groups, state_layout=layout)
     except ShardError as e:
         print(f"drivesim-pretrain: error: {e}", file=sys.stderr)
         return 2

@@ -68,11 +68,13 @@ def read_meta(path: str | os.PathLike) -> dict[str, Any]:
         raise ShardError(f"{path}: not a readable drivesim episode shard ({type(e).__name__}: {e})") from None
 
 
-def read_episode(path: str | os.PathLike) -> dict[str, Any]:
-    """A whole episode: ``{"obs": {...}, "labels": {...}, "action": ..., ..., "meta": {...}}``."""
+def read_episode(path: str | os.PathLike, obs_groups: Sequence[str] | None = None) -> dict[str, Any]:
+    """A whole episode: ``{"obs": {...}, "labels": {...}, "action": ..., ..., "meta": {...}}``;
+    ``obs_groups`` decodes only those sensor groups (None: all)."""
     meta = read_meta(path)
     with h5py.File(path, "r") as f:
-        out: dict[str, Any] = {"meta": meta, "obs": {k: f["obs"][k][()] for k in f["obs"]},
+        groups = list(f["obs"]) if obs_groups is None else [k for k in obs_groups if k in f["obs"]]
+        out: dict[str, Any] = {"meta": meta, "obs": {k: f["obs"][k][()] for k in groups},
                                "labels": {k: f["labels"][k][()] for k in f["labels"]}}
         for k in f:
             if k not in ("obs", "labels"):

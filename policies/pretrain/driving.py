@@ -75,6 +75,16 @@ class DrivingDataset(Dataset):
     def __len__(self) -> int:
         return len(self.action)
 
+    def obs_spec(self) -> dict[str, tuple[tuple[int, ...], torch.dtype]]:
+        """Each sensor group's frame shape and dtype, as the model is built from them."""
+        return {g: (tuple(v.shape[1:]), v.dtype) for g, v in self.obs.items()}
+
+    def epoch_order(self, gen: torch.Generator, weights: torch.Tensor | None = None) -> torch.Tensor:
+        """One epoch's frame order: a permutation, or ``len`` draws by ``weights``."""
+        if weights is None:
+            return torch.randperm(len(self), generator=gen)
+        return torch.multinomial(weights, len(self), replacement=True, generator=gen)
+
     def __getitem__(self, i: int) -> tuple[dict[str, torch.Tensor], torch.Tensor, dict[str, torch.Tensor]]:
         return ({g: v[i] for g, v in self.obs.items()}, self.action[i], {k: v[i] for k, v in self.labels.items()})
 

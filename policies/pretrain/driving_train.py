@@ -38,6 +38,9 @@ class BCConfig:
     balance_bins: int = 8  # bins per action dimension of that frequency histogram
     random_shift_pad: int = 4  # as the SAC configs
     save_interval: int = 500  # updates between resume points (and one at every epoch's end); 0 = epochs only
+    # 0: every frame decoded in memory; N: frames streamed from the shards, N episodes decoded at
+    # a time (policies.pretrain.streaming), for datasets larger than memory
+    stream_window: int = 0
     val_fraction: float = 0.15  # held-out episodes of the training towns
     seed: int = 0
     # overrides of the datasets' sensor config for the model; only the state may change, to
@@ -53,6 +56,8 @@ class BCConfig:
         require(self.lr > 0, f"{at}lr", f"must be > 0, got {self.lr}")
         require(self.weight_decay >= 0, f"{at}weight_decay", f"must be >= 0, got {self.weight_decay}")
         require(self.aux_weight >= 0, f"{at}aux_weight", f"must be >= 0, got {self.aux_weight}")
+        require(self.stream_window >= 0, f"{at}stream_window",
+                f"must be >= 0 (0 = in memory), got {self.stream_window}")
         require(0.0 <= self.balance_power <= 1.0, f"{at}balance_power", f"must be in [0, 1], got {self.balance_power}")
         require(self.balance_bins >= 2, f"{at}balance_bins", f"must be >= 2, got {self.balance_bins}")
         require(self.random_shift_pad >= 0, f"{at}random_shift_pad", f"must be >= 0, got {self.random_shift_pad}")
@@ -131,14 +136,16 @@ def train_bc(train: DrivingDataset, validations: Mapping[str, DrivingDataset], c
     (bit-identical on one thread)."""
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
-    spec = {g: (tuple(v.shape[1:]), v.dtype) for g, v in train.obs.items()}
+    spec = train.obs_spec()
     aux = AUX_LABELS if cfg.policy.fusion is not None else ()
     model = DrivingModel(spec, cfg.policy, int(train.action.shape[1]), label_stats(train, aux))
     params = [p for n, p in model.named_parameters() if not n.startswith(("policy.critic", "policy.encoder_target"))]
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay, fused=True)
     per_epoch = math.ceil(len(train) / cfg.batch_size)
     total = cfg.epochs * per_epoch if not cfg.max_updates else min(cfg.max_updates, cfg.epochs * per_epoch)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=total, pct_start=0.1)
+    # a warm-up of 10 %, but at least 1.5 updates: shorter ones divide by zero inside OneCycleLR
+    warmup = 0.1 if total >= 20 else min(0.9, 1.5 / total)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=total, pct_start=warmup)
     out.mkdir(parents=True, exist_ok=True)
     gen = torch.Generator().manual_seed(cfg.seed)
     weights = action_balance_weights(train.action, cfg.balance_bins, cfg.balance_power) if cfg.balance_power else None
@@ -156,8 +163,7 @@ def train_bc(train: DrivingDataset, validations: Mapping[str, DrivingDataset], c
         while p.epoch <= cfg.epochs and (p.updates < total or p.order is not None):
             model.train()
             if p.order is None:
-                p.order = torch.randperm(len(train), generator=gen) if weights is None else \
-                    torch.multinomial(weights, len(train), replacement=True, generator=gen)
+                p.order = train.epoch_order(gen, weights)
                 p.position, p.sums, p.batches = 0, {}, 0
             while p.position < len(p.order) and p.updates < total:
                 obs, action, labels = train.batch(p.order[p.position:p.position + cfg.batch_size])
