@@ -7,6 +7,7 @@
     drivesim-bench train    # training env steps/s and updates/s of a config, variants side by side
     drivesim-bench soak     # endurance and faults: memory, descriptors, step time, gridlock, SIGKILL
     drivesim-bench bc-memory  # BC training's peak memory as the dataset grows, in memory and streamed
+    drivesim-bench collect  # dataset collection frames/s beside the env's own, local and on Ray
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ import sys
 
 TARGETS = {"render": "tools.bench_render", "env": "tools.bench_env", "model": "tools.bench_model",
            "sac": "tools.bench_sac", "train": "tools.bench_train", "soak": "tools.soak",
-           "bc-memory": "tools.bench_bc_memory"}
+           "bc-memory": "tools.bench_bc_memory", "collect": "tools.bench_collect"}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -4,6 +4,7 @@
     drivesim-render dataset "towns=[Town01,Town02]" "seeds=[0,1,2]" --out data/lk --workers 2
     drivesim-render dataset my_dataset.yaml noise.probability=0.05 --out data/lk
     drivesim-render dataset navigate_diverse random_towns=4 --out data/nav  # a shipped config
+    drivesim-render dataset navigate_diverse --out /shared/nav --backend ray --address auto
     drivesim-render dataset driver.policy=runs/bc/bc.pt driver.expert_probability=0.3 "seeds=[2,3]" --out data/lk_dagger1
 
 With ``driver.policy`` (a ``bc.pt`` or a SAC checkpoint / run directory) that policy drives,
@@ -38,11 +39,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--out", required=True, help="dataset folder (created; an existing one is continued)")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
                    help="processes, one (task, town, start) cell each (default: min(2, cores))")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local processes, or each cell a Ray task (the --out folder must be shared)")
+    p.add_argument("--address", help="with --backend ray: the cluster (e.g. auto); default: a local Ray")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--print-config", action="store_true", help="print the resolved config and exit")
     args = p.parse_intermixed_args(argv)
     if args.workers < 1:
         p.error("--workers must be >= 1")
+    if args.address and args.backend != "ray":
+        p.error("--address needs --backend ray")
     return args
 
 
@@ -99,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         card = collect(args.out, cfg, workers=args.workers, show_progress=not args.no_progress,
-                       driver_loader=driver_loader)
+                       driver_loader=driver_loader, backend=args.backend, address=args.address)
     except OSError as e:  # a full disk: finished shards are whole, the one being written is not kept
         print(f"drivesim-render dataset: error: cannot write to {args.out}: {e.strerror or e}; the finished "
               "episodes are kept: run the same command again to go on", file=sys.stderr)

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 
-import multiprocessing
 import time
 import zlib
 from dataclasses import dataclass, field
@@ -27,6 +26,7 @@ from typing import Any, Callable
 import numpy as np
 import yaml
 
+from drivesim.dataset.backends import run_cells
 from drivesim.dataset.noise import BurstNoise, NoiseConfig
 from drivesim.dataset.shards import SUFFIX, list_episodes, remove_partial, write_episode
 from scenes.configtools import config_error, deep_update, from_dict, require, to_plain
@@ -299,9 +299,11 @@ def prepare_root(root: str | Path, cfg: DatasetConfig) -> Path:
 
 
 def collect(root: str | Path, cfg: DatasetConfig, workers: int = 1, show_progress: bool = True,
-            on_cell: Callable[[int], None] | None = None, driver_loader: DriverLoader | None = None) -> dict[str, Any]:
+            on_cell: Callable[[int], None] | None = None, driver_loader: DriverLoader | None = None,
+            backend: str = "local", address: str | None = None) -> dict[str, Any]:
     """Collect every missing episode of ``cfg`` into ``root`` and write the card; returns it.
-    ``driver_loader`` loads ``cfg.driver.policy`` (required when it is set)."""
+    ``driver_loader`` loads ``cfg.driver.policy`` (required when it is set). ``backend``: local
+    processes (``workers`` at once) or Ray tasks (:mod:`drivesim.dataset.backends`)."""
     from tqdm import tqdm
 
     from drivesim.dataset.card import write_card
@@ -324,23 +326,7 @@ def collect(root: str | Path, cfg: DatasetConfig, workers: int = 1, show_progres
     bar = tqdm(total=len(keys), initial=before, unit="ep", desc="dataset", disable=not show_progress,
                dynamic_ncols=True)
     t0 = time.time()
-    if workers <= 1 or len(jobs) <= 1:
-        for job in jobs:
-            written = collect_cell(*job)
-            bar.update(done() - bar.n)
-            if on_cell is not None:
-                on_cell(written)
-    else:
-        with multiprocessing.get_context("spawn").Pool(min(workers, len(jobs))) as pool:
-            pending = [pool.apply_async(collect_cell, job) for job in jobs]
-            while pending:
-                time.sleep(1.0)
-                bar.update(done() - bar.n)
-                for r in [r for r in pending if r.ready()]:
-                    pending.remove(r)
-                    written = r.get()  # a worker's exception surfaces here
-                    if on_cell is not None:
-                        on_cell(written)
+    run_cells(collect_cell, jobs, workers, backend, address, on_cell, tick=lambda: bar.update(done() - bar.n))
     bar.update(done() - bar.n)
     bar.close()
     new = [p for p in list_episodes(root) if p.name not in existing]

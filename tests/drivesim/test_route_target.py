@@ -49,6 +49,7 @@ def _drive(sensors: dict, steps: int) -> list[tuple[torch.Tensor, torch.Tensor]]
     return out, plan
 
 
+@pytest.mark.slow
 def test_the_target_is_a_plan_point_held_until_passed_and_carries_no_lane_geometry():
     """Driving through three junctions, the target, taken back to the world frame, is always one
     of the sparse plan's points and moves forward only when the car comes within the minimum
