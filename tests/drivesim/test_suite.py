@@ -200,3 +200,28 @@ def test_a_killed_suite_evaluation_continues_where_it_stopped(tmp_path):
     assert summary["policies"]["random"]["complete"] and summary["suite"] == "test@1"
     assert math.isclose(summary["policies"]["random"]["total"]["route_completion"],
                         sum(r["route_completion"] for r in after) / 6)
+
+
+def test_shipped_training_data_never_holds_a_suite_town_or_held_out_weather():
+    """Every shipped dataset config: its towns are none of the test or dev suites', and its
+    weather (fixed, or drawn by randomize) is none of the held-out ones."""
+    from drivesim.dataset.collect import dataset_config
+    from drivesim.weather import WeatherState
+    from tools.dataset import SHIPPED
+
+    test, dev = load_suite("test"), load_suite("dev")
+    suite_towns = {r.town for s in (test, dev) for r in s.routes}
+    configs = sorted(SHIPPED.glob("*.yaml"))
+    assert configs
+    for path in configs:
+        cfg = dataset_config(yaml.safe_load(path.read_text()))
+        assert not set(cfg.all_towns()) & suite_towns, path.name
+        weather = WeatherConfig(**{"enabled": True, **((cfg.env_kwargs.get("world") or {}).get("weather") or {})})
+        navigate = cfg.tasks == ("DriveSim-Navigate-v0",)
+        for name in test.held_out_weathers:
+            w = test.weathers[name]
+            state = WeatherState(w["time_of_day_h"], w["fog_visibility_m"] or math.inf, w["rain"])
+            if weather.randomize or navigate:
+                assert not randomize_can_draw(state), (path.name, name)
+            else:
+                assert (weather.time_of_day_h, weather.fog_visibility_m, weather.rain) != tuple(w.values())
