@@ -115,6 +115,11 @@ def main(argv: list[str] | None = None) -> int:
         cfg = load_config(args.items)
 
         sensors = model_sensors(dataset_sensors(args.data), cfg.sensors)
+        if not cfg.allow_other_driver:
+            from policies.pretrain.dagger_check import check_dagger_drivers
+            from scenes.configtools import to_plain
+
+            check_dagger_drivers(list(args.data), to_plain(cfg.policy))
         paths = [p for root in args.data for p in select_episodes(root, towns=args.towns)]
         if not paths:
             raise ValueError(f"--data: no episodes in {' '.join(map(str, args.data))}"

@@ -41,6 +41,8 @@ class BCConfig:
     # 0: every frame decoded in memory; N: frames streamed from the shards, N episodes decoded at
     # a time (policies.pretrain.streaming), for datasets larger than memory
     stream_window: int = 0
+    # train on DAgger data another model variant's policy drove (refused by default: a confound)
+    allow_other_driver: bool = False
     val_fraction: float = 0.15  # held-out episodes of the training towns
     seed: int = 0
     # overrides of the datasets' sensor config for the model; only the state may change, to

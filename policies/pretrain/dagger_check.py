@@ -1,0 +1,54 @@
+"""Each variant learns from its own policy's states: DAgger data driven by a policy of another
+model variant (other fusion, other modalities) is refused before BC trains on it."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+def driver_policy_config(spec: str) -> dict[str, Any] | None:
+    """The ``policy`` config (plain) of a DAgger driver: a BC file's or a SAC checkpoint's; None
+    when the file is gone."""
+    from policies.evaluation import checkpoint_files, is_bc_file
+    from policies.rl.bc_file import read_bc_file
+    from policies.safe_files import load_torch_data
+
+    path = Path(spec)
+    if not path.exists():
+        return None
+    if path.is_file() and is_bc_file(path):
+        return read_bc_file(path)["policy_config"]
+    return (load_torch_data(checkpoint_files(spec)[0], map_location="cpu").get("config") or {}).get("policy")
+
+
+def variant(policy_cfg: dict[str, Any]) -> dict[str, Any] | None:
+    """The fusion model a policy config builds, as plain data (None: no fusion model)."""
+    from policies.configs import config_from_dict, get_config
+
+    fusion = policy_cfg.get("fusion")
+    if fusion is None:
+        return None
+    cfg = get_config(fusion, policy_cfg.get("fusion_overrides") or {}) if isinstance(fusion, str) \
+        else config_from_dict(fusion)
+    return cfg.to_dict()
+
+
+def check_dagger_drivers(roots: list[Path], own_policy: dict[str, Any]) -> None:
+    """``ValueError`` naming the first folder whose DAgger driver is another variant's (or gone)."""
+    own = variant(own_policy)
+    for root in roots:
+        saved = root / "dataset.yaml"
+        driver = ((yaml.safe_load(saved.read_text()) or {}).get("driver") or {}) if saved.is_file() else {}
+        spec = driver.get("policy")
+        if not spec:
+            continue  # the expert drove
+        theirs = driver_policy_config(spec)
+        if theirs is None:
+            raise ValueError(f"--data: {root} was driven by {spec}, which is gone: it cannot be checked to be this "
+                             "model's variant (allow_other_driver=true to train on it anyway)")
+        if variant(theirs) != own:
+            raise ValueError(f"--data: {root} holds DAgger data driven by {spec}, a policy of another model variant; "
+                             "each variant learns from its own policy's states (allow_other_driver=true to train "
+                             "on it anyway)")
