@@ -4,6 +4,7 @@ not train on. The budget is in epochs (or updates); wall time is reported."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -140,7 +141,10 @@ def train_bc(train: DrivingDataset, validations: Mapping[str, DrivingDataset], c
     np.random.seed(cfg.seed)
     spec = train.obs_spec()
     aux = AUX_LABELS if cfg.policy.fusion is not None else ()
-    model = DrivingModel(spec, cfg.policy, int(train.action.shape[1]), label_stats(train, aux))
+    policy_cfg = cfg.policy
+    if policy_cfg.actor_branches != "none" and not policy_cfg.state_layout:  # saved in the BC file
+        policy_cfg = dataclasses.replace(policy_cfg, state_layout=tuple(train.metas[0].get("state_layout") or ()))
+    model = DrivingModel(spec, policy_cfg, int(train.action.shape[1]), label_stats(train, aux))
     params = [p for n, p in model.named_parameters() if not n.startswith(("policy.critic", "policy.encoder_target"))]
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay, fused=True)
     per_epoch = math.ceil(len(train) / cfg.batch_size)

@@ -105,6 +105,10 @@ class PolicyConfig:
     pretrained_actor: bool = False  # also start the actor from the BC file's actor
     freeze_encoder: bool = False  # keep the (pretrained) encoder fixed: SAC trains the heads only
     residual_scale: float = 0.0  # > 0: SAC learns a correction of the BC actor, at most this far (pre-tanh)
+    # "command": one actor head per high-level command, chosen by the state's command one-hot (CIL)
+    actor_branches: str = "none"
+    # the names of the state's entries (filled in from the data or the env when left empty)
+    state_layout: tuple[str, ...] = ()
 
     def validate(self, prefix: str = "policy") -> None:
         from policies.configs import config_from_dict, get_config

@@ -9,7 +9,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import torch
 import torch.nn as nn
@@ -125,8 +125,12 @@ class Actor(nn.Module):
         self.net = mlp(in_dim, hidden, 2 * action_dim, activation)
         self.log_std_min, self.log_std_max = log_std_min, log_std_max
 
+    def raw(self, h: torch.Tensor) -> torch.Tensor:
+        """(B, 2A): the head's output, mean and unbounded log-std."""
+        return self.net(h)
+
     def forward(self, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        mu, log_std = self.net(h).chunk(2, dim=-1)
+        mu, log_std = self.raw(h).chunk(2, dim=-1)
         # smooth bound of log_std (as in SAC-AE/DrQ) instead of a hard clamp: keeps gradients
         log_std = self.log_std_min + 0.5 * (self.log_std_max - self.log_std_min) * (torch.tanh(log_std) + 1)
         return mu, log_std
@@ -216,7 +220,8 @@ class SACActorCritic(nn.Module):
                  actor_hidden_dims: list[int] | None = None, critic_hidden_dims: list[int] | None = None,
                  activation: str = "relu", log_std_min: float = -5.0, log_std_max: float = 2.0,
                  state_key: str | None = "state", pretrained: str | None = None,
-                 pretrained_actor: bool = False, freeze_encoder: bool = False, residual_scale: float = 0.0) -> None:
+                 pretrained_actor: bool = False, freeze_encoder: bool = False, residual_scale: float = 0.0,
+                 actor_branches: str = "none", state_layout: Sequence[str] = ()) -> None:
         super().__init__()
         actor_hidden_dims = list(actor_hidden_dims or [256, 256])
         critic_hidden_dims = list(critic_hidden_dims or [256, 256])
@@ -226,7 +231,8 @@ class SACActorCritic(nn.Module):
         self.num_actions = num_actions
         self.encoder = ObservationEncoder(obs_spec, fusion, fusion_overrides, latent_dim, state_key)
         d = self.encoder.out_dim
-        self.actor = Actor(d, num_actions, actor_hidden_dims, activation, log_std_min, log_std_max)
+        self.actor = self._actor(obs_spec, num_actions, actor_hidden_dims, activation, log_std_min, log_std_max,
+                                 actor_branches, state_layout)
         self.critic = TwinQ(d, num_actions, critic_hidden_dims, activation)
         self.encoder_target = copy.deepcopy(self.encoder)
         self.critic_target = copy.deepcopy(self.critic)
@@ -238,13 +244,29 @@ class SACActorCritic(nn.Module):
             load_pretrained_into(self, pretrained, actor=pretrained_actor)
         if residual_scale > 0:  # the (BC) actor just loaded becomes the fixed base
             base = self.actor
-            self.actor = ResidualActor(base, Actor(d, num_actions, actor_hidden_dims, activation, log_std_min,
-                                                   log_std_max), residual_scale)
+            self.actor = ResidualActor(base, self._actor(obs_spec, num_actions, actor_hidden_dims, activation,
+                                                         log_std_min, log_std_max, actor_branches, state_layout),
+                                       residual_scale)
             self.actor.start_at_base()
         self.freeze_encoder = bool(freeze_encoder)
         if self.freeze_encoder:  # a fixed feature map: no gradient, BatchNorm statistics frozen too
             self.encoder.requires_grad_(False)
             self.encoder.eval()
+
+    def _actor(self, spec: ObsSpec, num_actions: int, hidden: list[int], activation: str, log_std_min: float,
+               log_std_max: float, branches: str, state_layout: Sequence[str]) -> "Actor":
+        """The plain actor, or with ``branches="command"`` one head per command (CIL)."""
+        d = self.encoder.out_dim
+        if branches == "none":
+            return Actor(d, num_actions, hidden, activation, log_std_min, log_std_max)
+        from policies.rl.branched import ACTOR_BRANCHES, BranchedActor, command_offset
+
+        require(branches in ACTOR_BRANCHES, "policy.actor_branches",
+                f"must be one of {', '.join(ACTOR_BRANCHES)}, got {branches!r}")
+        key = self.encoder.state_key
+        require(key is not None, "policy.actor_branches", "command branches need a state group in the observation")
+        at = command_offset(state_layout, int(math.prod(spec[key][0])), d)
+        return BranchedActor(d, num_actions, hidden, activation, log_std_min, log_std_max, at)
 
     def train(self, mode: bool = True) -> "SACActorCritic":
         super().train(mode)

@@ -66,6 +66,9 @@ class OffPolicyRunner:
         obs = env.reset(seed=seed) if hasattr(env, "reset") else env.get_observations()
         self.obs_spec = obs_spec(obs)
         self.num_actions = int(env.num_actions)
+        if self.cfg.policy.actor_branches != "none" and not self.cfg.policy.state_layout:
+            # the branches find the command by name: the layout is saved with the config
+            self.cfg.policy.state_layout = tuple(getattr(env, "state_layout", None) or ())
         self.policy = build_section(self.cfg.policy, "policy", self.obs_spec, self.num_actions)
         self.alg = build_section(self.cfg.algorithm, "algorithm", self.policy, self.device)
         # a frozen encoder's output is a fixed function of the observation: store it, not the images

@@ -1,0 +1,52 @@
+"""A command-branched actor (CIL, Codevilla et al. 2018): one action head per high-level command,
+the head of the observation's command chosen per sample.
+
+The command is read from the encoder output's state part (the ``state`` sensor's one-hot
+``command_follow`` ... ``command_right`` columns, found by name in its layout), so the actor
+needs no extra input; every branch sees the same features, and a sample's loss reaches its own
+branch only.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import torch
+import torch.nn as nn
+
+from drivesim.route_tracker import COMMANDS
+from policies.rl.config import require
+from policies.rl.networks import Actor, mlp
+
+COMMAND_COLUMNS = tuple(f"command_{c}" for c in COMMANDS)
+ACTOR_BRANCHES = ("none", "command")
+
+
+def command_offset(state_layout: Sequence[str], state_dim: int, encoder_dim: int) -> int:
+    """Where the command one-hot starts in the encoder's output (its state is at the end)."""
+    layout = list(state_layout)
+    require(len(layout) == state_dim, "policy.state_layout",
+            f"names {len(layout)} entries but the state has {state_dim}")
+    found = [layout.index(c) for c in COMMAND_COLUMNS if c in layout]
+    require(len(found) == len(COMMAND_COLUMNS) and found == list(range(found[0], found[0] + len(COMMANDS))),
+            "policy.actor_branches", "command branches need the state's command one-hot (route: command or target)")
+    return encoder_dim - state_dim + found[0]
+
+
+class BranchedActor(Actor):
+    """An :class:`~policies.rl.networks.Actor` with one MLP head per command (``len(COMMANDS)``)."""
+
+    def __init__(self, in_dim: int, action_dim: int, hidden: list[int], activation: str,
+                 log_std_min: float, log_std_max: float, command_at: int) -> None:
+        nn.Module.__init__(self)
+        self.heads = nn.ModuleList([mlp(in_dim, hidden, 2 * action_dim, activation) for _ in COMMANDS])
+        self.log_std_min, self.log_std_max = log_std_min, log_std_max
+        self.command_at = int(command_at)
+
+    def command(self, h: torch.Tensor) -> torch.Tensor:
+        """(B,) index of COMMANDS of each sample."""
+        return h[:, self.command_at:self.command_at + len(self.heads)].argmax(dim=1)
+
+    def raw(self, h: torch.Tensor) -> torch.Tensor:
+        """(B, 2A): each sample's own branch's output (the others get no gradient from it)."""
+        out = torch.stack([head(h) for head in self.heads], dim=1)
+        return out[torch.arange(len(h), device=h.device), self.command(h)]

@@ -1,0 +1,109 @@
+"""The command-branched actor (CIL): each command's samples go to their own head."""
+import json
+
+import pytest
+import torch
+
+from policies.rl.branched import BranchedActor, command_offset
+from policies.rl.networks import SACActorCritic
+from tests.policies.helpers import COMMAND_LAYOUT
+
+SPEC = {"state": ((8,), torch.float32)}
+
+
+def _state(command: int, batch: int = 3) -> torch.Tensor:
+    s = torch.randn(batch, 8)
+    s[:, 3:7] = 0.0
+    s[:, 3 + command] = 1.0
+    return s
+
+
+def test_each_command_is_routed_to_its_own_branch():
+    torch.manual_seed(0)
+    policy = SACActorCritic(SPEC, 2, fusion=None, actor_hidden_dims=[16], critic_hidden_dims=[16],
+                            actor_branches="command", state_layout=COMMAND_LAYOUT)
+    actor = policy.actor
+    assert isinstance(actor, BranchedActor) and len(actor.heads) == 4 and actor.command_at == 3
+    for k in range(4):
+        h = policy.encoder({"state": _state(k)})
+        assert torch.equal(actor.command(h), torch.full((3,), k))
+        assert torch.allclose(actor.raw(h), actor.heads[k](h))  # exactly branch k's output
+        actor.zero_grad()
+        actor.sample(h)[0].sum().backward()
+        grads = [any(p.grad is not None and p.grad.abs().sum() > 0 for p in head.parameters())
+                 for head in actor.heads]
+        assert grads == [i == k for i in range(4)]  # only its branch learns from it
+    a = policy.act_inference({"state": torch.cat([_state(0, 1), _state(2, 1)])})
+    assert a.shape == (2, 2) and a.abs().max() <= 1
+
+
+def test_the_layout_must_hold_the_command_one_hot():
+    assert command_offset(COMMAND_LAYOUT, 8, 40) == 35  # after 32 sensor features and 3 ego entries
+    with pytest.raises(ValueError, match="policy.actor_branches: command branches need the state's command"):
+        SACActorCritic(SPEC, 2, fusion=None, actor_branches="command", state_layout=[f"x{i}" for i in range(8)])
+    with pytest.raises(ValueError, match="policy.state_layout: names 3 entries but the state has 8"):
+        SACActorCritic(SPEC, 2, fusion=None, actor_branches="command", state_layout=COMMAND_LAYOUT[:3])
+    with pytest.raises(ValueError, match="policy.actor_branches: must be one of none, command"):
+        SACActorCritic(SPEC, 2, fusion=None, actor_branches="turns", state_layout=COMMAND_LAYOUT)
+
+
+def test_bc_trains_a_branched_model_that_a_policy_spec_loads(tmp_path):
+    from policies.evaluation import resolve_policy
+    from tests.rl.helpers import TINY_FUSION
+    from tools.bench_bc_memory import synthetic_dataset
+    from tools.pretrain_driving import main
+
+    data = tmp_path / "data"
+    synthetic_dataset(data, episodes=2, steps=24)
+    fusion = {**TINY_FUSION, "vit": {**TINY_FUSION["vit"], "image_size": 64},
+              "densenet": {**TINY_FUSION["densenet"], "image_size": 64}}
+    assert main(["--data", str(data), "--out", str(tmp_path / "bc"), "max_updates=2", "val_fraction=0",
+                 "policy.actor_branches=command", "policy.latent_dim=16",
+                 "policy.fusion_overrides=" + json.dumps(fusion)]) == 0
+    spec = resolve_policy(str(tmp_path / "bc" / "bc.pt"))
+    assert isinstance(spec.policy.model.policy.actor, BranchedActor)
+
+
+class CommandEnv:
+    """States with a command one-hot that changes every 4 steps; the env names its layout."""
+
+    num_envs, num_actions, state_layout = 2, 2, COMMAND_LAYOUT
+
+    def __init__(self) -> None:
+        self.t = 0
+        self.obs = self._draw()
+
+    def _draw(self):
+        from tensordict import TensorDict
+
+        s = torch.randn(2, 8)
+        s[:, 3:7] = 0.0
+        s[:, 3 + (self.t // 4) % 4] = 1.0
+        return TensorDict({"state": s}, batch_size=[2])
+
+    def get_observations(self):
+        return self.obs
+
+    def step(self, actions):
+        self.t += 1
+        self.obs = self._draw()
+        extras = {"time_outs": torch.zeros(2, dtype=torch.bool)}
+        return self.obs, torch.ones(2), torch.zeros(2, dtype=torch.long), extras
+
+
+def test_sac_learns_a_branched_actor_and_its_checkpoint_rebuilds_it(tmp_path):
+    from policies.rl import OffPolicyRunner
+    from policies.rl.builders import load_inference_policy
+
+    cfg = {"seed": 0, "random_steps": 8, "learning_starts": 8, "log_interval": 100, "save_interval": 10**6,
+           "algorithm": {"batch_size": 4}, "replay": {"capacity": 100},
+           "policy": {"fusion": None, "actor_hidden_dims": [16], "critic_hidden_dims": [16],
+                      "actor_branches": "command"}}
+    runner = OffPolicyRunner(CommandEnv(), cfg, None, "cpu")
+    assert isinstance(runner.policy.actor, BranchedActor) and runner.cfg.policy.state_layout == tuple(COMMAND_LAYOUT)
+    runner.learn(16)
+    path = runner.save(tmp_path / "model_00000016.pt")
+    act, payload = load_inference_policy(path)
+    assert payload["config"]["policy"]["state_layout"] == COMMAND_LAYOUT
+    obs = {"state": torch.cat([_state(1, 1), _state(3, 1)])}
+    assert torch.allclose(act(obs), runner.policy.act_inference(obs))
