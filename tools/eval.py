@@ -6,6 +6,8 @@
 
 ``--suite NAME`` drives a benchmark suite's fixed routes instead (``drivesim/suites``: ``test``
 to report results, ``dev`` to choose models) and writes the leaderboard's figures; it resumes.
+``drivesim-eval select --suite dev --policy A B ...`` chooses among models on a dev suite and
+records what the choice read (``selection.json``).
 
 A policy is ``expert`` (the scripted driver), ``random``, a checkpoint file, or a run directory
 (its newest checkpoint); ``name=spec`` sets the row label. Tables: cell = maximum episode reward
@@ -31,6 +33,11 @@ def _start(value: str) -> Any:
 
 
 def main(argv: list[str] | None = None) -> int:
+    given_argv = sys.argv[1:] if argv is None else list(argv)
+    if given_argv[:1] == ["select"]:  # choosing a model on a dev suite
+        from tools import select_model
+
+        return select_model.main(given_argv[1:])
     p = argparse.ArgumentParser(prog="drivesim-eval", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
     p.add_argument("--policy", nargs="+", default=["expert", "random"],
