@@ -20,7 +20,15 @@ from pathlib import Path
 
 import numpy as np
 
-TINY_MODEL = ["policy.latent_dim=16", "policy.actor_hidden_dims=[32]", "policy.critic_hidden_dims=[32]"]
+# a small model, so that what grows with the dataset is the data, not activations
+SMALL_FUSION = {"vit": {"image_size": 64, "patch_size": 16, "embed_dim": 32, "depth": 1, "num_heads": 2, "out_dim": 32},
+                "densenet": {"image_size": 64, "stem_channels": 8, "growth_rate": 4, "block_layers": [1, 1],
+                             "out_dim": 32},
+                "pointnet2": {"num_points": 128, "levels": [{"npoint": 16, "radius": 0.4, "nsample": 8, "mlp": [16]}],
+                              "global_mlp": [32], "head": [], "out_dim": 32},
+                "radarnet": {"point_mlp": [16, 32], "out_dim": 32}, "scp": {"k": 16}, "rta": {"dim": 32}}
+TINY_MODEL = ["policy.latent_dim=16", "policy.actor_hidden_dims=[32]", "policy.critic_hidden_dims=[32]",
+              "policy.fusion_overrides=" + json.dumps(SMALL_FUSION)]
 LAYOUT = ["speed", "steering", "acceleration", "command_follow", "command_left", "command_straight",
           "command_right", "junction_distance"]
 

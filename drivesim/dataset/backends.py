@@ -51,7 +51,8 @@ def _run_on_ray(fn: Callable[..., int], jobs: Sequence[tuple], address: str | No
         import ray
     except ImportError:
         raise RuntimeError("--backend ray needs Ray: pip install 'drivesim[ray]'") from None
-    if not ray.is_initialized():
+    started = not ray.is_initialized()  # a Ray started here is stopped here; a caller's is left running
+    if started:
         ray.init(address=address, include_dashboard=False, log_to_driver=False)
     task = ray.remote(num_cpus=1)(fn)
     pending: list[Any] = [task.remote(*job) for job in jobs]
@@ -67,3 +68,5 @@ def _run_on_ray(fn: Callable[..., int], jobs: Sequence[tuple], address: str | No
     finally:
         for ref in pending:  # stopped (Ctrl-C, an error): leave no task running on the cluster
             ray.cancel(ref, force=True)
+        if started:
+            ray.shutdown()

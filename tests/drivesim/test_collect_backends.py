@@ -16,8 +16,18 @@ def test_an_unknown_backend_is_refused():
 
 @pytest.mark.slow
 def test_ray_tasks_collect_the_episodes_local_processes_do(tmp_path):
+    ray = pytest.importorskip("ray", reason="the [ray] extra (tools/setup.sh installs it)")
     cfg = dataset_config(TINY)
     local = collect(tmp_path / "local", cfg, workers=1, show_progress=False)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)  # one Ray for both collections
+    try:
+        _compare_on_ray(tmp_path, cfg, local)
+    finally:
+        ray.shutdown()
+    assert not ray.is_initialized()
+
+
+def _compare_on_ray(tmp_path, cfg, local):
     on_ray = collect(tmp_path / "ray", cfg, show_progress=False, backend="ray")
     assert local["episodes"] == on_ray["episodes"] == 2 and local["frames"] == on_ray["frames"]
     for a, b in zip(list_episodes(tmp_path / "local"), list_episodes(tmp_path / "ray")):
