@@ -53,7 +53,10 @@ def _run_on_ray(fn: Callable[..., int], jobs: Sequence[tuple], address: str | No
         raise RuntimeError("--backend ray needs Ray: pip install 'drivesim[ray]'") from None
     started = not ray.is_initialized()  # a Ray started here is stopped here; a caller's is left running
     if started:
-        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+        # a Ray started here runs its workers at the normal priority: by default it nices them to 15,
+        # and beside any other job they starve (a tenth of the local processes' rate was measured)
+        system = {"worker_niceness": 0} if address is None else None
+        ray.init(address=address, include_dashboard=False, log_to_driver=False, _system_config=system)
     task = ray.remote(num_cpus=1)(fn)
     pending: list[Any] = [task.remote(*job) for job in jobs]
     try:
