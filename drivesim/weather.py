@@ -91,6 +91,17 @@ class WeatherState:
     fog_visibility_m: float
     rain: float
 
+    @classmethod
+    def from_dict(cls, d: dict) -> "WeatherState":
+        """From :meth:`as_dict`'s form (``fog_visibility_m`` 0 = clear air)."""
+        fog = float(d["fog_visibility_m"])
+        return cls(float(d["time_of_day_h"]), fog if fog > 0 else math.inf, float(d["rain"]))
+
+    def as_dict(self) -> dict[str, float]:
+        """The config's form (clear air as fog 0), as shards and suites record a weather."""
+        fog = 0.0 if math.isinf(self.fog_visibility_m) else round(self.fog_visibility_m, 2)
+        return {"time_of_day_h": round(self.time_of_day_h, 3), "fog_visibility_m": fog, "rain": round(self.rain, 3)}
+
     @property
     def sun_elevation(self) -> float:
         return math.radians(NOON_ELEVATION_DEG) * math.sin(math.pi * (self.time_of_day_h - 6.0) / 12.0)

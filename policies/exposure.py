@@ -7,7 +7,6 @@ a source cannot be read: then nothing can be said, and the suite says so.
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -97,8 +96,7 @@ def seen_by(exposure: dict[str, Any] | None, town: str, weather: dict[str, float
         if w in (UNRECORDED, "randomized"):
             from drivesim.weather import WeatherState, randomize_can_draw
 
-            fog = key[1] if key[1] > 0 else math.inf
-            if w == UNRECORDED or randomize_can_draw(WeatherState(key[0], fog, key[2])):
+            if w == UNRECORDED or randomize_can_draw(WeatherState.from_dict(weather)):
                 why.append("weather")
                 break
         elif w != "daylight" and all(abs(a - b) <= tol for a, b, tol in zip(w, key, (0.5, 2.0, 0.05))):

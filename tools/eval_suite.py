@@ -38,6 +38,7 @@ def run(args: Any, given: list[str]) -> int:
     out = Path(args.out if args.out != "eval/eval" else f"runs/suite/{Path(args.suite).stem}")
     try:
         suite = load_suite(args.suite)
+        full = len(suite.routes)
         verify_routes(suite)
         if args.routes:
             unknown = [r for r in args.routes if r not in {route.id for route in suite.routes}]
@@ -64,7 +65,6 @@ def run(args: Any, given: list[str]) -> int:
         print(f"drivesim-eval: {e}", file=sys.stderr)
         return 2
     state = code_state(exclude=[out])
-    full = len(load_suite(args.suite).routes)
     t0 = time.time()
 
     def progress(done: int, total: int) -> None:

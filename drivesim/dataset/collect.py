@@ -15,7 +15,6 @@ without duplicating or losing one. A ``dataset.yaml`` (the resolved config) and 
 """
 from __future__ import annotations
 
-import math
 
 import time
 import zlib
@@ -233,11 +232,7 @@ def _command_counts(labels: list[dict[str, np.ndarray]]) -> dict[str, int]:
 def _weather(env: Any) -> dict[str, float] | None:
     """The episode's weather (None: the fixed daylight of world.weather off), as a suite names one."""
     state = getattr(env, "weather_state", None)
-    if state is None:
-        return None
-    fog = state.fog_visibility_m
-    return {"time_of_day_h": round(state.time_of_day_h, 3),
-            "fog_visibility_m": 0.0 if math.isinf(fog) else round(fog, 2), "rain": round(state.rain, 3)}
+    return None if state is None else state.as_dict()
 
 
 def _require_loader(cfg: DatasetConfig, driver_loader: DriverLoader | None) -> None:

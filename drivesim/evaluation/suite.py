@@ -122,18 +122,13 @@ def _parse(data: Any, path: Path, digest: str) -> Suite:
     need(isinstance(held_out, list) and all(w in weathers for w in held_out), "held_out_weathers",
          f"must name weathers of the suite ({', '.join(weathers)})")
     for name in held_out:
-        need(not randomize_can_draw(_state(weathers[name])), f"held_out_weathers.{name}",
+        need(not randomize_can_draw(WeatherState.from_dict(weathers[name])), f"held_out_weathers.{name}",
              "is a weather that world.weather.randomize can draw: training data may hold it")
     routes = _routes(data["routes"], data["purpose"], weathers, need)
     return Suite(name=data["name"], version=data["version"], purpose=data["purpose"],
                  description=str(data.get("description", "")), route_length_m=(float(lengths[0]), float(lengths[1])),
                  max_episode_steps=data["max_episode_steps"], traffic_seeds=tuple(seeds), weathers=weathers,
                  held_out_weathers=tuple(held_out), routes=routes, path=path, sha256=digest)
-
-
-def _state(weather: dict[str, float]) -> WeatherState:
-    fog = weather["fog_visibility_m"]
-    return WeatherState(weather["time_of_day_h"], fog if fog > 0 else math.inf, weather["rain"])
 
 
 def _weathers(raw: Any, need: Any) -> dict[str, dict[str, float]]:
