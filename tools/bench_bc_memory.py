@@ -73,13 +73,26 @@ def peak_rss(data: Path, out: Path, window: int, updates: int) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def _peak_rss_mib() -> float:
+    """This process's own peak resident memory. Linux's VmHWM belongs to the address space made
+    at exec; ``ru_maxrss`` carries the parent's peak over a (v)fork + exec, so a child started by a
+    large process (a long pytest run) would report the parent's figure."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def _child(data: str, out: str, window: str, updates: str) -> int:
     from tools.pretrain_driving import main as pretrain
 
     t0 = time.time()
     code = pretrain(["--data", data, "--out", out, f"max_updates={updates}", "val_fraction=0", "batch_size=32",
                      f"stream_window={window}", "policy.fusion=cpu", *TINY_MODEL, "--threads", "1"])
-    print(json.dumps({"peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    print(json.dumps({"peak_rss_mib": _peak_rss_mib(),
                       "seconds": time.time() - t0, "code": code}))
     return code
 

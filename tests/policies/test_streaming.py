@@ -58,8 +58,10 @@ def test_training_memory_stays_bounded_as_the_dataset_doubles(tmp_path):
     it does not (the test would fail if streaming decoded everything)."""
     small, large = tmp_path / "small", tmp_path / "large"
     growth = synthetic_dataset(large, 16, 200) - synthetic_dataset(small, 8, 200)
-    rss = {(name, w): peak_rss(data, tmp_path / f"bc_{name}_{w}", w, 10)["peak_rss_mib"]
-           for name, data in (("small", small), ("large", large)) for w in (0, 2)}
+    runs = {(name, w): peak_rss(data, tmp_path / f"bc_{name}_{w}", w, 10)
+            for name, data in (("small", small), ("large", large)) for w in (0, 2)}
+    assert all(r["code"] == 0 for r in runs.values())
+    rss = {key: r["peak_rss_mib"] for key, r in runs.items()}
     growth_mib = growth / 2**20
     assert rss["large", 0] - rss["small", 0] > 0.6 * growth_mib
     assert rss["large", 2] - rss["small", 2] < 0.25 * growth_mib
