@@ -1,5 +1,6 @@
-"""What ``pip install .`` needs: every third-party import declared, setup.py and requirements.txt
-alike, and the package data (shaders, presets, configs) inside the wheel.
+"""What ``pip install .`` needs: every third-party import declared as a range in pyproject.toml,
+every declared package pinned in constraints.txt within that range, and the package data
+(shaders, presets, configs) inside the wheel.
 
 The full check — a wheel installed with its dependencies into a fresh venv, then
 ``gym.make('drivesim:DriveSim-LaneKeep-v0')`` outside the repository — is ``make wheel-check``
@@ -10,42 +11,66 @@ import re
 import shutil
 import subprocess
 import sys
+import tomllib
 import zipfile
 from pathlib import Path
 
 import pytest
+from packaging.requirements import Requirement
+from packaging.version import Version
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ("scenes", "drivesim", "policies", "tools", "experiments")
+PACKAGES = ("scenes", "drivesim", "policies")
 # import name -> distribution name, where they differ
 DIST = {"yaml": "pyyaml", "mani_skill": "mani-skill", "rsl_rl": "rsl-rl-lib", "cv2": "opencv-python-headless"}
 STDLIB = set(sys.stdlib_module_names)
+PROJECT = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
 
 
 def _install_requires() -> list[str]:
-    tree = ast.parse((REPO / "setup.py").read_text())
-    for node in ast.walk(tree):
-        if isinstance(node, ast.keyword) and node.arg == "install_requires":
-            return [ast.literal_eval(e) for e in node.value.elts]
-    raise AssertionError("setup.py has no install_requires")
+    return list(PROJECT["dependencies"])
 
 
 def _extras_require() -> list[str]:
-    tree = ast.parse((REPO / "setup.py").read_text())
-    for node in ast.walk(tree):
-        if isinstance(node, ast.keyword) and node.arg == "extras_require":
-            return [r for reqs in ast.literal_eval(node.value).values() for r in reqs]
-    return []
+    return [r for reqs in PROJECT["optional-dependencies"].values() for r in reqs]
 
 
 def _name(requirement: str) -> str:
-    return re.split(r"[<>=!~\[ ;]", requirement, maxsplit=1)[0].lower()
+    return re.split(r"[<>=!~\[ ;]", requirement, maxsplit=1)[0].lower().replace("_", "-")
 
 
-def test_setup_py_and_requirements_txt_list_the_same_pins():
-    reqs = [ln.strip() for ln in (REPO / "requirements.txt").read_text().splitlines()
-            if ln.strip() and not ln.startswith("#") and _name(ln) != "pytest"]
-    assert sorted(reqs) == sorted(_install_requires())
+def _constraints() -> dict[str, Version]:
+    pins = {}
+    for line in (REPO / "constraints.txt").read_text().splitlines():
+        if line.strip() and not line.startswith("#"):
+            name, _, version = line.strip().partition("==")
+            assert version, f"constraints.txt: {line!r} is not an exact pin"
+            pins[_name(name)] = Version(version)
+    return pins
+
+
+def test_metadata_gives_ranges_and_constraints_pin_a_version_inside_each():
+    pins = _constraints()
+    for text in _install_requires() + _extras_require():
+        req = Requirement(text)
+        assert not any(s.operator in ("==", "===") for s in req.specifier), f"{text}: a pin, not a range"
+        assert _name(req.name) in pins, f"{req.name} is declared but constraints.txt does not pin it"
+        assert req.specifier.contains(pins[_name(req.name)], prereleases=True), \
+            f"constraints.txt pins {req.name}=={pins[_name(req.name)]}, outside {text}"
+
+
+def test_the_torch_pin_is_written_once():
+    """tools/setup.sh and the wheel check install torch through constraints.txt, nowhere else pinned."""
+    pinned = [str(p.relative_to(REPO)) for p in (*REPO.glob("*.*"), *(REPO / "tools").glob("*"), REPO / "Makefile")
+              if p.is_file() and re.search(r"torch==\d", p.read_text(errors="ignore")) and p.name != "CHANGELOG.md"]
+    assert pinned == ["constraints.txt"]
+
+
+def test_the_version_is_one():
+    init = (REPO / "drivesim" / "__init__.py").read_text()
+    version = re.search(r'^__version__ = "([^"]+)"', init, re.M).group(1)
+    assert PROJECT["dynamic"] == ["version"] and Version(version)
+    assert f"version: {version}" in (REPO / "CITATION.cff").read_text()
 
 
 def test_every_third_party_import_is_declared():
@@ -64,7 +89,7 @@ def test_every_third_party_import_is_declared():
                         missing.setdefault(top, str(path.relative_to(REPO)))
     if "torch" in declared:  # SummaryWriter imports tensorboard
         assert "tensorboard" in declared
-    assert not missing, f"imported but not in setup.py install_requires: {missing}"
+    assert not missing, f"imported but not in pyproject.toml dependencies: {missing}"
 
 
 @pytest.mark.slow
@@ -79,8 +104,8 @@ def test_the_wheel_carries_the_package_data(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     shaders = {p.relative_to(REPO).as_posix() for p in (REPO / "drivesim/sensors/shaders").rglob("*") if p.is_file()}
     presets = {p.relative_to(REPO).as_posix() for p in (REPO / "scenes/presets").glob("*.yaml")}
-    configs = {p.relative_to(REPO).as_posix() for p in (REPO / "tools/configs").glob("*.yaml")}
-    configs |= {p.relative_to(REPO).as_posix() for p in (REPO / "experiments/grids").glob("*.yaml")}
+    configs = {p.relative_to(REPO).as_posix() for p in (REPO / "drivesim/cli/configs").glob("*.yaml")}
+    configs |= {p.relative_to(REPO).as_posix() for p in (REPO / "drivesim/experiments/grids").glob("*.yaml")}
     assert shaders and presets and configs
     assert not (shaders | presets | configs) - set(names)
     assert not [n for n in names if n.startswith("tests/")]

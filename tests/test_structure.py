@@ -7,7 +7,9 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ("scenes", "drivesim", "policies", "tools")
+PACKAGES = ("scenes", "drivesim", "policies")
+#: drivesim's application layer: the programs and the grids, which may use policies
+APPLICATION = ("drivesim.cli", "drivesim.experiments")
 MAX_LINES = 400
 
 
@@ -64,15 +66,33 @@ def _imports(path: Path) -> set[str]:
     return found
 
 
+def _module_name(path: Path) -> str:
+    return ".".join(path.relative_to(REPO).with_suffix("").parts)
+
+
 def test_layering_is_one_way():
-    """scenes <- drivesim <- policies / tools: scenes imports neither, drivesim not policies."""
-    forbidden = {"scenes": ("drivesim", "policies", "tools"), "drivesim": ("policies", "tools"),
-                 "policies": ("tools",)}
+    """scenes <- drivesim <- policies <- drivesim.cli / drivesim.experiments: scenes imports none
+    of the others, drivesim's core not policies nor the programs, policies not the programs."""
+    app = lambda m: any(m == a or m.startswith(a + ".") for a in APPLICATION)  # noqa: E731
+    rules = {"scenes": lambda m: m.split(".")[0] in ("drivesim", "policies"),
+             "drivesim": lambda m: m.split(".")[0] == "policies" or app(m),
+             "policies": app}
     bad = []
-    for pkg, banned in forbidden.items():
+    for pkg, banned in rules.items():
         for path in (REPO / pkg).rglob("*.py"):
-            bad += [f"{path.relative_to(REPO)} imports {m}" for m in _imports(path) if m.split(".")[0] in banned]
+            if app(_module_name(path)):
+                continue  # the application layer may import everything below it
+            bad += [f"{path.relative_to(REPO)} imports {m}" for m in _imports(path) if banned(m)]
     assert not bad, bad
+
+
+def test_nothing_installs_a_generic_top_level_package():
+    """The programs live under drivesim; ``tools/`` keeps scripts only (no package to install)."""
+    assert not (REPO / "tools" / "__init__.py").exists() and not (REPO / "experiments" / "__init__.py").exists()
+    import tomllib
+
+    found = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]
+    assert sorted(found["include"]) == sorted(f"{p}*" for p in PACKAGES)
 
 
 def test_tests_share_code_through_conftest_and_helpers_only():

@@ -12,14 +12,18 @@ echo "[wheel-check] building the wheel"
 echo "[wheel-check] fresh venv $work/venv"
 "$PY" -m venv "$work/venv"
 "$work/venv/bin/python" -m pip install -q --upgrade pip
-# torch first and pinned, as tools/setup.sh does (an unpinned resolve pulls a CUDA build)
-"$work/venv/bin/python" -m pip install -q "torch==2.13.0"
+# torch first, at the tested version, as tools/setup.sh does (an unpinned resolve pulls a CUDA
+# build); the rest resolves from the wheel's own ranges, as a user's pip install does
+"$work/venv/bin/python" -m pip install -q -c constraints.txt torch
 "$work/venv/bin/python" -m pip install -q "$work"/dist/drivesim-*.whl
 cd "$work"
 "$work/venv/bin/python" - <<'PY'
+import importlib.util
 import gymnasium as gym
 import drivesim
 assert "/venv/" in drivesim.__file__, drivesim.__file__
+# the programs live under drivesim: nothing installs generic top-level names
+assert importlib.util.find_spec("tools") is None and importlib.util.find_spec("experiments") is None
 env = gym.make("drivesim:DriveSim-LaneKeep-v0", town="Town02", sensors={"rgb": {"width": 32, "height": 32},
                "depth": {"width": 32, "height": 32}, "lidar": {"num_points": 64, "ring_width": 32, "ring_height": 16,
                "horizontal_resolution_deg": 6.0}})

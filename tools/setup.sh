@@ -5,7 +5,8 @@
 #    the Vulkan loader, libusb-1.0-0 (open3d), libegl1 / libgl1 for the renderer, and g++ with
 #    Python's headers (torch.compile's CPU kernels: train.algorithm.compile_encoder);
 #  - a virtual environment (default .venv, override with DRIVESIM_VENV) with the project
-#    installed editable and its versions pinned (torch==2.13.0 CPU build from the local disk).
+#    installed editable with the exact versions of constraints.txt (the one place they are pinned;
+#    its torch pin takes the CPU build from the local disk where there is one).
 # Safe to run again: it skips what is already done.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -59,18 +60,17 @@ install_python() {
   fi
   local stamp="$VENV/.drivesim-installed"
   local want
-  want=$(cat setup.py requirements.txt 2>/dev/null | sha256sum | cut -d' ' -f1 || true)
+  want=$(cat pyproject.toml setup.py constraints.txt 2>/dev/null | sha256sum | cut -d' ' -f1 || true)
   if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
     log "python packages up to date in $VENV"; return
   fi
   log "installing python packages into $VENV"
   "$VENV/bin/python" -m pip install -q --upgrade pip
-  # torch first and pinned: a looser requirement would pull a multi-GB CUDA build.
-  "$VENV/bin/python" -m pip install -q "torch==2.13.0"
-  "$VENV/bin/python" -m pip install -q -r requirements.txt
-  # the [ray] extra (drivesim-experiment --backend ray), which the test suite exercises
-  "$VENV/bin/python" -m pip install -q "ray==2.60.0"
-  "$VENV/bin/python" -m pip install -q --no-deps -e .
+  # torch first, at its constrained version: a resolve that reached it through another package
+  # could pick a multi-GB CUDA build before the CPU one on disk.
+  "$VENV/bin/python" -m pip install -q -c constraints.txt torch
+  # the [ray] extra (drivesim-experiment --backend ray) and [test]: the test suite exercises both
+  "$VENV/bin/python" -m pip install -q -c constraints.txt -e ".[ray,test]"
   echo "$want" > "$stamp"
 }
 

@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from tools.bench_env import main
+from drivesim.cli.bench_env import main
 
 
 @pytest.mark.slow

@@ -136,7 +136,7 @@ def test_bad_dataset_config_names_the_key(over, key):
 @pytest.mark.slow
 def test_collection_resumes_after_sigkill_without_duplicates_or_losses(tmp_path):
     out = tmp_path / "ds"
-    args = [sys.executable, "-m", "tools.dataset", "seeds=[0,1,2]", "starts=[1]", f"max_episode_steps={STEPS}",
+    args = [sys.executable, "-m", "drivesim.cli.dataset", "seeds=[0,1,2]", "starts=[1]", f"max_episode_steps={STEPS}",
             f"sensors={yaml.safe_dump(TINY, default_flow_style=True).strip()}", "--out", str(out), "--workers", "1",
             "--no-progress"]
     env = {**os.environ, "OMP_WAIT_POLICY": "PASSIVE"}

@@ -7,7 +7,7 @@ import pytest
 from drivesim.dataset import dataset_config
 from drivesim.dataset.card import weather_kind
 from scenes.presets import town_split
-from tools.dataset import load_config
+from drivesim.cli.dataset import load_config
 
 
 def test_random_towns_are_of_the_train_split_and_densities_cycle():

@@ -4,8 +4,8 @@ import json
 import imageio.v2 as imageio
 import pytest
 
-from tools.episode_video import PANEL
-from tools.render import main
+from drivesim.cli.episode_video import PANEL
+from drivesim.cli.render import main
 
 SENSORS = {"rgb": {"width": 32, "height": 32}, "depth": {"width": 32, "height": 32},
            "lidar": {"num_points": 256, "channels": 8, "ring_width": 32, "ring_height": 8}, "semantic": True}

@@ -112,7 +112,7 @@ def test_the_readme_overlay_puts_a_detection_where_the_camera_sees_its_point():
     import numpy as np
 
     from drivesim.sensors.config import RadarConfig, RGBConfig
-    from tools.readme_pictures import radar_overlay
+    from drivesim.cli.readme_pictures import radar_overlay
 
     rgb_cfg, radar_cfg = RGBConfig(width=64, height=48), RadarConfig()
     rise = rgb_cfg.mount_xyz[2] - radar_cfg.mount_xyz[2]

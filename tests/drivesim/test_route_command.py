@@ -135,7 +135,7 @@ def test_the_route_table_lists_the_commands_the_env_gives_along_each_route(tmp_p
     """`drivesim-render routes`: each start's junctions are the ones the env's route tracker holds,
     in order, at the same fraction of the route."""
     from scenes.route_summary import route_rows
-    from tools import route_table
+    from drivesim.cli import route_table
 
     rows = route_rows(["Town02"])
     assert [r["start"] for r in rows] == [1, 2, 3, 4]

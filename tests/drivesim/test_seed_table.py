@@ -4,7 +4,7 @@ import pandas as pd
 import pytest
 
 from drivesim.evaluation.seeds import across_runs, per_run, read_runs, seed_tables_markdown
-from tools import seed_table
+from drivesim.cli import seed_table
 
 
 def _cells(path, policy: str, completions: list[float], collision_free: list[float], episodes: int = 2):

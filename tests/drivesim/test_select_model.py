@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 from drivesim.evaluation.suite import SUITE_DIR
-from tools.select_model import choose
+from drivesim.cli.select_model import choose
 
 
 def test_the_best_driving_score_wins_and_ties_go_to_the_first():
@@ -18,7 +18,7 @@ def test_the_best_driving_score_wins_and_ties_go_to_the_first():
 
 
 def test_a_test_suite_is_never_read_to_choose(tmp_path, capsys):
-    from tools import eval as eval_cli
+    from drivesim.cli import eval as eval_cli
 
     assert eval_cli.main(["select", "--suite", "test", "--policy", "expert", "--out", str(tmp_path)]) == 2
     assert "is a test suite: models are chosen on a dev suite" in capsys.readouterr().err
@@ -28,7 +28,7 @@ def test_a_test_suite_is_never_read_to_choose(tmp_path, capsys):
 @pytest.mark.slow
 def test_a_selection_on_a_dev_suite_records_what_it_read(tmp_path):
     from drivesim.evaluation.suite_routes import draw
-    from tools import eval as eval_cli
+    from drivesim.cli import eval as eval_cli
 
     data = yaml.safe_load((SUITE_DIR / "dev.yaml").read_text())
     start = draw("random:2000000", 0, (60.0, 120.0))

@@ -9,7 +9,7 @@ from drivesim.lane_tensors import LaneTensors
 from drivesim.traffic import Traffic, TrafficConfig
 from drivesim.traffic_watch import GridlockWatch
 from scenes import load_town
-from tools import soak
+from drivesim.cli import soak
 
 
 def test_a_car_standing_past_the_limit_is_one_gridlock_until_it_moves():

@@ -164,7 +164,7 @@ def test_resuming_into_another_suite_version_or_policy_is_refused(tmp_path):
 
 
 def test_the_cli_refuses_grid_flags_and_unknown_suites(capsys):
-    from tools import eval as eval_cli
+    from drivesim.cli import eval as eval_cli
 
     assert eval_cli.main(["--suite", "test", "--towns", "Town01"]) == 2
     assert "--towns: a suite fixes its routes" in capsys.readouterr().err
@@ -180,7 +180,7 @@ def test_a_killed_suite_evaluation_continues_where_it_stopped(tmp_path):
     the rest, and every episode is recorded once."""
     suite_file = _write(tmp_path, _tiny(traffic_seeds=[0, 1, 2]))
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "tools.eval", "--suite", str(suite_file), "--policy", "random", "--out", str(out),
+    cmd = [sys.executable, "-m", "drivesim.cli.eval", "--suite", str(suite_file), "--policy", "random", "--out", str(out),
            "--no-progress"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
@@ -207,7 +207,7 @@ def test_shipped_training_data_never_holds_a_suite_town_or_held_out_weather():
     weather (fixed, or drawn by randomize) is none of the held-out ones."""
     from drivesim.dataset.collect import dataset_config
     from drivesim.weather import WeatherState
-    from tools.dataset import SHIPPED
+    from drivesim.cli.dataset import SHIPPED
 
     test, dev = load_suite("test"), load_suite("dev")
     suite_towns = {r.town for s in (test, dev) for r in s.routes}

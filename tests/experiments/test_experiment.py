@@ -16,9 +16,9 @@ import pandas as pd
 import pytest
 import yaml
 
-from experiments.config import grid_config, load_grid
-from experiments.report import collect, write_report
-from experiments.runner import LocalBackend, plan, run_grid, run_state, step_commands
+from drivesim.experiments.config import grid_config, load_grid
+from drivesim.experiments.report import collect, write_report
+from drivesim.experiments.runner import LocalBackend, plan, run_grid, run_state, step_commands
 
 REPO = Path(__file__).resolve().parents[2]
 EVAL = {"env_id": "DriveSim-LaneKeep-v0", "towns": ["Town02"], "starts": [1], "traffic_seed": 100, "episodes": 1,
@@ -47,13 +47,13 @@ def test_steps_fill_their_placeholders_and_end_with_the_evaluation(tmp_path):
         ["drivesim-pretrain", "--out", "{run_dir}/bc", "seed={seed}"]]}}))
     run = plan(grid)[1]
     commands = step_commands(grid, run)
-    assert commands[0] == ["tools.pretrain", "--out", f"{run.run_dir}/bc", "seed=2"]
-    assert commands[1][0] == "tools.eval" and f"bc={run.run_dir}/bc/bc.pt" in commands[1]
+    assert commands[0] == ["drivesim.cli.pretrain", "--out", f"{run.run_dir}/bc", "seed=2"]
+    assert commands[1][0] == "drivesim.cli.eval" and f"bc={run.run_dir}/bc/bc.pt" in commands[1]
 
 
 @pytest.mark.slow
 def test_a_crashing_step_is_retried_once_and_reported(tmp_path, capsys):
-    from tools.experiment import main
+    from drivesim.cli.experiment import main
 
     broken = {"policy": "{run_dir}/bc/bc.pt", "steps": [["drivesim-pretrain", "--data", str(tmp_path), "no_such_key=1"]]}
     grid = _grid(tmp_path, {"broken": broken, "expert": {"policy": "expert"}}, seeds=(1,))
@@ -75,7 +75,7 @@ def test_a_killed_grid_finishes_the_rest_without_redoing_finished_runs(tmp_path)
     grid = _grid(tmp_path, {"expert": {"policy": "expert"}, "random": {"policy": "random"}}, seeds=(1,))
     path = tmp_path / "grid.yaml"
     path.write_text(yaml.safe_dump(grid))
-    cmd = [sys.executable, "-m", "tools.experiment", "run", str(path), "--allow-dirty"]
+    cmd = [sys.executable, "-m", "drivesim.cli.experiment", "run", str(path), "--allow-dirty"]
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     first = tmp_path / "grid" / "expert" / "seed1" / "step0.done"
@@ -110,7 +110,7 @@ def test_a_killed_grid_finishes_the_rest_without_redoing_finished_runs(tmp_path)
 @pytest.mark.slow
 def test_the_ray_backend_runs_a_grid(tmp_path):
     ray = pytest.importorskip("ray", reason="the [ray] extra (tools/setup.sh installs it)")
-    from experiments.runner import RayBackend
+    from drivesim.experiments.runner import RayBackend
 
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
@@ -124,21 +124,21 @@ def test_the_ray_backend_runs_a_grid(tmp_path):
 def test_the_shipped_grids_load_and_their_steps_parse(tmp_path):
     """Every pretraining and training step's items resolve to a valid config (the files the grid
     makes on the way stand in as empty ones)."""
-    from tools.pretrain_driving import load_config
-    from tools.train import build_config, resolve_config_path
+    from drivesim.cli.pretrain_driving import load_config
+    from drivesim.cli.train import build_config, resolve_config_path
 
     made = tmp_path / "bc.pt"
     made.touch()
-    for path in sorted((REPO / "experiments" / "grids").glob("*.yaml")):
+    for path in sorted((REPO / "drivesim" / "experiments" / "grids").glob("*.yaml")):
         grid = load_grid(path.stem)
         runs = plan(grid)
         assert len({r.run_dir for r in runs}) == len(runs) >= 3 * 2
         for run in runs:
             for command in step_commands(grid, run)[:-1]:
                 items = [a for a in command if "=" in a and not a.startswith("-")]
-                if command[0] == "tools.pretrain":
+                if command[0] == "drivesim.cli.pretrain":
                     load_config(items)
-                elif command[0] == "tools.train":
+                elif command[0] == "drivesim.cli.train":
                     items = [f"train.policy.pretrained={made}" if a.startswith("train.policy.pretrained=") else a
                              for a in items if not a.startswith("train.prior_data.paths=")]
                     build_config(resolve_config_path(command[1]), [*items, "train.prior_data.paths=[]",
@@ -234,7 +234,7 @@ def test_the_ledger_keeps_finished_runs_for_a_fresh_checkout(tmp_path):
     step's, voids an entry."""
     import shutil
 
-    from experiments.runner import archive
+    from drivesim.experiments.runner import archive
 
     variants = {"sac": {"policy": "expert", "steps": [["drivesim-pretrain", "seed={seed}"]],
                         "curve": "{run_dir}/log.csv"}}
@@ -264,9 +264,9 @@ def test_the_ledger_keeps_finished_runs_for_a_fresh_checkout(tmp_path):
 
 
 def test_each_making_of_the_prepare_models_is_recorded_with_its_digests(tmp_path):
-    from experiments.ledger import prepare_history, record_prepare
+    from drivesim.experiments.ledger import prepare_history, record_prepare
 
-    from experiments.runner import prepare_commands
+    from drivesim.experiments.runner import prepare_commands
 
     steps = [["drivesim-pretrain", "--out", "{grid_dir}/bc0"]]
     grid = grid_config(_grid(tmp_path, {"a": {"policy": "expert"}}, results=str(tmp_path / "ledger"), prepare=steps))
@@ -280,7 +280,7 @@ def test_each_making_of_the_prepare_models_is_recorded_with_its_digests(tmp_path
         assert record_prepare(grid, made, commands)["same_as_first"]
     assert "bit-identical each time" in write_report(grid, tmp_path / "report", "test").read_text()
     (made / "bc0" / "bc.pt").write_bytes(b"other weights")
-    assert record_prepare(grid, made, [["tools.pretrain", "--other"]])["same_as_first"]  # other commands: a new history
+    assert record_prepare(grid, made, [["drivesim.cli.pretrain", "--other"]])["same_as_first"]  # other commands: a new history
     assert not record_prepare(grid, made, commands)["same_as_first"]
     history = prepare_history(grid, commands)
     assert len(history) == 3 and list(history[0]["files"]) == ["bc0/bc.pt"] and len(prepare_history(grid)) == 4
@@ -315,7 +315,7 @@ def test_sigterm_stops_a_grid_gracefully_and_the_next_run_goes_on(tmp_path):
     """SIGTERM to the grid passes on to the running BC step, which saves its resume point and
     exits; the grid exits 128 + 15 without marking the step done or the run failed, and run
     again it resumes the step and finishes."""
-    from tools.soak_bc import TINY_BC, synthetic_dataset
+    from drivesim.cli.soak_bc import TINY_BC, synthetic_dataset
 
     data = synthetic_dataset(tmp_path / "data", episodes=3, steps=40)
     (tmp_path / "bc.yaml").write_text(yaml.safe_dump({**TINY_BC, "epochs": 60, "save_interval": 5}))
@@ -324,7 +324,7 @@ def test_sigterm_stops_a_grid_gracefully_and_the_next_run_goes_on(tmp_path):
     grid = _grid(tmp_path, {"bc": {"policy": "random", "steps": [step]}}, seeds=(1,))
     path = tmp_path / "grid.yaml"
     path.write_text(yaml.safe_dump(grid))
-    cmd = [sys.executable, "-m", "tools.experiment", "run", str(path), "--allow-dirty"]
+    cmd = [sys.executable, "-m", "drivesim.cli.experiment", "run", str(path), "--allow-dirty"]
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     run_dir = tmp_path / "grid" / "bc" / "seed1"
     deadline = time.time() + 240

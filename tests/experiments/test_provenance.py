@@ -12,10 +12,10 @@ import pandas as pd
 import pytest
 import yaml
 
-from experiments.config import grid_config
-from experiments.provenance import ProvenanceError, code_state, input_digests, pin
-from experiments.report import write_report
-from experiments.runner import LocalBackend, execute, plan, run_grid
+from drivesim.experiments.config import grid_config
+from drivesim.experiments.provenance import ProvenanceError, code_state, input_digests, pin
+from drivesim.experiments.report import write_report
+from drivesim.experiments.runner import LocalBackend, execute, plan, run_grid
 
 EVAL = {"env_id": "DriveSim-LaneKeep-v0", "towns": ["Town02"], "starts": [1], "episodes": 1, "max_episode_steps": 8}
 
@@ -55,7 +55,7 @@ def test_a_dirty_tree_is_refused_or_recorded_and_other_code_is_refused(tmp_path,
 
 def _finished_by_hand(grid, run, code: dict, k: int) -> None:
     run.run_dir.mkdir(parents=True)
-    from experiments.runner import step_commands
+    from drivesim.experiments.runner import step_commands
 
     for i, command in enumerate(step_commands(grid, run)):
         (run.run_dir / f"step{i}.done").write_text(json.dumps({
@@ -66,7 +66,7 @@ def _finished_by_hand(grid, run, code: dict, k: int) -> None:
 
 
 def test_the_report_names_the_pin_and_flags_a_run_made_by_other_code(tmp_path):
-    from experiments.runner import archive
+    from drivesim.experiments.runner import archive
 
     grid = grid_config({"name": "g", "out": str(tmp_path / "grid"), "results": str(tmp_path / "ledger"),
                         "seeds": [1, 2], "evaluation": EVAL, "variants": {"bc": {"policy": "expert"}}})
@@ -89,18 +89,18 @@ def test_every_step_records_its_code_and_the_digests_of_what_it_read(tmp_path, m
     data.mkdir()
     (data / "ep0.h5").write_bytes(b"frames")
     (data / "card.json").write_text("{}")  # timings: not part of the digest
-    digests = input_digests(["tools.pretrain", "--data", str(data), "--out", str(tmp_path), "seed=1"])
+    digests = input_digests(["drivesim.cli.pretrain", "--data", str(data), "--out", str(tmp_path), "seed=1"])
     assert list(digests) == [str(data)]
     (data / "card.json").write_text('{"wall": 3}')
-    assert input_digests(["tools.pretrain", "--data", str(data)]) == digests
+    assert input_digests(["drivesim.cli.pretrain", "--data", str(data)]) == digests
     (data / "ep0.h5").write_bytes(b"other frames")
-    assert input_digests(["tools.pretrain", "--data", str(data)]) != digests
+    assert input_digests(["drivesim.cli.pretrain", "--data", str(data)]) != digests
 
     grid = grid_config({"name": "g", "out": str(tmp_path / "grid"), "seeds": [1], "evaluation": EVAL,
                         "variants": {"random": {"policy": "random"}}})
     calls = []
-    monkeypatch.setattr("experiments.runner._call", lambda argv, out, env: calls.append(argv) or 0)
-    monkeypatch.setattr("experiments.runner.archive", lambda grid, run: True)
+    monkeypatch.setattr("drivesim.experiments.runner._call", lambda argv, out, env: calls.append(argv) or 0)
+    monkeypatch.setattr("drivesim.experiments.runner.archive", lambda grid, run: True)
     run = plan(grid)[0]
     assert execute(grid, run, log=lambda _: None) == "done" and len(calls) == 1
     marker = json.loads((run.run_dir / "step0.done").read_text())
@@ -134,7 +134,7 @@ def test_data_from_outside_the_grid_driven_by_another_policy_is_refused_before_t
     grid = grid_config({"name": "g", "out": str(tmp_path / "grid"), "seeds": [1], "evaluation": EVAL,
                         "variants": {"bc": {"policy": "{run_dir}/bc/bc.pt", "steps": [
                             ["drivesim-pretrain", "--data", str(outside), "--out", "{run_dir}/bc"]]}}})
-    monkeypatch.setattr("experiments.runner._call", lambda *a, **kw: pytest.fail("the step ran"))
+    monkeypatch.setattr("drivesim.experiments.runner._call", lambda *a, **kw: pytest.fail("the step ran"))
     lines = []
     states = run_grid(grid, LocalBackend(1), log=lines.append, allow_dirty=True)
     assert set(states.values()) == {"failed"}
@@ -151,7 +151,7 @@ def test_the_cli_refuses_a_dirty_tree_in_one_line_before_any_work(tmp_path):
     path.write_text(yaml.safe_dump(grid))
     root = Path(__file__).resolve().parents[2]
     env = {**os.environ, "PYTHONPATH": str(root)}
-    out = subprocess.run([os.sys.executable, "-m", "tools.experiment", "run", str(path)], cwd=repo, env=env,
+    out = subprocess.run([os.sys.executable, "-m", "drivesim.cli.experiment", "run", str(path)], cwd=repo, env=env,
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "uncommitted changes (code.py)" in out.stderr
     assert not (tmp_path / "ledger").exists()  # no pin written
@@ -160,8 +160,8 @@ def test_the_cli_refuses_a_dirty_tree_in_one_line_before_any_work(tmp_path):
 
 
 def test_at_pin_runs_the_steps_with_the_pinned_commits_code_from_a_later_checkout(tmp_path, monkeypatch):
-    from experiments.provenance import pinned_checkout
-    from experiments.runner import step_argv
+    from drivesim.experiments.provenance import pinned_checkout
+    from drivesim.experiments.runner import step_argv
 
     repo = _repo(tmp_path / "repo")
     (repo / "probe.py").write_text("import pathlib; print(pathlib.Path(__file__).resolve().parent.name, 'one')\n")
@@ -181,3 +181,21 @@ def test_at_pin_runs_the_steps_with_the_pinned_commits_code_from_a_later_checkou
     argv, env = step_argv(["probe"], checkout)
     out = subprocess.run(argv, env=env, capture_output=True, text=True, check=True).stdout.split()
     assert out == [checkout.name, "one"]  # the pinned code ran, not the working directory's probe.py
+
+
+def test_a_checkout_from_before_the_programs_moved_runs_and_matches_its_old_ledger(tmp_path):
+    """A grid pinned to a commit whose programs were the top-level ``tools`` package: its steps run
+    those modules there, and the commands its ledger recorded under the old names still count."""
+    from drivesim.experiments.config import canonical_commands, module_in_checkout
+    from drivesim.experiments.runner import step_argv
+
+    old, new = tmp_path / "old", tmp_path / "new"
+    (old / "tools").mkdir(parents=True)
+    (new / "drivesim" / "cli").mkdir(parents=True)
+    assert module_in_checkout("drivesim.cli.pretrain", old) == "tools.pretrain"
+    assert module_in_checkout("drivesim.cli.pretrain", new) == "drivesim.cli.pretrain"
+    assert module_in_checkout("drivesim.cli.pretrain", None) == "drivesim.cli.pretrain"
+    assert step_argv(["drivesim.cli.eval", "--towns", "Town01"], old)[0][-3:] == ["tools.eval", "--towns", "Town01"]
+    recorded = [["tools.pretrain", "seed=1"], ["tools.eval", "--out", "x"]]
+    assert canonical_commands(recorded) == [["drivesim.cli.pretrain", "seed=1"], ["drivesim.cli.eval", "--out", "x"]]
+    assert canonical_commands([["tools.soak", "x"]]) == [["tools.soak", "x"]]  # only the programs a step may run

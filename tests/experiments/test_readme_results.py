@@ -28,12 +28,12 @@ def test_every_quoted_headline_is_its_reports_line_for_line():
     blocks = BLOCK.findall((REPO / "README.md").read_text())
     assert blocks, "the README quotes no grid headline"
     for name, quoted in blocks:
-        assert (REPO / "experiments" / "grids" / f"{name}.yaml").is_file(), f"no grid named {name}"
+        assert (REPO / "drivesim" / "experiments" / "grids" / f"{name}.yaml").is_file(), f"no grid named {name}"
         assert _lines(quoted) == report_headline(name), f"README's {name} headline differs from its report"
 
 
 def test_the_report_command_quotes_its_headline_into_the_readme(tmp_path):
-    from experiments.report_headline import quote_in_readme
+    from drivesim.experiments.report_headline import quote_in_readme
 
     readme, report = tmp_path / "README.md", tmp_path / "g.md"
     readme.write_text("intro\n<!-- headline: g -->\nold line\n<!-- /headline -->\nafter\n")

@@ -6,7 +6,7 @@ import itertools
 import numpy as np
 import pytest
 
-from experiments.stats import (MIN_SEEDS, band, bootstrap_interval, compare, interquartile_mean, min_permutation_p,
+from drivesim.experiments.stats import (MIN_SEEDS, band, bootstrap_interval, compare, interquartile_mean, min_permutation_p,
                                permutation_test, resample, sign_test, summarise)
 
 

@@ -135,7 +135,7 @@ def test_pretrained_path_and_actor_flag_are_checked_at_load_time(tmp_path):
 @pytest.mark.slow
 def test_a_dagger_driver_with_other_sensors_is_refused_before_collection(trained, tmp_path, capsys):
     from policies.evaluation import BCPolicy, driver_policy
-    from tools import dataset as dataset_cli
+    from drivesim.cli import dataset as dataset_cli
 
     bc = str(trained[0] / "bc.pt")
     assert isinstance(driver_policy(bc, {"rgb": {"width": 32}}), BCPolicy)
@@ -149,7 +149,7 @@ def test_a_dagger_driver_with_other_sensors_is_refused_before_collection(trained
 
 
 def test_pretrain_takes_several_dataset_folders_and_keeps_config_items(tmp_path):
-    from tools.pretrain_driving import parse_args
+    from drivesim.cli.pretrain_driving import parse_args
 
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
@@ -176,7 +176,7 @@ def test_balanced_sampling_draws_rare_actions_more_often():
 @pytest.mark.parametrize("item, key", [("balance_power=1.5", "balance_power"), ("balance_power=-0.1", "balance_power"),
                                        ("balance_bins=1", "balance_bins"), ("balance_powr=0.5", "balance_powr")])
 def test_bad_pretrain_items_are_refused_in_one_line_naming_the_key(item, key, synthetic_dataset, tmp_path, capsys):
-    from tools.pretrain_driving import main
+    from drivesim.cli.pretrain_driving import main
 
     assert main(["--data", str(synthetic_dataset), "--out", str(tmp_path / "o"), item]) == 2
     err = capsys.readouterr().err.strip()
@@ -235,7 +235,7 @@ def test_select_state_keeps_the_named_columns_in_order(command_dataset):
 
 def _narrowed_bc(data, out):
     """A tiny BC model trained on ``data`` without the state's acceleration; its file."""
-    from tools.pretrain_driving import main
+    from drivesim.cli.pretrain_driving import main
 
     assert main(["--data", str(data), "--out", str(out), "max_updates=2", "val_fraction=0",
                  f"policy.fusion_overrides={TINY_FUSION}".replace("'", '"'), "policy.latent_dim=16",
@@ -262,7 +262,7 @@ def test_sac_refuses_a_bc_file_of_other_sensors_in_one_line(command_dataset, tmp
     """Loaded into a run whose env keeps the acceleration, the narrowed model is refused by name."""
     from policies.rl.bc_file import BCFileError
     from policies.rl.resume_check import check_pretrained_sensors
-    from tools.train import main
+    from drivesim.cli.train import main
 
     path = _narrowed_bc(command_dataset, tmp_path / "bc")
     _, payload = load_bc_model(path)
@@ -278,7 +278,7 @@ def test_sac_refuses_a_bc_file_of_other_sensors_in_one_line(command_dataset, tmp
 @pytest.mark.parametrize("item, message", [("sensors.rgb.width=16", "sensors.rgb: differs from the datasets'"),
                                            ("sensors.state.route=waypoints", "its state has no 'waypoint0_x'")])
 def test_pretrain_refuses_sensors_the_datasets_cannot_give(item, message, command_dataset, tmp_path, capsys):
-    from tools.pretrain_driving import main
+    from drivesim.cli.pretrain_driving import main
 
     assert main(["--data", str(command_dataset), "--out", str(tmp_path / "o"), "max_updates=1", item]) == 2
     err = capsys.readouterr().err.strip()

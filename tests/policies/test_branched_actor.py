@@ -50,8 +50,8 @@ def test_the_layout_must_hold_the_command_one_hot():
 def test_bc_trains_a_branched_model_that_a_policy_spec_loads(tmp_path):
     from policies.evaluation import resolve_policy
     from tests.rl.helpers import TINY_FUSION
-    from tools.bench_bc_memory import synthetic_dataset
-    from tools.pretrain_driving import main
+    from drivesim.cli.bench_bc_memory import synthetic_dataset
+    from drivesim.cli.pretrain_driving import main
 
     data = tmp_path / "data"
     synthetic_dataset(data, episodes=2, steps=24)

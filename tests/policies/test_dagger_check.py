@@ -30,7 +30,7 @@ def _dataset(root, driver=None):
 
 
 def _bc(data, out, variant, *extra):
-    from tools.pretrain_driving import main
+    from drivesim.cli.pretrain_driving import main
 
     return main(["--data", *map(str, data), "--out", str(out), "max_updates=2", "val_fraction=0",
                  "policy.latent_dim=16", variant, *extra])

@@ -9,7 +9,7 @@ from drivesim.evaluation.suite import load_suite
 from policies.exposure import episodes_exposure, seen_by, training_exposure
 from tests.policies.helpers import COMMAND_LAYOUT, synthetic_episode as _episode
 from tests.rl.helpers import TINY_FUSION
-from tools.eval_suite import describe, not_held_out
+from drivesim.cli.eval_suite import describe, not_held_out
 
 NIGHT = {"time_of_day_h": 23.0, "fog_visibility_m": 0.0, "rain": 0.0}
 
@@ -55,8 +55,8 @@ def test_a_suite_flags_the_routes_a_policy_saw():
 
 
 def test_a_bc_file_records_its_exposure_and_the_test_suite_refuses_it(tmp_path, capsys):
-    from tools import eval as eval_cli
-    from tools.pretrain_driving import main as pretrain
+    from drivesim.cli import eval as eval_cli
+    from drivesim.cli.pretrain_driving import main as pretrain
 
     _shards(tmp_path / "data", [("Town01", None), ("Town01", None), ("random:3", None)])
     out = tmp_path / "bc"

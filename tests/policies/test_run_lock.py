@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from tools.run_lock import LOCK_NAME, FolderLocked, lock_folder, lock_or_exit
+from drivesim.cli.run_lock import LOCK_NAME, FolderLocked, lock_folder, lock_or_exit
 
 REPO = Path(__file__).resolve().parents[2]
-HOLD = "import sys, time; from tools.run_lock import lock_folder; lock_folder(sys.argv[1]); print('held', flush=True); " \
+HOLD = "import sys, time; from drivesim.cli.run_lock import lock_folder; lock_folder(sys.argv[1]); print('held', flush=True); " \
        "time.sleep(60)"
 
 
@@ -53,9 +53,9 @@ def test_a_second_training_collection_or_grid_into_one_folder_is_refused_at_once
     folder = tmp_path / "out"
     grid = tmp_path / "grid.yaml"
     grid.write_text(f"name: g\nout: {folder}\nvariants: {{random: {{policy: random}}}}\n")
-    argv = {"train": ["tools.train", "lanekeep_cpu", "--run-dir", str(folder)],
-            "dataset": ["tools.render", "dataset", "--out", str(folder)],
-            "experiment": ["tools.experiment", "run", str(grid), "--allow-dirty"]}[program]
+    argv = {"train": ["drivesim.cli.train", "lanekeep_cpu", "--run-dir", str(folder)],
+            "dataset": ["drivesim.cli.render", "dataset", "--out", str(folder)],
+            "experiment": ["drivesim.cli.experiment", "run", str(grid), "--allow-dirty"]}[program]
     proc = _holder(folder)
     try:
         out = subprocess.run([sys.executable, "-m", *argv], cwd=REPO, capture_output=True, text=True, timeout=120)

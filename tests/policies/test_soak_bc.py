@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from drivesim.dataset import list_episodes, write_episode
-from tools.soak_bc import kill_and_resume_bc, kill_and_resume_dataset
+from drivesim.cli.soak_bc import kill_and_resume_bc, kill_and_resume_dataset
 
 
 @pytest.mark.slow

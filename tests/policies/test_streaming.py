@@ -4,7 +4,7 @@ import torch
 
 from policies.pretrain.driving import DrivingDataset, select_episodes
 from policies.pretrain.streaming import StreamingDrivingDataset
-from tools.bench_bc_memory import LAYOUT, peak_rss, synthetic_dataset
+from drivesim.cli.bench_bc_memory import LAYOUT, peak_rss, synthetic_dataset
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +45,7 @@ def test_an_epoch_is_a_block_shuffle_and_holds_few_episodes_decoded(shards):
 
 
 def test_bc_trains_on_streamed_data(shards, tmp_path):
-    from tools.pretrain_driving import main
+    from drivesim.cli.pretrain_driving import main
 
     assert main(["--data", str(shards), "--out", str(tmp_path), "max_updates=3", "val_fraction=0.2",
                  "stream_window=2", "policy.fusion=cpu", "policy.latent_dim=16", "--threads", "1"]) == 0

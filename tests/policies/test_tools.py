@@ -12,7 +12,7 @@ import torch
 
 from policies.configs import get_config, parse_overrides
 from policies.fusion import FusionModel
-from tools import bench_model, pretrain
+from drivesim.cli import bench_model, pretrain
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -75,13 +75,13 @@ BENCH_WITHOUT_THE_RENDERER = """
 import sys
 for name in ("sapien", "mani_skill", "open3d"):  # as on a GPU machine without drivesim's sensor stack
     sys.modules[name] = None
-from tools.bench_sac import main
+from drivesim.cli.bench_sac import main
 sys.exit(main(["lanekeep_cpu", "--variant", "base=", "--rounds", "1", "--updates", "1", *sys.argv[1:]]))
 """
 
 
 def test_bench_sac_runs_on_a_given_observation_layout_without_the_renderer() -> None:
-    from tools import bench_sac
+    from drivesim.cli import bench_sac
 
     spec = bench_sac.observation_spec({"rgb": {"width": 64, "height": 64}, "depth": {"width": 64, "height": 64},
                                        "lidar": {"num_points": 512}, "state": {"num_waypoints": 10}})
@@ -101,7 +101,7 @@ def test_bench_sac_runs_on_a_given_observation_layout_without_the_renderer() -> 
 def test_bench_sac_times_each_variant_beside_its_textbook_twin(capsys, monkeypatch) -> None:
     from policies.fusion import rta
     from policies.rl import augment, textbook_forms
-    from tools import bench_sac
+    from drivesim.cli import bench_sac
 
     calls = []
     explicit = textbook_forms.explicit_channel_attention

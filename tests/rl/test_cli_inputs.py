@@ -10,7 +10,7 @@ from drivesim.evaluation import rollout
 from policies.evaluation import resolve_policy
 from policies.rl import checkpoint as ckpt
 from tests.rl.conftest import pendulum_yaml
-from tools import dataset, eval as eval_cli, pretrain, render, train
+from drivesim.cli import dataset, eval as eval_cli, pretrain, render, train
 
 
 def _one_line_exit_2(capsys, call, *needles):
@@ -152,7 +152,7 @@ def test_eval_refuses_a_checkpoint_whose_weights_do_not_fit_its_config(tmp_path,
 
 
 def test_bench_user_errors_are_one_line_and_exit_2(capsys):
-    from tools import bench
+    from drivesim.cli import bench
 
     for argv, needle in ((["sac", "nosuchconfig"], "drivesim-bench sac: config: 'nosuchconfig'"),
                          (["render", "--town", "Town99"], "drivesim-bench render: unknown town 'Town99'"),

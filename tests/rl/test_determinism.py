@@ -16,7 +16,7 @@ from tests.rl.helpers import TINY_FUSION, TINY_SENSORS
 
 def _train_twice(tmp_path, cfg_path: str) -> tuple[dict, dict]:
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}
-    procs = [subprocess.Popen([PYTHON, "-m", "tools.train", cfg_path, "--run-dir", str(tmp_path / f"run{i}"),
+    procs = [subprocess.Popen([PYTHON, "-m", "drivesim.cli.train", cfg_path, "--run-dir", str(tmp_path / f"run{i}"),
                                "--no-progress"], cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
              for i in range(2)]
     for p in procs:

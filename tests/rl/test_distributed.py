@@ -38,7 +38,7 @@ def test_drivesim_train_under_torchrun(tmp_path):
     cfg = pendulum_yaml(tmp_path / "p.yaml", 60, random_steps=16, learning_starts=16, log_interval=20,
                         save_interval=30, check_sync=True)  # check_sync: a disagreement fails the run
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}
-    cmd = [PYTHON, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2", "-m", "tools.train",
+    cmd = [PYTHON, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2", "-m", "drivesim.cli.train",
            cfg, "--run-dir", str(tmp_path / "run"), "--no-progress"]
     proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=240)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]

@@ -10,8 +10,8 @@ import yaml
 from policies.rl import checkpoint as ckpt
 from policies.rl.run_log import read_csv
 from tests.rl.helpers import TINY_FUSION, TINY_SENSORS
-from tools import eval as eval_cli
-from tools import train
+from drivesim.cli import eval as eval_cli
+from drivesim.cli import train
 
 
 @pytest.mark.slow

@@ -101,7 +101,7 @@ def test_lanekeep_trains_with_the_renderer_in_the_collector_thread(tmp_path, fre
 
     from policies.rl.run_log import read_csv
     from tests.rl.helpers import TINY_FUSION, TINY_SENSORS
-    from tools import train
+    from drivesim.cli import train
 
     cfg = {"experiment": {"name": "overlap", "iterations": 24, "device": "cpu"},
            "env": {"id": "DriveSim-LaneKeep-v0", "num_envs": 1,
@@ -125,7 +125,7 @@ def test_lanekeep_trains_with_the_renderer_in_the_collector_thread(tmp_path, fre
 @pytest.mark.slow
 def test_the_training_benchmark_puts_the_variants_side_by_side(tmp_path, capsys):
     from tests.rl.conftest import pendulum_yaml
-    from tools import bench_train
+    from drivesim.cli import bench_train
 
     config = pendulum_yaml(tmp_path / "p.yaml", 100, random_steps=20, learning_starts=20, log_interval=20,
                            algorithm={"batch_size": 8})

@@ -13,8 +13,8 @@ import yaml
 from policies.rl import checkpoint as ckpt
 from policies.rl.run_log import read_csv
 from tests.rl.conftest import PYTHON, REPO, pendulum_yaml
-from tools import train
-from tools.soak_train import kill_and_resume
+from drivesim.cli import train
+from drivesim.cli.soak_train import kill_and_resume
 
 
 def test_unknown_override_key_is_rejected_naming_it(tmp_path, capsys):
@@ -88,13 +88,13 @@ def test_pendulum_run_directory_and_resume(tmp_path, capsys):
 
 def _spawn(args, log):
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}
-    return subprocess.Popen([PYTHON, "-m", "tools.train", *args], cwd=REPO, env=env, stdout=log,
+    return subprocess.Popen([PYTHON, "-m", "drivesim.cli.train", *args], cwd=REPO, env=env, stdout=log,
                             stderr=subprocess.STDOUT)
 
 
 @pytest.mark.slow
 def test_sigkill_at_random_moments_then_resume(tmp_path):
-    """tools.soak_train: saves every 5 iterations (~20 ms of training), so many kills land
+    """drivesim.cli.soak_train: saves every 5 iterations (~20 ms of training), so many kills land
     inside a save; every resume loses at most one save interval."""
     report = kill_and_resume(tmp_path, kills=4, seed=1234, iterations=800, save_interval=5)
     assert report["survived"] == report["kills"] == 4 and report["max_lost"] <= 5

@@ -29,7 +29,7 @@ def test_a_negative_thread_count_names_the_key():
 
 
 def test_several_update_threads_are_warned_against_on_busy_cores_or_a_passive_wait():
-    from tools.train import update_thread_warnings
+    from drivesim.cli.train import update_thread_warnings
 
     assert update_thread_warnings(2, "", 0.1, 2) == []  # an idle two-core machine: both cores for the updates
     assert update_thread_warnings(1, "PASSIVE", 3.0, 2) == []  # one thread is never slowed

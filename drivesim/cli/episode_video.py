@@ -1,0 +1,158 @@
+"""drivesim-render video: one episode of any policy as an MP4, the chase view beside the sensors.
+
+    drivesim-render video --policy expert --env-id DriveSim-Navigate-v0 --town Town03 --out nav.mp4
+    drivesim-render video --policy runs/lanekeep_cmd_cpu --town Town02 --start 3 --out sac.mp4
+    drivesim-render video --policy bc.pt --world '{"weather": {"enabled": true, "time_of_day_h": 19}}'
+
+Each frame: the chase camera on the left; on the right the policy's sensors, top to bottom:
+RGB, depth (turbo colour map, 0-100 m), the semantic classes (when on) and the LiDAR from
+above (ego frame, colour = height); a line of text with the step, speed, route completion,
+the traffic light and the infractions so far. A checkpoint or BC file drives with the sensors
+it was trained with; ``expert`` and ``random`` with the env's default sensors plus the
+semantic camera (``--sensors`` replaces them).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from drivesim.cli.output_paths import require_writable
+
+PANEL = 192  # px, the side of each sensor panel
+LIGHT = {-1: "-", 0: "green", 1: "amber", 2: "red"}
+
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="drivesim-render video", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    p.add_argument("--policy", default="expert", help="expert, random, a checkpoint file or run dir, a BC file")
+    p.add_argument("--env-id", default="DriveSim-LaneKeep-v0")
+    p.add_argument("--town", default="Town01")
+    p.add_argument("--start", default="1", help="1-4 or random (Navigate: random draws a route)")
+    p.add_argument("--seed", type=int, default=0, help="the episode's traffic seed")
+    p.add_argument("--max-steps", type=int, default=3000)
+    p.add_argument("--world", type=json.loads, default={}, help="JSON dict of world kwargs (weather, lights, ...)")
+    p.add_argument("--sensors", type=json.loads, default=None, help="JSON dict replacing the sensors")
+    p.add_argument("--out", type=Path, default=Path("outputs/episode.mp4"))
+    args = p.parse_args(argv)
+    if args.max_steps < 1:
+        p.error("--max-steps must be >= 1")
+    if args.start != "random" and args.start not in {"1", "2", "3", "4"}:
+        p.error(f"--start must be 1-4 or random, got {args.start}")
+    return args
+
+
+def _panel(img: np.ndarray) -> np.ndarray:
+    import cv2
+
+    return cv2.resize(img, (PANEL, PANEL), interpolation=cv2.INTER_NEAREST)
+
+
+def sensor_panels(obs: dict, far: float = 100.0) -> list[np.ndarray]:
+    """RGB, depth, semantic and LiDAR-from-above images (uint8, PANEL x PANEL) of env 0's observation."""
+    import cv2
+
+    from drivesim.sensors.semantic import colourise
+
+    panels = []
+    if "rgb" in obs:
+        panels.append(_panel(obs["rgb"][0].cpu().numpy()[..., :3].astype(np.uint8)))
+    if "depth" in obs:
+        depth = obs["depth"][0].cpu().numpy().reshape(obs["depth"].shape[-2:]) if obs["depth"].dim() > 3 \
+            else obs["depth"][0].cpu().numpy()
+        scaled = (np.clip(np.nan_to_num(depth, nan=far, posinf=far) / far, 0, 1) * 255).astype(np.uint8)
+        panels.append(_panel(cv2.applyColorMap(scaled, cv2.COLORMAP_TURBO)[..., ::-1]))
+    if "semantic" in obs:
+        panels.append(_panel(colourise(obs["semantic"][0].cpu().numpy())))
+    if "lidar" in obs:
+        pts = obs["lidar"][0].cpu().numpy().reshape(-1, obs["lidar"].shape[-1])[:, :3]
+        img = np.zeros((PANEL, PANEL, 3), dtype=np.uint8)
+        scale = PANEL / 100.0  # 50 m each way
+        u = (PANEL / 2 - pts[:, 1] * scale).astype(int)
+        v = (PANEL / 2 - pts[:, 0] * scale).astype(int)
+        keep = (u >= 0) & (u < PANEL) & (v >= 0) & (v < PANEL) & np.isfinite(pts).all(1)
+        z = (np.clip((pts[keep, 2] + 2.0) / 6.0, 0, 1) * 255).astype(np.uint8)
+        img[v[keep], u[keep]] = cv2.applyColorMap(z[:, None], cv2.COLORMAP_VIRIDIS)[:, 0, ::-1]
+        cv2.arrowedLine(img, (PANEL // 2, PANEL // 2 + 6), (PANEL // 2, PANEL // 2 - 8), (255, 60, 60), 2)
+        panels.append(img)
+    return panels
+
+
+def compose(chase: np.ndarray, panels: list[np.ndarray], caption: str) -> np.ndarray:
+    """The chase frame with the panels in one or two columns to its right and the caption below."""
+    import cv2
+
+    h = chase.shape[0]
+    per_column = max(1, h // PANEL)
+    columns = [panels[i:i + per_column] for i in range(0, len(panels), per_column)]
+    parts = [chase]
+    for col in columns:
+        stack = np.concatenate(col, 0)
+        parts.append(np.pad(stack, ((0, h - stack.shape[0]), (0, 0), (0, 0))))
+    frame = np.concatenate(parts, 1)
+    frame = np.pad(frame, ((0, 28), (0, 0), (0, 0)))
+    cv2.putText(frame, caption, (8, h + 19), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
+    return frame
+
+
+def _caption(step: int, info: dict) -> str:
+    f = lambda key, default=0.0: float(info[key].reshape(-1)[0]) if key in info else default  # noqa: E731
+    text = f"step {step}  {f('speed'):.1f} m/s  route {f('route_completion'):.0%}"
+    if "traffic_light" in info:
+        text += f"  light {LIGHT[int(f('traffic_light', -1))]}"
+    hits = int(f("num_collisions_vehicle") + f("num_collisions_static") + f("num_collisions_pedestrian"))
+    return text + f"  collisions {hits}  red lights {int(f('num_red_lights'))}  score {f('driving_score'):.2f}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parse(sys.argv[2:] if argv is None else argv)
+    require_writable("drivesim-render video", "--out", args.out.parent)
+    import gymnasium as gym
+    import imageio.v2 as imageio
+    import torch
+
+    import drivesim  # noqa: F401  (registers the envs)
+    from policies.evaluation import resolve_policy
+    from policies.rl.checkpoint import CheckpointError
+
+    try:
+        spec = resolve_policy(args.policy)
+    except (CheckpointError, ValueError, OSError) as e:
+        print(f"drivesim-render video: --policy: {e}", file=sys.stderr)
+        return 2
+    sensors: Any = args.sensors
+    if sensors is None:
+        sensors = spec.env_kwargs.get("sensors")
+        if args.policy in ("expert", "random"):
+            sensors = {"semantic": True}
+    start = args.start if args.start == "random" else int(args.start)
+    try:
+        env = gym.make(args.env_id, town=args.town, start=start, sensors=sensors or {}, world=args.world,
+                       max_episode_steps=args.max_steps, render_mode="rgb_array")
+    except ValueError as e:
+        print(f"drivesim-render video: {e}", file=sys.stderr)
+        return 2
+    obs, info = env.reset(seed=args.seed)
+    far = float(getattr(env.unwrapped.sensor_cfg.depth, "far", 100.0))
+    frames = []
+    with torch.no_grad():
+        for step in range(1, args.max_steps + 1):
+            obs, _, term, trunc, info = env.step(spec.policy(obs, env))
+            chase = np.asarray(env.render()[0].cpu())[..., :3].astype(np.uint8)
+            frames.append(compose(chase, sensor_panels(obs, min(far, 100.0)), _caption(step, info)))
+            if bool(term.reshape(-1)[0]) or bool(trunc.reshape(-1)[0]):
+                break
+    env.close()
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    imageio.mimwrite(args.out, frames, fps=20, macro_block_size=1)
+    print(f"drivesim-render video: {len(frames)} frames -> {args.out} ({_caption(len(frames), info)})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
