@@ -101,7 +101,7 @@ def build_town(scene: Any, town: Town, cache_dir: Path | None = None, name_prefi
 def setup_lighting(scene: Any, shadows: bool = False, shadow_extent_m: float = 40.0) -> None:
     """Daylight: ambient plus one sun. With ``shadows`` the sun's shadow map covers a square of
     ``2 × shadow_extent_m`` around its position (`drivesim.weather.follow_sun` moves it with the
-    ego); off by default for cost (README, Benchmarks)."""
+    ego); off by default for cost (``drivesim-bench render`` measures it)."""
     scene.set_ambient_light([0.42, 0.42, 0.45])
     scene.add_directional_light([0.35, 0.25, -1.0], [1.6, 1.55, 1.45], shadow=shadows, shadow_scale=shadow_extent_m,
                                 shadow_near=-SHADOW_DEPTH_M, shadow_far=SHADOW_DEPTH_M, shadow_map_size=SHADOW_MAP_SIZE)

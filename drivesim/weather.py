@@ -17,7 +17,7 @@ With ``shadows`` the sun casts shadows in the colour cameras (also in the fixed 
 ``enabled: false``): a 2048² shadow map over a square of ``2 × shadow_extent_m`` centred on the
 ego, which follows it every step (so nothing beyond ``shadow_extent_m`` is shadowed). Depth,
 LiDAR and the semantic camera see geometry, not light, and are unaffected. Shadows cost one more
-pass over the town's triangles per frame (README, Benchmarks).
+pass over the town's triangles per frame (measured by ``drivesim-bench render``).
 
 Colour randomisation is :mod:`drivesim.colours`.
 """
@@ -57,7 +57,7 @@ class WeatherConfig:
     30 % of episodes at 30–300 m, rain in 30 % at 0.2–1). ``shadows``: the sun casts shadows
     within ``shadow_extent_m`` of the ego (with or without ``enabled``). ``npc_beams``: how many
     of the NPC cars nearest the ego light the road at night (each a spot light every pixel pays
-    for, by day too: README, Benchmarks)."""
+    for, by day too: ``drivesim-bench render`` measures it)."""
 
     #: what acts with or without ``enabled`` (configtools does not refuse it while weather is off)
     ACTIVE_WHEN_OFF: ClassVar[tuple[str, ...]] = ("shadows", "shadow_extent_m")

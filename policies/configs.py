@@ -293,7 +293,7 @@ def paper_config() -> FusionConfig:
 
 def cpu_config() -> FusionConfig:
     """Small enough to train on two CPU cores: 96 px images, 3 ViT blocks, 2-layer dense
-    blocks, 1024 points, C = 128 (its cost: ``drivesim-bench model``, README Benchmarks)."""
+    blocks, 1024 points, C = 128 (its cost: ``drivesim-bench model``)."""
     return FusionConfig(
         vit=ViTConfig(image_size=96, patch_size=16, embed_dim=96, depth=3, num_heads=3,
                       mlp_ratio=2.0, dropout=0.0, activation="gelu", out_dim=128),

@@ -9,7 +9,6 @@ resident memory beside the frames' decoded size.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import resource
 import subprocess
@@ -19,6 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from drivesim.cli.program import program_parser
 
 # a small model, so that what grows with the dataset is the data, not activations
 SMALL_FUSION = {"vit": {"image_size": 64, "patch_size": 16, "embed_dim": 32, "depth": 1, "num_heads": 2, "out_dim": 32},
@@ -66,7 +66,8 @@ def synthetic_dataset(root: Path, episodes: int, steps: int, seed: int = 0) -> i
 
 def peak_rss(data: Path, out: Path, window: int, updates: int) -> dict:
     """Train in a fresh process; its peak RSS (MiB) and wall time."""
-    cmd = [sys.executable, "-m", "drivesim.cli.bench_bc_memory", "_child", str(data), str(out), str(window), str(updates)]
+    cmd = [sys.executable, "-m", "drivesim.cli.bench_bc_memory", "_child", str(data), str(out), str(window),
+           str(updates)]
     done = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise RuntimeError(f"BC run failed: {done.stderr[-1500:]}")
@@ -101,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "_child":
         return _child(*argv[1:5])
-    p = argparse.ArgumentParser(prog="drivesim-bench bc-memory", description=__doc__.split("\n\n")[0])
+    p = program_parser("drivesim-bench bc-memory", __doc__)
     p.add_argument("--episodes", nargs="+", type=int, default=[16, 32], help="dataset sizes, in episodes")
     p.add_argument("--steps", type=int, default=500, help="frames per episode")
     p.add_argument("--window", type=int, default=4, help="stream_window of the streamed runs")

@@ -9,12 +9,12 @@ each into a fresh folder. Frames/s of a collection is its frames over its wall t
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import tempfile
 import time
 from pathlib import Path
+from drivesim.cli.program import program_parser
 
 
 def env_rate(cfg, frames_per_cell: int) -> float:
@@ -56,7 +56,7 @@ def collection_rate(cfg, workers: int, backend: str) -> dict:
 def main(argv: list[str] | None = None) -> int:
     from drivesim.cli.dataset import load_config
 
-    p = argparse.ArgumentParser(prog="drivesim-bench collect", description=__doc__.split("\n\n")[0])
+    p = program_parser("drivesim-bench collect", __doc__)
     p.add_argument("items", nargs="*", metavar="CONFIG | key=value", help="as drivesim-render dataset's")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--env-frames", type=int, default=300, help="frames per cell of the env-only rate")

@@ -27,10 +27,11 @@ from typing import Sequence
 
 import gymnasium as gym
 import torch
+from drivesim.cli.program import program_parser
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = program_parser("drivesim-bench env", __doc__)
     p.add_argument("--env-id", default="DriveSim-Empty-v0", help="registered env id")
     p.add_argument("--kwargs", default="{}", help="JSON dict of gym.make kwargs (e.g. sensors)")
     p.add_argument("--num-envs", type=int, default=1)
@@ -135,10 +136,10 @@ def _json_object(flag: str, text: str) -> dict | None:
     try:
         value = json.loads(text)
     except json.JSONDecodeError as err:
-        print(f"{flag}: not valid JSON ({err})", file=sys.stderr)
+        print(f"drivesim-bench env: error: {flag}: not valid JSON ({err})", file=sys.stderr)
         return None
     if not isinstance(value, dict):
-        print(f"{flag}: must be a JSON object", file=sys.stderr)
+        print(f"drivesim-bench env: error: {flag}: must be a JSON object", file=sys.stderr)
         return None
     return value
 

@@ -22,6 +22,7 @@ from policies.encoders import build_encoder
 from policies.encoders.point_ops import farthest_point_sample
 from policies.fusion.model import FusionModel
 from drivesim.cli.output_paths import require_writable
+from drivesim.cli.program import program_parser
 
 def make_obs(cfg: FusionConfig, batch: int, seed: int = 0) -> dict[str, torch.Tensor]:
     """A synthetic observation batch in the env's layout (uint8 HWC RGB, metres, xyz), at the
@@ -113,8 +114,7 @@ def bench_fps(batch: int, n_in: int, n_out: int, min_time: float, max_reps: int)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="drivesim-bench model", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = program_parser("drivesim-bench model", __doc__)
     p.add_argument("--configs", nargs="+", default=["cpu", "paper"], choices=sorted(NAMED_CONFIGS),
                    help="named configs to measure (default: cpu paper)")
     p.add_argument("--batch-sizes", nargs="+", type=int, default=[1, 32], help="default: 1 32")

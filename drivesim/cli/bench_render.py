@@ -5,10 +5,10 @@ them alike; the printed ratio (town / ground plane) is the figure to compare (ta
 """
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
+from drivesim.cli.program import program_parser
 
 
 def _frame_ms(renderer, xy, yaw, repeats: int) -> list[float]:
@@ -21,7 +21,7 @@ def _frame_ms(renderer, xy, yaw, repeats: int) -> list[float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="drivesim-bench render", description=__doc__.split("\n\n")[0])
+    p = program_parser("drivesim-bench render", __doc__)
     p.add_argument("--towns", nargs="+", default=["Town01", "Town02", "Town03", "Town04"])
     p.add_argument("--size", type=int, default=320, help="square image size (default 320, the paper's)")
     p.add_argument("--rounds", type=int, default=5)

@@ -19,7 +19,6 @@ twin of every variant that runs the textbook forms of the update's fast paths
 """
 from __future__ import annotations
 
-import argparse
 import contextlib
 import statistics
 import sys
@@ -31,6 +30,7 @@ from torch.utils.flop_counter import FlopCounterMode
 
 from policies.rl.networks import FEATURES
 from policies.rl.textbook_forms import textbook_forms
+from drivesim.cli.program import program_parser
 
 TEXTBOOK = " (textbook forms)"
 
@@ -125,7 +125,7 @@ def build(config: str, overrides: list[str], device: str = "cpu", spec: dict[str
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="drivesim-bench sac", description=__doc__.split("\n\n")[0])
+    p = program_parser("drivesim-bench sac", __doc__)
     p.add_argument("config", help="a training config (file or shipped name)")
     p.add_argument("--variant", action="append", metavar="NAME=OVERRIDE[,OVERRIDE]",
                    help=f"a variant (repeatable); default: {' '.join(DEFAULT_VARIANTS)}")

@@ -11,7 +11,6 @@ between the first row with updates and the last (the steady state: rendering, up
 """
 from __future__ import annotations
 
-import argparse
 import os
 import statistics
 import subprocess
@@ -22,6 +21,7 @@ from pathlib import Path
 from typing import Sequence
 
 from policies.rl.run_log import read_csv
+from drivesim.cli.program import program_parser
 
 #: what ``--no-pretrained`` sets: random weights and no datasets, at the same cost per step
 NO_PRETRAINED = ["train.policy.pretrained=null", "train.policy.pretrained_actor=false", "train.policy.residual_scale=0",
@@ -52,7 +52,7 @@ def run_once(config: str, overrides: list[str], iterations: int, out: Path) -> t
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="drivesim-bench train", description=__doc__.split("\n\n")[0])
+    p = program_parser("drivesim-bench train", __doc__)
     p.add_argument("config", help="a training config (file or shipped name)")
     p.add_argument("--variant", action="append", default=[], metavar="NAME=OVERRIDE[,OVERRIDE]",
                    help="a variant beside `base` (the config as given; repeatable)")

@@ -26,14 +26,14 @@ import yaml
 
 from drivesim.cli.output_paths import require_writable
 from drivesim.cli.run_lock import lock_or_exit
+from drivesim.cli.program import program_parser
 
 
 SHIPPED = Path(__file__).resolve().parent.parent / "dataset" / "configs"
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="drivesim-render dataset", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    p = program_parser("drivesim-render dataset", __doc__)
     p.add_argument("items", nargs="*", metavar="CONFIG.yaml | key=value",
                    help="an optional YAML file, then dotted overrides (values parsed as YAML)")
     p.add_argument("--out", required=True, help="dataset folder (created; an existing one is continued)")
@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         lock_or_exit("drivesim-render dataset", args.out)  # one collection per folder at a time
         prepare_root(args.out, cfg)
     except (ValueError, OSError, CheckpointError, BCFileError) as e:  # a refused driver file too
-        print(f"drivesim-render dataset: {e}", file=sys.stderr)
+        print(f"drivesim-render dataset: error: {e}", file=sys.stderr)
         return 2
     from drivesim.dataset import collect
 

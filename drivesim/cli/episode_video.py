@@ -22,14 +22,14 @@ from typing import Any
 import numpy as np
 
 from drivesim.cli.output_paths import require_writable
+from drivesim.cli.program import program_parser
 
 PANEL = 192  # px, the side of each sensor panel
 LIGHT = {-1: "-", 0: "green", 1: "amber", 2: "red"}
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="drivesim-render video", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    p = program_parser("drivesim-render video", __doc__)
     p.add_argument("--policy", default="expert", help="expert, random, a checkpoint file or run dir, a BC file")
     p.add_argument("--env-id", default="DriveSim-LaneKeep-v0")
     p.add_argument("--town", default="Town01")
@@ -123,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         spec = resolve_policy(args.policy)
     except (CheckpointError, ValueError, OSError) as e:
-        print(f"drivesim-render video: --policy: {e}", file=sys.stderr)
+        print(f"drivesim-render video: error: --policy: {e}", file=sys.stderr)
         return 2
     sensors: Any = args.sensors
     if sensors is None:
@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
         env = gym.make(args.env_id, town=args.town, start=start, sensors=sensors or {}, world=args.world,
                        max_episode_steps=args.max_steps, render_mode="rgb_array")
     except ValueError as e:
-        print(f"drivesim-render video: {e}", file=sys.stderr)
+        print(f"drivesim-render video: error: {e}", file=sys.stderr)
         return 2
     obs, info = env.reset(seed=args.seed)
     far = float(getattr(env.unwrapped.sensor_cfg.depth, "far", 100.0))

@@ -21,6 +21,10 @@ from pathlib import Path
 from typing import Any
 
 from drivesim.cli.output_paths import require_writable
+from drivesim.cli.program import dispatch, program_parser
+
+#: where a table goes when --out is not given: under the git-ignored runs/
+DEFAULT_OUT = "runs/eval/eval"
 
 
 def _start(value: str) -> Any:
@@ -32,14 +36,23 @@ def _start(value: str) -> Any:
     return v
 
 
-def main(argv: list[str] | None = None) -> int:
-    given_argv = sys.argv[1:] if argv is None else list(argv)
-    if given_argv[:1] == ["select"]:  # choosing a model on a dev suite
-        from drivesim.cli import select_model
+def _select(argv: list[str]) -> int:
+    from drivesim.cli import select_model
 
-        return select_model.main(given_argv[1:])
-    p = argparse.ArgumentParser(prog="drivesim-eval", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
+    return select_model.main(argv)
+
+
+#: sub-command -> (what it does, its main)
+SUBCOMMANDS = {"select": ("choose among models on a dev suite, recording what the choice read", _select)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    return dispatch("drivesim-eval", __doc__, sys.argv[1:] if argv is None else argv, SUBCOMMANDS, _evaluate)
+
+
+def _evaluate(argv: list[str]) -> int:
+    p = program_parser("drivesim-eval", __doc__, {name: line for name, (line, _) in SUBCOMMANDS.items()},
+                       usage="drivesim-eval [select] [options]")
     p.add_argument("--policy", nargs="+", default=["expert", "random"],
                    help="expert, random, a checkpoint file or run dir, a BC file (bc.pt); label=spec to name a row")
     p.add_argument("--env-id", default="DriveSim-LaneKeep-v0")
@@ -51,7 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--traffic-density", type=float, default=None)
     p.add_argument("--device", default="cpu")
     p.add_argument("--workers", type=int, default=1, help="cells run in this many processes (one core each)")
-    p.add_argument("--out", default="eval/eval", help="output stem: writes <out>.md and <out>.csv")
+    p.add_argument("--out", default=DEFAULT_OUT,
+                   help=f"output stem: writes <out>.md and <out>.csv (default {DEFAULT_OUT})")
     p.add_argument("--video", action="store_true", help="MP4 of the first episode of each cell (chase camera)")
     p.add_argument("--video-policy", action="append", metavar="LABEL",
                    help="with --video: record only this policy (repeatable; default: all)")
@@ -61,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--allow-seen", action="store_true",
                    help="with --suite test: run a policy trained on some of its towns or weathers (reported so)")
     args = p.parse_args(argv)
-    given = [a.split("=", 1)[0] for a in (sys.argv[1:] if argv is None else argv) if a.startswith("--")]
+    given = [a.split("=", 1)[0] for a in argv if a.startswith("--")]
     if args.routes and not args.suite:
         p.error("--routes needs --suite")
     for flag, value in (("--episodes", args.episodes), ("--workers", args.workers),
@@ -104,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
                                     show_progress=not args.no_progress, workers=args.workers,
                                     video_policies=args.video_policy)
     except (ValueError, CheckpointError) as e:
-        print(f"drivesim-eval: {e}", file=sys.stderr)
+        print(f"drivesim-eval: error: {e}", file=sys.stderr)
         return 2
     except EvaluationInterrupted as stop:
         if stop.results:

@@ -12,6 +12,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from drivesim.cli.eval import DEFAULT_OUT
+
 #: drivesim-eval's grid flags, which a suite fixes itself
 GRID_FLAGS = ("--towns", "--starts", "--episodes", "--seed", "--env-id", "--max-episode-steps", "--traffic-density",
               "--video", "--video-policy")
@@ -21,7 +23,8 @@ def run(args: Any, given: list[str]) -> int:
     """The suite branch of drivesim-eval (``given``: the flags on the command line)."""
     clash = [flag for flag in GRID_FLAGS if flag in given]
     if clash:
-        print(f"drivesim-eval: {clash[0]}: a suite fixes its routes, weathers and seeds; leave it out with --suite",
+        print(f"drivesim-eval: error: {clash[0]}: a suite fixes its routes, weathers and seeds; "
+              "leave it out with --suite",
               file=sys.stderr)
         return 2
     import torch
@@ -35,7 +38,7 @@ def run(args: Any, given: list[str]) -> int:
     from policies.rl.checkpoint import CheckpointError
 
     torch.set_num_threads(1)
-    out = Path(args.out if args.out != "eval/eval" else f"runs/suite/{Path(args.suite).stem}")
+    out = Path(args.out if args.out != DEFAULT_OUT else f"runs/suite/{Path(args.suite).stem}")
     try:
         suite = load_suite(args.suite)
         full = len(suite.routes)
@@ -62,7 +65,7 @@ def run(args: Any, given: list[str]) -> int:
                              "(--allow-seen runs it anyway, and the report says so)")
         start_run(out, suite, sources)
     except (ValueError, CheckpointError) as e:
-        print(f"drivesim-eval: {e}", file=sys.stderr)
+        print(f"drivesim-eval: error: {e}", file=sys.stderr)
         return 2
     state = code_state(exclude=[out])
     t0 = time.time()

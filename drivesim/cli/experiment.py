@@ -15,11 +15,11 @@ still fails is reported with its log while the others go on (the next ``run`` tr
 """
 from __future__ import annotations
 
-import argparse
 import shlex
 import signal
 import sys
 from pathlib import Path
+from drivesim.cli.program import program_parser
 
 #: where a checkout keeps its shipped grids: today's layout, then the one before the programs
 #: moved under ``drivesim`` (a grid pinned to an older commit reads its grid file there)
@@ -55,8 +55,7 @@ def _states(grid) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    p = argparse.ArgumentParser(prog="drivesim-experiment", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    p = program_parser("drivesim-experiment", __doc__)
     p.add_argument("action", choices=["run", "status", "report"])
     p.add_argument("grid", help="a grid YAML or the name of a shipped one")
     p.add_argument("--backend", choices=["local", "ray"], default="local")

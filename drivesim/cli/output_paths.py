@@ -28,5 +28,5 @@ def require_writable(prog: str, flag: str, folder: str | os.PathLike) -> None:
     """Exit 2 with one line naming ``flag`` when ``folder`` cannot be written (before any work)."""
     reason = unwritable_reason(folder)
     if reason is not None:
-        print(f"{prog}: {flag}: {reason}", file=sys.stderr)
+        print(f"{prog}: error: {flag}: {reason}", file=sys.stderr)
         raise SystemExit(2)

@@ -25,16 +25,16 @@ from policies.encoders import build_encoder
 from policies.pretrain.datasets import DATASET_MODALITIES, load_dataset
 from policies.pretrain.train import TrainConfig, train_encoder
 from drivesim.cli.output_paths import require_writable
+from drivesim.cli.program import program_parser
 
 MODALITY_OF = {enc: m for m, enc in ENCODER_FOR.items()}
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="drivesim-pretrain", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--encoder", required=True, choices=sorted(MODALITY_OF),
-                   help="vit (RGB), densenet (depth) or pointnet2 (LiDAR)")
-    p.add_argument("--dataset", default="synthetic", choices=sorted(DATASET_MODALITIES),
+    p = program_parser("drivesim-pretrain", __doc__)
+    p.add_argument("--encoder", choices=sorted(MODALITY_OF),
+                   help="vit (RGB), densenet (depth) or pointnet2 (LiDAR); required unless --dataset drivesim")
+    p.add_argument("--dataset", default="synthetic", choices=sorted([*DATASET_MODALITIES, "drivesim"]),
                    help="synthetic needs no files; cifar100 / modelnet40 read --data (default synthetic); "
                    "drivesim: the whole fusion model on an expert dataset (drivesim-pretrain --dataset drivesim -h)")
     p.add_argument("--data", help="local dataset folder (nothing is downloaded)")
@@ -71,7 +71,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from drivesim.cli import pretrain_driving  # the whole fusion model on an expert dataset
 
         return pretrain_driving.main(argv)
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.encoder is None:
+        parser.error("--encoder is required (or --dataset drivesim: behaviour cloning of the whole model)")
     require_writable("drivesim-pretrain", "--out", args.out)
     torch.set_num_threads(args.threads)
     modality = MODALITY_OF[args.encoder]

@@ -26,13 +26,13 @@ import yaml
 
 from drivesim.cli.output_paths import require_writable
 from drivesim.cli.run_lock import lock_or_exit
+from drivesim.cli.program import program_parser
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="drivesim-pretrain --dataset drivesim", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    p = program_parser("drivesim-pretrain --dataset drivesim", __doc__)
     p.add_argument("items", nargs="*", metavar="CONFIG.yaml | key=value")
     p.add_argument("--dataset", choices=["drivesim"], default="drivesim")
     p.add_argument("--data", required=True, type=Path, nargs="+",
@@ -41,7 +41,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--val-data", type=Path, help="a dataset of held-out towns, validated after every epoch")
     p.add_argument("--out", type=Path, default=Path("runs/bc"))
     p.add_argument("--threads", type=int, default=1,
-                   help="torch intra-op threads (default 1: on two shared cores one thread ran a BC update 1.7x faster than two)")
+                   help="torch intra-op threads (default 1: on two shared cores a second thread slows a BC update)")
     resume = p.add_mutually_exclusive_group()
     resume.add_argument("--resume", action="store_true",
                         help="go on from --out's resume point (refused where there is none)")

@@ -4,11 +4,11 @@ classes and radar detections (drawn over the RGB, coloured by radial velocity).
 ``python -m drivesim.cli.readme_pictures --out docs/junction_weather.png``."""
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
+from drivesim.cli.program import program_parser
 
 WEATHERS = {"noon, shadows": {"enabled": True, "time_of_day_h": 12.0, "shadows": True},
             "dusk (17.5 h), shadows": {"enabled": True, "time_of_day_h": 17.5, "shadows": True},
@@ -88,7 +88,7 @@ def junction_frames(width: int = 320, height: int = 240) -> list[tuple[str, np.n
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m drivesim.cli.readme_pictures", description=__doc__.split("\n\n")[0])
+    p = program_parser("python -m drivesim.cli.readme_pictures", __doc__)
     p.add_argument("--out", type=Path, default=Path("docs/junction_weather.png"))
     args = p.parse_args(argv)
     import cv2

@@ -7,13 +7,13 @@ forward camera's RGB and a colour-mapped depth image with its range in the legen
     drivesim-render --town random:42 --start 2    # a random town, one start
     drivesim-render --town my_town.yaml --out pics
     drivesim-render --town Town01 --start 1 --sensors   # + the env's RGB / depth / LiDAR (PNG, PLY)
-    drivesim-render dataset --out data/lk      # expert episodes with the sensors (drivesim-render dataset -h)
-    drivesim-render video --policy expert --out ep.mp4   # an episode, chase view beside the sensors (video -h)
-    drivesim-render routes                     # each start's route: length, junction commands and where
+    drivesim-render dataset --out data/lk      # expert episodes with the sensors
+    drivesim-render video --policy expert --out ep.mp4
 """
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 import time
@@ -22,11 +22,12 @@ from pathlib import Path
 import numpy as np
 
 from drivesim.cli.output_paths import require_writable
+from drivesim.cli.program import dispatch, program_parser
 
 
 def _parse(argv: list[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="drivesim-render", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    p = program_parser("drivesim-render", __doc__, {name: line for name, (line, _) in SUBCOMMANDS.items()},
+                       usage="drivesim-render [{dataset,video,routes}] [options]")
     p.add_argument("--town", default="Town01", help="preset (Town01..Town04), 'random:SEED' or a TownSpec .yaml")
     p.add_argument("--start", default="all", help="start point 1-4 or 'all' (default)")
     p.add_argument("--out", default="outputs/render", help="output folder (a sub-folder per town is made)")
@@ -151,20 +152,25 @@ def render_sensors(town: str, start: int, prefix: Path) -> list[Path]:
     return paths
 
 
+def _subcommand(module: str):
+    def run(argv: list[str]) -> int:
+        return importlib.import_module(f"drivesim.cli.{module}").main(argv)
+    return run
+
+
+#: sub-command -> (what it writes, its main)
+SUBCOMMANDS = {
+    "dataset": ("expert (or DAgger) episodes with the sensors, for BC", _subcommand("dataset")),
+    "video": ("an episode as MP4: a chase view beside the sensors", _subcommand("episode_video")),
+    "routes": ("each start's route: its length, junction commands and where they lie", _subcommand("route_table")),
+}
+
+
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if argv and argv[0] == "dataset":  # the sub-command: expert datasets (drivesim/cli/dataset.py)
-        from drivesim.cli import dataset
+    return dispatch("drivesim-render", __doc__, sys.argv[1:] if argv is None else argv, SUBCOMMANDS, _render)
 
-        return dataset.main(argv[1:])
-    if argv and argv[0] == "routes":  # the sub-command: the starts' routes as text (drivesim/cli/route_table.py)
-        from drivesim.cli import route_table
 
-        return route_table.main(argv[1:])
-    if argv and argv[0] == "video":  # the sub-command: an episode as MP4 (drivesim/cli/episode_video.py)
-        from drivesim.cli import episode_video
-
-        return episode_video.main(argv[1:])
+def _render(argv: list[str]) -> int:
     args = _parse(argv)
     require_writable("drivesim-render", "--out", args.out)
     import imageio.v2 as imageio
@@ -177,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         town = load_town(args.town)
     except (ValueError, OSError) as exc:
-        print(f"drivesim-render: {exc}", file=sys.stderr)
+        print(f"drivesim-render: error: {exc}", file=sys.stderr)
         return 2
     out = Path(args.out) / town.name.replace(":", "_")
     out.mkdir(parents=True, exist_ok=True)

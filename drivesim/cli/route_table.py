@@ -7,13 +7,13 @@ route it lies, as a fraction of its length (what a route completion at a failure
 """
 from __future__ import annotations
 
-import argparse
 import csv
 import sys
 from pathlib import Path
 from typing import Sequence
 
 from scenes.route_summary import route_rows
+from drivesim.cli.program import program_parser
 
 
 def markdown(rows: Sequence[dict]) -> str:
@@ -26,14 +26,14 @@ def markdown(rows: Sequence[dict]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="drivesim-render routes", description=__doc__.split("\n\n")[0])
+    p = program_parser("drivesim-render routes", __doc__)
     p.add_argument("--towns", nargs="+", default=["Town01", "Town02", "Town03", "Town04"])
     p.add_argument("--csv", type=Path, help="also write the rows as CSV")
     args = p.parse_args(argv)
     try:
         rows = route_rows(args.towns)
     except (ValueError, OSError) as e:
-        print(f"drivesim-render routes: towns: {e}", file=sys.stderr)
+        print(f"drivesim-render routes: error: towns: {e}", file=sys.stderr)
         return 2
     print(markdown(rows))
     if args.csv:

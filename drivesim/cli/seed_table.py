@@ -11,14 +11,13 @@ each run's label). Prints Markdown; ``--out STEM`` also writes ``STEM.md``, ``ST
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
+from drivesim.cli.program import program_parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m drivesim.cli.seed_table", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    p = program_parser("python -m drivesim.cli.seed_table", __doc__)
     p.add_argument("files", nargs="+", type=Path, help="drivesim-eval cell CSVs, one per training seed")
     p.add_argument("--policy", nargs="+", help="keep only these policy labels (default: all)")
     p.add_argument("--group", help="one name for all the runs (default: each run's policy label)")
@@ -32,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError(f"{f}: no such file")
         runs = per_run(read_runs(args.files, args.group, args.policy))
     except (ValueError, OSError) as e:
-        print(f"seed_table: {e}", file=sys.stderr)
+        print(f"seed_table: error: {e}", file=sys.stderr)
         return 2
     summary = across_runs(runs)
     text = seed_tables_markdown(runs, summary)

@@ -14,6 +14,7 @@ import json
 import sys
 from pathlib import Path
 from typing import Any
+from drivesim.cli.program import program_parser
 
 
 def choose(scores: dict[str, dict[str, float]]) -> str:
@@ -23,9 +24,7 @@ def choose(scores: dict[str, dict[str, float]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="drivesim-eval select", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter,
-                                epilog=__doc__.split("\n\n", 1)[1])
+    p = program_parser("drivesim-eval select", __doc__)
     p.add_argument("--suite", default="dev", help="a dev suite (shipped name or YAML)")
     p.add_argument("--policy", nargs="+", required=True, help="candidates: label=spec or spec")
     p.add_argument("--workers", type=int, default=1)
@@ -39,10 +38,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         suite = load_suite(args.suite)
     except ValueError as e:
-        print(f"drivesim-eval select: {e}", file=sys.stderr)
+        print(f"drivesim-eval select: error: {e}", file=sys.stderr)
         return 2
     if suite.purpose != "dev":
-        print(f"drivesim-eval select: --suite {suite.label} is a {suite.purpose} suite: models are chosen on a dev "
+        print(f"drivesim-eval select: error: --suite {suite.label} is a {suite.purpose} suite: models are chosen on a dev "
               "suite, and a test suite is read only to report", file=sys.stderr)
         return 2
     from drivesim.cli import eval_suite

@@ -17,7 +17,6 @@ simulated seconds. A gridlock is an NPC standing for more than 60 s
 """
 from __future__ import annotations
 
-import argparse
 import gc
 import json
 import os
@@ -32,6 +31,7 @@ import torch
 
 from scenes import PRESETS
 from drivesim.cli.output_paths import require_writable
+from drivesim.cli.program import program_parser
 
 
 def rss_mb() -> float:
@@ -170,8 +170,7 @@ def _work(what: str) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="drivesim-bench soak", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    p = program_parser("drivesim-bench soak", __doc__)
     p.add_argument("what", choices=["env", "traffic", "train", "bc", "dataset", "all"])
     p.add_argument("--steps", type=int, default=10000, help="env: steps (default 10,000)")
     p.add_argument("--rebuilds", type=int, default=50, help="env: env rebuilds after the steps (default 50)")

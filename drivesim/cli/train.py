@@ -21,6 +21,7 @@ import yaml
 
 from drivesim.cli.output_paths import require_writable
 from drivesim.cli.run_lock import lock_or_exit
+from drivesim.cli.program import program_parser
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
@@ -58,9 +59,8 @@ def make_env(env_cfg: Any, device: Any, seed: int) -> Any:
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="drivesim-train", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter,
-                                epilog="shipped configs: " + ", ".join(sorted(q.stem for q in CONFIG_DIR.glob("*.yaml"))))
+    shipped = "shipped configs: " + ", ".join(sorted(q.stem for q in CONFIG_DIR.glob("*.yaml")))
+    p = program_parser("drivesim-train", __doc__.strip() + "\n\n" + shipped)
     p.add_argument("config", help="YAML file or shipped config name (lanekeep_cpu, follow_cpu, lanekeep_paper)")
     p.add_argument("overrides", nargs="*", help="dotted overrides key.path=value (values parsed as YAML)")
     p.add_argument("--run-dir", help="run directory (default: experiment.run_dir/experiment.name)")
@@ -79,7 +79,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def update_thread_warnings(update_threads: int, wait_policy: str, load: float, cores: int) -> list[str]:
     """Why ``train.update_threads`` > 1 would make the updates slower here, if it would: OpenMP's
-    passive wait, or cores already busy (README Benchmarks has the measurements)."""
+    passive wait, or cores already busy (``drivesim-bench sac`` measures both)."""
     if update_threads <= 1:
         return []
     out = []
@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         cfg = build_config(resolve_config_path(args.config), args.overrides)
     except ValueError as e:
-        print(f"drivesim-train: config error: {e}", file=sys.stderr)
+        print(f"drivesim-train: error: {e}", file=sys.stderr)
         return 2
     from policies.rl.config import to_plain
 
@@ -132,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             check_pretrained_sensors(cfg.train.policy.pretrained, cfg.env.kwargs)
         except BCFileError as e:
-            print(f"drivesim-train: train.policy.pretrained: {e}", file=sys.stderr)
+            print(f"drivesim-train: error: train.policy.pretrained: {e}", file=sys.stderr)
             return 2
     if rank == 0:
         lock_or_exit("drivesim-train", run_dir)  # one training per run directory at a time
@@ -145,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
             found = check_resume(run_dir / "checkpoints", to_plain(cfg.train.policy), cfg.env.id, cfg.env.kwargs,
                                  required=args.resume)
         except CheckpointError as e:
-            print(f"drivesim-train: --resume: {e}", file=sys.stderr)
+            print(f"drivesim-train: error: --resume: {e}", file=sys.stderr)
             return 2
     if rank == 0:
         saved = run_dir / "config.yaml"
@@ -161,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
         torch.set_num_threads(int(exp.torch_threads))  # the env set its own count (its torch_threads kwarg)
         runner = OffPolicyRunner(env, cfg.train, run_dir if rank == 0 else None, device)
     except ValueError as e:
-        print(f"drivesim-train: config error: {e}", file=sys.stderr)
+        print(f"drivesim-train: error: {e}", file=sys.stderr)
         if env is not None:
             env.close()
         return 2
@@ -170,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         resumed = runner.resume(found) if found is not None else None  # read once, by check_resume
     except CheckpointError as e:  # what the pre-check could not see (weights of another shape)
-        print(f"drivesim-train: --resume: {e}", file=sys.stderr)
+        print(f"drivesim-train: error: --resume: {e}", file=sys.stderr)
         env.close()
         return 2
     if resuming and rank == 0:

@@ -23,7 +23,7 @@ was drawn (the env clamps it to the far plane: a composite pass has no per-camer
 reading it is a 4x smaller read-back than the position image and needs no per-pixel work.
 (SAPIEN takes texture names ending in "Depth" for depth attachments, hence the name.)
 The LiDAR's planarity stencil stays in torch (:class:`drivesim.sensors.lidar.LidarSampler`):
-as a composite pass it cost lavapipe more than the torch ops do (README, Benchmarks).
+as a composite pass it cost lavapipe more than the torch ops do (``drivesim-bench render``).
 """
 from __future__ import annotations
 

@@ -50,7 +50,7 @@ def channel_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, scale: 
     """``softmax(q k^T * scale) v`` per sample for channel vectors ``(B, C)``: attention over C
     positions with one-dimensional heads. As fused attention (one head of size 1) it never
     stores the (B, C, C) map, so forward and backward cost less than the explicit softmax and
-    product (``drivesim-bench sac --textbook``; README Benchmarks)."""
+    product (``drivesim-bench sac --textbook`` compares them)."""
     def heads(x: torch.Tensor) -> torch.Tensor:
         return x[:, None, :, None]
 

@@ -4,7 +4,7 @@ Inductor turns each encoder's forward and backward into fused C++ loops (batch n
 ReLU, the max pools, the element-wise work around the matrix products), so the update reads and
 writes less memory and dispatches fewer ops. The maths is the same up to float rounding
 (``tests/rl/test_compiled_update.py``). The first update of each shape compiles (inductor caches
-the result on disk for the next run; README Benchmarks has the cost and the gain). Acting keeps
+the result on disk for the next run; ``drivesim-bench train`` measures the cost and the gain). Acting keeps
 the eager modules: at batch 1 a compiled pass was not faster. Inductor needs a C++ compiler and Python's headers;
 :func:`compiler_problem` says which is missing, so a config that asks for it is refused before
 any env is built.

@@ -272,7 +272,7 @@ def test_sac_refuses_a_bc_file_of_other_sensors_in_one_line(command_dataset, tmp
     assert main(["lanekeep_cmd_cpu", f"train.policy.pretrained={path}", "train.prior_data.paths=[]",
                  "train.prior_data.critic_updates=0", f"experiment.run_dir={tmp_path / 'runs'}"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("drivesim-train: train.policy.pretrained:") and "sensors.state" in err[0]
+    assert len(err) == 1 and err[0].startswith("drivesim-train: error: train.policy.pretrained:") and "sensors.state" in err[0]
 
 
 @pytest.mark.parametrize("item, message", [("sensors.rgb.width=16", "sensors.rgb: differs from the datasets'"),

@@ -27,14 +27,14 @@ def test_unwritable_output_folders_are_refused_in_one_line(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("")
     out = str(blocker / "sub")
-    _one_line_exit_2(capsys, lambda: render.main(["--out", out]), "drivesim-render: --out:", "is a file")
+    _one_line_exit_2(capsys, lambda: render.main(["--out", out]), "drivesim-render: error: --out:", "is a file")
     _one_line_exit_2(capsys, lambda: dataset.main(["--out", out]), "--out:")
-    _one_line_exit_2(capsys, lambda: eval_cli.main(["--policy", "expert", "--out", out + "/t"]), "drivesim-eval: --out:")
+    _one_line_exit_2(capsys, lambda: eval_cli.main(["--policy", "expert", "--out", out + "/t"]), "drivesim-eval: error: --out:")
     _one_line_exit_2(capsys, lambda: pretrain.main(["--dataset", "drivesim", "--data", str(tmp_path), "--out", out]),
-                     "drivesim-pretrain: --out:")
-    _one_line_exit_2(capsys, lambda: pretrain.main(["--encoder", "vit", "--out", out]), "drivesim-pretrain: --out:")
+                     "drivesim-pretrain: error: --out:")
+    _one_line_exit_2(capsys, lambda: pretrain.main(["--encoder", "vit", "--out", out]), "drivesim-pretrain: error: --out:")
     cfg = pendulum_yaml(tmp_path / "p.yaml", 10)
-    _one_line_exit_2(capsys, lambda: train.main([cfg, "--run-dir", out]), "drivesim-train: --run-dir:")
+    _one_line_exit_2(capsys, lambda: train.main([cfg, "--run-dir", out]), "drivesim-train: error: --run-dir:")
     _one_line_exit_2(capsys, lambda: render.main(["--out", "/proc/drivesim"]), "kernel file system")
     assert [p.name for p in tmp_path.iterdir()] == ["file", "p.yaml"]  # nothing written
 
@@ -110,7 +110,7 @@ def test_resume_with_another_policy_size_is_refused_before_the_env_is_built(tmp_
     assert train.main([cfg, "--run-dir", str(run), "--resume", "train.policy.latent_dim=32",
                        "train.policy.critic_hidden_dims=[32]"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith(f"drivesim-train: --resume: {newest}") and len(err.splitlines()) == 1
+    assert err.startswith(f"drivesim-train: error: --resume: {newest}") and len(err.splitlines()) == 1
     assert "train.policy.latent_dim" in err and "train.policy.critic_hidden_dims" in err
     assert "train.policy.actor_hidden_dims" not in err
 
@@ -147,15 +147,15 @@ def test_eval_refuses_a_checkpoint_whose_weights_do_not_fit_its_config(tmp_path,
     monkeypatch.setattr(rollout, "_run_cell", no_episode)
     assert eval_cli.main(["--policy", str(newest), "--towns", "Town01", "--out", str(tmp_path / "t")]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith(f"drivesim-eval: {newest}: weights do not fit") and len(err.splitlines()) == 1
+    assert err.startswith(f"drivesim-eval: error: {newest}: weights do not fit") and len(err.splitlines()) == 1
     assert "actor.net.0.weight" in err
 
 
 def test_bench_user_errors_are_one_line_and_exit_2(capsys):
     from drivesim.cli import bench
 
-    for argv, needle in ((["sac", "nosuchconfig"], "drivesim-bench sac: config: 'nosuchconfig'"),
-                         (["render", "--town", "Town99"], "drivesim-bench render: unknown town 'Town99'"),
+    for argv, needle in ((["sac", "nosuchconfig"], "drivesim-bench sac: error: config: 'nosuchconfig'"),
+                         (["render", "--town", "Town99"], "drivesim-bench render: error: unknown town 'Town99'"),
                          (["env", "--env-id", "Bogus-v0", "--steps", "5"], "drivesim-bench env:")):
         assert bench.main(argv) == 2
         err = capsys.readouterr().err.strip()

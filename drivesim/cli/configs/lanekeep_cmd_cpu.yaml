@@ -3,8 +3,7 @@
 # the road. SAC fine-tunes the BC model that `make run` trains (expert data + one DAgger round):
 #   make run                                   # outputs/data/lanekeep_town01{,_dagger}, runs/make_run/bc/bc.pt
 #   drivesim-train lanekeep_cmd_cpu            # this config: 30,000 env steps, 30,000 updates
-# The recipe (docs/results/lanekeep_finetune_variants.md: 98.0 % +- 2.7 route completion on Town01
-# over three seeds): the BC encoder frozen, the actor a residual of at most 0.1 on the BC actor,
+# The recipe (its results: docs/results/lanekeep_finetune_variants.md): the BC encoder frozen, the actor a residual of at most 0.1 on the BC actor,
 # exploration sigma capped, the datasets' transitions in the replay with the critic fitted to their
 # returns first, and a pull towards the BC actor's actions (bc_weight x mean |Q|, as TD3+BC).
 # For SAC from scratch at the same budget: train.policy.pretrained=null train.policy.pretrained_actor=false
@@ -48,7 +47,7 @@ train:
     batch_size: 32
     random_shift_pad: 4        # images only: no effect on stored features
     actor_warmup_updates: 1000 # the critic learns the BC actor's values before the actor moves
-    bc_weight: 1.0             # without it every seed drove worse than BC (66 % against 99.6 %)
+    bc_weight: 1.0             # without the pull towards BC the fine-tune drifts below its BC start
   policy:
     fusion: cpu
     fusion_overrides:

@@ -24,7 +24,7 @@ train:
   seed: 0
   num_steps_per_env: 1
   updates_per_step: 0.5      # the fusion update dominates the step time on CPU
-  update_threads: 2          # the updates use both cores; 1 beside other work (README Benchmarks)
+  update_threads: 2          # the updates use both cores; set 1 beside other work
   random_steps: 1000
   learning_starts: 1000
   save_interval: 1000
