@@ -1,7 +1,7 @@
 # Follow on Town01 from the sensors alone: the state holds speed, steering, acceleration and the
 # junction *command* (no route waypoints, nothing about the lead car: it must be sensed). The fusion
 # model (`cpu`, at 64 px / 512 points) fuses RGB, depth, LiDAR and the forward radar, whose radial
-# velocities are what tells a lead pulling away from one that stays (docs/results/follow_from_sensors.md).
+# velocities are what tells a lead pulling away from one that stays (docs/results/archive/follow_from_sensors.md).
 # SAC fine-tunes a BC model trained on expert data and DAgger rounds with the same sensors:
 #   S="sensors.radar.enabled=true sensors.radar.num_detections=128"
 #   drivesim-render dataset "tasks=[DriveSim-Follow-v0]" max_episode_steps=1200 $S --out data/follow_town01

@@ -3,7 +3,7 @@
 # the road. SAC fine-tunes the BC model that `make run` trains (expert data + one DAgger round):
 #   make run                                   # outputs/data/lanekeep_town01{,_dagger}, runs/make_run/bc/bc.pt
 #   drivesim-train lanekeep_cmd_cpu            # this config: 30,000 env steps, 30,000 updates
-# The recipe (docs/results/lanekeep_finetune_variants.md: 98.0 % +- 2.7 route completion on Town01
+# The recipe (docs/results/archive/lanekeep_finetune_variants.md: 98.0 % +- 2.7 route completion on Town01
 # over three seeds): the BC encoder frozen, the actor a residual of at most 0.1 on the BC actor,
 # exploration sigma capped, the datasets' transitions in the replay with the critic fitted to their
 # returns first, and a pull towards the BC actor's actions (bc_weight x mean |Q|, as TD3+BC).
