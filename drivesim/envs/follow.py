@@ -47,6 +47,7 @@ class FollowEnv(DriveSimTownEnv):
     ``max_episode_steps`` (default 1200 = 60 s).
 
     **Reward terms** (``info["reward_<term>"]``, weights overridable with ``rewards={...}``):
+
       - ``gap``: exp(−((time gap − 1.8 s) / 0.8)²) while moving (distance gap to 5 m when stopped);
       - ``too_close``: −1 when the time gap is under the band (or the stopped gap under 2 m);
       - ``progress``: metres gained along the route / (lead speed limit · dt), clipped to [-1, 1] (no gain from speeding);

@@ -29,6 +29,7 @@ class LaneKeepEnv(DriveSimTownEnv):
     ``max_episode_steps`` (default 3000 = 150 s).
 
     **Reward terms** (``info["reward_<term>"]``, weights overridable with ``rewards={...}``):
+
       - ``progress``: metres gained along the route per step / (target speed · dt), clipped to [-1, 1] (no gain from speeding);
       - ``speed``: −|v − v_target| / v_target;
       - ``lateral``: −|lateral error to the route| / (lane width / 2), clipped at 2;
