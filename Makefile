@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 # Spinning OpenMP workers waste the two shared cores (measured: 2-thread matmuls 3-5x slower).
 export OMP_WAIT_POLICY ?= PASSIVE
 
-.PHONY: setup run test test-fast bench render wheel-check
+.PHONY: setup run test test-fast bench render wheel-check docs
 setup:
 	bash tools/setup.sh
 
@@ -47,3 +47,8 @@ wheel-check:
 
 bench: setup
 	$(VENV)/bin/drivesim-bench render
+
+# The documentation site (mkdocs.yml) into site/: a broken link, a missing page or a docstring
+# mkdocstrings cannot read fails the build; the CLI reference is written from the programs' --help.
+docs: setup
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict

@@ -69,8 +69,9 @@ install_python() {
   # torch first, at its constrained version: a resolve that reached it through another package
   # could pick a multi-GB CUDA build before the CPU one on disk.
   "$VENV/bin/python" -m pip install -q -c constraints.txt torch
-  # the [ray] extra (drivesim-experiment --backend ray) and [test]: the test suite exercises both
-  "$VENV/bin/python" -m pip install -q -c constraints.txt -e ".[ray,test]"
+  # the [ray] extra (drivesim-experiment --backend ray), [test] and [docs] (mkdocs): the test
+  # suite exercises all three (tests/test_docs.py builds the site)
+  "$VENV/bin/python" -m pip install -q -c constraints.txt -e ".[ray,test,docs]"
   echo "$want" > "$stamp"
 }
 

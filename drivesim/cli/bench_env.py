@@ -30,7 +30,7 @@ import torch
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="drivesim-bench env", description=__doc__.split("\n\n")[0])
     p.add_argument("--env-id", default="DriveSim-Empty-v0", help="registered env id")
     p.add_argument("--kwargs", default="{}", help="JSON dict of gym.make kwargs (e.g. sensors)")
     p.add_argument("--num-envs", type=int, default=1)
