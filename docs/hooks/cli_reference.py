@@ -82,7 +82,7 @@ def reference() -> str:
     global _cache
     if _cache is None:
         env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
-                   COLUMNS="100", NO_COLOR="1", PYTHONWARNINGS="ignore")
+                   COLUMNS="80", NO_COLOR="1", PYTHONWARNINGS="ignore")
         with tempfile.TemporaryDirectory() as tmp:
             target = Path(tmp) / "help.json"
             proc = subprocess.run([sys.executable, __file__, str(target)], cwd=ROOT, env=env, capture_output=True,
