@@ -3,7 +3,8 @@
 # the road. SAC fine-tunes the BC model that `make run` trains (expert data + one DAgger round):
 #   make run                                   # outputs/data/lanekeep_town01{,_dagger}, runs/make_run/bc/bc.pt
 #   drivesim-train lanekeep_cmd_cpu            # this config: 30,000 env steps, 30,000 updates
-# The recipe (its results: docs/results/lanekeep_finetune_variants.md): the BC encoder frozen, the actor a residual of at most 0.1 on the BC actor,
+# The recipe (its results: docs/results/archive/lanekeep_finetune_variants.md): the BC encoder
+# frozen, the actor a residual of at most 0.1 on the BC actor,
 # exploration sigma capped, the datasets' transitions in the replay with the critic fitted to their
 # returns first, and a pull towards the BC actor's actions (bc_weight x mean |Q|, as TD3+BC).
 # For SAC from scratch at the same budget: train.policy.pretrained=null train.policy.pretrained_actor=false
