@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import torch
 
-from drivesim.geometry import angle_difference
+from drivesim.roads.geometry import angle_difference
 
 @dataclass
 class ExpertConfig:

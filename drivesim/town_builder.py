@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import sapien
 
-from drivesim.weather import SHADOW_DEPTH_M, SHADOW_MAP_SIZE
+from drivesim.world.weather import SHADOW_DEPTH_M, SHADOW_MAP_SIZE
 from scenes import Town
 from scenes.mesh import Mesh
 from scenes.scenery import CAR_COLOURS, CAR_HALF
@@ -70,7 +70,7 @@ def mesh_actor(scene: Any, mesh: Mesh, rgba: tuple[float, ...], name: str, kinem
 def build_npc_car(scene: Any, k: int, hidden_z: float, headlamps: bool = False) -> Any:
     """NPC car ``k``: a kinematic body and cabin in its colour, parked at ``hidden_z`` until shown;
     with ``headlamps`` two lamps at its front (shapes 2 and 3, lit at night by
-    :func:`drivesim.headlights.paint_headlamps`)."""
+    :func:`drivesim.world.headlights.paint_headlamps`)."""
     colour = CAR_COLOURS[k % len(CAR_COLOURS)]
     b = scene.create_actor_builder()
     mat = sapien.render.RenderMaterial(base_color=[*colour, 1.0], roughness=0.5)
@@ -100,7 +100,7 @@ def build_town(scene: Any, town: Town, cache_dir: Path | None = None, name_prefi
 
 def setup_lighting(scene: Any, shadows: bool = False, shadow_extent_m: float = 40.0) -> None:
     """Daylight: ambient plus one sun. With ``shadows`` the sun's shadow map covers a square of
-    ``2 × shadow_extent_m`` around its position (`drivesim.weather.follow_sun` moves it with the
+    ``2 × shadow_extent_m`` around its position (`drivesim.world.weather.follow_sun` moves it with the
     ego); off by default for cost (``drivesim-bench render`` measures it)."""
     scene.set_ambient_light([0.42, 0.42, 0.45])
     scene.add_directional_light([0.35, 0.25, -1.0], [1.6, 1.55, 1.45], shadow=shadows, shadow_scale=shadow_extent_m,

@@ -94,7 +94,7 @@ def seen_by(exposure: dict[str, Any] | None, town: str, weather: dict[str, float
     key = _weather_key(weather)
     for w in exposure["weathers"]:
         if w in (UNRECORDED, "randomized"):
-            from drivesim.weather import WeatherState, randomize_can_draw
+            from drivesim.world.weather import WeatherState, randomize_can_draw
 
             if w == UNRECORDED or randomize_can_draw(WeatherState.from_dict(weather)):
                 why.append("weather")

@@ -54,7 +54,7 @@ def junction_frames(width: int = 320, height: int = 240) -> list[tuple[str, np.n
 
     import drivesim  # noqa: F401
     from drivesim.sensors.semantic import colourise
-    from drivesim.vehicle import SPEED
+    from drivesim.world.vehicle import SPEED
 
     frames = []
     for name, weather in WEATHERS.items():

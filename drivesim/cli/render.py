@@ -78,8 +78,8 @@ def save_depth_png(depth: np.ndarray, path: Path, max_depth: float, title: str) 
 def world_marks(town) -> dict:
     """The map's marks for the switchable world: signal heads and zebra crossings (drawn whether
     or not an env turns them on)."""
-    from drivesim.pedestrians import PedestrianConfig, Pedestrians
-    from drivesim.traffic_lights import TrafficLightConfig, signal_approaches
+    from drivesim.world.pedestrians import PedestrianConfig, Pedestrians
+    from drivesim.world.traffic_lights import TrafficLightConfig, signal_approaches
 
     _, approaches = signal_approaches(town, TrafficLightConfig(enabled=True))
     heads = np.array([a.head_xy for a in approaches]).reshape(-1, 2)

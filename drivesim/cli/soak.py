@@ -12,7 +12,7 @@ It reports resident memory (RSS) and open file descriptors after a warm-up, afte
 and after the rebuilds, and the step time p50/p99 over the first and last 10 % of the steps.
 ``traffic``: NPCs only, on each preset, at ``--density`` vehicles per km for ``--seconds``
 simulated seconds. A gridlock is an NPC standing for more than 60 s
-(:class:`drivesim.traffic_watch.GridlockWatch`); overlapping NPC boxes count as collisions.
+(:class:`drivesim.world.traffic_watch.GridlockWatch`); overlapping NPC boxes count as collisions.
 ``train``: see :mod:`tools.soak_train`; ``bc`` and ``dataset``: see :mod:`tools.soak_bc`.
 """
 from __future__ import annotations
@@ -102,10 +102,10 @@ def soak_env(steps: int, rebuilds: int, towns: list[str], env_id: str = "DriveSi
 def soak_traffic(towns: list[str], density: float, seconds: float, max_vehicles: int = 48,
                  seed: int = 0) -> dict[str, dict[str, Any]]:
     """Dense NPC traffic without an ego on each town: gridlock events and collisions."""
-    from drivesim.geometry import obb_overlap
-    from drivesim.lane_tensors import LaneTensors
-    from drivesim.traffic import Traffic, TrafficConfig
-    from drivesim.traffic_watch import GridlockWatch
+    from drivesim.roads.geometry import obb_overlap
+    from drivesim.roads.lane_tensors import LaneTensors
+    from drivesim.world.traffic import Traffic, TrafficConfig
+    from drivesim.world.traffic_watch import GridlockWatch
     from scenes import load_town
     from scenes.scenery import CAR_HALF
 

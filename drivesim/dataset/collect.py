@@ -223,7 +223,7 @@ def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, i
 
 def _command_counts(labels: list[dict[str, np.ndarray]]) -> dict[str, int]:
     """Frames per high-level command (the card's histogram)."""
-    from drivesim.route_tracker import COMMANDS
+    from drivesim.roads.route_tracker import COMMANDS
 
     counts = np.bincount([int(l["command"]) for l in labels], minlength=len(COMMANDS))
     return {name: int(n) for name, n in zip(COMMANDS, counts)}

@@ -6,15 +6,15 @@ from typing import Any
 
 import torch
 
-from drivesim.geometry import angle_difference
-from drivesim.vehicle import SPEED
+from drivesim.roads.geometry import angle_difference
+from drivesim.world.vehicle import SPEED
 
 #: label name -> meaning (units); all float32 except ``command`` (int64, an index of COMMANDS)
 LABELS = {
     "lateral_error": "signed offset from the route, + left (m)",
     "heading_error": "ego yaw - lane heading, wrapped (rad)",
     "speed": "ego speed (m/s)",
-    "command": "high-level command at the next junction (index of drivesim.route_tracker.COMMANDS)",
+    "command": "high-level command at the next junction (index of drivesim.roads.route_tracker.COMMANDS)",
     "junction_distance": "distance to the next junction's entry, capped at the command horizon (m)",
     "lead_distance": "bumper-to-bumper gap to the vehicle ahead on the route, capped at LEAD_RANGE (m)",
     "lead_relative_speed": "lead speed - ego speed, 0 without a lead (m/s)",

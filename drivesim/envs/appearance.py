@@ -6,10 +6,10 @@ from typing import Any
 
 import numpy as np
 
-from drivesim.colours import randomize_colours
-from drivesim.headlights import add_headlights, paint_headlamps, set_headlights
-from drivesim.vehicle import VehicleConfig
-from drivesim.weather import WeatherState, apply_lighting, draw_state
+from drivesim.world.colours import randomize_colours
+from drivesim.world.headlights import add_headlights, paint_headlamps, set_headlights
+from drivesim.world.vehicle import VehicleConfig
+from drivesim.world.weather import WeatherState, apply_lighting, draw_state
 
 HEADLIGHT_HEIGHT_M = 0.7
 

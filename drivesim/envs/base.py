@@ -21,14 +21,14 @@ from drivesim.envs.actions import ActionGate
 from drivesim.envs.appearance import WorldAppearance
 from drivesim.envs.kwargs import CONTROL_FREQ, check_maniskill_kwargs
 from drivesim.envs.world import ChaseCameraConfig, WorldConfig, build_ego, build_flat_world
-from drivesim.geometry import yaw_to_quat
-from drivesim.route_tracker import RouteTracker
+from drivesim.roads.geometry import yaw_to_quat
+from drivesim.roads.route_tracker import RouteTracker
 from drivesim.sensors.base import mount_pose
 from drivesim.sensors.rig import SensorRig
 from drivesim.sensors.shader_packs import camera_setup_scope
 from drivesim.sensors.suite import SensorSuiteConfig
-from drivesim.vehicle import ACCEL, SPEED, STATE_DIM, STEER, VehicleConfig, VehicleModel
-from drivesim.weather import WeatherState
+from drivesim.world.vehicle import ACCEL, SPEED, STATE_DIM, STEER, VehicleConfig, VehicleModel
+from drivesim.world.weather import WeatherState
 from scenes.configtools import from_dict
 
 

@@ -10,13 +10,13 @@ from typing import Any
 import numpy as np
 import torch
 
-from drivesim.geometry import obb_overlap
-from drivesim.headlights import NpcBeams, is_night
-from drivesim.pedestrians import HALF as PEDESTRIAN_HALF
-from drivesim.pedestrians import PENALTY_PEDESTRIAN, Pedestrians
-from drivesim.traffic_lights import PENALTY_RED_LIGHT, TrafficLights
-from drivesim.vehicle import SPEED
-from drivesim.weather import follow_sun, sun_entities
+from drivesim.roads.geometry import obb_overlap
+from drivesim.world.headlights import NpcBeams, is_night
+from drivesim.world.pedestrians import HALF as PEDESTRIAN_HALF
+from drivesim.world.pedestrians import PENALTY_PEDESTRIAN, Pedestrians
+from drivesim.world.traffic_lights import PENALTY_RED_LIGHT, TrafficLights
+from drivesim.world.vehicle import SPEED
+from drivesim.world.weather import follow_sun, sun_entities
 
 FAR = 1e4  # where inactive NPCs are put for the walkers' gap acceptance
 
@@ -160,7 +160,7 @@ class ShadowsFeature(WorldFeature):
 
 class NpcBeamsFeature(WorldFeature):
     """With ``world.weather``: at night the NPC cars nearest the ego light the road
-    (`drivesim.headlights.NpcBeams`), placed on the traffic as this frame shows it."""
+    (`drivesim.world.headlights.NpcBeams`), placed on the traffic as this frame shows it."""
 
     def __init__(self, count: int) -> None:
         super().__init__(NpcBeams(count))

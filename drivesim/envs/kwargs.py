@@ -8,7 +8,7 @@ from mani_skill.envs.sapien_env import BaseEnv
 from mani_skill.envs.utils.system.backend import parse_backend_device_id, sim_backend_name_mapping
 
 from drivesim.maniskill_adapter import requested_max_episode_steps
-from drivesim.vehicle import VehicleConfig
+from drivesim.world.vehicle import VehicleConfig
 
 CONTROL_FREQ = 20  # Hz, dt = 0.05 s as the CARLA leaderboard
 # kwargs DriveSimBaseEnv accepts: its own plus ManiSkill's (robot_uids is fixed to "none")

@@ -7,7 +7,7 @@ import torch
 from mani_skill.utils.registration import register_env
 
 from drivesim.envs.town_env import DriveSimTownEnv
-from drivesim.vehicle import SPEED
+from drivesim.world.vehicle import SPEED
 from scenes.configtools import config_error
 
 

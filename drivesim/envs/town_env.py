@@ -20,12 +20,12 @@ from drivesim import maniskill_adapter as ms
 from drivesim.envs.ahead import vehicle_ahead_on_route
 from drivesim.envs.base import DriveSimBaseEnv
 from drivesim.envs.features import LightsFeature, world_features
-from drivesim.geometry import obb_overlap, yaw_to_quat
-from drivesim.lane_tensors import LaneLocator, LaneTensors
+from drivesim.roads.geometry import obb_overlap, yaw_to_quat
+from drivesim.roads.lane_tensors import LaneLocator, LaneTensors
 from drivesim.sensors.shader_packs import rgbd_shader_config
 from drivesim.town_builder import build_npc_car, build_town, setup_lighting
-from drivesim.traffic import Traffic, TrafficConfig
-from drivesim.vehicle import SPEED, STEER
+from drivesim.world.traffic import Traffic, TrafficConfig
+from drivesim.world.vehicle import SPEED, STEER
 from scenes import Town, load_town, resolve_spec
 from scenes.configtools import config_error, from_dict
 from scenes.scenery import CAR_HALF
@@ -51,7 +51,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
     ``off_road``, ``off_route`` (more than 8 m from the route: terminates), ``lateral_error`` (m, to the route), ``heading_error`` (rad, to the lane),
     ``speed``, ``driving_score``, ``success``, ``fail``, and ``reward_<term>`` for each reward term.
     With ``world.traffic_lights`` on, also ``traffic_light`` (the colour of the ego's approach,
-    `drivesim.traffic_lights`), ``stop_line_distance`` (m), ``red_light`` (this step) and
+    `drivesim.world.traffic_lights`), ``stop_line_distance`` (m), ``red_light`` (this step) and
     ``num_red_lights`` (this episode, each a 0.70 factor on the driving score); with
     ``world.pedestrians``, ``collision_pedestrian`` (ends the episode) and
     ``num_collisions_pedestrian`` (0.50 each). Both run as `drivesim.envs.features`.

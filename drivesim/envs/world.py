@@ -7,10 +7,10 @@ from typing import Any, Mapping
 
 import sapien
 
-from drivesim.pedestrians import PedestrianConfig
-from drivesim.traffic_lights import TrafficLightConfig
-from drivesim.vehicle import VehicleConfig
-from drivesim.weather import WeatherConfig
+from drivesim.world.pedestrians import PedestrianConfig
+from drivesim.world.traffic_lights import TrafficLightConfig
+from drivesim.world.vehicle import VehicleConfig
+from drivesim.world.weather import WeatherConfig
 from scenes.configtools import config_error, from_dict, require
 
 
@@ -38,10 +38,10 @@ class WorldConfig:
     ground_half_extent: float = 250.0
     ground_color: tuple[float, float, float] = (0.35, 0.35, 0.35)
     boxes: tuple[dict, ...] = ()
-    weather: WeatherConfig = field(default_factory=WeatherConfig)  # time of day and weather (drivesim.weather)
-    randomize_colours: bool = False  # repaint buildings and cars every reset (drivesim.colours)
-    traffic_lights: TrafficLightConfig = field(default_factory=TrafficLightConfig)  # town tasks (drivesim.traffic_lights)
-    pedestrians: PedestrianConfig = field(default_factory=PedestrianConfig)  # town tasks (drivesim.pedestrians)
+    weather: WeatherConfig = field(default_factory=WeatherConfig)  # time of day and weather (drivesim.world.weather)
+    randomize_colours: bool = False  # repaint buildings and cars every reset (drivesim.world.colours)
+    traffic_lights: TrafficLightConfig = field(default_factory=TrafficLightConfig)  # town tasks (drivesim.world.traffic_lights)
+    pedestrians: PedestrianConfig = field(default_factory=PedestrianConfig)  # town tasks (drivesim.world.pedestrians)
     box_specs: tuple[BoxSpec, ...] = field(default=(), init=False)
 
     def validate(self, prefix: str) -> None:

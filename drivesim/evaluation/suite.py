@@ -17,7 +17,7 @@ from typing import Any
 
 import yaml
 
-from drivesim.weather import WeatherState, randomize_can_draw
+from drivesim.world.weather import WeatherState, randomize_can_draw
 from scenes.configtools import config_error
 
 SUITE_DIR = Path(__file__).resolve().parent.parent / "suites"
@@ -132,7 +132,7 @@ def _parse(data: Any, path: Path, digest: str) -> Suite:
 
 
 def _weathers(raw: Any, need: Any) -> dict[str, dict[str, float]]:
-    from drivesim.weather import WeatherConfig
+    from drivesim.world.weather import WeatherConfig
 
     need(isinstance(raw, dict) and raw, "weathers", "must map names to weathers")
     out = {}

@@ -13,8 +13,8 @@ from typing import Any, Iterable
 from drivesim.envs.town_env import PENALTY_STATIC, PENALTY_VEHICLE
 from drivesim.evaluation.rollout import ENDINGS
 from drivesim.evaluation.suite import Suite
-from drivesim.pedestrians import PENALTY_PEDESTRIAN
-from drivesim.traffic_lights import PENALTY_RED_LIGHT
+from drivesim.world.pedestrians import PENALTY_PEDESTRIAN
+from drivesim.world.traffic_lights import PENALTY_RED_LIGHT
 
 #: infraction → how it is counted from an episode record (counts; the episode-ending ones are 0/1)
 INFRACTIONS = {

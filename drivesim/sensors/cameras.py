@@ -16,7 +16,7 @@ from drivesim.sensors.config import CameraGeometry, DepthConfig, NamedCamerasCon
 from drivesim.sensors.history import FrameHistory
 from drivesim.sensors.shader_packs import NO_SURFACE_DEPTH, depth_shader_config, rgbd_shader_config
 from drivesim.sensors.textures import COLOR, DEPTH_MAP
-from drivesim.weather import apply_to_colour
+from drivesim.world.weather import apply_to_colour
 
 FRONT, FRONT_DEPTH = "front", "front_depth"  # camera uids
 

@@ -171,7 +171,7 @@ class StateConfig:
     signal), ``command`` (CARLA's high-level command at the next junction, one-hot
     follow / left / straight / right, and the distance to it in metres, capped at
     ``command_horizon_m``: no geometry), ``target`` (the leaderboard's signal: the next point
-    of the sparse route plan (:mod:`drivesim.route_plan`: a point every ``target_spacing_m``
+    of the sparse route plan (:mod:`drivesim.roads.route_plan`: a point every ``target_spacing_m``
     metres and at each junction's entry and exit) at least ``target_min_ahead_m`` metres of route
     ahead, (x, y) in the ego frame, measured from a GPS-like position with Gaussian noise of
     ``target_noise_m`` per axis, then the command as above: no lane geometry) or ``none``. ``traffic_light`` appends the colour of

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import torch
 
-from drivesim.geometry import wrap_angle
+from drivesim.roads.geometry import wrap_angle
 from drivesim.sensors.config import LidarConfig
 from drivesim.sensors.ring import RingCameraGeometry, channel_elevations_deg, ring_geometry
 

@@ -17,7 +17,7 @@ from drivesim.sensors.lidar import LidarDraws, LidarSampler
 from drivesim.sensors.semantic import CLASS_ID, CLASSES, ClassTable
 from drivesim.sensors.shader_packs import ring_labels_shader_config, ring_shader_config
 from drivesim.sensors.textures import INVERSE_DEPTH_MAP, SEGMENTATION
-from drivesim.weather import RAIN_DROPOFF
+from drivesim.world.weather import RAIN_DROPOFF
 
 #: reflectance per class id (:data:`CLASSES`): retro-reflective paint and car bodies bright,
 #: asphalt and vegetation dull; nothing drawn reflects nothing

@@ -18,7 +18,7 @@ from drivesim.sensors.base import Pictures, Sensor, mount_pose, register_sensor
 from drivesim.sensors.config import RadarConfig
 from drivesim.sensors.shader_packs import ring_shader_config
 from drivesim.sensors.textures import INVERSE_DEPTH_MAP
-from drivesim.vehicle import SPEED, X, Y, YAW
+from drivesim.world.vehicle import SPEED, X, Y, YAW
 from scenes.scenery import CAR_HALF
 
 RADAR = "radar"  # camera uid

@@ -9,11 +9,11 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from drivesim.route_plan import to_ego_frame
-from drivesim.route_tracker import COMMANDS
+from drivesim.roads.route_plan import to_ego_frame
+from drivesim.roads.route_tracker import COMMANDS
 from drivesim.sensors.base import Pictures, Sensor, register_sensor
 from drivesim.sensors.config import EGO_ENTRIES, StateConfig
-from drivesim.vehicle import ACCEL, SPEED, STEER
+from drivesim.world.vehicle import ACCEL, SPEED, STEER
 
 
 @register_sensor("state")

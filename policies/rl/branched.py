@@ -13,7 +13,7 @@ from typing import Sequence
 import torch
 import torch.nn as nn
 
-from drivesim.route_tracker import COMMANDS
+from drivesim.roads.route_tracker import COMMANDS
 from policies.rl.config import require
 from policies.rl.networks import Actor, mlp
 

@@ -6,7 +6,7 @@ import gymnasium as gym
 import pytest
 
 import drivesim  # noqa: F401
-from drivesim.colours import PAINTED
+from drivesim.world.colours import PAINTED
 from drivesim.evaluation import NO_SENSORS
 from drivesim.maniskill_adapter import actor_entities
 from scenes.scenery import MATERIALS

@@ -89,7 +89,7 @@ def test_the_expert_brakes_for_a_car_cutting_in():
     import torch
 
     from drivesim.expert import ScriptedExpert
-    from drivesim.vehicle import SPEED
+    from drivesim.world.vehicle import SPEED
 
     env = gym.make("DriveSim-LaneKeep-v0", town="Town03", start=1, traffic_density=0.0, sensors=NO_SENSORS,
                    traffic={"max_vehicles": 1, "lane_changes": {"enabled": True}})

@@ -8,10 +8,10 @@ import pytest
 import torch
 
 import drivesim  # noqa: F401  (registers the envs)
-from drivesim.lane_tensors import LaneTensors
-from drivesim.pedestrians import CROSS, LEAVE, WAIT, PedestrianConfig, Pedestrians
+from drivesim.roads.lane_tensors import LaneTensors
+from drivesim.world.pedestrians import CROSS, LEAVE, WAIT, PedestrianConfig, Pedestrians
 from drivesim.sensors.semantic import CLASS_ID
-from drivesim.traffic import Traffic, TrafficConfig
+from drivesim.world.traffic import Traffic, TrafficConfig
 from scenes import load_town
 
 NO_SENSORS = {"rgb": {"enabled": False}, "depth": {"enabled": False}, "lidar": {"enabled": False}}

@@ -7,7 +7,7 @@ import torch
 
 from drivesim.evaluation import NO_SENSORS
 from drivesim.expert import ScriptedExpert
-from drivesim.route_tracker import COMMANDS, RouteTracker
+from drivesim.roads.route_tracker import COMMANDS, RouteTracker
 from drivesim.sensors.config import StateConfig
 from scenes.polyline import wrap_angle
 from scenes.presets import load_town

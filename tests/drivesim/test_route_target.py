@@ -7,7 +7,7 @@ import torch
 
 from drivesim.evaluation import NO_SENSORS
 from drivesim.expert import ScriptedExpert
-from drivesim.route_plan import plan_points
+from drivesim.roads.route_plan import plan_points
 from drivesim.sensors.config import StateConfig
 from scenes.presets import load_town
 

@@ -4,7 +4,7 @@ import math
 import pytest
 
 from drivesim.sensors.suite import SensorSuiteConfig
-from drivesim.vehicle import VehicleConfig
+from drivesim.world.vehicle import VehicleConfig
 
 
 def test_defaults_follow_the_paper():
@@ -79,7 +79,7 @@ def test_settings_of_a_section_that_is_off_are_refused_not_ignored():
     import pytest
 
     from drivesim.sensors.suite import SensorSuiteConfig
-    from drivesim.weather import WeatherConfig
+    from drivesim.world.weather import WeatherConfig
     from scenes.configtools import from_dict
 
     with pytest.raises(ValueError, match=r"^sensors\.semantic\.width: set while sensors\.semantic is off"):

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 import torch
 
-from drivesim.lane_tensors import LaneTensors
-from drivesim.traffic import Traffic, TrafficConfig
-from drivesim.traffic_watch import GridlockWatch
+from drivesim.roads.lane_tensors import LaneTensors
+from drivesim.world.traffic import Traffic, TrafficConfig
+from drivesim.world.traffic_watch import GridlockWatch
 from scenes import load_town
 from drivesim.cli import soak
 

@@ -15,7 +15,7 @@ import yaml
 from drivesim.evaluation.suite import SUITE_DIR, load_suite, verify_routes
 from drivesim.evaluation.suite_report import infraction_penalty, totals
 from drivesim.evaluation.suite_run import jobs_left, read_episodes, run_suite, start_run
-from drivesim.weather import WeatherConfig, draw_state, randomize_can_draw
+from drivesim.world.weather import WeatherConfig, draw_state, randomize_can_draw
 from scenes.presets import PRESETS, town_split
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -206,7 +206,7 @@ def test_shipped_training_data_never_holds_a_suite_town_or_held_out_weather():
     """Every shipped dataset config: its towns are none of the test or dev suites', and its
     weather (fixed, or drawn by randomize) is none of the held-out ones."""
     from drivesim.dataset.collect import dataset_config
-    from drivesim.weather import WeatherState
+    from drivesim.world.weather import WeatherState
     from drivesim.cli.dataset import SHIPPED
 
     test, dev = load_suite("test"), load_suite("dev")

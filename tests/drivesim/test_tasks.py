@@ -100,7 +100,7 @@ def test_progress_cannot_jump_to_a_later_part_of_the_route():
 
 def _mean_reward_at_speed(env, speed: float, steps: int = 30) -> float:
     """Mean LaneKeep reward over ``steps`` steps along the route with the speed held fixed."""
-    from drivesim.vehicle import SPEED
+    from drivesim.world.vehicle import SPEED
 
     obs, _ = env.reset(seed=0)
     total = 0.0

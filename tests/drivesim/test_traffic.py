@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 import torch
 
-from drivesim.geometry import obb_overlap
-from drivesim.lane_tensors import LaneTensors
-from drivesim.route_tensors import RouteTensors
-from drivesim.traffic import Traffic, TrafficConfig
+from drivesim.roads.geometry import obb_overlap
+from drivesim.roads.lane_tensors import LaneTensors
+from drivesim.roads.route_tensors import RouteTensors
+from drivesim.world.traffic import Traffic, TrafficConfig
 from scenes import load_town
 
 HALF = torch.tensor([2.25, 0.95])
@@ -80,7 +80,7 @@ def test_box_overlap():
 
 
 def _run(town, steps, density=8.0, seed=0, lane_changes=False):
-    from drivesim.lane_change import LaneChangeConfig
+    from drivesim.world.lane_change import LaneChangeConfig
 
     lt = LaneTensors(town.lanes)
     tr = Traffic(lt, 1, TrafficConfig(density=density, max_vehicles=24,
@@ -174,7 +174,7 @@ def _two_lane_road():
 def _overtaker(lane, other: tuple[int, float, float] | None = None):
     """An NPC at 8 m/s behind a car standing 60 % along ``lane``; ``other``: a third car
     (lane, s, speed) that keeps its lane."""
-    from drivesim.lane_change import LaneChangeConfig
+    from drivesim.world.lane_change import LaneChangeConfig
 
     town = load_town("Town03")
     tr = Traffic(LaneTensors(town.lanes), 1, TrafficConfig(density=0.0, max_vehicles=3,

@@ -8,9 +8,9 @@ import pytest
 import torch
 
 import drivesim  # noqa: F401  (registers the envs)
-from drivesim.lane_tensors import LaneTensors
-from drivesim.traffic import Traffic, TrafficConfig
-from drivesim.traffic_lights import AMBER, GREEN, NONE, RED, TrafficLightConfig, TrafficLights
+from drivesim.roads.lane_tensors import LaneTensors
+from drivesim.world.traffic import Traffic, TrafficConfig
+from drivesim.world.traffic_lights import AMBER, GREEN, NONE, RED, TrafficLightConfig, TrafficLights
 from scenes import load_town
 
 NO_SENSORS = {"rgb": {"enabled": False}, "depth": {"enabled": False}, "lidar": {"enabled": False}}

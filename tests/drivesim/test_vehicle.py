@@ -3,7 +3,7 @@ import math
 
 import torch
 
-from drivesim.vehicle import ACCEL, SPEED, STEER, VehicleConfig, VehicleModel
+from drivesim.world.vehicle import ACCEL, SPEED, STEER, VehicleConfig, VehicleModel
 
 
 def make(num_envs=1, **kw):

@@ -13,7 +13,7 @@ from drivesim.envs.world import WorldConfig
 from drivesim.evaluation import NO_SENSORS
 from drivesim.sensors.config import LidarConfig
 from drivesim.sensors.lidar import LidarSampler
-from drivesim.weather import (HORIZON, NIGHT_AMBIENT, WeatherConfig, WeatherState, apply_to_colour, draw_state,
+from drivesim.world.weather import (HORIZON, NIGHT_AMBIENT, WeatherConfig, WeatherState, apply_to_colour, draw_state,
                              follow_sun, sun_entities)
 from scenes.configtools import from_dict
 

@@ -1,7 +1,7 @@
 """RouteTracker: each env's route, where the ego is along it, and the waypoints ahead.
 
 One object for everything the envs ask of a route: the geometry queries of
-:class:`~drivesim.route_tensors.RouteTensors` (projection, points, headings, curvature) that
+:class:`~drivesim.roads.route_tensors.RouteTensors` (projection, points, headings, curvature) that
 metrics and the expert use, the ego's arc-length position ``s`` (searched only around where
 the car already is, so a route that passes the same place twice is not short-cut), and the
 waypoints of the ``state`` observation.
@@ -13,9 +13,9 @@ from typing import Any, Sequence
 import numpy as np
 import torch
 
-from drivesim.geometry import resample_polyline
-from drivesim.route_plan import DEFAULT_SPACING_M, RoutePlan
-from drivesim.route_tensors import RouteTensors
+from drivesim.roads.geometry import resample_polyline
+from drivesim.roads.route_plan import DEFAULT_SPACING_M, RoutePlan
+from drivesim.roads.route_tensors import RouteTensors
 from scenes.polyline import arc_length
 
 WAYPOINT_WINDOW = 32  # waypoints searched ahead of the last one per step
@@ -38,7 +38,7 @@ class Polyline:
 class RouteTracker(RouteTensors):
     """Routes of B envs (see :class:`RouteTensors`), the ego's progress ``s`` (B,) along them and
     a waypoint cursor over the route resampled every ``waypoint_spacing`` metres, and the sparse
-    plan (:class:`~drivesim.route_plan.RoutePlan`, a point every ``plan_spacing`` metres)."""
+    plan (:class:`~drivesim.roads.route_plan.RoutePlan`, a point every ``plan_spacing`` metres)."""
 
     def __init__(self, num_envs: int, device: torch.device | str, waypoint_spacing: float, max_points: int = 2,
                  plan_spacing: float = DEFAULT_SPACING_M):

@@ -24,7 +24,7 @@ import numpy as np
 import sapien
 import torch
 
-from drivesim.lane_tensors import LaneTensors
+from drivesim.roads.lane_tensors import LaneTensors
 from drivesim.maniskill_adapter import actor_entities
 from drivesim.town_builder import mesh_actor
 from scenes.configtools import require

@@ -1,10 +1,10 @@
-"""Headlights at night (daylight under `drivesim.weather.HEADLIGHTS_BELOW_DAYLIGHT`).
+"""Headlights at night (daylight under `drivesim.world.weather.HEADLIGHTS_BELOW_DAYLIGHT`).
 
 - The ego: one spot light ahead of its bumper, aimed slightly down, mounted on the car.
 - The NPC cars: two emissive front lamps each (seen by the cameras in the dark), and a light
   beam for the ``world.weather.npc_beams`` cars nearest the ego within :data:`BEAM_RANGE_M`: a
   pool of spot lights moved onto those cars before every frame. A pool, not a light per car,
-  because SAPIEN's shaders hold at most `drivesim.weather.MAX_SPOT_LIGHTS` spot lights per scene
+  because SAPIEN's shaders hold at most `drivesim.world.weather.MAX_SPOT_LIGHTS` spot lights per scene
   and every light costs each pixel; a car further away lights the road too faintly to be seen
   past the ego's own beam. No light casts a shadow (each would be a pass over the whole town).
 By day every beam is black and the lamps are unlit grey.
@@ -19,7 +19,7 @@ import sapien
 import torch
 
 from drivesim.maniskill_adapter import actor_entities
-from drivesim.weather import HEADLIGHTS_BELOW_DAYLIGHT, MAX_SPOT_LIGHTS, WeatherState
+from drivesim.world.weather import HEADLIGHTS_BELOW_DAYLIGHT, MAX_SPOT_LIGHTS, WeatherState
 from scenes.scenery import CAR_HALF
 
 HEADLIGHT = [60.0, 56.0, 48.0]  # spot light emission (warm white)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import torch
 
-from drivesim.geometry import angle_difference
+from drivesim.roads.geometry import angle_difference
 from scenes import Route
 
 

@@ -11,7 +11,7 @@ gets a state (fixed, or drawn from the episode's seed with ``randomize``):
   (Koschmieder's law), and cuts the LiDAR's range to V; depth images are not fogged;
 - rain (0–1) darkens the lit surfaces (wet asphalt), greys the sky and dims the sun, and drops
   up to 30 % more LiDAR beams;
-- at night (daylight under a quarter) the cars' headlights are on (:mod:`drivesim.headlights`).
+- at night (daylight under a quarter) the cars' headlights are on (:mod:`drivesim.world.headlights`).
 
 With ``shadows`` the sun casts shadows in the colour cameras (also in the fixed daylight of
 ``enabled: false``): a 2048² shadow map over a square of ``2 × shadow_extent_m`` centred on the
@@ -19,7 +19,7 @@ ego, which follows it every step (so nothing beyond ``shadow_extent_m`` is shado
 LiDAR and the semantic camera see geometry, not light, and are unaffected. Shadows cost one more
 pass over the town's triangles per frame (measured by ``drivesim-bench render``).
 
-Colour randomisation is :mod:`drivesim.colours`.
+Colour randomisation is :mod:`drivesim.world.colours`.
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ NIGHT_SKY = np.array([0.05, 0.06, 0.12])
 HORIZON = np.array([0.78, 0.86, 0.95])  # the sky shader's horizon colour
 NOON_ELEVATION_DEG = 70.0
 RAIN_DROPOFF = 0.3  # extra LiDAR drop-off at rain 1
-HEADLIGHTS_BELOW_DAYLIGHT = 0.25  # night, for the headlights (drivesim.headlights)
+HEADLIGHTS_BELOW_DAYLIGHT = 0.25  # night, for the headlights (drivesim.world.headlights)
 MAX_SPOT_LIGHTS = 10  # SceneBuffer.spotLights in SAPIEN's (and drivesim's) gbuffer shaders; one is the ego's
 SHADOW_MAP_SIZE = 2048
 SHADOW_DEPTH_M = 150.0  # the shadow box's reach towards and away from the sun (buildings, hills)

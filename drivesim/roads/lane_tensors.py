@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import torch
 
-from drivesim.geometry import wrap_angle
+from drivesim.roads.geometry import wrap_angle
 from scenes import LaneGraph
 from scenes.polyline import arc_length
 

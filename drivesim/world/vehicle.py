@@ -17,7 +17,7 @@ from typing import Any, Mapping
 
 import torch
 
-from drivesim.geometry import wrap_angle
+from drivesim.roads.geometry import wrap_angle
 from scenes.configtools import from_dict, require
 
 # state columns of VehicleModel.state

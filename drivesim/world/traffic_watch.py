@@ -3,14 +3,14 @@ from __future__ import annotations
 
 import torch
 
-from drivesim.traffic import Traffic
+from drivesim.world.traffic import Traffic
 
 #: below this speed (m/s) an NPC counts as standing
 STANDING_SPEED = 0.1
 
 
 class GridlockWatch:
-    """Watches a :class:`~drivesim.traffic.Traffic` step by step. An NPC that stands for longer
+    """Watches a :class:`~drivesim.world.traffic.Traffic` step by step. An NPC that stands for longer
     than ``limit_s`` simulated seconds is one gridlock event; it is counted once, and again
     only after it has moved. Without traffic lights nothing legitimately
     holds a car that long. A car behind a moving leader gets going within seconds, and a

@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from drivesim.lane_change import LaneChangeConfig, idm_accel, mobil_targets
-from drivesim.lane_tensors import LaneTensors
-from drivesim.traffic_lights import AMBER, RED, STOP_LINE_OFFSET
+from drivesim.world.lane_change import LaneChangeConfig, idm_accel, mobil_targets
+from drivesim.roads.lane_tensors import LaneTensors
+from drivesim.world.traffic_lights import AMBER, RED, STOP_LINE_OFFSET
 from scenes.configtools import require
 
 INF = 1e9
@@ -46,7 +46,7 @@ class TrafficConfig:
     spawn_spacing: float = 12.0
     ego_clearance: float = 25.0
     ego_commit_distance: float = 15.0  # m before a junction from which the ego holds it
-    lane_changes: LaneChangeConfig = field(default_factory=LaneChangeConfig)  # MOBIL (drivesim.lane_change)
+    lane_changes: LaneChangeConfig = field(default_factory=LaneChangeConfig)  # MOBIL (drivesim.world.lane_change)
 
     def validate(self, prefix: str) -> None:
         require(self.density >= 0, f"{prefix}.density", f"must be >= 0, got {self.density}")
@@ -163,7 +163,7 @@ class Traffic:
              obstacles: torch.Tensor | None = None) -> None:
         """Advance all NPCs by ``dt``; the ego (per env: lane, s, speed) is a leader and a junction
         occupant. ``ego_lane=None``: traffic without an ego. ``signals`` (B, lanes): the colour of
-        each lane's traffic light (`drivesim.traffic_lights`), None without lights. ``obstacles``
+        each lane's traffic light (`drivesim.world.traffic_lights`), None without lights. ``obstacles``
         (B, K, 2): (lane, arc length) of standing obstacles such as walkers on the road (lane −1:
         none), each a standing leader."""
         cfg, L = self.cfg, self.lanes
