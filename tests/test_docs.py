@@ -49,3 +49,17 @@ def test_the_site_builds_strict(tmp_path):
     for command in ("drivesim-render dataset", "drivesim-bench soak", "drivesim-eval select", "drivesim-experiment"):
         assert command in cli, f"the CLI reference lacks {command}"
     assert "<!-- cli-reference -->" not in cli, "the CLI reference marker was not replaced"
+
+
+#: words that tie a page to the history of its own making, which mean nothing to a reader
+HISTORY = re.compile(r"\b(sessions?|work (item|period)s?|issue [0-9]+|stop [0-9]+\b(?!\.))", re.I)
+
+
+def test_the_readme_fits_a_screen_and_no_page_tells_its_own_history():
+    readme = (REPO / "README.md").read_text()
+    assert len(readme.splitlines()) <= 200
+    assert not re.search(r"\b[0-9a-f]{7,40}\b", readme), "the README names a commit"
+    pages = [REPO / "README.md", *(p for p in (REPO / "docs").rglob("*.md") if "archive" not in p.parts)]
+    found = [f"{p.relative_to(REPO)}:{i}" for p in pages for i, line in enumerate(p.read_text().splitlines(), 1)
+             if HISTORY.search(line)]
+    assert not found, f"lines that name a work period, item or session: {found[:10]}"
