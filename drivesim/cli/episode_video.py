@@ -35,13 +35,13 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--town", default="Town01")
     p.add_argument("--start", default="1", help="1-4 or random (Navigate: random draws a route)")
     p.add_argument("--seed", type=int, default=0, help="the episode's traffic seed")
-    p.add_argument("--max-steps", type=int, default=3000)
+    p.add_argument("--max-episode-steps", dest="max_steps", type=int, default=3000, help="the episode's step limit")
     p.add_argument("--world", type=json.loads, default={}, help="JSON dict of world kwargs (weather, lights, ...)")
     p.add_argument("--sensors", type=json.loads, default=None, help="JSON dict replacing the sensors")
     p.add_argument("--out", type=Path, default=Path("outputs/episode.mp4"))
     args = p.parse_args(argv)
     if args.max_steps < 1:
-        p.error("--max-steps must be >= 1")
+        p.error("--max-episode-steps must be >= 1")
     if args.start != "random" and args.start not in {"1", "2", "3", "4"}:
         p.error(f"--start must be 1-4 or random, got {args.start}")
     return args

@@ -59,7 +59,8 @@ def _evaluate(argv: list[str]) -> int:
     p.add_argument("--towns", nargs="+", default=["Town01", "Town02"])
     p.add_argument("--starts", nargs="+", type=_start, default=[1, 2, 3, 4])
     p.add_argument("--episodes", type=int, default=1, help="episodes per cell (seeds seed..seed+n-1)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0,
+                   help="traffic seed of each cell's first episode (the n episodes take seed..seed+n-1)")
     p.add_argument("--max-episode-steps", type=int, default=None)
     p.add_argument("--traffic-density", type=float, default=None)
     p.add_argument("--device", default="cpu")

@@ -55,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="synthetic: rendered image size (default: the encoder's image_size)")
     p.add_argument("--limit", type=int, help="use at most this many training samples (quick runs)")
     p.add_argument("--threads", type=int, default=2, help="torch intra-op threads (default 2)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="training seed (initialisation and batch order)")
     p.add_argument("--out", type=Path, default=Path("runs/pretrain"), help="output folder (default runs/pretrain)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p

@@ -178,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--density", type=float, default=12.0, help="traffic: NPC vehicles per km (default 12)")
     p.add_argument("--seconds", type=float, default=600.0, help="traffic: simulated seconds per town")
     p.add_argument("--kills", type=int, default=10, help="train, bc, dataset: SIGKILLs (default 10)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the traffic and of the kill times")
     p.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     args = p.parse_args(argv)
     for flag in ("steps", "kills", "seconds"):

@@ -14,7 +14,7 @@ SENSORS = {"rgb": {"width": 32, "height": 32}, "depth": {"width": 32, "height": 
 @pytest.mark.slow
 def test_an_episode_video_has_a_frame_per_step_with_the_panels(tmp_path):
     out = tmp_path / "ep.mp4"
-    assert main(["video", "--policy", "expert", "--max-steps", "6", "--sensors", json.dumps(SENSORS),
+    assert main(["video", "--policy", "expert", "--max-episode-steps", "6", "--sensors", json.dumps(SENSORS),
                  "--world", json.dumps({"traffic_lights": {"enabled": True}}), "--out", str(out)]) == 0
     frames = [f for f in imageio.get_reader(out)]  # (list() asks its length: unknown for MP4)
     assert len(frames) == 6
