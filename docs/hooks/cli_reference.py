@@ -18,12 +18,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 MARKER = "<!-- cli-reference -->"
 PAGE = "cli.md"
-#: sub-commands each program dispatches by hand (argv[0], or a flag), beside its own parser
-SUBCOMMANDS = {
-    "drivesim-render": [["dataset"], ["video"], ["routes"]],
-    "drivesim-pretrain": [["--dataset", "drivesim"]],
-    "drivesim-eval": [["select"]],
-}
+#: modes a program chooses by a flag rather than a sub-command (the sub-commands come from each
+#: program's own ``SUBCOMMANDS``)
+FLAG_MODES = {"drivesim-pretrain": [["--dataset", "drivesim"]]}
 #: modes without a parser of their own: the module whose docstring says how they are used
 DOC_ONLY = {"drivesim-eval": [("--suite", "drivesim.cli.eval_suite")]}
 _cache: str | None = None
@@ -57,9 +54,8 @@ def collect() -> list[dict]:
     out = []
     for name, entry in scripts().items():
         out.append({"command": name, "text": _capture(entry, ["--help"])})
-        subs = list(SUBCOMMANDS.get(name, []))
-        if name == "drivesim-bench":
-            subs += [[key] for key in importlib.import_module(entry.split(":")[0]).TARGETS]
+        program = importlib.import_module(entry.split(":")[0])
+        subs = [[key] for key in getattr(program, "SUBCOMMANDS", {})] + FLAG_MODES.get(name, [])
         for sub in subs:
             out.append({"command": f"{name} {' '.join(sub)}", "text": _capture(entry, [*sub, "--help"])})
         for flag, module in DOC_ONLY.get(name, []):

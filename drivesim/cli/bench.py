@@ -5,10 +5,9 @@
 """
 from __future__ import annotations
 
-import importlib
 import sys
 
-from drivesim.cli.program import dispatch
+from drivesim.cli.program import dispatch, lazy_main
 
 #: sub-command -> (what it measures, its module)
 TARGETS = {
@@ -25,8 +24,9 @@ TARGETS = {
 
 
 def _runner(name: str, module: str):
+    main = lazy_main(module)
+
     def run(argv: list[str]) -> int:
-        main = importlib.import_module(module).main
         from gymnasium.error import Error as GymError
 
         try:

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from drivesim.cli.output_paths import require_writable
-from drivesim.cli.program import dispatch, program_parser
+from drivesim.cli.program import dispatch, lazy_main, program_parser
 
 #: where a table goes when --out is not given: under the git-ignored runs/
 DEFAULT_OUT = "runs/eval/eval"
@@ -36,14 +36,9 @@ def _start(value: str) -> Any:
     return v
 
 
-def _select(argv: list[str]) -> int:
-    from drivesim.cli import select_model
-
-    return select_model.main(argv)
-
-
 #: sub-command -> (what it does, its main)
-SUBCOMMANDS = {"select": ("choose among models on a dev suite, recording what the choice read", _select)}
+SUBCOMMANDS = {"select": ("choose among models on a dev suite, recording what the choice read",
+                          lazy_main("drivesim.cli.select_model"))}
 
 
 def main(argv: list[str] | None = None) -> int:

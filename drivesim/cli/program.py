@@ -11,11 +11,9 @@ them (each has its own ``--help``). Exit codes, the same in every program:
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from typing import Callable, Mapping, Sequence
-
-EXIT_CODES = {0: "done", 1: "the work failed", 2: "a bad argument, rejected before any work starts",
-              128: "128 + N: stopped by signal N"}
 
 
 def split_doc(doc: str) -> tuple[str, str]:
@@ -40,6 +38,14 @@ def program_parser(prog: str, doc: str, subcommands: Mapping[str, str] | None = 
     epilog = "\n\n".join(part for part in (subcommand_block(prog, subcommands) if subcommands else "", rest) if part)
     return argparse.ArgumentParser(prog=prog, description=description, epilog=epilog or None, usage=usage,
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def lazy_main(module: str) -> Callable[[list[str]], int]:
+    """``module``'s ``main``, imported only when the sub-command runs (so one program's help
+    does not import every sub-command's dependencies)."""
+    def run(argv: list[str]) -> int:
+        return importlib.import_module(module).main(argv)
+    return run
 
 
 def dispatch(prog: str, doc: str, argv: Sequence[str], subcommands: Mapping[str, tuple[str, Callable]],

@@ -13,7 +13,6 @@ forward camera's RGB and a colour-mapped depth image with its range in the legen
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import sys
 import time
@@ -22,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from drivesim.cli.output_paths import require_writable
-from drivesim.cli.program import dispatch, program_parser
+from drivesim.cli.program import dispatch, lazy_main, program_parser
 
 
 def _parse(argv: list[str] | None) -> argparse.Namespace:
@@ -152,17 +151,12 @@ def render_sensors(town: str, start: int, prefix: Path) -> list[Path]:
     return paths
 
 
-def _subcommand(module: str):
-    def run(argv: list[str]) -> int:
-        return importlib.import_module(f"drivesim.cli.{module}").main(argv)
-    return run
-
-
 #: sub-command -> (what it writes, its main)
 SUBCOMMANDS = {
-    "dataset": ("expert (or DAgger) episodes with the sensors, for BC", _subcommand("dataset")),
-    "video": ("an episode as MP4: a chase view beside the sensors", _subcommand("episode_video")),
-    "routes": ("each start's route: its length, junction commands and where they lie", _subcommand("route_table")),
+    "dataset": ("expert (or DAgger) episodes with the sensors, for BC", lazy_main("drivesim.cli.dataset")),
+    "video": ("an episode as MP4: a chase view beside the sensors", lazy_main("drivesim.cli.episode_video")),
+    "routes": ("each start's route: its length, junction commands and where they lie",
+               lazy_main("drivesim.cli.route_table")),
 }
 
 

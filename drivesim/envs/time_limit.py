@@ -9,13 +9,12 @@ puts it in place of ManiSkill's in the gymnasium registry.
 """
 from __future__ import annotations
 
-import sys
-from typing import Any
-
 import gymnasium as gym
 from gymnasium.envs.registration import WrapperSpec
 from gymnasium.utils import RecordConstructorArgs
 from mani_skill.utils.registration import TimeLimitWrapper
+
+from drivesim.maniskill_adapter import requested_max_episode_steps
 
 ENTRY_POINT = "drivesim.envs.time_limit:BatchedTimeLimit"
 
@@ -27,26 +26,13 @@ class BatchedTimeLimit(TimeLimitWrapper, RecordConstructorArgs):
     over the registered one, and the scalar ``TimeLimit`` beneath is taken out."""
 
     def __init__(self, env: gym.Env, max_episode_steps: int | None):
-        maker = sys._getframe(1)  # gym.make, when it applies the registered wrappers
-        if maker.f_code.co_name == "make" and maker.f_locals.get("max_episode_steps") is not None:
-            max_episode_steps = maker.f_locals["max_episode_steps"]
-        gym.Wrapper.__init__(self, _without_scalar_limit(env))
+        requested = requested_max_episode_steps()
+        if requested is not None:
+            max_episode_steps = requested
+        # gym.make applies its scalar TimeLimit just before the registered wrappers: this replaces it
+        gym.Wrapper.__init__(self, env.env if isinstance(env, gym.wrappers.TimeLimit) else env)
         RecordConstructorArgs.__init__(self, max_episode_steps=max_episode_steps)
         self._max_episode_steps = max_episode_steps
-
-
-def _without_scalar_limit(env: gym.Env) -> gym.Env:
-    """``env`` with a ``gymnasium.wrappers.TimeLimit`` in its chain cut out (the batched limit
-    replaces it); the wrappers above it are kept."""
-    if isinstance(env, gym.wrappers.TimeLimit):
-        return env.env
-    outer: Any = env
-    while isinstance(getattr(outer, "env", None), gym.Env):
-        if isinstance(outer.env, gym.wrappers.TimeLimit):
-            outer.env = outer.env.env
-            break
-        outer = outer.env
-    return env
 
 
 def use_recreatable_time_limit(env_id: str) -> None:
