@@ -20,9 +20,9 @@ from drivesim.envs.follow import FollowEnv  # noqa: E402
 from drivesim.envs.lane_keep import LaneKeepEnv  # noqa: E402
 from drivesim.envs.navigate import NavigateEnv  # noqa: E402
 
-from drivesim.envs.time_limit import use_recreatable_time_limit  # noqa: E402
+from drivesim.envs.gym_spec import keep_gymnasium_conventions  # noqa: E402
 
 for _env_id in ("DriveSim-Empty-v0", "DriveSim-LaneKeep-v0", "DriveSim-Follow-v0", "DriveSim-Navigate-v0"):
-    use_recreatable_time_limit(_env_id)  # so that gym.make(env.spec) rebuilds the env
+    keep_gymnasium_conventions(_env_id)  # gym.make(env.spec) and gym.make_vec(id, num_envs=N) work
 
 __all__ = ["DriveSimBaseEnv", "DriveSimEmptyEnv", "LaneKeepEnv", "FollowEnv", "NavigateEnv"]

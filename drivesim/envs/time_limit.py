@@ -4,19 +4,17 @@ ManiSkill registers each env with its own ``TimeLimitWrapper`` as an additional 
 truncates per sub-env as a batched tensor and removes the scalar ``gymnasium.wrappers.TimeLimit``
 that ``gym.make`` adds beneath it. That wrapper does not record its arguments, so
 ``gym.make(env.spec)`` cannot rebuild the env. :class:`BatchedTimeLimit` is the same wrapper
-recording its arguments (gymnasium's ``RecordConstructorArgs``), and :func:`use_recreatable_time_limit`
-puts it in place of ManiSkill's in the gymnasium registry.
+recording its arguments (gymnasium's ``RecordConstructorArgs``);
+:func:`drivesim.envs.gym_spec.keep_gymnasium_conventions` puts it in place of ManiSkill's in the
+gymnasium registry.
 """
 from __future__ import annotations
 
 import gymnasium as gym
-from gymnasium.envs.registration import WrapperSpec
 from gymnasium.utils import RecordConstructorArgs
 from mani_skill.utils.registration import TimeLimitWrapper
 
 from drivesim.maniskill_adapter import requested_max_episode_steps
-
-ENTRY_POINT = "drivesim.envs.time_limit:BatchedTimeLimit"
 
 
 class BatchedTimeLimit(TimeLimitWrapper, RecordConstructorArgs):
@@ -33,12 +31,3 @@ class BatchedTimeLimit(TimeLimitWrapper, RecordConstructorArgs):
         gym.Wrapper.__init__(self, env.env if isinstance(env, gym.wrappers.TimeLimit) else env)
         RecordConstructorArgs.__init__(self, max_episode_steps=max_episode_steps)
         self._max_episode_steps = max_episode_steps
-
-
-def use_recreatable_time_limit(env_id: str) -> None:
-    """Replace ManiSkill's time-limit wrapper in ``env_id``'s gymnasium spec by :class:`BatchedTimeLimit`."""
-    spec = gym.registry[env_id]
-    spec.additional_wrappers = tuple(
-        WrapperSpec("BatchedTimeLimit", ENTRY_POINT, dict(w.kwargs or {}))
-        if w.entry_point == "mani_skill.utils.registration:TimeLimitWrapper" else w
-        for w in spec.additional_wrappers)

@@ -67,7 +67,7 @@ class RGBSensor(Sensor):
 @register_sensor("depth")
 class DepthSensor(Sensor):
     """float32 (B, H, W) metres along the optical axis, clamped to ``far``; with ``stack`` > 1,
-    (B, stack, H, W), newest frame first. Read from the RGB camera when the geometries agree (no
+    (B, stack, H, W), newest frame first, and with ``channel_axis`` (B, 1, H, W). Read from the RGB camera when the geometries agree (no
     extra rendering), else from its own ``depth``-pack camera."""
 
     Config = DepthConfig
@@ -86,14 +86,16 @@ class DepthSensor(Sensor):
         return [self._camera_uid]
 
     def space(self) -> gym.Space:
-        frames = (self.cfg.stack,) if self.cfg.stack > 1 else ()
+        frames = (self.cfg.stack,) if self.cfg.stack > 1 or self.cfg.channel_axis else ()
         return gym.spaces.Box(0.0, np.inf, (*frames, self.cfg.height, self.cfg.width), np.float32)
 
     def read(self, pictures: Pictures, env: Any, generator: torch.Generator | None) -> torch.Tensor:
         # metres from the shader; pixels without a surface read the far plane
         depth = pictures[self._camera_uid][DEPTH_MAP].to(self.device)
         depth = depth.reshape(depth.shape[0], self.cfg.height, self.cfg.width).clamp_max(self.cfg.far)
-        return depth if self._history is None else self._history.push(depth, env.elapsed_steps)
+        if self._history is not None:
+            return self._history.push(depth, env.elapsed_steps)
+        return depth.unsqueeze(1) if self.cfg.channel_axis else depth
 
 
 @register_sensor("cameras")

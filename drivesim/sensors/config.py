@@ -66,10 +66,14 @@ class DepthConfig(CameraGeometry):
     ``stack`` > 1 returns the last ``stack`` frames, ``stack_stride`` steps apart, newest
     first, as (stack, H, W): one frame cannot show how fast the car ahead moves, two can
     (MetaDrive's ``stack_size``). After a reset the history is filled with the first frame.
+
+    ``channel_axis`` gives a single frame that layout too, (1, H, W): image feature extractors
+    that read channels first (Stable-Baselines3's ``NatureCNN``) then take depth.
     """
 
     stack: int = 1
     stack_stride: int = 1
+    channel_axis: bool = False
 
     def validate(self, prefix: str) -> None:
         super().validate(prefix)

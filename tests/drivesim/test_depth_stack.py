@@ -47,6 +47,18 @@ def test_stacked_depth_holds_the_previous_frame_and_no_frame_of_the_last_episode
     env.close()
 
 
+def test_a_channel_axis_gives_one_frame_the_layout_of_a_stack():
+    frames = {}
+    for axis in (False, True):
+        sensors = {**DEPTH_ONLY, "depth": {**DEPTH_ONLY["depth"], "channel_axis": axis}}
+        env = gym.make("DriveSim-Follow-v0", town="Town01", start=1, sensors=sensors)
+        obs, _ = env.reset(seed=0)
+        assert tuple(obs["depth"].shape) == env.observation_space["depth"].shape
+        frames[axis] = obs["depth"]
+        env.close()
+    assert frames[True].shape == (1, 1, 32, 32) and torch.equal(frames[True][:, 0], frames[False])
+
+
 @pytest.mark.parametrize("key, value", [("stack", 0), ("stack", 9), ("stack_stride", 0)])
 def test_bad_stack_settings_are_refused_with_the_key(key, value):
     sensors = {**DEPTH_ONLY, "depth": {**DEPTH_ONLY["depth"], key: value}}
