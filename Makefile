@@ -20,7 +20,7 @@ setup:
 # (runs/make_run/eval.md) and MP4s (runs/make_run/videos). Budgeted in episodes, env steps and
 # updates (README, "The two commands", for its wall time).
 run: setup
-	$(VENV)/bin/drivesim-render --town Town01 --start 1 --sensors --out outputs/render
+	$(VENV)/bin/drivesim-render --towns Town01 --starts 1 --sensors --out outputs/render
 	$(VENV)/bin/drivesim-render dataset "seeds=[0,1]" --out outputs/data/lanekeep_town01 --workers 2
 	$(VENV)/bin/drivesim-pretrain --dataset drivesim --data outputs/data/lanekeep_town01 --out runs/make_run/bc0 \
 		max_updates=600

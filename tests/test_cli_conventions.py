@@ -81,3 +81,20 @@ def test_a_program_of_sub_commands_only_says_which_are_missing():
 def test_split_doc_takes_the_first_paragraph_as_the_description():
     assert split_doc("prog: does a thing\nover two lines.\n\n    prog --x\n") == ("prog: does a thing over two lines.",
                                                                                "    prog --x")
+
+
+#: one spelling per concept: these spellings are retired (what replaced them in brackets)
+RETIRED_OPTIONS = {"--set": "positional KEY=VALUE", "--kwargs": "positional KEY=VALUE", "--town": "--towns",
+                   "--start": "--starts", "--seed-list": "--seeds", "--max-steps": "--max-episode-steps"}
+
+
+@pytest.mark.parametrize("script,sub", COMMANDS, ids=[" ".join([s, *a]) for s, a in COMMANDS])
+def test_options_keep_one_spelling_and_files_are_named_file(script, sub):
+    import re
+
+    _, out, _ = _call(script, [*sub, "--help"])
+    for retired, instead in RETIRED_OPTIONS.items():
+        assert not re.search(rf"(?<![\w-]){re.escape(retired)}(?![\w-])", out), f"{retired}: use {instead}"
+    usage = out.split("\n\n")[0]
+    for flag in ("--json", "--csv"):
+        assert not re.search(rf"{flag}(?! FILE)(?![\w-])", usage), f"{flag} takes a FILE"

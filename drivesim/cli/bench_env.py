@@ -1,7 +1,10 @@
 """Benchmark env steps/s, split into sensor rendering and everything else.
 
-    python -m drivesim.cli.bench_env --env-id DriveSim-Empty-v0 --steps 200 \\
-        --kwargs '{"sensors": {"lidar": {"ring_width": 192}}}'
+    drivesim-bench env --env-id DriveSim-Empty-v0 --steps 200 sensors.lidar.ring_width=192
+    drivesim-bench env --env-id DriveSim-LaneKeep-v0 --compare sensors.semantic=true
+
+Positional ``key=value`` items are dotted ``gym.make`` kwargs (values read as YAML); ``--compare``
+items give a second env, the first one's kwargs with these laid over it.
 
 "render" is the time inside the env spent in SAPIEN's renderer for the sensor cameras:
 submitting the frame (``scene.update_render`` + each camera's ``take_picture``,
@@ -23,24 +26,28 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 from typing import Sequence
 
 import gymnasium as gym
 import torch
+
 from drivesim.cli.program import program_parser
+from scenes.configtools import deep_update, parse_overrides
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p = program_parser("drivesim-bench env", __doc__)
+    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
+                   help="a gym.make kwarg, dotted (e.g. sensors.rgb.width=64 town=Town02)")
     p.add_argument("--env-id", default="DriveSim-Empty-v0", help="registered env id")
-    p.add_argument("--kwargs", default="{}", help="JSON dict of gym.make kwargs (e.g. sensors)")
     p.add_argument("--num-envs", type=int, default=1)
     p.add_argument("--steps", type=int, default=200, help="timed steps")
     p.add_argument("--warmup", type=int, default=10, help="untimed steps first (shader compile, caches)")
-    p.add_argument("--json", action="store_true", help="print one JSON line instead of a table")
-    p.add_argument("--compare", default=None, metavar="KWARGS",
-                   help="JSON dict of other kwargs: both envs in one process, stepped in alternating blocks, "
-                        "and the ratio of their steps/s (e.g. a world feature on against off)")
+    p.add_argument("--json", type=Path, metavar="FILE", help="also write the figures to this JSON file")
+    p.add_argument("--compare", action="append", default=None, metavar="KEY=VALUE",
+                   help="a kwarg of a second env (repeatable): both envs in one process, stepped in alternating "
+                        "blocks, and the ratio of their steps/s (e.g. a world feature on against off)")
     return p.parse_args(argv)
 
 
@@ -131,46 +138,48 @@ def compare(env_id: str, kwargs_a: dict, kwargs_b: dict, steps: int, warmup: int
             "median_ms_b": 1000 * med[1], "steps_per_s_ratio_b_over_a": med[0] / med[1]}
 
 
-def _json_object(flag: str, text: str) -> dict | None:
-    """``text`` as a JSON object, or None after saying on stderr what is wrong with ``flag``."""
+def _kwargs(flag: str, items: list[str]) -> dict | None:
+    """``items`` as nested gym.make kwargs, or None after saying on stderr which one is wrong."""
     try:
-        value = json.loads(text)
-    except json.JSONDecodeError as err:
-        print(f"drivesim-bench env: error: {flag}: not valid JSON ({err})", file=sys.stderr)
+        return parse_overrides(items)
+    except ValueError as err:
+        print(f"drivesim-bench env: error: {flag}: {err}", file=sys.stderr)
         return None
-    if not isinstance(value, dict):
-        print(f"drivesim-bench env: error: {flag}: must be a JSON object", file=sys.stderr)
-        return None
-    return value
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
-    kwargs = _json_object("--kwargs", args.kwargs)
-    other = _json_object("--compare", args.compare) if args.compare is not None else {}
+    kwargs = _kwargs("KEY=VALUE", args.overrides)
+    other = _kwargs("--compare", args.compare) if args.compare is not None else {}
     if kwargs is None or other is None:
         return 2
+    if args.json is not None and not args.json.parent.is_dir():
+        print(f"drivesim-bench env: error: --json: no folder {args.json.parent}", file=sys.stderr)
+        return 2
     if args.compare is not None:
-        r = compare(args.env_id, kwargs, other, args.steps, args.warmup)
-        print(json.dumps(r) if args.json else
-              f"{args.env_id}: median step {r['median_ms_a']:.2f} ms ({args.kwargs}) vs {r['median_ms_b']:.2f} ms "
-              f"({args.compare}): steps/s ratio {r['steps_per_s_ratio_b_over_a']:.3f}")
-        return 0
-    r = bench(args.env_id, kwargs, args.num_envs, args.steps, args.warmup)
-    if args.json:
-        print(json.dumps(r))
+        r = compare(args.env_id, kwargs, deep_update(kwargs, other), args.steps, args.warmup)
+        print(f"{args.env_id}: median step {r['median_ms_a']:.2f} ms ({' '.join(args.overrides) or 'as given'}) vs "
+              f"{r['median_ms_b']:.2f} ms (+ {' '.join(args.compare)}): steps/s ratio "
+              f"{r['steps_per_s_ratio_b_over_a']:.3f}")
     else:
-        print(f"{r['env_id']}  num_envs={r['num_envs']}  steps={r['steps']}  torch_threads={r['torch_threads']}")
-        print(f"  {r['steps_per_s']:.1f} steps/s  ({r['ms_per_step']:.2f} ms/step)")
-        print(f"  render {r['render_ms']:.2f} ms (submit {r['submit_ms']:.2f})  rest {r['rest_ms']:.2f} ms  "
-              f"(rest = {100 * r['rest_fraction']:.1f} % of a step)")
-        print("  rest: " + ", ".join(f"{k} {v:.2f} ms" for k, v in r["rest_parts_ms"].items()))
-        print(f"  median step {r['median_ms_per_step']:.2f} ms: render {r['median_render_ms']:.2f} ms, "
-              f"rest {r['median_rest_ms']:.2f} ms")
-        print(f"  render-only frame {r['render_only_ms']:.2f} ms (median {r['median_render_only_ms']:.2f}); "
-              f"step beyond rendering {r['beyond_render_ms']:.2f} ms = {100 * r['beyond_render_fraction']:.1f} % of a step "
-              f"(from medians {100 * r['median_beyond_render_fraction']:.1f} %)")
+        r = bench(args.env_id, kwargs, args.num_envs, args.steps, args.warmup)
+        _print_split(r)
+    if args.json is not None:
+        args.json.write_text(json.dumps(r, indent=1) + "\n")
     return 0
+
+
+def _print_split(r: dict) -> None:
+    print(f"{r['env_id']}  num_envs={r['num_envs']}  steps={r['steps']}  torch_threads={r['torch_threads']}")
+    print(f"  {r['steps_per_s']:.1f} steps/s  ({r['ms_per_step']:.2f} ms/step)")
+    print(f"  render {r['render_ms']:.2f} ms (submit {r['submit_ms']:.2f})  rest {r['rest_ms']:.2f} ms  "
+          f"(rest = {100 * r['rest_fraction']:.1f} % of a step)")
+    print("  rest: " + ", ".join(f"{k} {v:.2f} ms" for k, v in r["rest_parts_ms"].items()))
+    print(f"  median step {r['median_ms_per_step']:.2f} ms: render {r['median_render_ms']:.2f} ms, "
+          f"rest {r['median_rest_ms']:.2f} ms")
+    print(f"  render-only frame {r['render_only_ms']:.2f} ms (median {r['median_render_only_ms']:.2f}); "
+          f"step beyond rendering {r['beyond_render_ms']:.2f} ms = {100 * r['beyond_render_fraction']:.1f} % of a step "
+          f"(from medians {100 * r['median_beyond_render_fraction']:.1f} %)")
 
 
 if __name__ == "__main__":

@@ -125,8 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--min-reps", type=int, default=3, help="at least this many timed repeats (default 3)")
     p.add_argument("--fps", nargs=3, type=int, default=[32, 4096, 512], metavar=("BATCH", "N_IN", "N_OUT"),
                    help="farthest point sampling case (default: 32 4096 512)")
-    p.add_argument("--csv", type=Path, help="also write the rows to this CSV file")
-    p.add_argument("--json", type=Path, help="also write all results to this JSON file")
+    p.add_argument("--csv", type=Path, metavar="FILE", help="also write the rows to this CSV file")
+    p.add_argument("--json", type=Path, metavar="FILE", help="also write all results to this JSON file")
     return p
 
 

@@ -56,12 +56,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("config", help="a training config (file or shipped name)")
     p.add_argument("--variant", action="append", default=[], metavar="NAME=OVERRIDE[,OVERRIDE]",
                    help="a variant beside `base` (the config as given; repeatable)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="an override for every variant")
+    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="an override for every variant, dotted")
     p.add_argument("--iterations", type=int, default=1500)
     p.add_argument("--rounds", type=int, default=2)
     p.add_argument("--no-pretrained", action="store_true", help=f"every variant with {' '.join(NO_PRETRAINED)}")
     args = p.parse_args(argv)
-    common = [*args.set, *(NO_PRETRAINED if args.no_pretrained else [])]
+    common = [*args.overrides, *(NO_PRETRAINED if args.no_pretrained else [])]
     variants = {"base": list(common)}
     for item in args.variant:
         name, _, over = item.partition("=")

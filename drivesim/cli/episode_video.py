@@ -1,8 +1,12 @@
-"""drivesim-render video: one episode of any policy as an MP4, the chase view beside the sensors.
+"""drivesim-render video: episodes of any policy as MP4s, the chase view beside the sensors.
 
-    drivesim-render video --policy expert --env-id DriveSim-Navigate-v0 --town Town03 --out nav.mp4
-    drivesim-render video --policy runs/lanekeep_cmd_cpu --town Town02 --start 3 --out sac.mp4
-    drivesim-render video --policy bc.pt --world '{"weather": {"enabled": true, "time_of_day_h": 19}}'
+    drivesim-render video --policy expert --env-id DriveSim-Navigate-v0 --towns Town03 --starts random
+    drivesim-render video --policy runs/lanekeep_cmd_cpu --towns Town01 Town02 --starts 3 --out videos
+    drivesim-render video --policy bc.pt world.weather.enabled=true world.weather.time_of_day_h=19
+
+One episode per town, start and seed, each written to ``--out`` as
+``<task>_<town>_start<k>_seed<s>.mp4``. Positional ``key=value`` items are dotted ``gym.make``
+kwargs (values read as YAML), laid over the policy's own sensors.
 
 Each frame: the chase camera on the left; on the right the policy's sensors, top to bottom:
 RGB, depth (turbo colour map, 0-100 m), the semantic classes (when on) and the LiDAR from
@@ -14,7 +18,6 @@ semantic camera (``--sensors`` replaces them).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -23,28 +26,44 @@ import numpy as np
 
 from drivesim.cli.output_paths import require_writable
 from drivesim.cli.program import program_parser
+from scenes.configtools import deep_update, parse_overrides
 
 PANEL = 192  # px, the side of each sensor panel
 LIGHT = {-1: "-", 0: "green", 1: "amber", 2: "red"}
 
 
+def _start(text: str) -> str:
+    if text not in ("1", "2", "3", "4", "random"):
+        raise argparse.ArgumentTypeError(f"must be 1-4 or random, got {text!r}")
+    return text
+
+
 def _parse(argv: list[str]) -> argparse.Namespace:
     p = program_parser("drivesim-render video", __doc__)
+    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
+                   help="a gym.make kwarg, dotted (e.g. world.weather.enabled=true sensors.semantic=false)")
     p.add_argument("--policy", default="expert", help="expert, random, a checkpoint file or run dir, a BC file")
     p.add_argument("--env-id", default="DriveSim-LaneKeep-v0")
-    p.add_argument("--town", default="Town01")
-    p.add_argument("--start", default="1", help="1-4 or random (Navigate: random draws a route)")
-    p.add_argument("--seed", type=int, default=0, help="the episode's traffic seed")
+    p.add_argument("--towns", nargs="+", default=["Town01"])
+    p.add_argument("--starts", nargs="+", type=_start, default=["1"],
+                   help="1-4 or random (Navigate: random draws a route)")
+    p.add_argument("--seeds", nargs="+", type=int, default=[0], help="the episodes' traffic seeds")
     p.add_argument("--max-episode-steps", dest="max_steps", type=int, default=3000, help="the episode's step limit")
-    p.add_argument("--world", type=json.loads, default={}, help="JSON dict of world kwargs (weather, lights, ...)")
-    p.add_argument("--sensors", type=json.loads, default=None, help="JSON dict replacing the sensors")
-    p.add_argument("--out", type=Path, default=Path("outputs/episode.mp4"))
+    p.add_argument("--out", type=Path, default=Path("outputs/videos"), help="output folder (default outputs/videos)")
     args = p.parse_args(argv)
     if args.max_steps < 1:
         p.error("--max-episode-steps must be >= 1")
-    if args.start != "random" and args.start not in {"1", "2", "3", "4"}:
-        p.error(f"--start must be 1-4 or random, got {args.start}")
+    try:
+        args.kwargs = parse_overrides(args.overrides)
+    except ValueError as e:
+        p.error(f"KEY=VALUE: {e}")
     return args
+
+
+def video_name(env_id: str, town: str, start: str, seed: int) -> str:
+    """``LaneKeep_Town01_start1_seed0.mp4``: the task, town, start and seed of one episode."""
+    task = env_id.removeprefix("DriveSim-").rsplit("-v", 1)[0]
+    return f"{task}_{town.replace(':', '_').replace('/', '_')}_start{start}_seed{seed}.mp4"
 
 
 def _panel(img: np.ndarray) -> np.ndarray:
@@ -111,11 +130,7 @@ def _caption(step: int, info: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parse(sys.argv[2:] if argv is None else argv)
-    require_writable("drivesim-render video", "--out", args.out.parent)
-    import gymnasium as gym
-    import imageio.v2 as imageio
-    import torch
-
+    require_writable("drivesim-render video", "--out", args.out)
     import drivesim  # noqa: F401  (registers the envs)
     from policies.evaluation import resolve_policy
     from policies.rl.checkpoint import CheckpointError
@@ -125,19 +140,33 @@ def main(argv: list[str] | None = None) -> int:
     except (CheckpointError, ValueError, OSError) as e:
         print(f"drivesim-render video: error: --policy: {e}", file=sys.stderr)
         return 2
-    sensors: Any = args.sensors
-    if sensors is None:
-        sensors = spec.env_kwargs.get("sensors")
-        if args.policy in ("expert", "random"):
-            sensors = {"semantic": True}
-    start = args.start if args.start == "random" else int(args.start)
+    base: dict[str, Any] = {"sensors": spec.env_kwargs.get("sensors") or {}}
+    if args.policy in ("expert", "random"):
+        base["sensors"] = {"semantic": True}
+    kwargs = deep_update(base, args.kwargs)
+    args.out.mkdir(parents=True, exist_ok=True)
+    for town in args.towns:
+        for start in args.starts:
+            for seed in args.seeds:
+                code = _record(spec, args, kwargs, town, start, seed)
+                if code:
+                    return code
+    return 0
+
+
+def _record(spec: Any, args: argparse.Namespace, kwargs: dict, town: str, start: str, seed: int) -> int:
+    """One episode to ``--out``; 2 when the env refuses its kwargs."""
+    import gymnasium as gym
+    import imageio.v2 as imageio
+    import torch
+
     try:
-        env = gym.make(args.env_id, town=args.town, start=start, sensors=sensors or {}, world=args.world,
+        env = gym.make(args.env_id, town=town, start=start if start == "random" else int(start), **kwargs,
                        max_episode_steps=args.max_steps, render_mode="rgb_array")
     except ValueError as e:
         print(f"drivesim-render video: error: {e}", file=sys.stderr)
         return 2
-    obs, info = env.reset(seed=args.seed)
+    obs, info = env.reset(seed=seed)
     far = float(getattr(env.unwrapped.sensor_cfg.depth, "far", 100.0))
     frames = []
     with torch.no_grad():
@@ -148,9 +177,9 @@ def main(argv: list[str] | None = None) -> int:
             if bool(term.reshape(-1)[0]) or bool(trunc.reshape(-1)[0]):
                 break
     env.close()
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    imageio.mimwrite(args.out, frames, fps=20, macro_block_size=1)
-    print(f"drivesim-render video: {len(frames)} frames -> {args.out} ({_caption(len(frames), info)})")
+    path = args.out / video_name(args.env_id, town, start, seed)
+    imageio.mimwrite(path, frames, fps=20, macro_block_size=1)
+    print(f"drivesim-render video: {len(frames)} frames -> {path} ({_caption(len(frames), info)})")
     return 0
 
 

@@ -40,8 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--data", help="local dataset folder (nothing is downloaded)")
     p.add_argument("--config", default="cpu", choices=sorted(NAMED_CONFIGS),
                    help="named model config giving the encoder's sizes (default cpu)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a config value, e.g. --set vit.depth=4 (repeatable)")
+    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
+                   help="override a value of the encoder's config, dotted (e.g. vit.depth=4)")
     p.add_argument("--epochs", type=int, default=10)
     p.add_argument("--batch-size", type=int, default=32)
     p.add_argument("--lr", type=float, default=1e-3)

@@ -3,12 +3,12 @@
 Writes a top-down map (lanes, junctions, starts, routes) and, from each chosen start, the
 forward camera's RGB and a colour-mapped depth image with its range in the legend.
 
-    drivesim-render --town Town01                 # map + all four starts
-    drivesim-render --town random:42 --start 2    # a random town, one start
-    drivesim-render --town my_town.yaml --out pics
-    drivesim-render --town Town01 --start 1 --sensors   # + the env's RGB / depth / LiDAR (PNG, PLY)
+    drivesim-render --towns Town01                   # map + all four starts
+    drivesim-render --towns random:42 --starts 2     # a random town, one start
+    drivesim-render --towns Town01 Town02 my_town.yaml --out pics
+    drivesim-render --towns Town01 --starts 1 --sensors   # + the env's RGB / depth / LiDAR (PNG, PLY)
     drivesim-render dataset --out data/lk      # expert episodes with the sensors
-    drivesim-render video --policy expert --out ep.mp4
+    drivesim-render video --policy expert --out videos
 """
 from __future__ import annotations
 
@@ -27,8 +27,9 @@ from drivesim.cli.program import dispatch, lazy_main, program_parser
 def _parse(argv: list[str] | None) -> argparse.Namespace:
     p = program_parser("drivesim-render", __doc__, {name: line for name, (line, _) in SUBCOMMANDS.items()},
                        usage="drivesim-render [{dataset,video,routes}] [options]")
-    p.add_argument("--town", default="Town01", help="preset (Town01..Town04), 'random:SEED' or a TownSpec .yaml")
-    p.add_argument("--start", default="all", help="start point 1-4 or 'all' (default)")
+    p.add_argument("--towns", nargs="+", default=["Town01"],
+                   help="presets (Town01..Town04), 'random:SEED' or TownSpec .yaml files (default Town01)")
+    p.add_argument("--starts", nargs="+", type=_start, default=[1, 2, 3, 4], help="start points 1-4 (default all)")
     p.add_argument("--out", default="outputs/render", help="output folder (a sub-folder per town is made)")
     p.add_argument("--width", type=int, default=320)
     p.add_argument("--height", type=int, default=320)
@@ -39,19 +40,18 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--sensors", action="store_true",
                    help="also write what the env's sensors see from each start: RGB, depth, LiDAR (PNG + PLY)")
     args = p.parse_args(argv)
-    if args.start != "all":
-        try:
-            args.start = int(args.start)
-        except ValueError:
-            p.error(f"--start must be 1-4 or 'all', got {args.start!r}")
-        if not 1 <= args.start <= 4:
-            p.error(f"--start must be 1-4 or 'all', got {args.start}")
     for key in ("width", "height"):
         if getattr(args, key) <= 0:
             p.error(f"--{key} must be positive")
     if not 0 < args.fov < 180:
         p.error("--fov must be in (0, 180) degrees")
     return args
+
+
+def _start(text: str) -> int:
+    if text not in ("1", "2", "3", "4"):
+        raise argparse.ArgumentTypeError(f"must be 1-4, got {text!r}")
+    return int(text)
 
 
 def save_depth_png(depth: np.ndarray, path: Path, max_depth: float, title: str) -> None:
@@ -167,44 +167,50 @@ def main(argv: list[str] | None = None) -> int:
 def _render(argv: list[str]) -> int:
     args = _parse(argv)
     require_writable("drivesim-render", "--out", args.out)
+    from scenes import load_town
+
+    t0 = time.time()
+    towns = []
+    for name in args.towns:  # every town is checked before any picture is drawn
+        try:
+            towns.append((name, load_town(name)))
+        except (ValueError, OSError) as exc:
+            print(f"drivesim-render: error: --towns: {exc}", file=sys.stderr)
+            return 2
+    print(f"[render] {len(towns)} town(s) built in {time.time() - t0:.1f} s")
+    for name, town in towns:
+        _render_town(name, town, args)
+    print(f"[render] done in {time.time() - t0:.1f} s; pictures in {os.path.abspath(Path(args.out))}")
+    return 0
+
+
+def _render_town(name: str, town, args: argparse.Namespace) -> Path:
+    """The map and each start's pictures of one town, in its own sub-folder of ``--out``."""
     import imageio.v2 as imageio
 
     from drivesim.offline import OfflineRenderer
-    from scenes import load_town
     from scenes.topdown import draw_map
 
-    t0 = time.time()
-    try:
-        town = load_town(args.town)
-    except (ValueError, OSError) as exc:
-        print(f"drivesim-render: error: {exc}", file=sys.stderr)
-        return 2
     out = Path(args.out) / town.name.replace(":", "_")
     out.mkdir(parents=True, exist_ok=True)
     tris = sum(town.triangle_counts().values())
     print(f"[render] {town.name}: {len(town.lanes)} lanes, {len(town.obstacles)} obstacles, {tris} triangles "
-          f"in {len(town.meshes)} meshes (built in {time.time() - t0:.1f} s)")
-    written = []
+          f"in {len(town.meshes)} meshes")
     if not args.no_map:
-        written.append(draw_map(town, out / "map.png", marks=world_marks(town)))
-        print(f"[render] map -> {written[-1]}")
-    starts = range(1, 5) if args.start == "all" else [args.start]
+        print(f"[render] map -> {draw_map(town, out / 'map.png', marks=world_marks(town))}")
     renderer = OfflineRenderer(town, args.width, args.height, args.fov)
-    for i, k in enumerate(starts, 1):
+    for i, k in enumerate(args.starts, 1):
         start = town.start(k)
         frame = renderer.render(start.position, start.yaw, height=args.camera_height)
         tag = f"start{k}"
         imageio.imwrite(out / f"{tag}_rgb.png", frame.rgb)
         save_depth_png(frame.depth, out / f"{tag}_depth.png", args.max_depth, f"{town.name} {start.name}")
-        written += [out / f"{tag}_rgb.png", out / f"{tag}_depth.png"]
-        print(f"[render] {start.name} ({i}/{len(starts)}): {written[-2]}, {written[-1]}")
+        print(f"[render] {start.name} ({i}/{len(args.starts)}): {out / f'{tag}_rgb.png'}, {out / f'{tag}_depth.png'}")
     if args.sensors:
-        for i, k in enumerate(starts, 1):
-            paths = render_sensors(args.town, k, out / f"start{k}_sensors")
-            written += paths
-            print(f"[render] sensors from Start {k} ({i}/{len(starts)}): {', '.join(str(p) for p in paths)}")
-    print(f"[render] done in {time.time() - t0:.1f} s; pictures in {os.path.abspath(out)}")
-    return 0
+        for i, k in enumerate(args.starts, 1):
+            paths = render_sensors(name, k, out / f"start{k}_sensors")
+            print(f"[render] sensors from Start {k} ({i}/{len(args.starts)}): {', '.join(str(p) for p in paths)}")
+    return out
 
 
 if __name__ == "__main__":

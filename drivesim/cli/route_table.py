@@ -28,7 +28,7 @@ def markdown(rows: Sequence[dict]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     p = program_parser("drivesim-render routes", __doc__)
     p.add_argument("--towns", nargs="+", default=["Town01", "Town02", "Town03", "Town04"])
-    p.add_argument("--csv", type=Path, help="also write the rows as CSV")
+    p.add_argument("--csv", type=Path, metavar="FILE", help="also write the rows as CSV")
     args = p.parse_args(argv)
     try:
         rows = route_rows(args.towns)

@@ -13,7 +13,7 @@ and after the rebuilds, and the step time p50/p99 over the first and last 10 % o
 ``traffic``: NPCs only, on each preset, at ``--density`` vehicles per km for ``--seconds``
 simulated seconds. A gridlock is an NPC standing for more than 60 s
 (:class:`drivesim.world.traffic_watch.GridlockWatch`); overlapping NPC boxes count as collisions.
-``train``: see :mod:`tools.soak_train`; ``bc`` and ``dataset``: see :mod:`tools.soak_bc`.
+``train``: see :mod:`drivesim.cli.soak_train`; ``bc`` and ``dataset``: see :mod:`drivesim.cli.soak_bc`.
 """
 from __future__ import annotations
 
@@ -179,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seconds", type=float, default=600.0, help="traffic: simulated seconds per town")
     p.add_argument("--kills", type=int, default=10, help="train, bc, dataset: SIGKILLs (default 10)")
     p.add_argument("--seed", type=int, default=0, help="seed of the traffic and of the kill times")
-    p.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    p.add_argument("--json", type=Path, metavar="FILE", help="also write the figures to this JSON file")
     args = p.parse_args(argv)
     for flag in ("steps", "kills", "seconds"):
         if getattr(args, flag) <= 0:

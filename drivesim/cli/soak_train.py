@@ -43,7 +43,7 @@ def _rows(run: Path) -> list[dict]:
 
 def kill_and_resume(work: Path, kills: int, seed: int = 0, iterations: int = 800, save_interval: int = 5,
                     config: dict[str, Any] | None = None, timeout_s: float = 300.0) -> dict[str, Any]:
-    """SIGKILL a training run ``kills`` times and resume it; the figures of :mod:`tools.soak`."""
+    """SIGKILL a training run ``kills`` times and resume it; the figures of :mod:`drivesim.cli.soak`."""
     work.mkdir(parents=True, exist_ok=True)
     cfg_path, run = work / "config.yaml", work / "run"
     cfg_path.write_text(yaml.safe_dump(config or pendulum_config(iterations, save_interval)))

@@ -1,4 +1,4 @@
-"""tools/bench_env: runs an env config and splits the step time."""
+"""drivesim-bench env: runs an env config and splits the step time."""
 import json
 
 import pytest
@@ -7,10 +7,11 @@ from drivesim.cli.bench_env import main
 
 
 @pytest.mark.slow
-def test_bench_reports_a_consistent_split(capsys):
-    kwargs = {"sensors": {"rgb": {"width": 32, "height": 32}, "depth": False, "lidar": False}}
-    assert main(["--steps", "5", "--warmup", "1", "--json", "--kwargs", json.dumps(kwargs)]) == 0
-    r = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+def test_bench_reports_a_consistent_split(tmp_path, capsys):
+    small = ["sensors.rgb.width=32", "sensors.rgb.height=32", "sensors.depth=false", "sensors.lidar=false"]
+    assert main(["--steps", "5", "--warmup", "1", "--json", str(tmp_path / "env.json"), *small]) == 0
+    assert "steps/s" in capsys.readouterr().out
+    r = json.loads((tmp_path / "env.json").read_text())
     assert r["steps"] == 5 and r["torch_threads"] == 1
     assert r["render_ms"] > 0 and r["rest_ms"] > 0
     assert abs(r["render_ms"] + r["rest_ms"] - r["ms_per_step"]) < 1e-6
@@ -23,18 +24,19 @@ def test_bench_reports_a_consistent_split(capsys):
 
 
 def test_bench_rejects_bad_kwargs(capsys):
-    assert main(["--kwargs", "[1, 2]"]) == 2
-    assert main(["--kwargs", "{not json"]) == 2
-    assert "--kwargs" in capsys.readouterr().err
+    assert main(["town"]) == 2
+    assert "KEY=VALUE: town: an override must look like" in capsys.readouterr().err
+    assert main(["--compare", "sensors..rgb=1"]) == 2
+    assert "--compare: sensors..rgb" in capsys.readouterr().err
 
 
 @pytest.mark.slow
-def test_bench_compares_two_configs_side_by_side(capsys):
+def test_bench_compares_two_configs_side_by_side(tmp_path):
     small = {"sensors": {"rgb": {"width": 32, "height": 32}, "depth": False, "lidar": False}}
     larger = {"sensors": {"rgb": {"width": 256, "height": 256}, "depth": False, "lidar": False}}
-    assert main(["--steps", "30", "--warmup", "2", "--json", "--kwargs", json.dumps(small),
-                 "--compare", json.dumps(larger)]) == 0
-    r = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert main(["--steps", "30", "--warmup", "2", "--json", str(tmp_path / "cmp.json"),
+                 "sensors.rgb.width=32", "sensors.rgb.height=32", "sensors.depth=false", "sensors.lidar=false",
+                 "--compare", "sensors.rgb.width=256", "--compare", "sensors.rgb.height=256"]) == 0
+    r = json.loads((tmp_path / "cmp.json").read_text())
     assert r["a"] == small and r["b"] == larger and r["median_ms_a"] > 0
     assert r["steps_per_s_ratio_b_over_a"] == pytest.approx(r["median_ms_a"] / r["median_ms_b"])
-    assert main(["--compare", "[1]"]) == 2

@@ -13,10 +13,10 @@ SENSORS = {"rgb": {"width": 32, "height": 32}, "depth": {"width": 32, "height": 
 
 @pytest.mark.slow
 def test_an_episode_video_has_a_frame_per_step_with_the_panels(tmp_path):
-    out = tmp_path / "ep.mp4"
-    assert main(["video", "--policy", "expert", "--max-episode-steps", "6", "--sensors", json.dumps(SENSORS),
-                 "--world", json.dumps({"traffic_lights": {"enabled": True}}), "--out", str(out)]) == 0
-    frames = [f for f in imageio.get_reader(out)]  # (list() asks its length: unknown for MP4)
+    assert main(["video", "--policy", "expert", "--max-episode-steps", "6", f"sensors={json.dumps(SENSORS)}",
+                 "world.traffic_lights.enabled=true", "--seeds", "3", "--out", str(tmp_path)]) == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["LaneKeep_Town01_start1_seed3.mp4"]
+    frames = [f for f in imageio.get_reader(tmp_path / "LaneKeep_Town01_start1_seed3.mp4")]  # (list() asks its length: unknown for MP4)
     assert len(frames) == 6
     chase_w, chase_h = 512, 384  # the default chase camera
     assert frames[0].shape == (chase_h + 28, chase_w + 2 * PANEL, 3)  # four panels in two columns, a caption
@@ -24,5 +24,8 @@ def test_an_episode_video_has_a_frame_per_step_with_the_panels(tmp_path):
 
 def test_a_bad_video_argument_is_refused(capsys):
     with pytest.raises(SystemExit):
-        main(["video", "--start", "7"])
-    assert "--start must be 1-4 or random" in capsys.readouterr().err
+        main(["video", "--starts", "7"])
+    assert "--starts: must be 1-4 or random, got '7'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["video", "world.weather"])
+    assert "KEY=VALUE: world.weather: an override must look like" in capsys.readouterr().err

@@ -29,8 +29,8 @@ def test_pretrain_cli_writes_metrics_and_loadable_weights(tmp_path, capsys) -> N
     out = tmp_path / "run"
     rc = pretrain.main(["--encoder", "pointnet2", "--dataset", "synthetic", "--epochs", "2",
                         "--num-train", "64", "--num-test", "32", "--no-progress", "--out", str(out),
-                        "--set", "pointnet2.num_points=128",
-                        "--set", "pointnet2.levels=[{npoint: 16, radius: 0.4, nsample: 8, mlp: [16]},"
+                        "pointnet2.num_points=128",
+                        "pointnet2.levels=[{npoint: 16, radius: 0.4, nsample: 8, mlp: [16]},"
                                  "{npoint: 4, radius: 0.8, nsample: 4, mlp: [16]}]"])
     assert rc == 0
     rows = list(csv.DictReader((out / "metrics.csv").open()))
@@ -51,7 +51,7 @@ def test_pretrain_cli_writes_metrics_and_loadable_weights(tmp_path, capsys) -> N
 def test_pretrain_cli_reports_bad_input(tmp_path, capsys) -> None:
     assert pretrain.main(["--encoder", "vit", "--dataset", "modelnet40", "--out", str(tmp_path)]) == 2
     assert "no 'rgb' data" in capsys.readouterr().err
-    assert pretrain.main(["--encoder", "vit", "--set", "vit.patch_size=7", "--out", str(tmp_path)]) == 2
+    assert pretrain.main(["--encoder", "vit", "vit.patch_size=7", "--out", str(tmp_path)]) == 2
     assert "vit.patch_size" in capsys.readouterr().err
 
 
