@@ -17,7 +17,7 @@ setup:
 # expert) over new traffic seeds while the expert labels every frame; the BC model trained on
 # both (2,000 updates) and a short SAC fine-tune from it (lanekeep_cmd_cpu, 4,000 env steps)
 # then drive Town01 beside the random policy and the scripted expert: the table
-# (runs/make_run/eval.md) and MP4s (runs/make_run/videos). Budgeted in episodes, env steps and
+# (runs/make_run/eval/eval.md) and MP4s (runs/make_run/eval/videos). Budgeted in episodes, env steps and
 # updates (README, "The two commands", for its wall time).
 run: setup
 	$(VENV)/bin/drivesim-render --towns Town01 --starts 1 --sensors --out outputs/render

@@ -1,7 +1,7 @@
 """drivesim-eval: policies × towns × start points -> the paper's table layout, as Markdown and CSV.
 
     drivesim-eval --policy expert random runs/lanekeep_cpu/checkpoints/model_00002000.pt \\
-        --towns Town01 Town02 --starts 1 2 3 4 --out runs/eval --video
+        --towns Town01 Town02 --starts 1 2 3 4 --out runs/eval/lanekeep --video
     drivesim-eval --suite test --policy expert random --workers 2 --out runs/suite/test
 
 ``--suite NAME`` drives a benchmark suite's fixed routes instead (``drivesim/suites``: ``test``
@@ -23,8 +23,10 @@ from typing import Any
 from drivesim.cli.output_paths import require_writable
 from drivesim.cli.program import dispatch, lazy_main, program_parser
 
-#: where a table goes when --out is not given: under the git-ignored runs/
-DEFAULT_OUT = "runs/eval/eval"
+#: where the tables go when --out is not given: under the git-ignored runs/
+DEFAULT_OUT = "runs/eval"
+#: the tables' file stem inside --out: <out>/eval.md and <out>/eval.csv
+TABLE_STEM = "eval"
 
 
 def _start(value: str) -> Any:
@@ -61,7 +63,8 @@ def _evaluate(argv: list[str]) -> int:
     p.add_argument("--device", default="cpu")
     p.add_argument("--workers", type=int, default=1, help="cells run in this many processes (one core each)")
     p.add_argument("--out", default=DEFAULT_OUT,
-                   help=f"output stem: writes <out>.md and <out>.csv (default {DEFAULT_OUT})")
+                   help=f"output folder: eval.md, eval.csv and videos/ (a suite: report.md, ...; default "
+                   f"{DEFAULT_OUT}, a suite runs/suite/<suite>)")
     p.add_argument("--video", action="store_true", help="MP4 of the first episode of each cell (chase camera)")
     p.add_argument("--video-policy", action="append", metavar="LABEL",
                    help="with --video: record only this policy (repeatable; default: all)")
@@ -80,7 +83,7 @@ def _evaluate(argv: list[str]) -> int:
             p.error(f"{flag} must be >= 1")
     if args.video_policy and not args.video:
         p.error("--video-policy needs --video")
-    require_writable("drivesim-eval", "--out", Path(args.out).parent)
+    require_writable("drivesim-eval", "--out", Path(args.out))
     if args.suite:
         from drivesim.cli import eval_suite
 
@@ -103,6 +106,7 @@ def _evaluate(argv: list[str]) -> int:
     if args.traffic_density is not None:
         env_kwargs["traffic_density"] = args.traffic_density
     out = Path(args.out)
+    tables = out / TABLE_STEM
     try:
         check_env_id(args.env_id)
         check_grid(args.towns, args.starts)
@@ -110,7 +114,7 @@ def _evaluate(argv: list[str]) -> int:
         for label, resolved in policies.items():
             print(f"policy {label}: {resolved.source}", flush=True)  # which file (and iteration) runs
         results = evaluate_policies(policies, args.env_id, args.towns, args.starts, args.episodes, env_kwargs,
-                                    args.seed, out.parent / "videos" if args.video else None,
+                                    args.seed, out / "videos" if args.video else None,
                                     show_progress=not args.no_progress, workers=args.workers,
                                     video_policies=args.video_policy)
     except (ValueError, CheckpointError) as e:
@@ -118,14 +122,14 @@ def _evaluate(argv: list[str]) -> int:
         return 2
     except EvaluationInterrupted as stop:
         if stop.results:
-            md, path_csv = write_tables(stop.results, args.towns, args.starts, out)
+            md, path_csv = write_tables(stop.results, args.towns, args.starts, tables)
             print(f"\ninterrupted: tables of the finished episodes: {md}, {path_csv}", file=sys.stderr)
         else:
             print("\ninterrupted before any episode finished: no tables written", file=sys.stderr)
         return 130
-    md, path_csv = write_tables(results, args.towns, args.starts, out)
+    md, path_csv = write_tables(results, args.towns, args.starts, tables)
     print(md.read_text())
-    print(f"tables: {md}, {path_csv}" + (f"\nvideos: {out.parent / 'videos'}" if args.video else ""))
+    print(f"tables: {md}, {path_csv}" + (f"\nvideos: {out / 'videos'}" if args.video else ""))
     expected = len(args.towns) * len(args.starts) * args.episodes
     incomplete = [label for label in policies if len(results.get(label, [])) < expected]
     if incomplete:  # a policy that broke mid-way: its rows are partial (the error is above)

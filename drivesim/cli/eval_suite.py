@@ -12,7 +12,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-from drivesim.cli.eval import DEFAULT_OUT
 
 #: drivesim-eval's grid flags, which a suite fixes itself
 GRID_FLAGS = ("--towns", "--starts", "--episodes", "--seed", "--env-id", "--max-episode-steps", "--traffic-density",
@@ -38,7 +37,7 @@ def run(args: Any, given: list[str]) -> int:
     from policies.rl.checkpoint import CheckpointError
 
     torch.set_num_threads(1)
-    out = Path(args.out if args.out != DEFAULT_OUT else f"runs/suite/{Path(args.suite).stem}")
+    out = Path(args.out if "--out" in given else f"runs/suite/{Path(args.suite).stem}")
     try:
         suite = load_suite(args.suite)
         full = len(suite.routes)

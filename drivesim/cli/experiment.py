@@ -6,7 +6,7 @@ and write its tables: intervals where the seeds allow them, paired tests, proven
     drivesim-experiment run GRID.yaml --at-pin         # go on from a later checkout with the pinned code
     drivesim-experiment run GRID.yaml --backend ray --address auto   # each run a Ray task
     drivesim-experiment status GRID.yaml               # done / running / left / failed, ETA
-    drivesim-experiment report GRID.yaml --out docs/results/NAME
+    drivesim-experiment report GRID.yaml --out runs/reports   # runs/reports/<grid name>.md, ...
 
 GRID is a YAML file or a shipped grid's name (``drivesim/experiments/grids``); see
 ``drivesim/experiments/config.py`` for its keys. A killed grid continues where it stopped when run
@@ -61,7 +61,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--backend", choices=["local", "ray"], default="local")
     p.add_argument("--address", default=None, help="Ray cluster address (e.g. auto); default: a local Ray")
     p.add_argument("--workers", type=int, default=None, help="runs at once on the local backend (default: the grid's)")
-    p.add_argument("--out", type=Path, default=None, help="report: output stem (default docs/results/<grid name>)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="report: output folder for <grid name>.md, .csv, ... (default docs/results)")
     p.add_argument("--allow-dirty", action="store_true",
                    help="run: on a tree with uncommitted changes (the diff's hash is recorded, the report says so)")
     p.add_argument("--allow-other-code", action="store_true",
@@ -86,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.action == "report":
         from drivesim.experiments.report import write_report
 
-        stem = args.out or Path("docs/results") / grid.name
+        stem = (args.out or Path("docs/results")) / grid.name
         path = write_report(grid, stem, "drivesim-experiment " + " ".join(shlex.quote(a) for a in argv))
         print(f"report: {path} (rows: {stem.with_suffix('.csv')})")
         from drivesim.experiments.report_headline import quote_in_readme

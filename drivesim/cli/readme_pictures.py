@@ -1,7 +1,7 @@
 """The README's pictures of the world: one junction of Town01 from the driver's seat at noon,
 dusk, night and in fog, with its traffic light and walkers, and the same frame's semantic
 classes and radar detections (drawn over the RGB, coloured by radial velocity).
-``python -m drivesim.cli.readme_pictures --out docs/junction_weather.png``."""
+``python -m drivesim.cli.readme_pictures --out docs`` (writes ``docs/junction_weather.png``)."""
 from __future__ import annotations
 
 import sys
@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 from drivesim.cli.program import program_parser
 
+#: the file it writes in --out (docs/sensors.md shows it)
+PICTURE = "junction_weather.png"
 WEATHERS = {"noon, shadows": {"enabled": True, "time_of_day_h": 12.0, "shadows": True},
             "dusk (17.5 h), shadows": {"enabled": True, "time_of_day_h": 17.5, "shadows": True},
             "night (23 h)": {"enabled": True, "time_of_day_h": 23.0},
@@ -89,7 +91,7 @@ def junction_frames(width: int = 320, height: int = 240) -> list[tuple[str, np.n
 
 def main(argv: list[str] | None = None) -> int:
     p = program_parser("python -m drivesim.cli.readme_pictures", __doc__)
-    p.add_argument("--out", type=Path, default=Path("docs/junction_weather.png"))
+    p.add_argument("--out", type=Path, default=Path("docs"), help="output folder (default docs)")
     args = p.parse_args(argv)
     import cv2
     import imageio.v2 as imageio
@@ -102,9 +104,9 @@ def main(argv: list[str] | None = None) -> int:
     while len(tiles) % 3:
         tiles.append(np.zeros_like(tiles[0]))
     rows = [np.concatenate(tiles[i:i + 3], 1) for i in range(0, len(tiles), 3)]
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    imageio.imwrite(args.out, np.concatenate(rows, 0))
-    print(f"wrote {args.out}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    imageio.imwrite(args.out / PICTURE, np.concatenate(rows, 0))
+    print(f"wrote {args.out / PICTURE}")
     return 0
 
 

@@ -31,7 +31,7 @@ from drivesim.experiments import ledger, provenance
 from drivesim.experiments.config import PROGRAMS, GridConfig, canonical_commands, module_in_checkout
 from drivesim.experiments.data_sources import foreign_drivers_on_disk
 
-EVAL_STEM = "eval"  # <run_dir>/eval.csv and eval.md: the run's evaluation tables
+EVAL_DIR = "eval"  # drivesim-eval --out <run_dir>/eval: the run's evaluation tables, eval.csv and eval.md
 
 
 @dataclass(frozen=True)
@@ -62,7 +62,7 @@ def step_commands(grid: GridConfig, run: Run) -> list[list[str]]:
                      "--policy", f"{run.variant}={variant.policy.format(**values)}",
                      "--towns", *ev.towns, "--starts", *map(str, ev.starts), "--episodes", str(ev.episodes),
                      "--seed", str(ev.traffic_seed), "--max-episode-steps", str(ev.max_episode_steps),
-                     "--workers", "1", "--no-progress", "--out", str(run.run_dir / EVAL_STEM)])
+                     "--workers", "1", "--no-progress", "--out", str(run.run_dir / EVAL_DIR)])
     return commands
 
 
@@ -192,8 +192,15 @@ def outputs(grid: GridConfig, run: Run) -> dict[str, Path | None]:
         entry = ledger.entry_dir(grid, run)
         return {"eval": entry / ledger.EVAL_FILE, "metrics": entry / ledger.METRICS_FILE if variant.metrics else None,
                 "curve": entry / ledger.CURVE_FILE if variant.curve else None}
-    return {"eval": run.run_dir / f"{EVAL_STEM}.csv", "metrics": output_path(grid, run, variant.metrics),
+    return {"eval": eval_csv(run.run_dir), "metrics": output_path(grid, run, variant.metrics),
             "curve": output_path(grid, run, variant.curve)}
+
+
+def eval_csv(run_dir: Path) -> Path:
+    """The run's evaluation CSV: ``<run_dir>/eval/eval.csv``, or ``<run_dir>/eval.csv`` where a
+    pinned older checkout's drivesim-eval read ``--out`` as a file stem."""
+    inside = run_dir / EVAL_DIR / "eval.csv"
+    return inside if inside.is_file() or not (run_dir / "eval.csv").is_file() else run_dir / "eval.csv"
 
 
 def archive(grid: GridConfig, run: Run) -> bool:
@@ -202,11 +209,11 @@ def archive(grid: GridConfig, run: Run) -> bool:
         return True
     commands = step_commands(grid, run)
     d = run.run_dir
-    if not all(step_done(d, i, c) for i, c in enumerate(commands)) or not (d / f"{EVAL_STEM}.csv").is_file():
+    if not all(step_done(d, i, c) for i, c in enumerate(commands)) or not eval_csv(d).is_file():
         return False
     markers = [json.loads((d / f"step{i}.done").read_text()) for i in range(len(commands))]
     variant = grid.variants[run.variant]
-    ledger.record(grid, run, commands, prepare_commands(grid), d / f"{EVAL_STEM}.csv",
+    ledger.record(grid, run, commands, prepare_commands(grid), eval_csv(d),
                   output_path(grid, run, variant.metrics), output_path(grid, run, variant.curve), markers)
     return True
 

@@ -31,8 +31,9 @@ def test_runs_and_spread_over_seeds(tmp_path):
 def test_cli_filters_policies_and_names_foreign_files(tmp_path, capsys):
     a = _cells(tmp_path / "s0.csv", "sac", [1.0] * 4, [1.0] * 4)
     (tmp_path / "other.csv").write_text("x,y\n1,2\n")
-    assert seed_table.main([str(a), "--policy", "sac", "--out", str(tmp_path / "t")]) == 0
-    assert (tmp_path / "t.md").read_text().count("| sac |") == 2
+    assert seed_table.main([str(a), "--policy", "sac", "--out", str(tmp_path / "t"), "--name", "sac"]) == 0
+    assert sorted(p.name for p in (tmp_path / "t").iterdir()) == ["sac.md", "sac_runs.csv", "sac_summary.csv"]
+    assert (tmp_path / "t" / "sac.md").read_text().count("| sac |") == 2
     assert seed_table.main([str(a), "--policy", "bc"]) == 2
     assert "no evaluation rows" in capsys.readouterr().err
     assert seed_table.main([str(tmp_path / "other.csv")]) == 2

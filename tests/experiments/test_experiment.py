@@ -342,3 +342,14 @@ def test_sigterm_stops_a_grid_gracefully_and_the_next_run_goes_on(tmp_path):
     again = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=900)
     assert again.returncode == 0, again.stdout + again.stderr
     assert "resumed at epoch" in (run_dir / "step0.log").read_text() and run_state(cfg, plan(cfg)[0]) == "done"
+
+
+def test_a_runs_evaluation_csv_is_read_from_eval_out_or_a_pinned_checkouts_stem(tmp_path):
+    from drivesim.experiments.runner import eval_csv
+
+    assert eval_csv(tmp_path) == tmp_path / "eval" / "eval.csv"  # today's drivesim-eval --out <run_dir>/eval
+    (tmp_path / "eval.csv").write_text("a\n")  # an older checkout read --out as a file stem
+    assert eval_csv(tmp_path) == tmp_path / "eval.csv"
+    (tmp_path / "eval").mkdir()
+    (tmp_path / "eval" / "eval.csv").write_text("a\n")
+    assert eval_csv(tmp_path) == tmp_path / "eval" / "eval.csv"

@@ -68,7 +68,7 @@ def test_ctrl_c_during_evaluation_writes_the_finished_episodes(tmp_path, capsys,
     assert eval_cli.main(["--policy", "expert", "--towns", "Town01", "--starts", "1", "2", "--out", str(out),
                           "--no-progress"]) == 130
     assert "interrupted: tables of the finished episodes" in capsys.readouterr().err
-    rows = (tmp_path / "t.csv").read_text().splitlines()
+    rows = (tmp_path / "t" / "eval.csv").read_text().splitlines()
     assert len(rows) == 2 and "Town01" in rows[1]  # header + the one finished episode
 
 

@@ -43,32 +43,32 @@ def test_tiny_lanekeep_train_then_eval(tmp_path, capsys):
     newest = ckpt.list_checkpoints(run / "checkpoints")[-1]
     assert ckpt.load(newest)["env_cfg"]["sensors"] == TINY_SENSORS
 
-    # drivesim-eval: the checkpoint and the expert in one table, with a video per cell
-    stem = tmp_path / "ev" / "table"
+    # drivesim-eval: the checkpoint and the expert in one table, with a video per cell, in --out
+    out = tmp_path / "ev"
     assert eval_cli.main(["--policy", f"fusion={run}", "expert", "--towns", "Town01", "--starts", "1",
-                          "--max-episode-steps", "15", "--out", str(stem), "--video", "--no-progress"]) == 0
+                          "--max-episode-steps", "15", "--out", str(out), "--video", "--no-progress"]) == 0
     printed = capsys.readouterr().out
     assert f"policy fusion: {newest} (iteration {ckpt.load(newest)['iteration']}," in printed  # which file runs
-    with open(stem.with_suffix(".csv")) as f:
+    assert sorted(p.name for p in out.iterdir()) == ["eval.csv", "eval.md", "videos"]
+    with open(out / "eval.csv") as f:
         cells = {r["policy"]: r for r in csv.DictReader(f)}
     assert set(cells) == {"fusion", "expert"}
     for r in cells.values():
         assert r["town"] == "Town01" and r["start"] == "1" and 0 <= float(r["route_completion"]) <= 1
     # the expert drives its route: at 15 steps it has made progress and not crashed
     assert float(cells["expert"]["route_completion"]) > 0 and float(cells["expert"]["collision_free"]) == 1.0
-    md = stem.with_suffix(".md").read_text()
+    md = (out / "eval.md").read_text()
     assert "Maximum episode reward" in md and "| policy | town | Start 1 |" in md
-    videos = sorted(p.name for p in (tmp_path / "ev" / "videos").glob("*.mp4"))
+    videos = sorted(p.name for p in (out / "videos").glob("*.mp4"))
     assert videos == ["expert_Town01_start1.mp4", "fusion_Town01_start1.mp4"]
 
 
 @pytest.mark.slow
 def test_eval_expert_and_random_one_cell(tmp_path, capsys):
-    stem = tmp_path / "t"
     assert eval_cli.main(["--policy", "expert", "random", "--towns", "Town01", "--starts", "2",
-                          "--max-episode-steps", "200", "--out", str(stem), "--no-progress"]) == 0
+                          "--max-episode-steps", "200", "--out", str(tmp_path), "--no-progress"]) == 0
     out = capsys.readouterr().out
-    with open(stem.with_suffix(".csv")) as f:
+    with open(tmp_path / "eval.csv") as f:
         cells = {r["policy"]: r for r in csv.DictReader(f)}
     expert, rand = cells["expert"], cells["random"]
     # the scripted expert beats uniform random actions on reward and progress
