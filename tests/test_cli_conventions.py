@@ -98,3 +98,14 @@ def test_options_keep_one_spelling_and_files_are_named_file(script, sub):
     usage = out.split("\n\n")[0]
     for flag in ("--json", "--csv"):
         assert not re.search(rf"{flag}(?! FILE)(?![\w-])", usage), f"{flag} takes a FILE"
+
+
+@pytest.mark.parametrize("script,sub", COMMANDS, ids=[" ".join([s, *a]) for s, a in COMMANDS])
+def test_a_seed_option_says_what_it_seeds(script, sub):
+    import re
+
+    _, out, _ = _call(script, [*sub, "--help"])
+    options = out.split("options:", 1)[-1]
+    for match in re.finditer(r"^\s+(--seeds?) [^\n]*\n?((?:\s{10,}[^\n]*\n)*)", options, re.M):
+        text = " ".join(match.group(0).split())
+        assert re.search(r"traffic|training", text), f"{match.group(1)}: say whether it is a traffic or a training seed"

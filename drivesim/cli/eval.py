@@ -62,7 +62,7 @@ def _evaluate(argv: list[str]) -> int:
     p.add_argument("--traffic-density", type=float, default=None)
     p.add_argument("--device", default="cpu")
     p.add_argument("--workers", type=int, default=1, help="cells run in this many processes (one core each)")
-    p.add_argument("--out", default=DEFAULT_OUT,
+    p.add_argument("--out", default=None,
                    help=f"output folder: eval.md, eval.csv and videos/ (a suite: report.md, ...; default "
                    f"{DEFAULT_OUT}, a suite runs/suite/<suite>)")
     p.add_argument("--video", action="store_true", help="MP4 of the first episode of each cell (chase camera)")
@@ -83,6 +83,8 @@ def _evaluate(argv: list[str]) -> int:
             p.error(f"{flag} must be >= 1")
     if args.video_policy and not args.video:
         p.error("--video-policy needs --video")
+    if args.out is None:
+        args.out = f"runs/suite/{Path(args.suite).stem}" if args.suite else DEFAULT_OUT
     require_writable("drivesim-eval", "--out", Path(args.out))
     if args.suite:
         from drivesim.cli import eval_suite

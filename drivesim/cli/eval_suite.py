@@ -37,7 +37,7 @@ def run(args: Any, given: list[str]) -> int:
     from policies.rl.checkpoint import CheckpointError
 
     torch.set_num_threads(1)
-    out = Path(args.out if "--out" in given else f"runs/suite/{Path(args.suite).stem}")
+    out = Path(args.out)
     try:
         suite = load_suite(args.suite)
         full = len(suite.routes)
