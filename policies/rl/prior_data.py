@@ -3,9 +3,11 @@
 
 Two uses, both switched by :class:`PriorDataConfig` (``train.prior_data``):
 
-- **into the replay** (RLPD, Ball et al. 2023): the recorded transitions (executed action,
+- **beside the online data** (RLPD, Ball et al. 2023): the recorded transitions (executed action,
   reward, next frame, termination) sit in the replay beside the online ones, so the critic
-  learns from good driving and its recoveries from the first update;
+  learns from good driving and its recoveries from the first update. With ``mix`` > 0 they keep a
+  buffer of their own and every batch draws that share from it (RLPD's symmetric sampling is 0.5),
+  so online data neither dilutes nor overwrites them;
 - **a calibrated critic first** (``critic_updates``): both Q-heads are fitted by regression to
   the episodes' discounted returns-to-go before online training, and copied to the target. A TD
   critic started at zero climbs towards returns of ~80 only a few units per thousand updates;
@@ -37,6 +39,7 @@ class PriorDataConfig:
     batch_size: int = 256
     tail_steps: int = 50  # reward mean for the tail of an episode the step limit cut
     encode_batch: int = 128  # frames per encoder pass while encoding the datasets
+    mix: float = 0.0  # share of each batch from the prior data's own buffer; 0 = prior data in the replay
 
     def validate(self, prefix: str = "prior_data") -> None:
         for i, path in enumerate(self.paths):
@@ -46,6 +49,8 @@ class PriorDataConfig:
             require(getattr(self, name) >= 1, f"{prefix}.{name}", f"must be >= 1, got {getattr(self, name)}")
         require(self.critic_updates >= 0, f"{prefix}.critic_updates", f"must be >= 0, got {self.critic_updates}")
         require(self.paths or not self.critic_updates, f"{prefix}.critic_updates", "needs prior_data.paths")
+        require(0.0 <= self.mix < 1.0, f"{prefix}.mix", f"must be in [0, 1), got {self.mix}")
+        require(self.paths or not self.mix, f"{prefix}.mix", "needs prior_data.paths")
 
 
 def returns_to_go(rewards: np.ndarray, gamma: float, terminated: bool, tail_steps: int) -> np.ndarray:
@@ -153,3 +158,38 @@ def add_to_replay(replay: Any, prior: Mapping[str, torch.Tensor], features_key: 
         replay.add({features_key: prior["features"][s]}, prior["actions"][s], prior["rewards"][s],
                    {features_key: prior["next_features"][s]}, prior["terminated"][s], ended=prior["ended"][s],
                    stride=1)  # consecutive steps of recorded episodes
+
+
+def prior_buffer(like: Any, prior: Mapping[str, torch.Tensor], features_key: str) -> Any:
+    """A replay buffer holding exactly the prior transitions, stored as ``like`` stores its groups."""
+    from policies.rl.replay import ReplayBuffer
+
+    n = len(prior["rewards"])
+    buf = ReplayBuffer(like.spec, like.num_actions, like.device, capacity=n,
+                       memory_budget_gb=1.01 * n * like.bytes_per_transition / 2**30,
+                       compact_float=like.compact_float, compact_min_elements=like.compact_min_elements)
+    add_to_replay(buf, prior, features_key)
+    return buf
+
+
+class MixedSampler:
+    """Batches of which ``round(mix × batch_size)`` transitions come from ``prior`` and the rest
+    from ``online`` (RLPD's symmetric sampling at ``mix`` = 0.5); ``len`` is the online count."""
+
+    def __init__(self, online: Any, prior: Any, mix: float):
+        self.online, self.prior, self.mix = online, prior, mix
+
+    def __len__(self) -> int:
+        return len(self.online)
+
+    def sample(self, batch_size: int, n_step: int = 1, gamma: float = 0.99) -> dict[str, Any]:
+        k = int(round(self.mix * batch_size))
+        parts = [b.sample(m, n_step, gamma) for b, m in ((self.prior, k), (self.online, batch_size - k)) if m]
+        return _concat(parts)
+
+
+def _concat(parts: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    first = parts[0]
+    return {key: _concat([p[key] for p in parts]) if isinstance(first[key], Mapping)
+            else torch.cat([p[key] for p in parts]) for key in first}
+

@@ -54,6 +54,7 @@ class ReplayBuffer:
                                      compact_min_elements=compact_min_elements), "replay")
         self.device = torch.device(device)
         self.spec = dict(obs_spec)
+        self.compact_float, self.compact_min_elements = compact_float, compact_min_elements
         compact = getattr(torch, compact_float)
         # large float groups are compacted; small ones (the state vector) keep full precision
         self.store_dtype = {k: (compact if dt.is_floating_point and math.prod(shape) >= compact_min_elements else dt)

@@ -79,6 +79,7 @@ class OffPolicyRunner:
         replay_spec = {FEATURES: ((self.policy.encoder.out_dim,), torch.float32)} if self.feature_replay \
             else {**self.obs_spec, **self.precomputed}
         self.replay = build_section(self.cfg.replay, "replay", replay_spec, self.num_actions, self.device)
+        self.sampler: Any = self.replay  # a MixedSampler once prior data with a mix is loaded
         self._current: Any = None  # the replay's form of the current observation (see _stored_form)
         self.log_dir = Path(log_dir) if log_dir is not None else None
         self.ckpt_dir = self.log_dir / "checkpoints" if self.log_dir is not None else None
@@ -183,7 +184,7 @@ class OffPolicyRunner:
         self._update_debt -= n_upd
         with torch_threads(threads if n_upd else 0):
             for _ in range(n_upd):
-                batch = self.replay.sample(self.alg.batch_size, self.alg.cfg.n_step, self.alg.gamma)
+                batch = self.sampler.sample(self.alg.batch_size, self.alg.cfg.n_step, self.alg.gamma)
                 for k, v in self.alg.update(batch).items():
                     losses[k].append(v)
                 if self.cfg.check_sync:
@@ -194,14 +195,18 @@ class OffPolicyRunner:
         """``train.prior_data``: encode the datasets' transitions into an empty replay (a resume
         with a saved replay has them already) and, before the first update, fit the critic to
         their returns-to-go. Returns (and keeps in :attr:`prior_report`) what was done."""
-        from policies.rl.prior_data import add_to_replay, fit_critic, load_prior_transitions
+        from policies.rl.prior_data import (MixedSampler, add_to_replay, fit_critic, load_prior_transitions,
+                                            prior_buffer)
 
         cfg, t0 = self.cfg.prior_data, time.time()
         report: dict[str, Any] = {}
-        if len(self.replay) == 0:
+        if len(self.replay) == 0 or cfg.mix:  # a mix keeps them apart: a resume encodes them again
             prior = load_prior_transitions(cfg, self.policy.encoder, self.obs_spec, self.alg.gamma, self.device,
                                            getattr(self.env, "state_layout", None))
-            add_to_replay(self.replay, prior, FEATURES)
+            if cfg.mix:
+                self.sampler = MixedSampler(self.replay, prior_buffer(self.replay, prior, FEATURES), cfg.mix)
+            else:
+                add_to_replay(self.replay, prior, FEATURES)
             report.update(transitions=len(prior["rewards"]), encode_seconds=time.time() - t0)
             if cfg.critic_updates and self.alg.num_updates == 0:
                 gen = torch.Generator().manual_seed(int(self.cfg.seed))
@@ -210,7 +215,8 @@ class OffPolicyRunner:
         self.prior_report = report
         if self.rank == 0 and report:
             fit = report.get("critic_fit")
-            print(f"prior data: {report['transitions']} transitions from {len(cfg.paths)} dataset(s) in the replay"
+            where = f"in their own buffer, {cfg.mix:.0%} of each batch" if cfg.mix else "in the replay"
+            print(f"prior data: {report['transitions']} transitions from {len(cfg.paths)} dataset(s) {where}"
                   f" (encoded in {report['encode_seconds']:.0f} s)" + (
                       f"; critic fitted to their returns-to-go in {cfg.critic_updates} updates: loss "
                       f"{fit['first_loss']:.1f} -> {fit['last_loss']:.2f}, mean Q {fit['q_mean']:.1f} "

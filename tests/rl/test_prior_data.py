@@ -97,3 +97,31 @@ def test_prior_transitions_take_the_runs_state_entries_by_name(tmp_path):
     with pytest.raises(ValueError, match="sensor group 'state'"):  # without the layout: refused by shape
         load_prior_transitions(cfg, lambda obs: obs["state"], {"state": ((3,), torch.float32)}, 0.9,
                                torch.device("cpu"))
+
+
+def test_a_mix_draws_its_share_of_every_batch_from_the_prior_buffer(pendulum_dataset):
+    root, _ = pendulum_dataset
+    env = GymnasiumVecEnv("Pendulum-v1", num_envs=1, seed=0)
+    cfg = pendulum_cfg(learning_starts=20, random_steps=30, policy={"freeze_encoder": True},
+                       algorithm={"batch_size": 32}, prior_data={"paths": [str(root)], "mix": 0.25})
+    runner = OffPolicyRunner(env, cfg, None, "cpu")
+    runner.learn(30)  # random online steps, then updates on mixed batches
+    prior = runner.sampler.prior
+    online = runner.total_env_steps
+    assert runner.alg.num_updates > 0 and online >= 30
+    assert len(prior) == 99 and len(runner.replay) == len(runner.sampler) == online  # kept apart
+    marks = {tuple(r.tolist()) for r in prior.obs["features"]}  # the recorded states
+    for _ in range(5):
+        batch = runner.sampler.sample(32)
+        from_prior = sum(tuple(r.tolist()) in marks for r in batch["obs"]["features"])
+        assert from_prior == 8 and batch["actions"].shape == (32, 1)  # round(0.25 x 32), counted
+    env.close()
+
+
+def test_a_mix_needs_prior_data_and_a_share_below_one(tmp_path):
+    (tmp_path / "episodes").mkdir()
+    with pytest.raises(ValueError, match=r"prior_data.mix: must be in \[0, 1\), got 1.0"):
+        train_config({"policy": {"fusion": None, "freeze_encoder": True},
+                      "prior_data": {"paths": [str(tmp_path)], "mix": 1.0}})
+    with pytest.raises(ValueError, match="prior_data.mix: needs prior_data.paths"):
+        train_config({"prior_data": {"mix": 0.5}})
