@@ -29,7 +29,7 @@ def run(args: Any, given: list[str]) -> int:
     import torch
 
     from drivesim.evaluation.suite import load_suite, verify_routes
-    from drivesim.evaluation.suite_report import write_report
+    from drivesim.evaluation.suite_report import suite_cells, write_report
     from drivesim.evaluation.suite_run import read_episodes, run_suite, start_run
     from drivesim.experiments.provenance import code_state, code_text, path_digest
     from policies.evaluation import policy_label, resolve_policy
@@ -90,6 +90,7 @@ def run(args: Any, given: list[str]) -> int:
         held = f"NOT HELD OUT: {describe(seen[label])}" if seen[label] else "every route held out"
         header.append(f"Policy `{label}`: {src['source']}{digest}; {held}.")
     summary = write_report(out, suite, records, list(labelled), header, seen)
+    suite_cells(records).to_csv(out / "eval.csv", index=False)  # the cell table other tools read
     print((out / "report.md").read_text())
     incomplete = [label for label, p in summary["policies"].items() if not p["complete"]]
     if incomplete:

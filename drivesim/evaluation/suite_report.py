@@ -133,3 +133,22 @@ def write_report(out: Path, suite: Suite, records: list[dict[str, Any]], labels:
         for r in sorted(records, key=lambda r: (r["policy"], r["route_id"], r["traffic_seed"])):
             w.writerow({k: (f"{r[k]:.4f}" if isinstance(r[k], float) else r[k]) for k in keys})
     return summary
+
+
+def suite_cells(records: Iterable[dict[str, Any]]) -> Any:
+    """The episodes as drivesim-eval's cell table (``eval.csv``): one row per policy × route, the
+    route's town as ``town`` and its id as ``start`` (a string, where a towns × starts table has
+    1-4), each route's traffic seeds its ``episodes``: the file a grid's ledger records per run."""
+    import dataclasses
+
+    from drivesim.evaluation.rollout import EpisodeResult
+    from drivesim.evaluation.tables import cell_table
+
+    names = {f.name for f in dataclasses.fields(EpisodeResult)} - {"town", "start", "seed"}
+    results: dict[str, list[EpisodeResult]] = {}
+    for r in records:
+        fields = {k: r[k] for k in names if k in r}
+        results.setdefault(r["policy"], []).append(
+            EpisodeResult(town=r["town"], start=r["route_id"], seed=r["traffic_seed"], **fields))
+    return cell_table(results)
+

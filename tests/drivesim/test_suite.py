@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import yaml
 
@@ -200,6 +201,11 @@ def test_a_killed_suite_evaluation_continues_where_it_stopped(tmp_path):
     assert summary["policies"]["random"]["complete"] and summary["suite"] == "test@1"
     assert math.isclose(summary["policies"]["random"]["total"]["route_completion"],
                         sum(r["route_completion"] for r in after) / 6)
+    cells = pd.read_csv(out / "eval.csv")  # the cell table: a route per cell, its traffic seeds its episodes
+    assert sorted(cells["start"]) == sorted({r["route_id"] for r in after}) and set(cells["episodes"]) == {3}
+    for _, cell in cells.iterrows():
+        mine = [r["route_completion"] for r in after if r["route_id"] == cell["start"]]
+        assert cell["policy"] == "random" and math.isclose(cell["route_completion"], sum(mine) / 3)
 
 
 def test_shipped_training_data_never_holds_a_suite_town_or_held_out_weather():
