@@ -57,7 +57,10 @@ NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 @dataclass
 class EvaluationConfig:
     """The cells every run is evaluated on: towns × starts, ``episodes`` traffic seeds each
-    (``traffic_seed``, ``traffic_seed + 1``, ...). ``train_cells`` are marked in the tables."""
+    (``traffic_seed``, ``traffic_seed + 1``, ...). ``train_cells`` are marked in the tables.
+    ``suite`` (a benchmark suite, ``dev`` / ``test`` or a file) replaces the towns × starts: its
+    routes, weathers and traffic seeds are fixed by the suite, each route is a cell, and no cell is
+    a training cell (a suite is held out; ``drivesim-eval --suite`` refuses a policy that saw it)."""
 
     env_id: str = "DriveSim-LaneKeep-v0"
     towns: tuple[str, ...] = ("Town01",)
@@ -66,8 +69,17 @@ class EvaluationConfig:
     episodes: int = 2
     max_episode_steps: int = 3000
     train_cells: tuple[tuple[str, int], ...] = ()
+    suite: str = ""
 
     def validate(self, prefix: str) -> None:
+        if self.suite:
+            from drivesim.evaluation.suite import load_suite
+
+            require(not self.train_cells, f"{prefix}.train_cells", "a suite is held out: it has no training cells")
+            try:
+                load_suite(self.suite)
+            except (ValueError, OSError) as e:
+                raise config_error(f"{prefix}.suite", str(e)) from None
         require(bool(self.towns), f"{prefix}.towns", "must not be empty")
         for i, start in enumerate(self.starts):
             require(1 <= start <= 4, f"{prefix}.starts[{i}]", f"must be 1-4, got {start}")
@@ -126,6 +138,7 @@ class GridConfig:
         at = f"{prefix}." if prefix else ""
         require(NAME.fullmatch(self.name) is not None, f"{at}name", "letters, digits, '_', '.', '-' only")
         require(bool(self.variants), f"{at}variants", "must name at least one variant")
+        self.evaluation.validate(f"{at}evaluation")  # nested configs are built unvalidated
         _check_steps(self.prepare, f"{at}prepare", ("grid_dir",))
         for name, variant in self.variants.items():
             require(NAME.fullmatch(name) is not None, f"{at}variants.{name}", "letters, digits, '_', '.', '-' only")

@@ -67,8 +67,9 @@ def report_metrics(df: pd.DataFrame) -> dict[str, str]:
 
 
 def training_cells(grid: GridConfig) -> set[tuple[str, int]]:
-    """The (town, start) cells the grid's variants train on (``evaluation.train_cells``)."""
-    return {(t, int(s)) for t, s in grid.evaluation.train_cells}
+    """The (town, start) cells the grid's variants train on (``evaluation.train_cells``); starts as
+    strings, since a suite's cells are routes named by their ids."""
+    return {(t, str(s)) for t, s in grid.evaluation.train_cells}
 
 
 def traffic_seeds(df: pd.DataFrame) -> int:
@@ -101,20 +102,33 @@ def cell_table(df: pd.DataFrame, grid: GridConfig, metric: str) -> pd.DataFrame:
     :data:`MIN_SEEDS` seeds, else the seeds' range (``*`` = a training cell)."""
     train = training_cells(grid)
     rows = []
+    if grid.evaluation.suite:
+        return route_cells(df, metric)
     for (variant, town), part in df.groupby(["variant", "town"], sort=False):
         row = {"variant": variant, "town": town}
         for start in grid.evaluation.starts:
-            values = part[part["start"] == start][metric].dropna().to_numpy()
-            mark = "*" if (town, start) in train else ""
+            values = part[part["start"].astype(str) == str(start)][metric].dropna().to_numpy()
+            mark = "*" if (town, str(start)) in train else ""
             row[f"Start {start}"] = f"{summarise(values).text()}{mark}" if len(values) else "–"
         row["seeds"] = int(part["seed"].nunique())
         rows.append(row)
     return pd.DataFrame(rows)
 
 
+def route_cells(df: pd.DataFrame, metric: str) -> pd.DataFrame:
+    """A suite grid's cell table: rows variant × route (its town and id), the mean over seeds."""
+    rows = [{"variant": variant, "town": town, "route": route,
+             "over seeds": summarise(part[metric].dropna().to_numpy()).text(), "seeds": int(part["seed"].nunique())}
+            for (variant, town, route), part in df.groupby(["variant", "town", "start"], sort=False)]
+    return pd.DataFrame(rows)
+
+
 def town_groups(df: pd.DataFrame, grid: GridConfig) -> dict[str, list[str]]:
-    """Each town alone, then the towns no run trained on together (the generalisation claim)."""
+    """Each town alone, then the towns no run trained on together (the generalisation claim); a
+    suite's routes all together (they are held out)."""
     towns = list(dict.fromkeys(df["town"]))
+    if grid.evaluation.suite:
+        return {f"suite {grid.evaluation.suite}: every route": towns}
     groups = {t: [t] for t in towns}
     trained = {t for t, _ in training_cells(grid)}
     unseen = [t for t in towns if t not in trained]
@@ -188,7 +202,7 @@ def endings_table(df: pd.DataFrame, grid: GridConfig) -> pd.DataFrame:
     if not set(columns) <= set(df.columns):
         return pd.DataFrame()
     train = training_cells(grid)
-    is_train = pd.Series([(t, int(s)) in train for t, s in zip(df["town"], df["start"])], index=df.index)
+    is_train = pd.Series([(t, str(s)) in train for t, s in zip(df["town"], df["start"])], index=df.index)
     rows = []
     for variant in dict.fromkeys(df["variant"]):
         for where, mask in (("training cells", is_train), ("other cells", ~is_train)):
@@ -211,7 +225,7 @@ def route_table(df: pd.DataFrame, grid: GridConfig) -> pd.DataFrame:
     for r in route_rows(list(dict.fromkeys(df["town"]))):
         if r["start"] not in grid.evaluation.starts:
             continue
-        mark = "*" if (r["town"], r["start"]) in train else ""
+        mark = "*" if (r["town"], str(r["start"])) in train else ""
         row = {"town": r["town"], "start": f"{r['start']}{mark}",
                "junctions (command @ fraction of the route)": r["junctions"] or "–"}
         for variant in dict.fromkeys(df["variant"]):
@@ -303,7 +317,7 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
             lines += ["Against the first variant, paired by training seed and cell (p: exact two-sided tests over "
                       "the seeds' mean differences; the seed × cell pairs' sign test treats pairs as independent, "
                       "which they are not, and is for reading only):", "", markdown(comparison), ""]
-    if not df.empty and "route_completion" in df:
+    if not df.empty and "route_completion" in df and not grid.evaluation.suite:
         lines += ["## Where the routes turn", "",
                   "Each cell's route: the command at each junction it crosses and where, as a fraction of the "
                   "route (`drivesim-render routes`), beside each variant's route completion there.", "",

@@ -20,8 +20,8 @@ def headline_metric(df: pd.DataFrame) -> str | None:
 
 def _groups(df: pd.DataFrame, grid: GridConfig) -> dict[str, pd.Series]:
     """Masks of the rows: the training cells, then the cells of towns no run trained on."""
-    train = {(t, int(s)) for t, s in grid.evaluation.train_cells}
-    cell = pd.Series([(t, int(s)) in train for t, s in zip(df["town"], df["start"])], index=df.index)
+    train = {(t, str(s)) for t, s in grid.evaluation.train_cells}  # a suite's cells are route ids
+    cell = pd.Series([(t, str(s)) in train for t, s in zip(df["town"], df["start"])], index=df.index)
     trained_towns = {t for t, _ in train}
     groups = {}
     if cell.any():

@@ -57,11 +57,12 @@ def step_commands(grid: GridConfig, run: Run) -> list[list[str]]:
     values = {"seed": run.seed, "run_dir": str(run.run_dir), "variant": run.variant, "grid_dir": str(grid.grid_dir)}
     variant = grid.variants[run.variant]
     commands = [[PROGRAMS[step[0]], *(arg.format(**values) for arg in step[1:])] for step in variant.steps]
-    ev = grid.evaluation
-    commands.append([PROGRAMS["drivesim-eval"], "--env-id", ev.env_id,
-                     "--policy", f"{run.variant}={variant.policy.format(**values)}",
-                     "--towns", *ev.towns, "--starts", *map(str, ev.starts), "--episodes", str(ev.episodes),
-                     "--seed", str(ev.traffic_seed), "--max-episode-steps", str(ev.max_episode_steps),
+    ev, policy = grid.evaluation, f"{run.variant}={variant.policy.format(**values)}"
+    # the towns × starts command stays as grids recorded it: --env-id, then --policy, then the cells
+    where = ["--suite", ev.suite] if ev.suite else [
+        "--env-id", ev.env_id, "--towns", *ev.towns, "--starts", *map(str, ev.starts), "--episodes", str(ev.episodes),
+        "--seed", str(ev.traffic_seed), "--max-episode-steps", str(ev.max_episode_steps)]
+    commands.append([PROGRAMS["drivesim-eval"], *where[:2], "--policy", policy, *where[2:],
                      "--workers", "1", "--no-progress", "--out", str(run.run_dir / EVAL_DIR)])
     return commands
 

@@ -353,3 +353,31 @@ def test_a_runs_evaluation_csv_is_read_from_eval_out_or_a_pinned_checkouts_stem(
     (tmp_path / "eval").mkdir()
     (tmp_path / "eval" / "eval.csv").write_text("a\n")
     assert eval_csv(tmp_path) == tmp_path / "eval" / "eval.csv"
+
+
+def test_a_grid_evaluated_on_a_suite_drives_its_routes_and_reports_each_route(tmp_path):
+    suite_eval = {"suite": "dev"}
+    with pytest.raises(ValueError, match="^evaluation.train_cells: a suite is held out"):
+        grid_config({**_grid(tmp_path, {"bc": {"policy": "expert"}}), "evaluation": {**suite_eval, "train_cells": [["Town02", 1]]}})
+    with pytest.raises(ValueError, match="^evaluation.suite"):
+        grid_config({**_grid(tmp_path, {"bc": {"policy": "expert"}}), "evaluation": {"suite": "no_such_suite"}})
+    grid = grid_config({**_grid(tmp_path, {"bc": {"policy": "expert"}}, seeds=(1, 2, 3)), "evaluation": suite_eval})
+    run = plan(grid)[0]
+    assert step_commands(grid, run)[-1] == ["drivesim.cli.eval", "--suite", "dev", "--policy", "bc=expert", "--workers",
+                                            "1", "--no-progress", "--out", str(run.run_dir / "eval")]
+    for k, run in enumerate(plan(grid)):  # suite runs' cell tables, as drivesim-eval --suite writes them
+        (run.run_dir / "eval").mkdir(parents=True)
+        (run.run_dir / "step0.done").write_text(json.dumps({"command": step_commands(grid, run)[0], "seconds": 1.0}))
+        pd.DataFrame([{"policy": "bc", "town": town, "start": route, "episodes": 3, "route_completion": rc + 0.1 * k,
+                       "driving_score": 0.5} for town, route, rc in (("random:900", "dev-000", 0.5),
+                                                                      ("Town02", "dev-001", 0.2))]
+                     ).to_csv(run.run_dir / "eval" / "eval.csv", index=False)
+    text = write_report(grid, tmp_path / "report", "test").read_text()
+    assert "| bc | random:900 | dev-000 | 0.600 (3 seeds: 0.500–0.700) | 3 |" in text
+    assert "| bc | Town02 | dev-001 | 0.300 (3 seeds: 0.200–0.400) | 3 |" in text
+    assert "suite dev: every route" in text and "Where the routes turn" not in text and "*" not in text.split("## ")[-1]
+
+
+def test_the_evaluation_section_is_validated_with_the_grid(tmp_path):
+    with pytest.raises(ValueError, match=r"^evaluation.starts\[0\]: must be 1-4, got 7"):
+        grid_config({**_grid(tmp_path, {"bc": {"policy": "expert"}}), "evaluation": {**EVAL, "starts": [7]}})
