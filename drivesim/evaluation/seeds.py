@@ -59,7 +59,9 @@ def per_run(cells: pd.DataFrame) -> pd.DataFrame:
     for (group, run, town), c in cells.groupby(["group", "run", "town"], sort=False):
         w = c.episodes.astype(float)
         row = {"group": group, "run": run, "town": town}
-        row.update({f"start{int(s)}": float(rc) for s, rc in zip(c.start, c.route_completion)})
+        # a start point 1-4, or a suite route's id (drivesim-eval --suite writes a cell per route)
+        row.update({f"start{int(s) if str(s).isdigit() else s}": float(rc)
+                    for s, rc in zip(c.start, c.route_completion)})
         row.update(route_completion=float((c.route_completion * w).sum() / w.sum()),
                    collision_free=float((c.collision_free * w).sum() / w.sum()),
                    driving_score=float((c.driving_score * w).sum() / w.sum()), episodes=int(w.sum()))
@@ -89,12 +91,11 @@ def seed_tables_markdown(runs: pd.DataFrame, summary: pd.DataFrame) -> str:
     lines = ["| policy | run | town | " + " | ".join(s.replace("start", "Start ") for s in starts) +
              " | mean | collision-free | driving score |" + titles,
              "|---|---|---|" + "---|" * (len(starts) + 3 + len(shares))]
-    for r in runs.itertuples(index=False):
-        d = r._asdict()
+    for d in runs.to_dict("records"):  # (a route id is no identifier: itertuples would rename it)
         cells = " | ".join("" if pd.isna(d[s]) else f"{d[s]:.2f}" for s in starts)
         extra = "".join(f" {d[k]:.1%} |" for k in shares)
-        lines.append(f"| {r.group} | {r.run} | {r.town} | {cells} | {r.route_completion:.1%} | "
-                     f"{r.collision_free:.0%} of {r.episodes} | {r.driving_score:.2f} |{extra}")
+        lines.append(f"| {d['group']} | {d['run']} | {d['town']} | {cells} | {d['route_completion']:.1%} | "
+                     f"{d['collision_free']:.0%} of {d['episodes']} | {d['driving_score']:.2f} |{extra}")
     share_titles = "".join(f" {SHARE_TITLES[k]} (mean ± std, range) |" for k in shares)
     lines += ["", "| policy | town | runs | route completion (mean ± std, worst) | collision-free (mean ± std, worst) "
               "| driving score (mean ± std) |" + share_titles,

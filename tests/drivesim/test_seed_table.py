@@ -57,3 +57,21 @@ def test_follow_gap_shares_are_carried_per_run_and_across_runs(tmp_path):
     # a LaneKeep table has no such columns, and none appear
     c = _cells(tmp_path / "lk.csv", "sac", [1.0] * 4, [1.0] * 4)
     assert "in the gap" not in seed_tables_markdown(per_run(read_runs([c])), across_runs(per_run(read_runs([c]))))
+
+
+def test_a_suite_runs_cell_table_is_tabulated_with_a_column_per_route(tmp_path):
+    from drivesim.evaluation.suite_report import suite_cells
+
+    base = dict(episode_return=1.0, steps=100, collisions_vehicle=0, collisions_static=0, lane_invasions=0,
+                off_road=False, success=True, red_lights=0, collisions_pedestrian=0, ended_by="success", extra={})
+    files = []
+    for seed in range(2):
+        records = [dict(policy="bc", route_id=f"test-{k:03d}", traffic_seed=t, town=f"random:{900 + k % 2}",
+                        route_completion=0.5 + 0.1 * k + 0.05 * seed, driving_score=0.5, **base)
+                   for k in range(3) for t in range(3)]
+        files.append(tmp_path / f"s{seed}.csv")
+        suite_cells(records).to_csv(files[-1], index=False)
+    assert seed_table.main([*map(str, files), "--out", str(tmp_path / "t")]) == 0
+    text = (tmp_path / "t" / "seed_table.md").read_text()
+    assert "| Start test-000 | Start test-001 | Start test-002 |" in text
+    assert "| bc | s0:bc | random:900 | 0.50 |  | 0.70 | 60.0% | 100% of 6 | 0.50 |" in text
