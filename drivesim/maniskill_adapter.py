@@ -67,15 +67,21 @@ def set_elapsed_steps(env: Any, value: torch.Tensor) -> None:
     env._elapsed_steps[:] = value.to(env.device)
 
 
-def requested_max_episode_steps() -> Any:
-    """The ``max_episode_steps`` passed to the ``gym.make`` call that is building this env, or
-    None. gymnasium hands it to the ``TimeLimit`` wrapper after the env is built, so a bad value
-    would only fail after the whole scene; ManiSkill's own ``TimeLimitWrapper`` reads it from the
-    caller's frame the same way, for want of any other channel."""
+def gymnasium_make_frame() -> Any:
+    """The frame of the ``gym.make`` call that is building this env, or None. gymnasium passes an
+    env neither ``make``'s ``max_episode_steps`` nor who called ``make``; ManiSkill's own
+    ``TimeLimitWrapper`` reads the caller's frame the same way, for want of any other channel."""
     frame = sys._getframe(1)
+    registration = os.path.join("gymnasium", "envs", "registration.py")
     while frame is not None:
-        code = frame.f_code
-        if code.co_name == "make" and code.co_filename.endswith(os.path.join("gymnasium", "envs", "registration.py")):
-            return frame.f_locals.get("max_episode_steps")
+        if frame.f_code.co_name == "make" and frame.f_code.co_filename.endswith(registration):
+            return frame
         frame = frame.f_back
     return None
+
+
+def requested_max_episode_steps() -> Any:
+    """The ``max_episode_steps`` passed to the ``gym.make`` call that is building this env, or
+    None (gymnasium hands it to the ``TimeLimit`` wrapper only after the whole scene is built)."""
+    frame = gymnasium_make_frame()
+    return None if frame is None else frame.f_locals.get("max_episode_steps")

@@ -32,6 +32,7 @@ from typing import Sequence
 import gymnasium as gym
 import torch
 
+from drivesim.cli.output_paths import require_writable
 from drivesim.cli.program import program_parser
 from scenes.configtools import deep_update, parse_overrides
 
@@ -153,9 +154,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     other = _kwargs("--compare", args.compare) if args.compare is not None else {}
     if kwargs is None or other is None:
         return 2
-    if args.json is not None and not args.json.parent.is_dir():
-        print(f"drivesim-bench env: error: --json: no folder {args.json.parent}", file=sys.stderr)
-        return 2
+    if args.json is not None:
+        require_writable("drivesim-bench env", "--json", args.json.parent)
     if args.compare is not None:
         r = compare(args.env_id, kwargs, deep_update(kwargs, other), args.steps, args.warmup)
         print(f"{args.env_id}: median step {r['median_ms_a']:.2f} ms ({' '.join(args.overrides) or 'as given'}) vs "

@@ -13,7 +13,7 @@ RGB, depth (turbo colour map, 0-100 m), the semantic classes (when on) and the L
 above (ego frame, colour = height); a line of text with the step, speed, route completion,
 the traffic light and the infractions so far. A checkpoint or BC file drives with the sensors
 it was trained with; ``expert`` and ``random`` with the env's default sensors plus the
-semantic camera (``--sensors`` replaces them).
+semantic camera (``sensors.*`` items change them).
 """
 from __future__ import annotations
 
@@ -25,17 +25,11 @@ from typing import Any
 import numpy as np
 
 from drivesim.cli.output_paths import require_writable
-from drivesim.cli.program import program_parser
+from drivesim.cli.program import program_parser, start_or_random
 from scenes.configtools import deep_update, parse_overrides
 
 PANEL = 192  # px, the side of each sensor panel
 LIGHT = {-1: "-", 0: "green", 1: "amber", 2: "red"}
-
-
-def _start(text: str) -> str:
-    if text not in ("1", "2", "3", "4", "random"):
-        raise argparse.ArgumentTypeError(f"must be 1-4 or random, got {text!r}")
-    return text
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
@@ -45,7 +39,7 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--policy", default="expert", help="expert, random, a checkpoint file or run dir, a BC file")
     p.add_argument("--env-id", default="DriveSim-LaneKeep-v0")
     p.add_argument("--towns", nargs="+", default=["Town01"])
-    p.add_argument("--starts", nargs="+", type=_start, default=["1"],
+    p.add_argument("--starts", nargs="+", type=start_or_random, default=[1],
                    help="1-4 or random (Navigate: random draws a route)")
     p.add_argument("--seeds", nargs="+", type=int, default=[0], help="the episodes' traffic seeds")
     p.add_argument("--max-episode-steps", dest="max_steps", type=int, default=3000, help="the episode's step limit")
@@ -60,7 +54,7 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     return args
 
 
-def video_name(env_id: str, town: str, start: str, seed: int) -> str:
+def video_name(env_id: str, town: str, start: int | str, seed: int) -> str:
     """``LaneKeep_Town01_start1_seed0.mp4``: the task, town, start and seed of one episode."""
     task = env_id.removeprefix("DriveSim-").rsplit("-v", 1)[0]
     return f"{task}_{town.replace(':', '_').replace('/', '_')}_start{start}_seed{seed}.mp4"
@@ -154,14 +148,14 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _record(spec: Any, args: argparse.Namespace, kwargs: dict, town: str, start: str, seed: int) -> int:
+def _record(spec: Any, args: argparse.Namespace, kwargs: dict, town: str, start: int | str, seed: int) -> int:
     """One episode to ``--out``; 2 when the env refuses its kwargs."""
     import gymnasium as gym
     import imageio.v2 as imageio
     import torch
 
     try:
-        env = gym.make(args.env_id, town=town, start=start if start == "random" else int(start), **kwargs,
+        env = gym.make(args.env_id, town=town, start=start, **kwargs,
                        max_episode_steps=args.max_steps, render_mode="rgb_array")
     except ValueError as e:
         print(f"drivesim-render video: error: {e}", file=sys.stderr)

@@ -15,27 +15,17 @@ A policy is ``expert`` (the scripted driver), ``random``, a checkpoint file, or 
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 from typing import Any
 
 from drivesim.cli.output_paths import require_writable
-from drivesim.cli.program import dispatch, lazy_main, program_parser
+from drivesim.cli.program import dispatch, lazy_main, program_parser, start_or_random
 
 #: where the tables go when --out is not given: under the git-ignored runs/
 DEFAULT_OUT = "runs/eval"
 #: the tables' file stem inside --out: <out>/eval.md and <out>/eval.csv
 TABLE_STEM = "eval"
-
-
-def _start(value: str) -> Any:
-    if value == "random":
-        return value
-    v = int(value)
-    if not 1 <= v <= 4:
-        raise argparse.ArgumentTypeError(f"start must be 1-4 or random, got {value}")
-    return v
 
 
 #: sub-command -> (what it does, its main)
@@ -54,7 +44,7 @@ def _evaluate(argv: list[str]) -> int:
                    help="expert, random, a checkpoint file or run dir, a BC file (bc.pt); label=spec to name a row")
     p.add_argument("--env-id", default="DriveSim-LaneKeep-v0")
     p.add_argument("--towns", nargs="+", default=["Town01", "Town02"])
-    p.add_argument("--starts", nargs="+", type=_start, default=[1, 2, 3, 4])
+    p.add_argument("--starts", nargs="+", type=start_or_random, default=[1, 2, 3, 4])
     p.add_argument("--episodes", type=int, default=1, help="episodes per cell (seeds seed..seed+n-1)")
     p.add_argument("--seed", type=int, default=0,
                    help="traffic seed of each cell's first episode (the n episodes take seed..seed+n-1)")

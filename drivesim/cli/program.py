@@ -40,6 +40,22 @@ def program_parser(prog: str, doc: str, subcommands: Mapping[str, str] | None = 
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
 
 
+def start_point(text: str) -> int:
+    """An argparse type: a town's start point, 1-4."""
+    if text not in ("1", "2", "3", "4"):
+        raise argparse.ArgumentTypeError(f"must be 1-4, got {text!r}")
+    return int(text)
+
+
+def start_or_random(text: str) -> int | str:
+    """An argparse type: a start point 1-4, or ``random`` (Navigate draws a route)."""
+    if text == "random":
+        return text
+    if text not in ("1", "2", "3", "4"):
+        raise argparse.ArgumentTypeError(f"must be 1-4 or random, got {text!r}")
+    return int(text)
+
+
 def lazy_main(module: str) -> Callable[[list[str]], int]:
     """``module``'s ``main``, imported only when the sub-command runs (so one program's help
     does not import every sub-command's dependencies)."""

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from drivesim.cli.output_paths import require_writable
-from drivesim.cli.program import dispatch, lazy_main, program_parser
+from drivesim.cli.program import dispatch, lazy_main, program_parser, start_point
 
 
 def _parse(argv: list[str] | None) -> argparse.Namespace:
@@ -29,7 +29,7 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
                        usage="drivesim-render [{dataset,video,routes}] [options]")
     p.add_argument("--towns", nargs="+", default=["Town01"],
                    help="presets (Town01..Town04), 'random:SEED' or TownSpec .yaml files (default Town01)")
-    p.add_argument("--starts", nargs="+", type=_start, default=[1, 2, 3, 4], help="start points 1-4 (default all)")
+    p.add_argument("--starts", nargs="+", type=start_point, default=[1, 2, 3, 4], help="start points 1-4 (default all)")
     p.add_argument("--out", default="outputs/render", help="output folder (a sub-folder per town is made)")
     p.add_argument("--width", type=int, default=320)
     p.add_argument("--height", type=int, default=320)
@@ -46,12 +46,6 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     if not 0 < args.fov < 180:
         p.error("--fov must be in (0, 180) degrees")
     return args
-
-
-def _start(text: str) -> int:
-    if text not in ("1", "2", "3", "4"):
-        raise argparse.ArgumentTypeError(f"must be 1-4, got {text!r}")
-    return int(text)
 
 
 def save_depth_png(depth: np.ndarray, path: Path, max_depth: float, title: str) -> None:
@@ -184,7 +178,7 @@ def _render(argv: list[str]) -> int:
     return 0
 
 
-def _render_town(name: str, town, args: argparse.Namespace) -> Path:
+def _render_town(name: str, town, args: argparse.Namespace) -> None:
     """The map and each start's pictures of one town, in its own sub-folder of ``--out``."""
     import imageio.v2 as imageio
 
@@ -210,7 +204,6 @@ def _render_town(name: str, town, args: argparse.Namespace) -> Path:
         for i, k in enumerate(args.starts, 1):
             paths = render_sensors(name, k, out / f"start{k}_sensors")
             print(f"[render] sensors from Start {k} ({i}/{len(args.starts)}): {', '.join(str(p) for p in paths)}")
-    return out
 
 
 if __name__ == "__main__":

@@ -18,12 +18,13 @@ ManiSkill's own batched vector env stays one call away: ``ManiSkillVectorEnv(gym
 from __future__ import annotations
 
 import os
-import sys
 from functools import partial
 from typing import Any
 
 import gymnasium as gym
 from gymnasium.envs.registration import WrapperSpec
+
+from drivesim.maniskill_adapter import gymnasium_make_frame
 
 TIME_LIMIT_ENTRY_POINT = "drivesim.envs.gym_spec:time_limit_for"
 _MANISKILL_TIME_LIMIT = "mani_skill.utils.registration:TimeLimitWrapper"
@@ -55,17 +56,10 @@ def make_drivesim_env(env_id: str, **kwargs: Any) -> gym.Env:
 def building_for_make_vec() -> bool:
     """Whether this env is one of the single envs that ``gym.make_vec`` is building. gymnasium's
     ``make_vec`` builds each by calling ``gym.make`` from a local ``create_single_env`` and passes
-    no other sign of it, so the call stack is read (as ManiSkill reads ``gym.make``'s
-    ``max_episode_steps``). In an ``AsyncVectorEnv`` worker that function arrives through
-    cloudpickle, without its file name: only its name is compared."""
-    frame = sys._getframe(1)
-    registration = os.path.join("gymnasium", "envs", "registration.py")
-    while frame is not None:
-        code = frame.f_code
-        if code.co_name == "make" and code.co_filename.endswith(registration):
-            return frame.f_back is not None and frame.f_back.f_code.co_name == "create_single_env"
-        frame = frame.f_back
-    return False
+    no other sign of it, so the call stack is read. In an ``AsyncVectorEnv`` worker that function
+    arrives through cloudpickle, without its file name: only its name is compared."""
+    frame = gymnasium_make_frame()
+    return frame is not None and frame.f_back is not None and frame.f_back.f_code.co_name == "create_single_env"
 
 
 def time_limit_for(env: gym.Env, max_episode_steps: int | None) -> gym.Env:

@@ -107,7 +107,7 @@ def cell_table(df: pd.DataFrame, grid: GridConfig, metric: str) -> pd.DataFrame:
     for (variant, town), part in df.groupby(["variant", "town"], sort=False):
         row = {"variant": variant, "town": town}
         for start in grid.evaluation.starts:
-            values = part[part["start"].astype(str) == str(start)][metric].dropna().to_numpy()
+            values = part[part["start"] == start][metric].dropna().to_numpy()
             mark = "*" if (town, str(start)) in train else ""
             row[f"Start {start}"] = f"{summarise(values).text()}{mark}" if len(values) else "–"
         row["seeds"] = int(part["seed"].nunique())

@@ -58,11 +58,12 @@ def step_commands(grid: GridConfig, run: Run) -> list[list[str]]:
     variant = grid.variants[run.variant]
     commands = [[PROGRAMS[step[0]], *(arg.format(**values) for arg in step[1:])] for step in variant.steps]
     ev, policy = grid.evaluation, f"{run.variant}={variant.policy.format(**values)}"
-    # the towns × starts command stays as grids recorded it: --env-id, then --policy, then the cells
-    where = ["--suite", ev.suite] if ev.suite else [
-        "--env-id", ev.env_id, "--towns", *ev.towns, "--starts", *map(str, ev.starts), "--episodes", str(ev.episodes),
-        "--seed", str(ev.traffic_seed), "--max-episode-steps", str(ev.max_episode_steps)]
-    commands.append([PROGRAMS["drivesim-eval"], *where[:2], "--policy", policy, *where[2:],
+    # a towns × starts command stays as grids recorded it: --env-id, --policy, then the cells
+    cells = [] if ev.suite else ["--towns", *ev.towns, "--starts", *map(str, ev.starts), "--episodes",
+                                 str(ev.episodes), "--seed", str(ev.traffic_seed), "--max-episode-steps",
+                                 str(ev.max_episode_steps)]
+    where = ["--suite", ev.suite] if ev.suite else ["--env-id", ev.env_id]
+    commands.append([PROGRAMS["drivesim-eval"], *where, "--policy", policy, *cells,
                      "--workers", "1", "--no-progress", "--out", str(run.run_dir / EVAL_DIR)])
     return commands
 

@@ -67,7 +67,8 @@ class RGBSensor(Sensor):
 @register_sensor("depth")
 class DepthSensor(Sensor):
     """float32 (B, H, W) metres along the optical axis, clamped to ``far``; with ``stack`` > 1,
-    (B, stack, H, W), newest frame first, and with ``channel_axis`` (B, 1, H, W). Read from the RGB camera when the geometries agree (no
+    (B, stack, H, W), newest frame first, and with ``channel_axis`` (B, 1, H, W). Read from the RGB
+    camera when the geometries agree (no
     extra rendering), else from its own ``depth``-pack camera."""
 
     Config = DepthConfig
