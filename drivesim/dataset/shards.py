@@ -12,6 +12,7 @@ attributes (task, town, start, seed, steps, route_completion, ...).
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from pathlib import Path
@@ -23,6 +24,8 @@ import numpy as np
 SUFFIX = ".h5"
 FORMAT = "drivesim-episode-1"
 CHUNK_STEPS = 32  # frames per chunk: one chunk per read of a short window, good gzip ratios
+#: metadata of the making, not of the data (wall time): left out of :func:`episode_digest`
+MAKING_META = ("collection_seconds",)
 
 
 class ShardError(ValueError):
@@ -100,6 +103,24 @@ def select_state(episode: dict[str, Any], layout: Sequence[str], path: str | os.
     columns = [stored.index(name) for name in layout]
     episode["obs"]["state"] = episode["obs"]["state"][:, columns]
     episode["meta"]["state_layout"] = list(layout)
+
+
+def episode_digest(path: str | os.PathLike) -> str:
+    """SHA-256 of an episode's content: its metadata but :data:`MAKING_META`, and every dataset's
+    name, dtype, shape and bytes. The same frames made again, on another clone or day, give the
+    same digest; the file's own bytes do not (each file records its collection's wall time)."""
+    meta = read_meta(path)
+    for key in MAKING_META:
+        meta.pop(key, None)
+    h = hashlib.sha256(json.dumps(meta, sort_keys=True).encode())
+    with h5py.File(path, "r") as f:
+        names: list[str] = []
+        f.visititems(lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset) else None)
+        for name in sorted(names):
+            value = np.ascontiguousarray(f[name][()])
+            h.update(f"\0{name}\0{value.dtype.str}\0{value.shape}\0".encode())
+            h.update(value.tobytes())
+    return h.hexdigest()
 
 
 def list_episodes(root: str | os.PathLike) -> list[Path]:

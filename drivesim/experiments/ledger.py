@@ -148,11 +148,17 @@ def record(grid: GridConfig, run: Run, commands: Sequence[Sequence[str]], prepar
 
 def record_prepare(grid: GridConfig, prepare_dir: Path, commands: Sequence[Sequence[str]]) -> dict:
     """After the grid's ``prepare`` ``commands`` ran: the SHA-256 of every model file (``*.pt``)
-    they made, appended to ``<results_dir>/prepare.json``. A grid resumed on another clone makes
-    them again; digests equal to the first making by the same commands show that its later runs
-    started from the same models (and so, the models being trained on them, from the same data)."""
+    they made under ``prepare_dir`` and the content digest of every ``--out`` they wrote
+    (:func:`~drivesim.experiments.provenance.path_digest`: data made again digests the same),
+    appended to ``<results_dir>/prepare.json``. A grid resumed on another clone makes them again;
+    ``same_as_first`` says whether the digests equal the first making's by the same commands
+    (True or False), or None when the two share no digest to compare."""
+    from drivesim.experiments.provenance import path_digest
+
     files = {str(p.relative_to(prepare_dir)): hashlib.sha256(p.read_bytes()).hexdigest()
              for p in sorted(prepare_dir.rglob("*.pt"))}
+    outputs = {c[i + 1]: path_digest(Path(c[i + 1])) for c in commands for i in range(len(c) - 1)
+               if c[i] == "--out" and Path(c[i + 1]).exists()}
     path = grid.results_dir / PREPARE_FILE
     try:
         history = json.loads(path.read_text())
@@ -163,12 +169,23 @@ def record_prepare(grid: GridConfig, prepare_dir: Path, commands: Sequence[Seque
                  None)
     seconds = [round(x, 1) for x in done_seconds(prepare_dir, len(commands))]
     codes = [_marker(prepare_dir, i).get("code") for i in range(len(commands))]
-    entry = {"commands": commands, "files": files, "seconds": seconds, "commit": git_commit(), "code": codes,
-             "finished": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": _machine(),
-             "same_as_first": first is None or first["files"] == files}
+    entry = {"commands": commands, "files": files, "outputs": outputs, "seconds": seconds, "commit": git_commit(),
+             "code": codes, "finished": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": _machine(),
+             "same_as_first": True if first is None else same_making(first, files, outputs)}
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps([*history, entry], indent=1) + "\n")
     return entry
+
+
+def same_making(first: dict, files: dict[str, str], outputs: dict[str, str | None]) -> bool | None:
+    """Whether a making's model digests and data digests equal ``first``'s where both recorded
+    them; None when there is nothing to compare (the first recorded no data digest, say)."""
+    compared = []
+    if first.get("files") or files:
+        compared.append(first.get("files") == files)
+    common = sorted(set(first.get("outputs") or {}) & set(outputs))
+    compared += [first["outputs"][k] == outputs[k] for k in common]
+    return all(compared) if compared else None
 
 
 def prepare_history(grid: GridConfig, commands: Sequence[Sequence[str]] | None = None) -> list[dict]:

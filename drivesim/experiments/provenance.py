@@ -19,6 +19,8 @@ import time
 from pathlib import Path
 from typing import Sequence
 
+from drivesim.dataset.shards import SUFFIX, ShardError, episode_digest
+
 PIN_FILE = "grid.json"
 #: the files of a directory argument that are data or models (a dataset's shards and config, a
 #: run's checkpoints, a BC file); logs, cards and timings change from run to run and are left out
@@ -128,18 +130,30 @@ def file_digest(path: Path) -> str:
     return h.hexdigest()
 
 
+def data_file_digest(path: Path) -> str:
+    """SHA-256 of one data or model file: an episode shard's content (:func:`episode_digest`,
+    which leaves out the wall time each shard records, so data made again digests the same),
+    any other file's bytes."""
+    if path.suffix == SUFFIX:
+        try:
+            return episode_digest(path)
+        except ShardError:
+            pass
+    return file_digest(path)
+
+
 def path_digest(path: Path) -> str | None:
-    """SHA-256 of a file, or of a directory's data and model files (names and contents; see
-    :data:`DIGEST_SUFFIXES`); None when it holds none."""
+    """SHA-256 of a file, or of a directory's data and model files (names and digests; see
+    :data:`DIGEST_SUFFIXES` and :func:`data_file_digest`); None when it holds none."""
     if path.is_file():
-        return file_digest(path)
+        return data_file_digest(path)
     files = sorted(p for p in path.rglob("*") if p.is_file()
                    and (p.suffix in DIGEST_SUFFIXES or p.name in DIGEST_NAMES))
     if not files:
         return None
     h = hashlib.sha256()
     for p in files:
-        h.update(p.relative_to(path).as_posix().encode() + b"\0" + file_digest(p).encode())
+        h.update(p.relative_to(path).as_posix().encode() + b"\0" + data_file_digest(p).encode())
     return h.hexdigest()
 
 

@@ -20,7 +20,7 @@ from drivesim.experiments.ledger import git_commit, prepare_history
 from drivesim.experiments.runner import (outputs, plan, prepare_commands, run_seconds, run_state, step_commands,
                                 step_seconds)
 from drivesim.experiments.report_headline import headline_lines, missing_endings
-from drivesim.experiments.report_provenance import provenance_lines
+from drivesim.experiments.report_provenance import prepare_lines, provenance_lines
 from drivesim.experiments.stats import (MIN_SEEDS, MIN_TRAFFIC_SEEDS, NEGLIGIBLE, PERMUTATION_LEVEL, compare, fmt_p,
                                min_permutation_p, summarise)
 from scenes.route_summary import route_rows
@@ -295,12 +295,7 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
         lines += [sample_sizes(df), ""]
     lines += headline_lines(df, grid) + provenance_lines(grid)
     made = prepare_history(grid, prepare_commands(grid))
-    if made:
-        same = all(m["same_as_first"] for m in made)
-        lines += [f"The `prepare` steps were made {len(made)} time(s) (a grid resumed on a fresh clone makes them "
-                  "again); their models were " + ("bit-identical each time, so every run started from the same "
-                  "data." if same else "**not** identical each time: runs of different sittings started from "
-                  "different data (`prepare.json` in the ledger)."), ""]
+    lines += prepare_lines(made)
     offline = offline_table(grid)
     if not offline.empty:
         lines += ["## Offline errors (mean absolute, last epoch)", "",

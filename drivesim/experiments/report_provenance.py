@@ -37,6 +37,7 @@ def provenance_lines(grid: GridConfig) -> list[str]:
         tree = "a clean tree" if not pin.get("dirty") else f"a **dirty** tree (diff SHA-256 {pin['diff_sha256']})"
         lines += [f"Pinned to `{code_text(pin)}`, {tree}, when its first run started ({pin.get('started', '?')}).", ""]
     rows, flagged = [], []
+    shared: dict[str, dict[str, list[str]]] = {}  # grid-level input -> digest -> runs that read it
     for run in plan(grid):
         if run_state(grid, run) != "done":
             continue
@@ -47,6 +48,11 @@ def provenance_lines(grid: GridConfig) -> list[str]:
         read = {}
         for inputs in entry.get("inputs") or []:
             read.update({_short(p, grid, str(run.run_dir)): d[:10] for p, d in (inputs or {}).items()})
+        for p, d in read.items():
+            if p.startswith("{grid_dir}"):
+                readers = shared.setdefault(p, {}).setdefault(d, [])
+                if run.label not in readers:
+                    readers.append(run.label)
         rows.append(f"| {run.label} | {status} | " + (", ".join(f"`{p}` {d}" for p, d in read.items()) or "–") + " |")
     if rows:
         verdict = (f"All {len(rows)} finished runs ran on the pinned code." if not flagged else
@@ -54,4 +60,30 @@ def provenance_lines(grid: GridConfig) -> list[str]:
                    f"flagged: {', '.join(flagged)}.")
         lines += [verdict, "", "| run | code its steps ran on | data and models read (SHA-256, first 10) |",
                   "|---|---|---|", *rows, ""]
+    for p, digests in shared.items():
+        if len(digests) > 1:
+            lines += [f"**`{p}` was read with {len(digests)} different digests**: " + "; ".join(
+                f"{d} by {', '.join(runs)}" for d, runs in digests.items()) + ".", ""]
     return lines
+
+
+def prepare_lines(made: list[dict]) -> list[str]:
+    """What the ledger shows of the grid's ``prepare`` makings (``made``: oldest first): whether
+    every run started from the same shared models and data. Each later making is compared with
+    the first here (:func:`~drivesim.experiments.ledger.same_making`), not by its stored verdict,
+    which older code set to true when there was nothing to compare."""
+    if not made:
+        return []
+    if len(made) == 1:
+        return ["The `prepare` steps were made once (`prepare.json` in the ledger).", ""]
+    verdicts = [ledger.same_making(made[0], m.get("files") or {}, m.get("outputs") or {}) for m in made[1:]]
+    text = f"The `prepare` steps were made {len(made)} times (a grid resumed on a fresh clone makes them again); "
+    if False in verdicts:
+        text += ("their models or data were **not** identical each time: runs of different sittings started from "
+                 "different data (`prepare.json` in the ledger).")
+    elif None in verdicts:
+        text += ("the first making recorded no digest of what it made, so the ledger cannot show that runs of "
+                 "different sittings started from the same data (the digests each run read are above).")
+    else:
+        text += "their models and data had the same digests each time, so every run started from the same data."
+    return [text, ""]

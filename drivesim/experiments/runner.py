@@ -331,9 +331,10 @@ def prepare(grid: GridConfig, log: Callable[[str], None] = print, code_dir: Path
                            f"{failure['exit_code']}; no run started (log: {failure['log']})")
     if ran:
         entry = ledger.record_prepare(grid, d, commands)
-        if not entry["same_as_first"]:
-            log("[experiment] prepare: its models differ from the first recorded making "
-                f"({ledger.PREPARE_FILE}); runs recorded before were made from other data")
+        if entry["same_as_first"] is not True:
+            log(f"[experiment] prepare ({ledger.PREPARE_FILE}): " + (
+                "its models or data differ from the first making's; runs recorded before were made from other data"
+                if entry["same_as_first"] is False else "made again; the first making recorded no digest to compare"))
 
 
 class LocalBackend:

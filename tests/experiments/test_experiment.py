@@ -263,31 +263,6 @@ def test_the_ledger_keeps_finished_runs_for_a_fresh_checkout(tmp_path):
     assert all(run_state(other_data, r) == "left" for r in plan(other_data))  # trained on other data
 
 
-def test_each_making_of_the_prepare_models_is_recorded_with_its_digests(tmp_path):
-    from drivesim.experiments.ledger import prepare_history, record_prepare
-
-    from drivesim.experiments.runner import prepare_commands
-
-    steps = [["drivesim-pretrain", "--out", "{grid_dir}/bc0"]]
-    grid = grid_config(_grid(tmp_path, {"a": {"policy": "expert"}}, results=str(tmp_path / "ledger"), prepare=steps))
-    commands = prepare_commands(grid)
-    made = tmp_path / "prepare"
-    (made / "bc0").mkdir(parents=True)
-    (made / "bc0" / "bc.pt").write_bytes(b"weights")
-    (made / "step0.log").write_text("timings differ every time")
-    (made / "step0.done").write_text(json.dumps({"command": commands[0], "seconds": 90.0}))
-    for _ in range(2):
-        assert record_prepare(grid, made, commands)["same_as_first"]
-    assert "bit-identical each time" in write_report(grid, tmp_path / "report", "test").read_text()
-    (made / "bc0" / "bc.pt").write_bytes(b"other weights")
-    assert record_prepare(grid, made, [["drivesim.cli.pretrain", "--other"]])["same_as_first"]  # other commands: a new history
-    assert not record_prepare(grid, made, commands)["same_as_first"]
-    history = prepare_history(grid, commands)
-    assert len(history) == 3 and list(history[0]["files"]) == ["bc0/bc.pt"] and len(prepare_history(grid)) == 4
-    assert history[0]["seconds"] == [90.0]  # each step's wall time, from its marker
-    assert "**not** identical" in write_report(grid, tmp_path / "report", "test").read_text()
-
-
 def test_the_headline_reads_the_main_metric_where_trained_and_unseen_in_the_words_the_seeds_allow(tmp_path):
     """Three seeds of two variants on a trained and an unseen town: means with the seeds' range,
     "k of n seeds", no interval and no verdict of significance; Follow's success leads when present."""

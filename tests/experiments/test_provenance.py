@@ -53,14 +53,14 @@ def test_a_dirty_tree_is_refused_or_recorded_and_other_code_is_refused(tmp_path,
     assert pin(results, code_state([results]), allow_dirty=True, allow_other_code=True) == pinned
 
 
-def _finished_by_hand(grid, run, code: dict, k: int) -> None:
+def _finished_by_hand(grid, run, code: dict, k: int, expert: str = "ab" * 32) -> None:
     run.run_dir.mkdir(parents=True)
     from drivesim.experiments.runner import step_commands
 
     for i, command in enumerate(step_commands(grid, run)):
         (run.run_dir / f"step{i}.done").write_text(json.dumps({
             "command": command, "seconds": 1.0, "code": code, "code_unchanged": True,
-            "inputs": {f"{grid.grid_dir}/data/expert": "ab" * 32}}))
+            "inputs": {f"{grid.grid_dir}/data/expert": expert}}))
     pd.DataFrame([{"policy": run.variant, "town": "Town02", "start": 1, "episodes": 1, "steps": 8,
                    "route_completion": 0.1 * k}]).to_csv(run.run_dir / "eval.csv", index=False)
 
@@ -82,6 +82,43 @@ def test_the_report_names_the_pin_and_flags_a_run_made_by_other_code(tmp_path):
     assert f"Pinned to `{'a' * 10}`, a clean tree" in text
     assert "1 of 2 finished runs ran on the pinned code; flagged: bc/seed2." in text
     assert f"| bc/seed2 | **other code: {'b' * 10} + diff cccccccc** | `{{grid_dir}}/data/expert` abababab" in text
+
+
+def test_runs_that_read_shared_data_of_different_digests_are_named(tmp_path):
+    from drivesim.experiments.runner import archive
+
+    grid = grid_config({"name": "g", "out": str(tmp_path / "grid"), "results": str(tmp_path / "ledger"),
+                        "seeds": [1, 2, 3], "evaluation": EVAL, "variants": {"bc": {"policy": "expert"}}})
+    ours = {"commit": "a" * 40, "dirty": False, "diff_sha256": None, "changed": []}
+    pin(grid.results_dir, ours)
+    for k, (run, expert) in enumerate(zip(plan(grid), ("ab" * 32, "ab" * 32, "cd" * 32))):
+        _finished_by_hand(grid, run, ours, k, expert)
+        assert archive(grid, run)
+    text = write_report(grid, tmp_path / "report", "test").read_text()
+    assert ("**`{grid_dir}/data/expert` was read with 2 different digests**: ababababab by bc/seed1, bc/seed2; "
+            "cdcdcdcdcd by bc/seed3.") in text
+
+
+def test_data_made_again_digests_the_same_though_each_file_records_its_wall_time(tmp_path):
+    import numpy as np
+
+    from drivesim.dataset.shards import write_episode
+    from drivesim.experiments.provenance import path_digest
+
+    def make(root: Path, seconds: float, pixel: int = 0) -> Path:
+        (root / "episodes").mkdir(parents=True)
+        rgb = np.zeros((4, 3, 8, 8), np.uint8)
+        rgb[0, 0, 0, 0] = pixel
+        write_episode(root / "episodes" / "ep0.h5", {"rgb": rgb}, {"action": np.zeros((4, 2), np.float32)},
+                      {"command": np.zeros(4, np.int64)}, {"steps": 4, "seed": 0, "collection_seconds": seconds})
+        (root / "dataset.yaml").write_text("seeds: [0]\n")
+        return root
+
+    first, again = make(tmp_path / "first", 17.1), make(tmp_path / "again", 47.9)
+    assert (first / "episodes" / "ep0.h5").read_bytes() != (again / "episodes" / "ep0.h5").read_bytes()
+    assert path_digest(first) == path_digest(again)
+    assert path_digest(first / "episodes" / "ep0.h5") == path_digest(again / "episodes" / "ep0.h5")
+    assert path_digest(make(tmp_path / "other", 17.1, pixel=1)) != path_digest(first)  # one pixel differs
 
 
 def test_every_step_records_its_code_and_the_digests_of_what_it_read(tmp_path, monkeypatch):
@@ -199,3 +236,51 @@ def test_a_checkout_from_before_the_programs_moved_runs_and_matches_its_old_ledg
     recorded = [["tools.pretrain", "seed=1"], ["tools.eval", "--out", "x"]]
     assert canonical_commands(recorded) == [["drivesim.cli.pretrain", "seed=1"], ["drivesim.cli.eval", "--out", "x"]]
     assert canonical_commands([["tools.soak", "x"]]) == [["tools.soak", "x"]]  # only the programs a step may run
+
+
+def test_each_making_of_the_prepare_models_and_data_is_recorded_with_its_digests(tmp_path):
+    from drivesim.experiments.ledger import prepare_history, record_prepare
+
+    from drivesim.experiments.runner import prepare_commands
+
+    steps = [["drivesim-pretrain", "--out", "{grid_dir}/bc0"], ["drivesim-render", "dataset", "--out", "{grid_dir}/data"]]
+    grid = grid_config({"name": "tiny", "out": str(tmp_path / "grid"), "seeds": [1, 2], "evaluation": EVAL,
+                        "variants": {"a": {"policy": "expert"}}, "results": str(tmp_path / "ledger"), "prepare": steps})
+    commands = prepare_commands(grid)
+    made = tmp_path / "prepare"
+    (made / "bc0").mkdir(parents=True)
+    (made / "bc0" / "bc.pt").write_bytes(b"weights")
+    (made / "step0.log").write_text("timings differ every time")
+    (made / "step0.done").write_text(json.dumps({"command": commands[0], "seconds": 90.0}))
+    data = grid.grid_dir / "data"
+    data.mkdir(parents=True)
+    (data / "ep0.h5").write_bytes(b"frames")
+    for _ in range(2):
+        assert record_prepare(grid, made, commands)["same_as_first"]
+    assert "same digests each time" in write_report(grid, tmp_path / "report", "test").read_text()
+    (data / "ep0.h5").write_bytes(b"other frames")  # the same models, other data
+    assert record_prepare(grid, made, commands)["same_as_first"] is False
+    (made / "bc0" / "bc.pt").write_bytes(b"other weights")
+    assert record_prepare(grid, made, [["drivesim.cli.pretrain", "--other"]])["same_as_first"]  # other commands: a new history
+    assert record_prepare(grid, made, commands)["same_as_first"] is False
+    history = prepare_history(grid, commands)
+    assert len(history) == 4 and list(history[0]["files"]) == ["bc0/bc.pt"] and len(prepare_history(grid)) == 5
+    assert list(history[0]["outputs"]) == [str(data)]
+    assert history[0]["seconds"] == [90.0, 0.0]  # each step's wall time, from its marker
+    assert "**not** identical" in write_report(grid, tmp_path / "report", "test").read_text()
+
+
+def test_a_making_with_nothing_to_compare_is_not_called_identical(tmp_path):
+    from drivesim.experiments.ledger import PREPARE_FILE
+    from drivesim.experiments.runner import prepare_commands
+
+    steps = [["drivesim-render", "dataset", "--out", "{grid_dir}/data"]]
+    grid = grid_config({"name": "tiny", "out": str(tmp_path / "grid"), "seeds": [1, 2], "evaluation": EVAL,
+                        "variants": {"a": {"policy": "expert"}}, "results": str(tmp_path / "ledger"), "prepare": steps})
+    # two makings by older code: no models, no data digests, and a stored verdict of true
+    old = {"commands": prepare_commands(grid), "files": {}, "same_as_first": True}
+    grid.results_dir.mkdir(parents=True)
+    (grid.results_dir / PREPARE_FILE).write_text(json.dumps([old, old]))
+    text = write_report(grid, tmp_path / "report", "test").read_text()
+    assert "cannot show that runs of different sittings started from the same data" in text
+    assert "same digests each time" not in text
