@@ -29,7 +29,13 @@ def dataset_summary(root: str | Path) -> dict[str, Any]:
             "frames_per_s_per_worker": frames / seconds if seconds else 0.0,
             "state_layout": metas[0]["state_layout"] if metas else [],
             "commands": dict(sum((Counter(m.get("command_counts", {})) for m in metas), Counter())),
-            "weathers": dict(Counter(weather_kind(m.get("weather", "unrecorded")) for m in metas))}
+            "weathers": dict(Counter(weather_kind(m.get("weather", "unrecorded")) for m in metas)),
+            "traffic_densities": dict(Counter(_density(m) for m in metas))}
+
+
+def _density(meta: dict[str, Any]) -> str:
+    density = meta.get("traffic_density", "unrecorded")
+    return "env default" if density is None else str(density)
 
 
 def weather_kind(weather: Any) -> str:
@@ -75,6 +81,7 @@ def write_card(root: str | Path, wall_seconds: float, new_episodes: list[Path]) 
              f"| state layout | {', '.join(card['state_layout'])} |",
              f"| frames per command | {_shares(card['commands'])} |",
              f"| episodes per weather | {_shares(card['weathers'])} |",
+             f"| episodes per traffic density | {_shares(card.get('traffic_densities', {}))} |",
              *(["| **privileged** | the state holds the route waypoints: data for a privileged baseline |"]
                if any(n.startswith("waypoint") for n in card["state_layout"]) else []), "",
              "Config: `dataset.yaml`. Shard layout: `drivesim/dataset/shards.py`."]

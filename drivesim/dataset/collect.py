@@ -61,13 +61,16 @@ class DatasetConfig:
     ``random_towns`` procedural towns of the train split (seeds ``random_towns_offset`` on);
     no dataset may use a town of the test or validation splits. A start is 1-4 or ``random``
     (Navigate: a new random route per episode, drawn from its seed). ``traffic_densities``, when
-    given, are cycled over the towns (the env's default otherwise)."""
+    given, are cycled over the towns (``density_cycle: towns``) or over the towns and each town's
+    seeds (``episodes``: every town drives every density, so a subset of towns holds them all);
+    the env's default otherwise."""
 
     tasks: tuple[str, ...] = ("DriveSim-LaneKeep-v0",)
     towns: tuple[str, ...] = ("Town01",)
     random_towns: int = 0
     random_towns_offset: int = 0
     traffic_densities: tuple[float, ...] = ()
+    density_cycle: str = "towns"
     starts: tuple[int | str, ...] = (1, 2, 3, 4)
     seeds: tuple[int, ...] = (0, 1)
     max_episode_steps: int = 1500
@@ -90,6 +93,8 @@ class DatasetConfig:
                 "random_towns and random_towns_offset must be >= 0")
         for i, density in enumerate(self.traffic_densities):
             require(0.0 <= density <= 20.0, f"{at}traffic_densities[{i}]", f"must be in [0, 20], got {density}")
+        require(self.density_cycle in ("towns", "episodes"), f"{at}density_cycle",
+                f"must be towns or episodes, got {self.density_cycle!r}")
         require(not (self.traffic_densities and "traffic_density" in self.env_kwargs), f"{at}traffic_densities",
                 "set beside env_kwargs.traffic_density: give one of them")
         for name in ("tasks", "starts", "seeds"):
@@ -131,12 +136,18 @@ class DatasetConfig:
 
         return [*self.towns, *(f"random:{s}" for s in split_seeds("train", self.random_towns, self.random_towns_offset))]
 
-    def cell_kwargs(self, town: str) -> dict[str, Any]:
-        """The env kwargs of ``town``'s cells: ``env_kwargs`` and its traffic density, if cycled."""
+    def density_of(self, town: str, seed: int) -> float | None:
+        """The traffic density of ``town``'s episode of ``seed`` (None: the env's default)."""
         if not self.traffic_densities:
-            return dict(self.env_kwargs)
-        density = self.traffic_densities[self.all_towns().index(town) % len(self.traffic_densities)]
-        return {**self.env_kwargs, "traffic_density": density}
+            return None
+        k = self.all_towns().index(town) + (list(self.seeds).index(seed) if self.density_cycle == "episodes" else 0)
+        return self.traffic_densities[k % len(self.traffic_densities)]
+
+    def cell_kwargs(self, town: str, seed: int | None = None) -> dict[str, Any]:
+        """The env kwargs of ``town``'s episode of ``seed`` (default: the first seed):
+        ``env_kwargs`` and its traffic density, if cycled."""
+        density = self.density_of(town, self.seeds[0] if seed is None else seed)
+        return dict(self.env_kwargs) if density is None else {**self.env_kwargs, "traffic_density": density}
 
 
 def dataset_config(data: Any) -> DatasetConfig:
@@ -212,6 +223,7 @@ def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, i
             + int(scalar("num_collisions_static")), "noisy_fraction": float(np.mean(noisy)),
             "driver": cfg.driver.policy or "expert", "expert_driven_fraction": float(np.mean(by_expert)),
             "terminated": bool(terminated[0]), "collection_seconds": seconds, "weather": _weather(base),
+            "traffic_density": cfg.density_of(town, seed),
             "state_layout": base.sensor_cfg.state.layout() if base.sensor_cfg.state.enabled else [],
             "route_length_m": float(base.route.length[0]), "command_counts": _command_counts(labels)}
     return {"obs": {k: np.stack([f[k] for f in frames]) for k in frames[0]},
@@ -261,15 +273,20 @@ def collect_cell(root: str, cfg_data: dict, task: str, town: str, start: int, se
     if not todo:
         return 0
     driver = _driver(cfg, driver_loader)
-    env = gym.make(task, town=town, start=start, num_envs=1, sensors=cfg.sensors,
-                   max_episode_steps=cfg.max_episode_steps, **cfg.cell_kwargs(town))
-    try:
-        for seed in todo:
-            ep = run_expert_episode(env, cfg, (task, town, start, seed), driver)
-            write_episode(out / (episode_name(task, town, start, seed) + SUFFIX), ep["obs"], ep["arrays"],
-                          ep["labels"], ep["meta"], compression=None if cfg.compression == "none" else cfg.compression)
-    finally:
-        env.close()
+    by_density: dict[float | None, list[int]] = {}  # one env per traffic density of the cell's episodes
+    for seed in todo:
+        by_density.setdefault(cfg.density_of(town, seed), []).append(seed)
+    for group in by_density.values():
+        env = gym.make(task, town=town, start=start, num_envs=1, sensors=cfg.sensors,
+                       max_episode_steps=cfg.max_episode_steps, **cfg.cell_kwargs(town, group[0]))
+        try:
+            for seed in group:
+                ep = run_expert_episode(env, cfg, (task, town, start, seed), driver)
+                write_episode(out / (episode_name(task, town, start, seed) + SUFFIX), ep["obs"], ep["arrays"],
+                              ep["labels"], ep["meta"],
+                              compression=None if cfg.compression == "none" else cfg.compression)
+        finally:
+            env.close()
     return len(todo)
 
 

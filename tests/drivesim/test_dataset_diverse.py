@@ -19,12 +19,54 @@ def test_random_towns_are_of_the_train_split_and_densities_cycle():
     assert {k[1] for k in cfg.episode_keys()} == set(cfg.all_towns())
 
 
+def test_densities_may_cycle_over_each_towns_episodes_so_one_town_holds_them_all(tmp_path, monkeypatch):
+    import importlib
+
+    import numpy as np
+
+    from drivesim.dataset.card import dataset_summary
+
+    collect_module = importlib.import_module("drivesim.dataset.collect")  # the package's `collect` is the function
+
+    cfg = dataset_config({"towns": [], "random_towns": 2, "traffic_densities": [1.0, 2.0, 3.0, 4.0],
+                          "density_cycle": "episodes", "seeds": [0, 1, 2, 3, 4], "tasks": ["DriveSim-Navigate-v0"],
+                          "starts": ["random"]})
+    first, second = cfg.all_towns()
+    assert [cfg.density_of(first, s) for s in cfg.seeds] == [1.0, 2.0, 3.0, 4.0, 1.0]
+    assert [cfg.density_of(second, s) for s in cfg.seeds] == [2.0, 3.0, 4.0, 1.0, 2.0]
+    assert cfg.cell_kwargs(second, 3)["traffic_density"] == 1.0
+    # a cell's episodes are driven in one env per density, each episode recording its own
+    made = []
+
+    class Env:
+        def __init__(self, density):
+            self.density = density
+
+        def close(self):
+            pass
+
+    def episode(env, cfg, key, driver):
+        made.append((key[3], env.density))
+        return {"obs": {"state": np.zeros((2, 1), np.float32)}, "arrays": {"action": np.zeros((2, 2), np.float32)},
+                "labels": {}, "meta": {"steps": 2, "collection_seconds": 1.0, "noisy_fraction": 0.0, "task": key[0],
+                                       "town": key[1], "route_completion": 1.0, "collisions": 0,
+                                       "state_layout": [], "traffic_density": cfg.density_of(key[1], key[3])}}
+
+    monkeypatch.setattr("gymnasium.make", lambda *a, traffic_density=None, **kw: Env(traffic_density))
+    monkeypatch.setattr(collect_module, "run_expert_episode", episode)
+    (tmp_path / "episodes").mkdir()
+    assert collect_module.collect_cell(str(tmp_path), collect_module.to_plain(cfg), "DriveSim-Navigate-v0", first, "random", list(cfg.seeds)) == 5
+    assert made == [(0, 1.0), (4, 1.0), (1, 2.0), (2, 3.0), (3, 4.0)]
+    assert dataset_summary(tmp_path)["traffic_densities"] == {"1.0": 2, "2.0": 1, "3.0": 1, "4.0": 1}
+
+
 @pytest.mark.parametrize("data, message", [
     ({"towns": ["random:1000001"]}, r"towns\[0\]: random:1000001 is a test-split town"),
     ({"towns": ["random:2000004"]}, r"towns\[0\]: random:2000004 is a val-split town"),
     ({"starts": [5]}, r"starts\[0\]: must be 1-4 or random"),
     ({"towns": [], "random_towns": 0}, "towns: must not be empty"),
     ({"traffic_densities": [2.0], "env_kwargs": {"traffic_density": 1.0}}, "traffic_densities: set beside"),
+    ({"traffic_densities": [2.0], "density_cycle": "seeds"}, "density_cycle: must be towns or episodes"),
 ])
 def test_a_dataset_never_holds_a_held_out_town_and_bad_keys_are_named(data, message):
     with pytest.raises(ValueError, match=message):
