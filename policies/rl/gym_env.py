@@ -7,6 +7,7 @@ gives them. Lets the SAC code be checked on a task with a known answer.
 """
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import gymnasium as gym
@@ -36,6 +37,10 @@ class GymnasiumVecEnv(VecEnv):
         self.episode_length_buf = torch.zeros(num_envs, dtype=torch.long)
         self._returns = np.zeros(num_envs)
         self._obs: TensorDict | None = None
+        # how each env's current episode began (a reset seed, or its generator's state) and the
+        # actions since: what replays it (episode_state)
+        self._starts: list[dict[str, Any]] = [{} for _ in range(num_envs)]
+        self._actions: list[list[np.ndarray]] = [[] for _ in range(num_envs)]
 
     def _td(self, obs: list[np.ndarray]) -> TensorDict:
         state = torch.as_tensor(np.stack(obs), dtype=torch.float32, device=self.device)
@@ -44,6 +49,36 @@ class GymnasiumVecEnv(VecEnv):
     def reset(self, seed: int | None = None) -> TensorDict:
         base = self.seed if seed is None else seed
         self._obs = self._td([e.reset(seed=base + i)[0] for i, e in enumerate(self.envs)])
+        self._starts = [{"seed": base + i} for i in range(self.num_envs)]
+        self._actions = [[] for _ in range(self.num_envs)]
+        self._returns[:] = 0.0
+        return self._obs
+
+    def episode_state(self) -> dict[str, Any]:
+        """What replays every env's current episode (a checkpoint keeps it): how it was reset and
+        the actions taken since. With it a resumed run continues from the very env states it left."""
+        return {"starts": copy.deepcopy(self._starts),
+                "actions": [np.asarray(a, np.float32).reshape(len(a), *self.low.shape) for a in self._actions]}
+
+    def restore_episode_state(self, state: dict[str, Any]) -> TensorDict:
+        """Replay :meth:`episode_state`'s episodes: each env reset as it was, then stepped through
+        the recorded actions (a deterministic env arrives where it was); returns the observations."""
+        obs = []
+        for i, e in enumerate(self.envs):
+            start = state["starts"][i]
+            if "rng" in start:  # an auto-reset: the env's generator as it was just before
+                e.unwrapped.np_random.bit_generator.state = copy.deepcopy(start["rng"])
+            o, _ = e.reset(seed=start.get("seed"))
+            self._returns[i] = 0.0
+            actions = np.asarray(state["actions"][i], np.float32)  # a checkpoint gives them back as tensors
+            for action in actions:
+                o, r, *_ = e.step(action)
+                self._returns[i] += r
+            obs.append(o)
+            self._actions[i] = list(actions)
+        self._starts = copy.deepcopy(state["starts"])
+        self.episode_length_buf = torch.tensor([len(a) for a in self._actions], dtype=torch.long)
+        self._obs = self._td(obs)
         return self._obs
 
     def get_observations(self) -> TensorDict:
@@ -57,11 +92,14 @@ class GymnasiumVecEnv(VecEnv):
         returns = []
         for i, e in enumerate(self.envs):
             o, r, te, tr, _ = e.step(a[i])
+            self._actions[i].append(a[i].copy())
             self._returns[i] += r
             finals.append(o)
             if te or tr:
                 returns.append(self._returns[i])
                 self._returns[i] = 0.0
+                self._starts[i] = {"rng": copy.deepcopy(e.unwrapped.np_random.bit_generator.state)}
+                self._actions[i] = []
                 o, _ = e.reset()
             obs.append(o)
             rew.append(r), term.append(te), trunc.append(tr)

@@ -83,14 +83,12 @@ class OffPolicyRunner:
         self._current: Any = None  # the replay's form of the current observation (see _stored_form)
         self.log_dir = Path(log_dir) if log_dir is not None else None
         self.ckpt_dir = self.log_dir / "checkpoints" if self.log_dir is not None else None
-        self.iteration = 0
+        self.iteration, self.episodes = 0, 0
         self.total_env_steps = 0  # summed over envs and ranks
-        self.episodes = 0
         self._update_debt = 0.0  # fractional updates carried to the next iteration
         self._stats: dict[str, collections.deque] = collections.defaultdict(
             lambda: collections.deque(maxlen=self.cfg.stats_window))
-        self._ep_return = torch.zeros(env.num_envs, device=self.device)
-        self._ep_len = torch.zeros(env.num_envs, device=self.device)
+        self._ep_return, self._ep_len = (torch.zeros(env.num_envs, device=self.device) for _ in range(2))
         self.logger: RunLogger | None = None
         self.last_row: dict[str, Any] = {}
         self.max_param_spread = 0.0
@@ -331,7 +329,9 @@ class OffPolicyRunner:
                    "update_debt": self._update_debt, "config": to_plain(self.cfg),
                    "obs_spec": ckpt.spec_to_plain(self.obs_spec), "num_actions": self.num_actions,
                    "rng": ckpt.rng_state(), "stats": {k: list(v) for k, v in self._stats.items()},
-                   "env_cfg": copy.deepcopy(dict(getattr(self.env, "cfg", {}) or {})), "infos": dict(infos or {})}
+                   "env_cfg": copy.deepcopy(dict(getattr(self.env, "cfg", {}) or {})), "infos": dict(infos or {}),
+                   "env_episodes": self.env.episode_state() if hasattr(self.env, "episode_state") else None,
+                   "episode_progress": [self._ep_return.tolist(), self._ep_len.tolist()]}
         path = ckpt.save_atomic(payload, path)
         if self.cfg.save_replay:
             # one file, replaced atomically after the checkpoint it belongs to: a crash in between
@@ -366,6 +366,9 @@ class OffPolicyRunner:
             raise ckpt.CheckpointError(f"{path}: does not fit this run's policy ({str(e).splitlines()[0][:300]})") from None
         if self.cfg.save_replay:
             ckpt.load_replay(path.parent / REPLAY_FILE, self.replay, self.iteration)
+        if payload.get("env_episodes") is not None and hasattr(self.env, "restore_episode_state"):
+            self.env.restore_episode_state(payload["env_episodes"])  # the env states of the save, replayed
+            self._ep_return[:], self._ep_len[:] = (torch.tensor(v) for v in payload["episode_progress"])
         return path
 
     def _restore(self, payload: Mapping[str, Any], load_optimizer: bool) -> None:

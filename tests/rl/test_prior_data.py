@@ -125,3 +125,32 @@ def test_a_mix_needs_prior_data_and_a_share_below_one(tmp_path):
                       "prior_data": {"paths": [str(tmp_path)], "mix": 1.0}})
     with pytest.raises(ValueError, match="prior_data.mix: needs prior_data.paths"):
         train_config({"prior_data": {"mix": 0.5}})
+
+
+@pytest.mark.parametrize("save_at", [130, 230])  # inside the seeded first episode, inside an auto-reset one
+def test_a_mixed_run_resumed_mid_episode_continues_bit_identically(pendulum_dataset, tmp_path, save_at):
+    """Killed after a checkpoint half-way through an episode and resumed on a fresh runner (one
+    thread): the same parameters, temperature and optimiser states as the run that never stopped."""
+    root, _ = pendulum_dataset
+    over = dict(random_steps=30, learning_starts=30, save_interval=save_at, save_replay=True,
+                algorithm={"batch_size": 16}, policy={"freeze_encoder": True},
+                prior_data={"paths": [str(root)], "mix": 0.5, "critic_updates": 20})
+
+    def runner(run_dir):
+        return OffPolicyRunner(GymnasiumVecEnv("Pendulum-v1", num_envs=1, seed=0), pendulum_cfg(**over), run_dir, "cpu")
+
+    straight = runner(tmp_path / "straight")
+    straight.learn(save_at + 100)  # Pendulum's episodes are 200 steps: the save falls inside one
+    runner(tmp_path / "resumed").learn(save_at)
+    again = runner(tmp_path / "resumed")
+    assert again.resume() is not None and again.iteration == save_at
+    again.learn(100)
+    a, b = straight.alg, again.alg
+    assert again.total_env_steps == straight.total_env_steps and b.num_updates == a.num_updates > save_at
+    for (name, p), q in zip(a.policy.state_dict().items(), b.policy.state_dict().values()):
+        assert torch.equal(p, q), name
+    assert torch.equal(a.log_alpha, b.log_alpha)
+    for opt in ("critic_optimizer", "actor_optimizer"):
+        for k, state in getattr(a, opt).state_dict()["state"].items():
+            for field, value in state.items():
+                assert torch.equal(value, getattr(b, opt).state_dict()["state"][k][field]), (opt, k, field)
