@@ -83,6 +83,15 @@ def _env_weather(env_cfg: dict[str, Any]) -> Any:
     return _weather_key({"time_of_day_h": 12.0, "fog_visibility_m": 0.0, "rain": 0.0, **given})
 
 
+def _same_light(hour_a: float, hour_b: float) -> bool:
+    """Two hours light a scene alike: within half an hour, or both with the sun below the horizon
+    (daylight 0 renders every such hour the same, so 20 h is 23 h's night)."""
+    from drivesim.world.weather import WeatherState
+
+    dark = [WeatherState(h, float("inf"), 0.0).daylight == 0.0 for h in (hour_a, hour_b)]
+    return abs(hour_a - hour_b) <= 0.5 or all(dark)
+
+
 def seen_by(exposure: dict[str, Any] | None, town: str, weather: dict[str, float]) -> list[str]:
     """Why a route in ``town`` and ``weather`` is not held out for a policy of ``exposure``:
     ``["town", "weather"]`` or a part of them, ``["unknown"]`` when nothing is recorded."""
@@ -99,7 +108,8 @@ def seen_by(exposure: dict[str, Any] | None, town: str, weather: dict[str, float
             if w == UNRECORDED or randomize_can_draw(WeatherState.from_dict(weather)):
                 why.append("weather")
                 break
-        elif w != "daylight" and all(abs(a - b) <= tol for a, b, tol in zip(w, key, (0.5, 2.0, 0.05))):
+        elif w != "daylight" and _same_light(w[0], key[0]) and all(
+                abs(a - b) <= tol for a, b, tol in zip(w[1:], key[1:], (2.0, 0.05))):
             why.append("weather")
             break
         elif w == "daylight" and key == (12.0, 0.0, 0.0):

@@ -43,8 +43,10 @@ HEADLIGHTS_BELOW_DAYLIGHT = 0.25  # night, for the headlights (drivesim.world.he
 MAX_SPOT_LIGHTS = 10  # SceneBuffer.spotLights in SAPIEN's (and drivesim's) gbuffer shaders; one is the ego's
 SHADOW_MAP_SIZE = 2048
 SHADOW_DEPTH_M = 150.0  # the shadow box's reach towards and away from the sun (buildings, hills)
-#: what ``randomize`` draws from: the hours, and the fog and rain of the episodes that have them
-RANDOM_HOURS = (5.0, 21.0)
+#: what ``randomize`` draws from: the hours, and the fog and rain of the episodes that have them.
+#: The hours keep the sun above the horizon: before 6 h and after 18 h daylight is 0 and every
+#: hour renders the same dark, so a drawn 20 h would show training data the held-out night.
+RANDOM_HOURS = (7.0, 17.0)
 RANDOM_FOG_M = (30.0, 300.0)
 RANDOM_RAIN = (0.2, 1.0)
 RANDOM_FOG_SHARE = RANDOM_RAIN_SHARE = 0.3

@@ -36,7 +36,7 @@ def test_the_weather_is_drawn_per_episode_unless_given():
     for seed in range(4):
         env.reset(seed=seed)
         hours.add(round(env.unwrapped.weather_state.time_of_day_h, 3))
-    assert len(hours) == 4 and all(5.0 <= h <= 21.0 for h in hours)
+    assert len(hours) == 4 and all(7.0 <= h <= 17.0 for h in hours)
     env.close()
     fixed = _env(world={"weather": {"time_of_day_h": 23.0}})
     fixed.reset(seed=0)

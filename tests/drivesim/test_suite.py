@@ -16,7 +16,7 @@ import yaml
 from drivesim.evaluation.suite import SUITE_DIR, load_suite, verify_routes
 from drivesim.evaluation.suite_report import infraction_penalty, totals
 from drivesim.evaluation.suite_run import jobs_left, read_episodes, run_suite, start_run
-from drivesim.world.weather import WeatherConfig, draw_state, randomize_can_draw
+from drivesim.world.weather import WeatherConfig, WeatherState, draw_state, randomize_can_draw
 from scenes.presets import PRESETS, town_split
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -49,15 +49,13 @@ def test_held_out_weathers_are_outside_what_training_randomization_draws():
     cfg = WeatherConfig(enabled=True, randomize=True)
     draws = [draw_state(cfg, rng) for _ in range(20_000)]
     assert all(randomize_can_draw(s) for s in draws)
-    hours = np.array([s.time_of_day_h for s in draws])
+    assert min(s.daylight for s in draws) > 0.25  # the sun always up: no draw renders a night
     fogs = np.array([s.fog_visibility_m for s in draws])
     for name in test.held_out_weathers:
         w = test.weathers[name]
-        night = not 5.0 <= w["time_of_day_h"] <= 21.0
+        night = WeatherState.from_dict(w).daylight == 0.0  # as dark as any hour of the night
         dense = 0 < w["fog_visibility_m"] < 30.0
         assert night or dense, name
-        if night:
-            assert np.abs(hours - w["time_of_day_h"]).min() > 1.0
         if dense:
             assert fogs[np.isfinite(fogs)].min() > w["fog_visibility_m"] + 5.0
 
@@ -89,7 +87,7 @@ def _tiny(**overrides) -> dict:
     (lambda d: d["routes"][0].update(town="random:5"), r"routes\[0\].town: 'random:5' is not a town a test suite"),
     (lambda d: d["routes"][1].update(id="tiny-0"), r"routes\[1\].id: must be a unique"),
     (lambda d: d["routes"][0].update(weather="snow"), r"routes\[0\].weather: unknown weather"),
-    (lambda d: d["weathers"].update(night={"time_of_day_h": 20.0}), "held_out_weathers.night: is a weather that"),
+    (lambda d: d["weathers"].update(night={"time_of_day_h": 16.0}), "held_out_weathers.night: is a weather that"),
     (lambda d: d.update(purpose="train"), "purpose: must be one of test, dev"),
 ])
 def test_a_bad_suite_file_is_refused_naming_the_key(tmp_path, change, message):

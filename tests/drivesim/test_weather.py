@@ -70,7 +70,7 @@ def test_randomised_weather_follows_the_episode_seed():
     states = [draw_state(cfg, np.random.default_rng([s, 0x57])) for s in range(40)]
     assert draw_state(cfg, np.random.default_rng([3, 0x57])) == states[3]
     hours = [s.time_of_day_h for s in states]
-    assert 5.0 <= min(hours) and max(hours) <= 21.0 and len(set(hours)) == 40
+    assert 7.0 <= min(hours) and max(hours) <= 17.0 and len(set(hours)) == 40
     assert 0 < sum(math.isfinite(s.fog_visibility_m) for s in states) < 40
     assert 0 < sum(s.rain > 0 for s in states) < 40
 

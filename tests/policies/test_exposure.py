@@ -50,6 +50,9 @@ def test_a_suite_flags_the_routes_a_policy_saw():
     assert {rid for rid, why in seen.items() if "weather" in why} == set(night)  # randomized never draws night
     assert "trained or selected on the towns of 2 routes" in describe(seen)
     assert not not_held_out(suite, {"towns": ["random:5"], "weathers": ["randomized"], "selection_towns": []})
+    # an evening with the sun down is the same dark as the suite's 23 h night: seen
+    dusk = {"towns": [], "weathers": [(20.0, 0.0, 0.0)], "selection_towns": []}
+    assert {rid for rid, why in not_held_out(suite, dusk).items() if "weather" in why} >= set(night)
     assert seen_by(None, "Town02", NIGHT) == ["unknown"]
     assert set(not_held_out(suite, None)) == {r.id for r in suite.routes}
 
