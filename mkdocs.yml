@@ -52,6 +52,7 @@ not_in_nav: |
   results/archive/*
   results/archive/**/*
   results/*_expert_random.md
+  results/suite_*_make_run.md
 
 validation:
   omitted_files: warn
