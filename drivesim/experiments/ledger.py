@@ -12,7 +12,6 @@ rebuilt from the ledger alone.
 from __future__ import annotations
 
 import csv
-import hashlib
 import json
 import os
 import shutil
@@ -153,10 +152,9 @@ def record_prepare(grid: GridConfig, prepare_dir: Path, commands: Sequence[Seque
     appended to ``<results_dir>/prepare.json``. A grid resumed on another clone makes them again;
     ``same_as_first`` says whether the digests equal the first making's by the same commands
     (True or False), or None when the two share no digest to compare."""
-    from drivesim.experiments.provenance import path_digest
+    from drivesim.experiments.provenance import file_digest, path_digest
 
-    files = {str(p.relative_to(prepare_dir)): hashlib.sha256(p.read_bytes()).hexdigest()
-             for p in sorted(prepare_dir.rglob("*.pt"))}
+    files = {str(p.relative_to(prepare_dir)): file_digest(p) for p in sorted(prepare_dir.rglob("*.pt"))}
     outputs = {c[i + 1]: path_digest(Path(c[i + 1])) for c in commands for i in range(len(c) - 1)
                if c[i] == "--out" and Path(c[i + 1]).exists()}
     path = grid.results_dir / PREPARE_FILE
