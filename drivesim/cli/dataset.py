@@ -38,7 +38,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="an optional YAML file, then dotted overrides (values parsed as YAML)")
     p.add_argument("--out", required=True, help="dataset folder (created; an existing one is continued)")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
-                   help="processes, one (task, town, start) cell each (default: min(2, cores))")
+                   help="processes, each collecting a (task, town, start) cell at one traffic density at a time "
+                        "(default: min(2, cores))")
     p.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="local processes, or each cell a Ray task (the --out folder must be shared)")
     p.add_argument("--address", help="with --backend ray: the cluster (e.g. auto); default: a local Ray")

@@ -6,8 +6,8 @@ dataset (``drivesim-render dataset``), with auxiliary label heads.
     drivesim-pretrain --dataset drivesim --data data/lk data/lk_dagger1 --out runs/bc_dagger1   # DAgger: aggregated
 
 Positional items: an optional YAML file (a path or a shipped name under drivesim/cli/configs, default
-``bc_cpu``), then dotted overrides of it. Trains on the episodes of ``--data`` (``--towns``
-filters them; several folders of one sensor config are aggregated, as DAgger's rounds are) less a
+``bc_cpu``), then dotted overrides of it. Trains on the episodes of ``--data`` (``--towns`` and
+``--per-town`` filter them; several folders of one sensor config are aggregated, as DAgger's rounds are) less a
 held-out fraction, and validates after each epoch on those held-out
 episodes and on ``--val-data`` (a dataset of towns it does not train on). Writes
 ``<out>/metrics.csv``, ``<out>/bc.pt`` (weights for ``train.policy.pretrained`` and
@@ -38,6 +38,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--data", required=True, type=Path, nargs="+",
                    help="the expert dataset folder(s) to train on (one sensor config)")
     p.add_argument("--towns", nargs="+", help="train on these towns of --data only (default: all)")
+    p.add_argument("--per-town", type=int, metavar="K",
+                   help="train on the K lowest seeds of each town of --data only (a nested subset: the "
+                        "towns-count points of a generalisation curve at equal episodes)")
     p.add_argument("--val-data", type=Path, help="a dataset of held-out towns, validated after every epoch")
     p.add_argument("--out", type=Path, default=Path("runs/bc"))
     p.add_argument("--threads", type=int, default=1,
@@ -109,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     require_writable("drivesim-pretrain", "--out", args.out)
     from drivesim.dataset import ShardError
-    from policies.pretrain.driving import select_episodes, split_episodes
+    from policies.pretrain.driving import first_per_town, select_episodes, split_episodes
 
     try:
         cfg = load_config(args.items)
@@ -121,6 +124,8 @@ def main(argv: list[str] | None = None) -> int:
 
             check_dagger_drivers(list(args.data), to_plain(cfg.policy))
         paths = [p for root in args.data for p in select_episodes(root, towns=args.towns)]
+        if args.per_town is not None:
+            paths = first_per_town(paths, args.per_town)
         if not paths:
             raise ValueError(f"--data: no episodes in {' '.join(map(str, args.data))}"
                              + (f" for towns {args.towns}" if args.towns else ""))
@@ -173,7 +178,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"BC on {len(train)} frames of {len(train_paths)} episodes; validation: "
           + ", ".join(f"{k} {len(v)} frames" for k, v in validations.items()) + f" (loaded in {time.time() - t0:.0f} s)",
           flush=True)
-    run = {"config": to_plain(cfg), "data": [str(d) for d in args.data], "towns": args.towns, "val_data": str(args.val_data or ""),
+    run = {"config": to_plain(cfg), "data": [str(d) for d in args.data], "towns": args.towns, "per_town": args.per_town,
+           "val_data": str(args.val_data or ""),
            "train_episodes": [str(p) for p in train_paths], "val_episodes": [str(p) for p in held_out]}
     (args.out / "pretrain.yaml").write_text(yaml.safe_dump(run, sort_keys=False))
     try:

@@ -260,7 +260,7 @@ def _driver(cfg: DatasetConfig, driver_loader: DriverLoader | None) -> Callable[
 
 def collect_cell(root: str, cfg_data: dict, task: str, town: str, start: int, seeds: list[int],
                  driver_loader: DriverLoader | None = None) -> int:
-    """Collect the missing episodes of one (task, town, start) cell; returns how many it wrote."""
+    """Collect the missing episodes ``seeds`` of one (task, town, start) cell; returns how many it wrote."""
     import gymnasium as gym
     import torch
 
@@ -322,12 +322,15 @@ def collect(root: str | Path, cfg: DatasetConfig, workers: int = 1, show_progres
 
     root = prepare_root(root, cfg)
     keys = cfg.episode_keys()
-    cells: dict[tuple[str, str, int], list[int]] = {}
+    # a job per cell and traffic density: each needs an env of its own anyway, and a one-town
+    # collection of many seeds keeps every worker busy
+    cells: dict[tuple[str, str, int, float | None], list[int]] = {}
     for task, town, start, seed in keys:
-        cells.setdefault((task, town, start), []).append(seed)
+        cells.setdefault((task, town, start, cfg.density_of(town, seed)), []).append(seed)
     plain = to_plain(cfg)
     _require_loader(cfg, driver_loader)  # before any worker starts
-    jobs = [(str(root), plain, task, town, start, seeds, driver_loader) for (task, town, start), seeds in cells.items()]
+    jobs = [(str(root), plain, task, town, start, seeds, driver_loader)
+            for (task, town, start, _), seeds in cells.items()]
     wanted = {episode_name(*k) + SUFFIX for k in keys}
 
     def done() -> int:

@@ -28,7 +28,7 @@ class NavigateEnv(LaneKeepEnv):
     seed, as a benchmark suite's routes are).
 
     **Randomizations**: the route (start spot and goal), NPC traffic, the lights' offsets, the
-    walkers' places, speeds and trips, the time of day (5–21 h), fog and rain; all drawn from
+    walkers' places, speeds and trips, the time of day (7–17 h), fog and rain; all drawn from
     ``reset(seed)``.
 
     **Success / termination**: success at the route's end (within 2 m); terminated on a

@@ -124,6 +124,9 @@ def _parse(data: Any, path: Path, digest: str) -> Suite:
     for name in held_out:
         need(not randomize_can_draw(WeatherState.from_dict(weathers[name])), f"held_out_weathers.{name}",
              "is a weather that world.weather.randomize can draw: training data may hold it")
+    for name in (w for w in weathers if w not in held_out):  # a training weather is one training data can hold
+        need(randomize_can_draw(WeatherState.from_dict(weathers[name])), f"weathers.{name}",
+             "is not held out, but world.weather.randomize never draws it: declare it in held_out_weathers")
     routes = _routes(data["routes"], data["purpose"], weathers, need)
     return Suite(name=data["name"], version=data["version"], purpose=data["purpose"],
                  description=str(data.get("description", "")), route_length_m=(float(lengths[0]), float(lengths[1])),

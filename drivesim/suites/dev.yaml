@@ -1,6 +1,6 @@
-# drivesim benchmark suite dev@1: data, not code; see drivesim/evaluation/suite.py
+# drivesim benchmark suite dev@2: data, not code; see drivesim/evaluation/suite.py
 name: dev
-version: 1
+version: 2
 purpose: dev
 description: 'Model-selection suite: 12 validation-split random towns, training weathers.'
 route_length_m: [200.0, 500.0]
@@ -8,7 +8,7 @@ max_episode_steps: 4000
 traffic_seeds: [0, 1, 2]
 weathers:
   clear_noon: {time_of_day_h: 12.0, fog_visibility_m: 0.0, rain: 0.0}
-  wet_dusk: {time_of_day_h: 19.0, fog_visibility_m: 0.0, rain: 0.7}
+  wet_dusk: {time_of_day_h: 17.0, fog_visibility_m: 0.0, rain: 0.7}
   misty_morning: {time_of_day_h: 8.0, fog_visibility_m: 120.0, rain: 0.0}
 held_out_weathers: []
 routes:

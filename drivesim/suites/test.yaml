@@ -1,6 +1,6 @@
-# drivesim benchmark suite test@1: data, not code; see drivesim/evaluation/suite.py
+# drivesim benchmark suite test@2: data, not code; see drivesim/evaluation/suite.py
 name: test
-version: 1
+version: 2
 purpose: test
 description: 'Held-out driving benchmark: Town01-04 and 20 test-split random towns, lights, walkers, lane-changing traffic;
   night and dense fog never appear in training data. Read only to report results.'
@@ -9,7 +9,7 @@ max_episode_steps: 4000
 traffic_seeds: [0, 1, 2]
 weathers:
   clear_noon: {time_of_day_h: 12.0, fog_visibility_m: 0.0, rain: 0.0}
-  wet_dusk: {time_of_day_h: 19.0, fog_visibility_m: 0.0, rain: 0.7}
+  wet_dusk: {time_of_day_h: 17.0, fog_visibility_m: 0.0, rain: 0.7}
   night: {time_of_day_h: 23.0, fog_visibility_m: 0.0, rain: 0.0}
   dense_fog: {time_of_day_h: 10.0, fog_visibility_m: 18.0, rain: 0.0}
 held_out_weathers: [night, dense_fog]

@@ -55,7 +55,7 @@ RANDOM_FOG_SHARE = RANDOM_RAIN_SHARE = 0.3
 @dataclass
 class WeatherConfig:
     """``world.weather``: ``time_of_day_h`` (0–24), ``fog_visibility_m`` (0 = clear air),
-    ``rain`` (0–1); ``randomize`` draws all three per episode from its seed (hour 5–21, fog in
+    ``rain`` (0–1); ``randomize`` draws all three per episode from its seed (hour 7–17, fog in
     30 % of episodes at 30–300 m, rain in 30 % at 0.2–1). ``shadows``: the sun casts shadows
     within ``shadow_extent_m`` of the ego (with or without ``enabled``). ``npc_beams``: how many
     of the NPC cars nearest the ego light the road at night (each a spot light every pixel pays

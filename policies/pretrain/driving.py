@@ -31,6 +31,19 @@ def select_episodes(root: str | os.PathLike, towns: Iterable[str] | None = None,
     return out
 
 
+def first_per_town(paths: Sequence[Path], k: int) -> list[Path]:
+    """The episodes of the ``k`` lowest seeds of each town (and task) among ``paths``, whichever
+    folders they lie in: a nested subset, so ``k`` episodes per town of several collections."""
+    if k < 1:
+        raise ValueError(f"--per-town: must be >= 1, got {k}")
+    by_town: dict[tuple[str, str], list[tuple[int, str, Path]]] = {}
+    for p in paths:
+        m = read_meta(p)
+        by_town.setdefault((m["task"], m["town"]), []).append((int(m["seed"]), str(p), p))
+    kept = [p for group in by_town.values() for _, _, p in sorted(group)[:k]]
+    return sorted(kept, key=str)
+
+
 def split_episodes(paths: Sequence[Path], val_fraction: float, seed: int = 0) -> tuple[list[Path], list[Path]]:
     """Whole episodes (never frames of one episode on both sides) into train / validation."""
     order = np.random.default_rng(seed).permutation(len(paths))

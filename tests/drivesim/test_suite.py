@@ -88,6 +88,7 @@ def _tiny(**overrides) -> dict:
     (lambda d: d["routes"][1].update(id="tiny-0"), r"routes\[1\].id: must be a unique"),
     (lambda d: d["routes"][0].update(weather="snow"), r"routes\[0\].weather: unknown weather"),
     (lambda d: d["weathers"].update(night={"time_of_day_h": 16.0}), "held_out_weathers.night: is a weather that"),
+    (lambda d: d["weathers"]["wet_dusk"].update(time_of_day_h=19.0), "weathers.wet_dusk: is not held out, but"),
     (lambda d: d.update(purpose="train"), "purpose: must be one of test, dev"),
 ])
 def test_a_bad_suite_file_is_refused_naming_the_key(tmp_path, change, message):
@@ -157,8 +158,8 @@ def test_resuming_into_another_suite_version_or_policy_is_refused(tmp_path):
     start_run(out, suite, {"bc": {"source": "a.pt", "sha256": "1"}})
     with pytest.raises(ValueError, match="policy 'bc' was a.pt there, now b.pt"):
         start_run(out, suite, {"bc": {"source": "b.pt", "sha256": "2"}})
-    newer = load_suite(str(_write(tmp_path, _tiny(version=2))))
-    with pytest.raises(ValueError, match="holds a run of suite test@1, not test@2"):
+    newer = load_suite(str(_write(tmp_path, _tiny(version=3))))
+    with pytest.raises(ValueError, match="holds a run of suite test@2, not test@3"):
         start_run(out, newer, {"bc": {"source": "a.pt", "sha256": "1"}})
 
 
@@ -170,7 +171,7 @@ def test_the_cli_refuses_grid_flags_and_unknown_suites(capsys):
     assert eval_cli.main(["--suite", "nowhere"]) == 2
     assert "--suite: no suite 'nowhere' (shipped: dev, test" in capsys.readouterr().err
     assert eval_cli.main(["--suite", "dev", "--routes", "dev-999"]) == 2
-    assert "--routes: 'dev-999' is not a route of suite dev@1" in capsys.readouterr().err
+    assert "--routes: 'dev-999' is not a route of suite dev@2" in capsys.readouterr().err
 
 
 @pytest.mark.slow
@@ -196,7 +197,7 @@ def test_a_killed_suite_evaluation_continues_where_it_stopped(tmp_path):
     assert len(after) == 6 and len({(r["route_id"], r["traffic_seed"]) for r in after}) == 6
     assert all(r in after for r in before)
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["policies"]["random"]["complete"] and summary["suite"] == "test@1"
+    assert summary["policies"]["random"]["complete"] and summary["suite"] == "test@2"
     assert math.isclose(summary["policies"]["random"]["total"]["route_completion"],
                         sum(r["route_completion"] for r in after) / 6)
     cells = pd.read_csv(out / "eval.csv")  # the cell table: a route per cell, its traffic seeds its episodes
