@@ -96,7 +96,8 @@ class VariantConfig:
     writes (e.g. ``{run_dir}/bc/metrics.csv``); its last row goes into the report's offline table.
     ``curve`` names a training log (an SAC run's ``{run_dir}/sac/metrics.csv``) for the report's
     learning curves. ``shared_dagger_driver``: why this variant may train on DAgger data another
-    policy drove (refused without it: :mod:`experiments.data_sources`)."""
+    policy drove (refused without it: :mod:`experiments.data_sources`). ``sweep``: ``[model, value]``,
+    the variant as one point of a curve along the grid's ``sweep_axis`` (e.g. ``[fusion, 16]``)."""
 
     policy: str
     steps: tuple[tuple[str, ...], ...] = ()
@@ -104,8 +105,12 @@ class VariantConfig:
     metrics: str = ""
     curve: str = ""
     shared_dagger_driver: str = ""
+    sweep: tuple[str, float] | tuple[()] = ()
 
     def validate(self, prefix: str) -> None:
+        require(not self.sweep or (len(self.sweep) == 2 and isinstance(self.sweep[0], str) and bool(self.sweep[0])
+                                   and isinstance(self.sweep[1], (int, float)) and self.sweep[1] > 0),
+                f"{prefix}.sweep", f"must be [model, value > 0], got {list(self.sweep)}")
         _check_steps(self.steps, f"{prefix}.steps", PLACEHOLDERS)
         _check_template(self.policy, f"{prefix}.policy")
         _check_template(self.metrics, f"{prefix}.metrics")
@@ -121,7 +126,8 @@ class GridConfig:
     outputs are kept in the ledger under ``results`` (default ``<out>/results``; a shipped grid
     names a folder of the repository, so its results are committed and survive a fresh clone).
     ``workers`` runs go at once on the local backend; ``cpus_per_run`` is what a run asks of a
-    Ray cluster. A failed step is retried ``retries`` times."""
+    Ray cluster. A failed step is retried ``retries`` times. ``sweep_axis`` names what the
+    variants' ``sweep`` values measure (the report draws each model's curve along it)."""
 
     name: str
     variants: dict[str, VariantConfig]
@@ -133,6 +139,7 @@ class GridConfig:
     workers: int = 1
     cpus_per_run: float = 1.0
     retries: int = 1
+    sweep_axis: str = ""
 
     def validate(self, prefix: str = "") -> None:
         at = f"{prefix}." if prefix else ""
@@ -154,6 +161,11 @@ class GridConfig:
         require(self.workers >= 1, f"{at}workers", f"must be >= 1, got {self.workers}")
         require(self.cpus_per_run > 0, f"{at}cpus_per_run", f"must be > 0, got {self.cpus_per_run}")
         require(0 <= self.retries <= 5, f"{at}retries", f"must be in [0, 5], got {self.retries}")
+        swept = [name for name, v in self.variants.items() if v.sweep]
+        first = swept[0] if swept else ""
+        require(not swept or bool(self.sweep_axis), f"{at}sweep_axis",
+                f"must name what variants.{first}.sweep measures (e.g. 'training towns')")
+        require(swept or not self.sweep_axis, f"{at}sweep_axis", "no variant has a sweep: give some a [model, value]")
 
     @property
     def grid_dir(self) -> Path:

@@ -19,6 +19,7 @@ from drivesim.experiments import ledger
 from drivesim.experiments.ledger import git_commit, prepare_history
 from drivesim.experiments.runner import (outputs, plan, prepare_commands, run_seconds, run_state, step_commands,
                                 step_seconds)
+from drivesim.experiments.report_sweep import sweep_lines
 from drivesim.experiments.report_headline import headline_lines, missing_endings
 from drivesim.experiments.report_provenance import prepare_lines, provenance_lines
 from drivesim.experiments.stats import (MIN_SEEDS, MIN_TRAFFIC_SEEDS, NEGLIGIBLE, PERMUTATION_LEVEL, compare, fmt_p,
@@ -293,7 +294,7 @@ def write_report(grid: GridConfig, out_stem: Path, command: str) -> Path:
              "`*` marks a training cell.", ""]
     if not df.empty:
         lines += [sample_sizes(df), ""]
-    lines += headline_lines(df, grid) + provenance_lines(grid)
+    lines += headline_lines(df, grid) + sweep_lines(df, grid, out_stem) + provenance_lines(grid)
     made = prepare_history(grid, prepare_commands(grid))
     lines += prepare_lines(made)
     offline = offline_table(grid)

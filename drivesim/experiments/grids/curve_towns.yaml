@@ -20,6 +20,7 @@ seeds: [1, 2, 3]
 workers: 2
 results: experiments/results/curve_towns  # the ledger: each finished run's tables and logs, committed
 cpus_per_run: 1
+sweep_axis: training towns  # the report's curve: each variant's sweep is [model, towns]
 evaluation:
   suite: dev
 prepare:  # the four folders of the union; the 1-town one keeps both workers busy (a job per density)
@@ -39,48 +40,64 @@ variants:
          --out, "{run_dir}/bc", --threads, "1", max_updates=4000, "seed={seed}",
          policy.actor_branches=command, policy.fusion_overrides.fusion=full]
     policy: "{run_dir}/bc/bc.pt"
+    metrics: "{run_dir}/bc/metrics.csv"
+    sweep: [fusion, 1]
   fusion_towns4:
     steps:
       - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/towns1", "{grid_dir}/data/towns4",
          --per-town, "16", --out, "{run_dir}/bc", --threads, "1", max_updates=4000, "seed={seed}",
          policy.actor_branches=command, policy.fusion_overrides.fusion=full]
     policy: "{run_dir}/bc/bc.pt"
+    metrics: "{run_dir}/bc/metrics.csv"
+    sweep: [fusion, 4]
   fusion_towns16:
     steps:
       - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/towns1", "{grid_dir}/data/towns4", "{grid_dir}/data/towns16",
          --per-town, "4", --out, "{run_dir}/bc", --threads, "1", max_updates=4000, "seed={seed}",
          policy.actor_branches=command, policy.fusion_overrides.fusion=full]
     policy: "{run_dir}/bc/bc.pt"
+    metrics: "{run_dir}/bc/metrics.csv"
+    sweep: [fusion, 16]
   fusion_towns64:
     steps:
       - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/towns1", "{grid_dir}/data/towns4", "{grid_dir}/data/towns16", "{grid_dir}/data/towns64",
          --per-town, "1", --out, "{run_dir}/bc", --threads, "1", max_updates=4000, "seed={seed}",
          policy.actor_branches=command, policy.fusion_overrides.fusion=full]
     policy: "{run_dir}/bc/bc.pt"
+    metrics: "{run_dir}/bc/metrics.csv"
+    sweep: [fusion, 64]
   rgb_towns1:
     steps:
       - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/towns1",
          --out, "{run_dir}/bc", --threads, "1", max_updates=4000, "seed={seed}",
          policy.actor_branches=command, policy.fusion_overrides.fusion=baseline, "policy.fusion_overrides.modalities=[rgb]"]
     policy: "{run_dir}/bc/bc.pt"
+    metrics: "{run_dir}/bc/metrics.csv"
+    sweep: [rgb, 1]
   rgb_towns4:
     steps:
       - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/towns1", "{grid_dir}/data/towns4",
          --per-town, "16", --out, "{run_dir}/bc", --threads, "1", max_updates=4000, "seed={seed}",
          policy.actor_branches=command, policy.fusion_overrides.fusion=baseline, "policy.fusion_overrides.modalities=[rgb]"]
     policy: "{run_dir}/bc/bc.pt"
+    metrics: "{run_dir}/bc/metrics.csv"
+    sweep: [rgb, 4]
   rgb_towns16:
     steps:
       - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/towns1", "{grid_dir}/data/towns4", "{grid_dir}/data/towns16",
          --per-town, "4", --out, "{run_dir}/bc", --threads, "1", max_updates=4000, "seed={seed}",
          policy.actor_branches=command, policy.fusion_overrides.fusion=baseline, "policy.fusion_overrides.modalities=[rgb]"]
     policy: "{run_dir}/bc/bc.pt"
+    metrics: "{run_dir}/bc/metrics.csv"
+    sweep: [rgb, 16]
   rgb_towns64:
     steps:
       - [drivesim-pretrain, --dataset, drivesim, --data, "{grid_dir}/data/towns1", "{grid_dir}/data/towns4", "{grid_dir}/data/towns16", "{grid_dir}/data/towns64",
          --per-town, "1", --out, "{run_dir}/bc", --threads, "1", max_updates=4000, "seed={seed}",
          policy.actor_branches=command, policy.fusion_overrides.fusion=baseline, "policy.fusion_overrides.modalities=[rgb]"]
     policy: "{run_dir}/bc/bc.pt"
+    metrics: "{run_dir}/bc/metrics.csv"
+    sweep: [rgb, 64]
   expert:  # reference rows: nothing is trained, one evaluation
     policy: expert
     seeds: [0]
