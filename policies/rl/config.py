@@ -109,6 +109,7 @@ class PolicyConfig:
     actor_branches: str = "none"
     # the names of the state's entries (filled in from the data or the env when left empty)
     state_layout: tuple[str, ...] = ()
+    critic_layer_norm: bool = False  # LayerNorm in the critics' hidden layers (RLPD)
 
     def validate(self, prefix: str = "policy") -> None:
         from policies.configs import config_from_dict, get_config

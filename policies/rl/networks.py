@@ -30,10 +30,12 @@ def obs_spec(obs: Mapping[str, torch.Tensor]) -> ObsSpec:
     return {k: (tuple(int(s) for s in v.shape[1:]), v.dtype) for k, v in obs.items()}
 
 
-def mlp(in_dim: int, hidden: list[int], out_dim: int, activation: str) -> nn.Sequential:
+def mlp(in_dim: int, hidden: list[int], out_dim: int, activation: str, layer_norm: bool = False) -> nn.Sequential:
+    """Linear layers with ``activation`` between them; ``layer_norm``: a LayerNorm before each
+    hidden activation (RLPD's critics: it keeps Q from growing without bound on many updates)."""
     layers: list[nn.Module] = []
     for h in hidden:
-        layers += [nn.Linear(in_dim, h), resolve_nn_activation(activation)]
+        layers += [nn.Linear(in_dim, h), *([nn.LayerNorm(h)] if layer_norm else []), resolve_nn_activation(activation)]
         in_dim = h
     layers.append(nn.Linear(in_dim, out_dim))
     return nn.Sequential(*layers)
@@ -192,12 +194,14 @@ class ResidualActor(nn.Module):
 
 
 class TwinQ(nn.Module):
-    """Two independent Q heads on (features, action)."""
+    """Two independent Q heads on (features, action), with LayerNorm in their hidden layers when
+    ``layer_norm``."""
 
-    def __init__(self, in_dim: int, action_dim: int, hidden: list[int], activation: str) -> None:
+    def __init__(self, in_dim: int, action_dim: int, hidden: list[int], activation: str,
+                 layer_norm: bool = False) -> None:
         super().__init__()
-        self.q1 = mlp(in_dim + action_dim, hidden, 1, activation)
-        self.q2 = mlp(in_dim + action_dim, hidden, 1, activation)
+        self.q1 = mlp(in_dim + action_dim, hidden, 1, activation, layer_norm)
+        self.q2 = mlp(in_dim + action_dim, hidden, 1, activation, layer_norm)
 
     def forward(self, h: torch.Tensor, a: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         x = torch.cat([h, a], dim=-1)
@@ -221,7 +225,8 @@ class SACActorCritic(nn.Module):
                  activation: str = "relu", log_std_min: float = -5.0, log_std_max: float = 2.0,
                  state_key: str | None = "state", pretrained: str | None = None,
                  pretrained_actor: bool = False, freeze_encoder: bool = False, residual_scale: float = 0.0,
-                 actor_branches: str = "none", state_layout: Sequence[str] = ()) -> None:
+                 actor_branches: str = "none", state_layout: Sequence[str] = (),
+                 critic_layer_norm: bool = False) -> None:
         super().__init__()
         actor_hidden_dims = list(actor_hidden_dims or [256, 256])
         critic_hidden_dims = list(critic_hidden_dims or [256, 256])
@@ -233,7 +238,7 @@ class SACActorCritic(nn.Module):
         d = self.encoder.out_dim
         self.actor = self._actor(obs_spec, num_actions, actor_hidden_dims, activation, log_std_min, log_std_max,
                                  actor_branches, state_layout)
-        self.critic = TwinQ(d, num_actions, critic_hidden_dims, activation)
+        self.critic = TwinQ(d, num_actions, critic_hidden_dims, activation, critic_layer_norm)
         self.encoder_target = copy.deepcopy(self.encoder)
         self.critic_target = copy.deepcopy(self.critic)
         for p in [*self.encoder_target.parameters(), *self.critic_target.parameters()]:

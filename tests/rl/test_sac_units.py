@@ -151,3 +151,28 @@ def test_the_bc_term_holds_the_actor_near_its_start_and_decays():
         assert drift(held) < 0.5 * drift(free)
     assert held.bc_scale() == pytest.approx(50.0 * (1 - 4 / 10)) and free.bc_actor is None
     assert "bc_actor" in held.state_dict()
+
+
+def test_layer_norm_critics_normalise_every_hidden_layer_and_train():
+    """``critic_layer_norm`` (RLPD): a LayerNorm after each hidden Linear of both Q heads and their
+    targets, none in the actor; built from the config key as the runner builds it."""
+    from policies.rl.builders import build_section
+    from policies.rl.config import PolicyConfig
+    from scenes.configtools import from_dict
+
+    cfg = from_dict(PolicyConfig, {"fusion": "cpu", "fusion_overrides": TINY_FUSION, "latent_dim": 16,
+                                   "actor_hidden_dims": [32], "critic_hidden_dims": [32, 16],
+                                   "critic_layer_norm": True}, "policy")
+    torch.manual_seed(0)
+    pol = build_section(cfg, "policy", SPEC, 2)
+    for head in (pol.critic.q1, pol.critic.q2, pol.critic_target.q1, pol.critic_target.q2):
+        kinds = [type(m).__name__ for m in head]
+        assert kinds[:3] == ["Linear", "LayerNorm", "ReLU"] and kinds.count("LayerNorm") == 2 and kinds[-1] == "Linear"
+    assert not any(isinstance(m, torch.nn.LayerNorm) for m in pol.actor.modules())
+    plain = SACActorCritic(SPEC, 2, fusion="cpu", fusion_overrides=TINY_FUSION, latent_dim=16,
+                           actor_hidden_dims=[32], critic_hidden_dims=[32, 16])
+    assert not any(isinstance(m, torch.nn.LayerNorm) for m in plain.critic.modules())
+    alg = SAC(pol, "cpu", critic_lr=1e-2)
+    critic = _snap(pol.critic)
+    out = alg.update(_batch())
+    assert _changed(critic, pol.critic) and torch.isfinite(torch.tensor(out["critic_loss"]))
