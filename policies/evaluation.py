@@ -54,7 +54,18 @@ def _newest_usable(spec: str, device: str) -> tuple[CheckpointPolicy, list[str]]
 
 def resolve_policy(spec: str, device: str = "cpu", seed: int = 0) -> PolicySpec:
     """``expert`` and ``random`` run without sensors; a checkpoint runs with the sensors it was
-    trained with (its ``env_cfg``)."""
+    trained with (its ``env_cfg``); ``SPEC#blind=g1,g2`` with those groups held at their first frame
+    (:mod:`policies.blinding`)."""
+    from policies.blinding import BlindedPolicy, check_groups, split_blind
+
+    base, blind = split_blind(spec)
+    if blind:
+        if base in BASELINES:
+            raise ValueError(f"--blind: {base} reads no sensors to blind")
+        resolved = resolve_policy(base, device, seed)
+        check_groups(blind, resolved.env_kwargs.get("sensors"), resolved.source)
+        return PolicySpec(BlindedPolicy(resolved.policy, blind), resolved.env_kwargs,
+                          f"{resolved.source}, {', '.join(blind)} blinded (held at the first frame)")
     if spec == "expert":
         return PolicySpec(expert_policy, {"sensors": NO_SENSORS}, "expert")
     if spec == "random":

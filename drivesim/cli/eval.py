@@ -63,6 +63,9 @@ def _evaluate(argv: list[str]) -> int:
     p.add_argument("--routes", nargs="+", help="with --suite: only these route ids (a smoke run; reported partial)")
     p.add_argument("--allow-seen", action="store_true",
                    help="with --suite test: run a policy trained on some of its towns or weathers (reported so)")
+    p.add_argument("--blind", nargs="+", metavar="SENSOR", default=[],
+                   help="also drive each learned policy with each SENSOR (rgb, depth, lidar, ...) held at its "
+                        "first frame of the episode: a row LABEL-blind-SENSOR each")
     args = p.parse_args(argv)
     given = [a.split("=", 1)[0] for a in argv if a.startswith("--")]
     if args.routes and not args.suite:
@@ -73,6 +76,11 @@ def _evaluate(argv: list[str]) -> int:
             p.error(f"{flag} must be >= 1")
     if args.video_policy and not args.video:
         p.error("--video-policy needs --video")
+    if args.blind:
+        from policies.blinding import blinded_items
+        from policies.evaluation import BASELINES, policy_label
+
+        args.policy = blinded_items(args.policy, args.blind, policy_label, BASELINES)
     if args.out is None:
         args.out = f"runs/suite/{Path(args.suite).stem}" if args.suite else DEFAULT_OUT
     require_writable("drivesim-eval", "--out", Path(args.out))

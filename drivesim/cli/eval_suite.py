@@ -32,6 +32,7 @@ def run(args: Any, given: list[str]) -> int:
     from drivesim.evaluation.suite_report import suite_cells, write_report
     from drivesim.evaluation.suite_run import read_episodes, run_suite, start_run
     from drivesim.experiments.provenance import code_state, code_text, path_digest
+    from policies.blinding import split_blind
     from policies.evaluation import policy_label, resolve_policy
     from policies.exposure import training_exposure
     from policies.rl.checkpoint import CheckpointError
@@ -53,9 +54,10 @@ def run(args: Any, given: list[str]) -> int:
         sources, seen = {}, {}
         for label, spec in labelled.items():
             resolved = resolve_policy(spec, args.device, 0)  # refuses a bad file here, before any work
-            digest = path_digest(Path(spec)) if Path(spec).exists() else None
+            base = split_blind(spec)[0]  # a blinded row reads the same file
+            digest = path_digest(Path(base)) if Path(base).exists() else None
             sources[label] = {"source": resolved.source, "sha256": digest}
-            seen[label] = not_held_out(suite, training_exposure(spec))
+            seen[label] = not_held_out(suite, training_exposure(base))
             print(f"policy {label}: {resolved.source}", flush=True)
         refused = {label: why for label, why in seen.items() if why}
         if refused and suite.purpose == "test" and not args.allow_seen:
