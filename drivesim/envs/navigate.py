@@ -41,10 +41,15 @@ class NavigateEnv(LaneKeepEnv):
     hit × 0.60 per vehicle collision × 0.65 per static one × 0.70 per red light.
 
     **Reward terms**: LaneKeep's (progress, speed, lateral, heading, smooth, lane invasion,
-    collision, off-road, success) plus ``red_light``: −1 on entering a junction on red.
+    collision, off-road, success) plus ``red_light``: −1 on entering a junction on red, and
+    ``score`` (off by default): the change in the driving score each step, so that
+    ``rewards={"score": 100, ...}`` makes the return 100 × the episode's driving score.
     """
 
-    DEFAULT_REWARDS = {**LaneKeepEnv.DEFAULT_REWARDS, "red_light": 20.0}
+    #: ``score``: the step's change in the driving score, times the weight (0: off). Its sum over an
+    #: episode is the weight times the episode's final driving score, so a return aligned with the
+    #: leaderboard's score: each infraction costs its penalty's share of the route driven so far.
+    DEFAULT_REWARDS = {**LaneKeepEnv.DEFAULT_REWARDS, "red_light": 20.0, "score": 0.0}
     DEFAULT_TRAFFIC_DENSITY = 3.0
 
     def __init__(self, *args: Any, start: Any = "random", route_length: tuple[float, float] = (300.0, 900.0),
@@ -71,7 +76,7 @@ class NavigateEnv(LaneKeepEnv):
     def _load_scene(self, options: dict) -> None:
         super()._load_scene(options)
         z = lambda dtype=torch.float32: torch.zeros(self.num_envs, dtype=dtype, device=self.device)  # noqa: E731
-        self.m.update(blocked=z(torch.bool), _stalled_steps=z(torch.int32), _stall_progress=z())
+        self.m.update(blocked=z(torch.bool), _stalled_steps=z(torch.int32), _stall_progress=z(), _scored=z())
 
     def _initialize_episode(self, env_idx: torch.Tensor, options: dict) -> None:
         route_seed = (options or {}).get("route_seed")
@@ -121,6 +126,10 @@ class NavigateEnv(LaneKeepEnv):
         terms = super().reward_terms(info)
         red = self.m["red_light"] if self.lights is not None else torch.zeros_like(info["success"])
         terms["red_light"] = -self.reward_weights["red_light"] * red.float()
+        if self.reward_weights["score"]:  # the episode's score so far is zeroed with the episode's metrics
+            score = info["driving_score"]
+            terms["score"] = self.reward_weights["score"] * (score - self.m["_scored"])
+            self.m["_scored"] = score.clone()
         return terms
 
 

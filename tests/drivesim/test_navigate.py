@@ -86,3 +86,26 @@ def test_the_expert_completes_random_routes_without_running_a_red_light():
         assert int(info["num_red_lights"][0]) == 0 and float(info["driving_score"][0]) > 0.95
     assert met_red
     env.close()
+
+
+def test_the_score_term_sums_to_the_episodes_driving_score():
+    """``rewards.score``: each step's change in the driving score, so its sum over the episode is
+    the weight × the final driving score (the expert's, and full throttle's into whatever it hits)."""
+    env = _env(route_length=(60.0, 150.0), max_episode_steps=400, rewards={"score": 100.0})
+    for seed, drive in ((0, "expert"), (1, "throttle")):
+        env.reset(seed=seed)
+        expert = ScriptedExpert(env.unwrapped)
+        total = 0.0
+        for _ in range(400):
+            action = expert.act() if drive == "expert" else torch.tensor([[0.3, 1.0]])
+            _, _, term, trunc, info = env.step(action)
+            total += float(info["reward_score"][0])
+            if term.any() or trunc.any():
+                break
+        assert total == pytest.approx(100.0 * float(info["driving_score"][0]), abs=1e-3)
+        assert total > 0
+    env.close()
+    plain = _env(max_episode_steps=5)
+    plain.reset(seed=0)
+    assert "reward_score" not in plain.step(torch.zeros(1, 2))[4]  # off by default: the rewards as before
+    plain.close()
