@@ -60,7 +60,9 @@ def training_exposure(spec: str) -> dict[str, Any] | None:
 
     payload = load_torch_data(checkpoint_files(spec)[0], map_location="cpu")
     env_cfg, cfg = payload.get("env_cfg", {}), payload.get("config", {})
-    own = {"towns": [env_cfg.get("town", "Town01")], "weathers": [_env_weather(env_cfg)], "selection_towns": []}
+    town = env_cfg.get("town", "Town01")
+    towns = list(town) if isinstance(town, (list, tuple)) else [town]  # a pool trains on each of its towns
+    own = {"towns": towns, "weathers": [_env_weather(env_cfg)], "selection_towns": []}
     parts = [own]
     pretrained = (cfg.get("policy") or {}).get("pretrained")
     if pretrained:

@@ -20,13 +20,14 @@ from drivesim import maniskill_adapter as ms
 from drivesim.envs.ahead import vehicle_ahead_on_route
 from drivesim.envs.base import DriveSimBaseEnv
 from drivesim.envs.features import LightsFeature, world_features
+from drivesim.envs.town_pool import TownPoolMixin
 from drivesim.roads.geometry import obb_overlap, yaw_to_quat
 from drivesim.roads.lane_tensors import LaneLocator, LaneTensors
 from drivesim.sensors.shader_packs import rgbd_shader_config
 from drivesim.town_builder import build_npc_car, build_town, setup_lighting
 from drivesim.world.traffic import Traffic, TrafficConfig
 from drivesim.world.vehicle import SPEED, STEER
-from scenes import Town, load_town, resolve_spec
+from scenes import Town
 from scenes.configtools import config_error, from_dict
 from scenes.scenery import CAR_HALF
 
@@ -38,10 +39,10 @@ ROUTE_WINDOW_BACK, ROUTE_WINDOW_AHEAD = 10.0, 25.0  # m searched around the last
 OFF_ROUTE_DISTANCE = 8.0  # m from the route: on another road (CARLA's route deviation)
 
 
-class DriveSimTownEnv(DriveSimBaseEnv):
+class DriveSimTownEnv(TownPoolMixin, DriveSimBaseEnv):
     """Shared base of the town tasks (see their docstrings for description / reward terms).
 
-    Extra kwargs: ``town`` (preset, "random:SEED", YAML path), ``start`` (1-4 or "random"),
+    Extra kwargs: ``town`` (preset, "random:SEED", YAML path; a list: one drawn per reset), ``start`` (1-4 or "random"),
     ``traffic_density`` (NPC vehicles per km of road lane; overrides ``traffic.density``),
     ``traffic`` (dict of `TrafficConfig` fields), ``rewards`` (dict of reward weights).
 
@@ -62,10 +63,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
 
     def __init__(self, *args: Any, town: Any = "Town01", start: Any = 1, traffic_density: float | None = None,
                  traffic: Mapping[str, Any] | None = None, rewards: Mapping[str, float] | None = None, **kwargs: Any):
-        try:
-            spec = resolve_spec(town)
-        except (ValueError, OSError) as exc:
-            raise config_error("town", str(exc)) from None
+        first_town = self._first_town(town)  # a list: a pool of towns (drivesim.envs.town_pool)
         if not (start == "random" or (isinstance(start, int) and not isinstance(start, bool) and 1 <= start <= 4)):
             raise config_error("start", f"must be 1, 2, 3, 4 or 'random', got {start!r}")
         traffic = dict(traffic or {})
@@ -83,7 +81,7 @@ class DriveSimTownEnv(DriveSimBaseEnv):
                 raise config_error(f"rewards.{key}", f"expected a finite number, got {value!r}")
             self.reward_weights[key] = float(value)
         self.start_choice = start
-        self.town: Town = load_town(spec)
+        self.town: Town = first_town
         super().__init__(*args, **kwargs)
 
     # ------------------------------------------------------------------ scene

@@ -91,3 +91,11 @@ def test_a_checkpoint_adds_its_training_env(tmp_path, env_cfg, expected):
     from policies.exposure import _env_weather
 
     assert _env_weather(env_cfg) == expected
+
+
+def test_a_checkpoint_trained_on_a_town_pool_saw_every_town_of_it(tmp_path):
+    path = tmp_path / "model_00000010.pt"
+    torch.save({"env_cfg": {"env_id": "DriveSim-Navigate-v0", "town": ["random:4", "random:5"]}, "config": {}}, path)
+    exposure = training_exposure(str(path))
+    assert exposure["towns"] == ["random:4", "random:5"] and exposure["weathers"] == ["randomized"]
+    assert seen_by(exposure, "random:5", NIGHT) == ["town"]
