@@ -46,6 +46,9 @@ class BranchedActor(Actor):
         """(B,) index of COMMANDS of each sample."""
         return h[:, self.command_at:self.command_at + len(self.heads)].argmax(dim=1)
 
+    def output_layers(self) -> list[nn.Linear]:
+        return [head[-1] for head in self.heads]
+
     def raw(self, h: torch.Tensor) -> torch.Tensor:
         """(B, 2A): each sample's own branch's output (the others get no gradient from it)."""
         out = torch.stack([head(h) for head in self.heads], dim=1)

@@ -131,6 +131,10 @@ class Actor(nn.Module):
         """(B, 2A): the head's output, mean and unbounded log-std."""
         return self.net(h)
 
+    def output_layers(self) -> list[nn.Linear]:
+        """The linear layers whose outputs are the mean and log-std (one per head)."""
+        return [self.net[-1]]
+
     def forward(self, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         mu, log_std = self.raw(h).chunk(2, dim=-1)
         # smooth bound of log_std (as in SAC-AE/DrQ) instead of a hard clamp: keeps gradients
@@ -176,8 +180,9 @@ class ResidualActor(nn.Module):
         """Copy the base into the residual network and zero its output layer."""
         self.residual.load_state_dict(self.base.state_dict())
         with torch.no_grad():
-            self.residual.net[-1].weight.zero_()
-            self.residual.net[-1].bias.zero_()
+            for layer in self.residual.output_layers():
+                layer.weight.zero_()
+                layer.bias.zero_()
 
     def forward(self, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         with torch.no_grad():
