@@ -59,7 +59,7 @@ def test_command_configs_need_their_bc_file_and_hold_no_waypoints(tmp_path, monk
                "train.policy.residual_scale=0", "train.policy.log_std_max=2", "train.algorithm.bc_weight=0",
                "train.prior_data.paths=[]",
                "train.prior_data.critic_updates=0"]
-    for name, bc in (("lanekeep_cmd_cpu", "runs/make_run/bc/bc.pt"), ("follow_cmd_cpu", "runs/bc_follow/bc.pt")):
+    for name, bc in (("lanekeep_cmd_cpu", "runs/bc_town01/bc.pt"), ("follow_cmd_cpu", "runs/bc_follow/bc.pt")):
         cfg = train.build_config(train.resolve_config_path(name), scratch)
         assert cfg.env.kwargs["sensors"]["state"] == {"route": "command"}
         assert cfg.experiment.max_minutes == 0  # budgeted in steps, not minutes

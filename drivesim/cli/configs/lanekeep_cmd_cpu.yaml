@@ -1,7 +1,12 @@
 # LaneKeep on Town01 from the sensors alone: the state holds speed, steering, acceleration and the
 # junction *command* (no route waypoints), the fusion model (`cpu`, at 64 px / 512 points) sees
-# the road. SAC fine-tunes the BC model that `make run` trains (expert data + one DAgger round):
-#   make run                                   # outputs/data/lanekeep_town01{,_dagger}, runs/make_run/bc/bc.pt
+# the road. SAC fine-tunes a command-mode BC model of Town01 (expert data + one DAgger round):
+#   drivesim-render dataset "seeds=[0,1]" --workers 2 --out outputs/data/lanekeep_town01
+#   drivesim-pretrain --dataset drivesim --data outputs/data/lanekeep_town01 --out runs/bc_town01_0 max_updates=600
+#   drivesim-render dataset "seeds=[2,3]" driver.policy=runs/bc_town01_0/bc.pt driver.expert_probability=0.5 \
+#       --workers 2 --out outputs/data/lanekeep_town01_dagger
+#   drivesim-pretrain --dataset drivesim --data outputs/data/lanekeep_town01 outputs/data/lanekeep_town01_dagger \
+#       --out runs/bc_town01 max_updates=2000
 #   drivesim-train lanekeep_cmd_cpu            # this config: 30,000 env steps, 30,000 updates
 # The recipe (its results: docs/results/archive/lanekeep_finetune_variants.md): the BC encoder
 # frozen, the actor a residual of at most 0.1 on the BC actor,
@@ -58,7 +63,7 @@ train:
     latent_dim: 64
     actor_hidden_dims: [256, 256]
     critic_hidden_dims: [256, 256]
-    pretrained: runs/make_run/bc/bc.pt
+    pretrained: runs/bc_town01/bc.pt
     pretrained_actor: true
     freeze_encoder: true       # the BC-pretrained encoder as a fixed feature map (feature replay)
     residual_scale: 0.1
