@@ -120,6 +120,11 @@ def build(config: str, overrides: list[str], device: str = "cpu", spec: dict[str
 
     _, pkw = section_kwargs(cfg.train.policy)
     _, akw = section_kwargs(cfg.train.algorithm)
+    if pkw.get("actor_branches", "none") != "none" and not pkw.get("state_layout"):
+        # the runner takes it from the env; here it comes from the sensor config alone
+        from drivesim.sensors.suite import SensorSuiteConfig
+
+        pkw["state_layout"] = tuple(SensorSuiteConfig.from_dict(cfg.env.kwargs.get("sensors", {})).state.layout())
     policy = SACActorCritic(spec, 2, **pkw)
     return SAC(policy, device, **akw), spec
 

@@ -50,6 +50,12 @@ class BranchedActor(Actor):
         return [head[-1] for head in self.heads]
 
     def raw(self, h: torch.Tensor) -> torch.Tensor:
-        """(B, 2A): each sample's own branch's output (the others get no gradient from it)."""
-        out = torch.stack([head(h) for head in self.heads], dim=1)
-        return out[torch.arange(len(h), device=h.device), self.command(h)]
+        """(B, 2A): each sample's own branch's output (the others get no gradient from it). Each
+        head runs on its own samples only, so a batch costs one head's pass, not one per command."""
+        command = self.command(h)
+        out = h.new_zeros(len(h), self.heads[0][-1].out_features)
+        for k, head in enumerate(self.heads):
+            rows = (command == k).nonzero(as_tuple=True)[0]
+            if len(rows):
+                out = out.index_copy(0, rows, head(h[rows]))
+        return out

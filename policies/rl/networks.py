@@ -279,9 +279,17 @@ class SACActorCritic(nn.Module):
         return BranchedActor(d, num_actions, hidden, activation, log_std_min, log_std_max, at)
 
     def train(self, mode: bool = True) -> "SACActorCritic":
-        super().train(mode)
-        if self.freeze_encoder:
-            self.encoder.eval()
+        """``mode`` for what learns; the target encoder, and a frozen encoder, stay in eval mode.
+        An encoder already in its mode is not walked again: it holds hundreds of modules, and every
+        update and env step sets the mode."""
+        self.training = mode
+        frozen = getattr(self, "freeze_encoder", False)
+        for child in self.children():
+            if child is self.encoder_target or (child is self.encoder and frozen):
+                if child.training:
+                    child.eval()
+            elif child is not self.encoder or child.training != mode:
+                child.train(mode)
         return self
 
     def critic_parameters(self) -> list[nn.Parameter]:

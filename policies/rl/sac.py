@@ -84,8 +84,7 @@ class SAC:
     def update(self, batch: Mapping[str, Any]) -> dict[str, float]:
         """One gradient step from a replay batch; returns the losses (empty dict if skipped)."""
         pol = self.policy
-        pol.train()
-        pol.encoder_target.eval()
+        pol.train()  # the target encoder stays in eval mode (SACActorCritic.train)
         obs, next_obs = batch["obs"], batch["next_obs"]
         if self.random_shift_pad:
             obs = augment_images(obs, self.random_shift_pad)

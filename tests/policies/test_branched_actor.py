@@ -35,6 +35,10 @@ def test_each_command_is_routed_to_its_own_branch():
         assert grads == [i == k for i in range(4)]  # only its branch learns from it
     a = policy.act_inference({"state": torch.cat([_state(0, 1), _state(2, 1)])})
     assert a.shape == (2, 2) and a.abs().max() <= 1
+    mixed = policy.encoder({"state": torch.cat([_state(3, 2), _state(0, 1), _state(3, 1), _state(1, 1)])})
+    rows = actor.raw(mixed)  # each row from its own head, whatever the batch's other commands
+    for i, k in enumerate([3, 3, 0, 3, 1]):
+        assert torch.allclose(rows[i], actor.heads[k](mixed[i:i + 1])[0], atol=1e-6)
 
 
 def test_the_layout_must_hold_the_command_one_hot():

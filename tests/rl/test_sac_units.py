@@ -112,6 +112,17 @@ def test_a_frozen_encoder_stays_fixed_while_the_heads_learn():
     assert torch.allclose(a, b)
 
 
+def test_train_mode_reaches_every_module_that_learns_and_no_target():
+    alg = _alg()
+    pol = alg.policy
+    for mode in (False, True, True, False, True):  # repeated calls skip a subtree already set
+        pol.train(mode)
+        assert all(m.training == mode for m in [*pol.encoder.modules(), *pol.actor.modules(), *pol.critic.modules()])
+        assert not any(m.training for m in pol.encoder_target.modules())
+    alg.update(_batch())
+    assert all(m.training for m in pol.encoder.modules()) and not any(m.training for m in pol.encoder_target.modules())
+
+
 def test_actor_warmup_updates_train_the_critic_alone_first():
     alg = _alg(actor_warmup_updates=2)
     actor = _snap(alg.policy.actor)
