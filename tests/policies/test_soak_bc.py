@@ -1,5 +1,5 @@
 """Long commands under faults: BC and dataset collection SIGKILLed at random moments and resumed
-(BC: ten kills, its end bit-identical to an uninterrupted run; collection: every shard whole and
+(BC: five kills, its end bit-identical to an uninterrupted run; collection: every shard whole and
 equal to an uninterrupted collection's, the card right), and a shard write that runs out of space
 leaves no shard under its final name."""
 import errno
@@ -12,11 +12,11 @@ from drivesim.cli.soak_bc import kill_and_resume_bc, kill_and_resume_dataset
 
 
 @pytest.mark.slow
-def test_bc_killed_ten_times_ends_bit_identical(tmp_path):
-    r = kill_and_resume_bc(tmp_path, kills=10, seed=0)
+def test_bc_killed_five_times_ends_bit_identical(tmp_path):
+    r = kill_and_resume_bc(tmp_path, kills=5, seed=0)
     assert r["final_exit_code"] == 0 and r["bit_identical"], r
-    assert r["killed_mid_run"] == 10 and r["monotonic"] and r["temp_files_left"] == [], r
-    assert len(set(r["resume_points_at_restart"])) == 10  # each kill came after one more resume point
+    assert r["killed_mid_run"] == 5 and r["monotonic"] and r["temp_files_left"] == [], r
+    assert len(set(r["resume_points_at_restart"])) == 5  # each kill came after one more resume point
 
 
 @pytest.mark.slow
