@@ -56,7 +56,6 @@ def read_run(label: str, directory: str | os.PathLike) -> Run:
     """The run at ``directory``: ``config.yaml`` (written by ``drivesim-train``) and its checkpoints,
     each with the env steps it records."""
     from policies.rl import checkpoint as ckpt
-    from policies.safe_files import load_torch_data
 
     d = Path(directory)
     config_path = d / "config.yaml"
@@ -69,9 +68,9 @@ def read_run(label: str, directory: str | os.PathLike) -> Run:
     points = []
     for path in files:
         try:
-            payload = load_torch_data(path, map_location="cpu")
-        except Exception as e:  # a torn file: the run's other points still stand
-            print(f"curve: skipping {path}: {type(e).__name__}: {e}", flush=True)
+            payload = ckpt.load(path)
+        except ckpt.CheckpointError as e:  # a torn file: the run's other points still stand
+            print(f"curve: skipping {e}", flush=True)
             continue
         points.append(Checkpoint(path, int(payload["iteration"]), int(payload["total_env_steps"])))
     if not points:

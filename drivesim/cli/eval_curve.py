@@ -14,6 +14,7 @@ drive it anyway, reported so).
 """
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -60,13 +61,14 @@ def main(argv: list[str] | None = None) -> int:
     return _run(args, labelled, out)
 
 
-def _run(args, labelled: list[tuple[str, str]], out: Path) -> int:
+def _run(args: argparse.Namespace, labelled: list[tuple[str, str]], out: Path) -> int:
     import torch
 
     import drivesim  # noqa: F401  (registers the envs)
     from drivesim.evaluation import curve_report
     from drivesim.evaluation.rollout import EvaluationInterrupted, check_env_id, check_grid
     from policies import heldout_curve as hc
+    from policies.rl.checkpoint import CheckpointError
 
     torch.set_num_threads(1)
     try:
@@ -101,7 +103,7 @@ def _run(args, labelled: list[tuple[str, str]], out: Path) -> int:
             print(f"\n{PROG}: interrupted: the points tabled so far stand; run it again to go on", file=sys.stderr)
             code = 130
             break
-        except (ValueError, hc.CurveError) as e:
+        except (ValueError, CheckpointError) as e:
             print(f"{PROG}: {run.label} at {c.env_steps:,} env steps: {e}", file=sys.stderr)
             code = 1
             continue
@@ -112,8 +114,7 @@ def _run(args, labelled: list[tuple[str, str]], out: Path) -> int:
                  ("; seen towns driven: " + "; ".join(f"{k}: {', '.join(v)}" for k, v in seen.items() if v)
                   if any(seen.values()) else ""))
     budgets = {r.label: f"at {r.checkpoints[-1].iteration:,} of {r.budget_iterations:,} iterations" for r in runs}
-    _, md, png = curve_report.write_curve(out, {r.label: r.finished for r in runs}, grid_text, args.target, budgets,
-                                          [r.label for r in runs])
+    _, md, png = curve_report.write_curve(out, {r.label: r.finished for r in runs}, grid_text, args.target, budgets)
     print(md.read_text())
     print(f"curve: {md}, {out / 'curve.csv'}" + (f", {png}" if png else ""))
     return code

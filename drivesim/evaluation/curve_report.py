@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Mapping
 
 import pandas as pd
 
@@ -128,12 +128,12 @@ def plot(frame: pd.DataFrame, path: Path, target: float, title: str) -> Path:
 
 
 def write_curve(out: Path, finished: Mapping[str, bool], grid_text: str, target: float,
-                budgets: Mapping[str, str], labels: Sequence[str]) -> tuple[Path, Path, Path | None]:
+                budgets: Mapping[str, str]) -> tuple[Path, Path, Path | None]:
     """``curve.csv`` (every run), ``<run>/curve.csv`` (each run's, the shape a grid's ``curve:``
     reads), ``curve.md`` and ``curve.png`` (None without points)."""
     frame = curve_frame(out, finished)
     frame.to_csv(out / "curve.csv", index=False)
-    for label in labels:
+    for label in finished:
         part = frame[frame["run"] == label].sort_values("env_steps")
         if (out / label).is_dir():
             part.to_csv(out / label / "curve.csv", index=False)

@@ -12,6 +12,7 @@ import yaml
 from drivesim.cli import eval as eval_cli
 from drivesim.evaluation import curve_report
 from policies.heldout_curve import Checkpoint, pick
+from policies.rl import checkpoint as ckpt
 
 
 def _ckpts(*steps: int) -> list[Checkpoint]:
@@ -32,7 +33,8 @@ def _fake_run(root: Path, name: str, trained_towns: list[str], steps: list[int],
         "experiment": {"iterations": iterations}, "env": {"id": "DriveSim-LaneKeep-v0"},
         "eval": {"towns": ["random:2000000"], "starts": [1], "max_episode_steps": 20}}))
     for s in steps:
-        torch.save({"iteration": s, "total_env_steps": s, "config": {},
+        torch.save({"format": ckpt.FORMAT, "algorithm": {}, "iteration": s, "total_env_steps": s, "config": {},
+                    "obs_spec": {}, "num_actions": 2, "rng": {},
                     "env_cfg": {"env_id": "DriveSim-LaneKeep-v0", "town": trained_towns}},
                    run / "checkpoints" / f"model_{s:08d}.pt")
     return run
@@ -96,17 +98,11 @@ def test_the_summary_counts_finished_runs_only_at_their_shared_steps(tmp_path):
 @pytest.mark.slow
 def test_a_tiny_run_driven_point_by_point_and_resumed(tmp_path, capsys):
     from drivesim.cli import train
-    from tests.rl.helpers import TINY_FUSION, TINY_SENSORS
+    from tests.rl.helpers import tiny_lanekeep_config
 
-    cfg = {"experiment": {"name": "tiny", "iterations": 12, "device": "cpu"},
-           "env": {"id": "DriveSim-LaneKeep-v0", "num_envs": 1,
-                   "kwargs": {"town": "Town01", "start": 1, "max_episode_steps": 10, "sensors": TINY_SENSORS}},
-           "train": {"random_steps": 4, "learning_starts": 4, "log_interval": 4, "save_interval": 4,
-                     "keep_checkpoints": 0, "algorithm": {"batch_size": 4},
-                     "policy": {"fusion": "cpu", "fusion_overrides": TINY_FUSION, "latent_dim": 16,
-                                "actor_hidden_dims": [32], "critic_hidden_dims": [32]},
-                     "replay": {"capacity": 100, "memory_budget_gb": 0.1}},
-           "eval": {"towns": ["Town02"], "starts": [1], "max_episode_steps": 8, "baselines": []}}
+    cfg = tiny_lanekeep_config(12, {"random_steps": 4, "learning_starts": 4, "log_interval": 4, "save_interval": 4,
+                                    "keep_checkpoints": 0, "algorithm": {"batch_size": 4}},
+                               {"towns": ["Town02"], "starts": [1], "max_episode_steps": 8, "baselines": []})
     (tmp_path / "tiny.yaml").write_text(yaml.safe_dump(cfg))
     run, out = tmp_path / "run", tmp_path / "curve"
     assert train.main([str(tmp_path / "tiny.yaml"), "--run-dir", str(run), "--no-progress"]) == 0

@@ -19,6 +19,18 @@ TINY_FUSION = {
     "scp": {"k": 16}, "rta": {"dim": 32}}
 
 
+
+def tiny_lanekeep_config(iterations: int, train: dict, eval_cfg: dict) -> dict:
+    """A drivesim-train config: LaneKeep on Town01 Start 1 (10-step episodes), the tiny sensors and
+    fusion model; ``train`` adds to (or replaces) its train section's keys."""
+    return {"experiment": {"name": "tiny", "iterations": iterations, "device": "cpu"},
+            "env": {"id": "DriveSim-LaneKeep-v0", "num_envs": 1,
+                    "kwargs": {"town": "Town01", "start": 1, "max_episode_steps": 10, "sensors": TINY_SENSORS}},
+            "train": {"policy": {"fusion": "cpu", "fusion_overrides": TINY_FUSION, "latent_dim": 16,
+                                 "actor_hidden_dims": [32], "critic_hidden_dims": [32]},
+                      "replay": {"capacity": 100, "memory_budget_gb": 0.1}, **train},
+            "eval": eval_cfg}
+
 #: observation layout of :func:`fusion_sac` (32 px images, 128 LiDAR points)
 FUSION_SAC_SPEC = {"rgb": ((32, 32, 3), torch.uint8), "depth": ((32, 32), torch.float32),
                    "lidar": ((128, 3), torch.float32), "state": ((11,), torch.float32)}

@@ -9,22 +9,16 @@ import yaml
 
 from policies.rl import checkpoint as ckpt
 from policies.rl.run_log import read_csv
-from tests.rl.helpers import TINY_FUSION, TINY_SENSORS
+from tests.rl.helpers import TINY_SENSORS, tiny_lanekeep_config
 from drivesim.cli import eval as eval_cli
 from drivesim.cli import train
 
 
 @pytest.mark.slow
 def test_tiny_lanekeep_train_then_eval(tmp_path, capsys):
-    cfg = {"experiment": {"name": "tiny", "iterations": 24, "device": "cpu"},
-           "env": {"id": "DriveSim-LaneKeep-v0", "num_envs": 1,
-                   "kwargs": {"town": "Town01", "start": 1, "max_episode_steps": 10, "sensors": TINY_SENSORS}},
-           "train": {"random_steps": 8, "learning_starts": 8, "log_interval": 4, "save_interval": 12,
-                     "algorithm": {"batch_size": 4, "random_shift_pad": 2},
-                     "policy": {"fusion": "cpu", "fusion_overrides": TINY_FUSION, "latent_dim": 16,
-                                "actor_hidden_dims": [32], "critic_hidden_dims": [32]},
-                     "replay": {"capacity": 100, "memory_budget_gb": 0.1}},
-           "eval": {"towns": ["Town01"], "starts": [1], "max_episode_steps": 15, "baselines": ["random"]}}
+    cfg = tiny_lanekeep_config(24, {"random_steps": 8, "learning_starts": 8, "log_interval": 4, "save_interval": 12,
+                                    "algorithm": {"batch_size": 4, "random_shift_pad": 2}},
+                               {"towns": ["Town01"], "starts": [1], "max_episode_steps": 15, "baselines": ["random"]})
     path = tmp_path / "tiny.yaml"
     path.write_text(yaml.safe_dump(cfg))
     run = tmp_path / "run"
