@@ -3,10 +3,17 @@
     drivesim-render video --policy expert --env-id DriveSim-Navigate-v0 --towns Town03 --starts random
     drivesim-render video --policy runs/lanekeep_cmd_cpu --towns Town01 Town02 --starts 3 --out videos
     drivesim-render video --policy bc.pt world.weather.enabled=true world.weather.time_of_day_h=19
+    drivesim-render video --policy bc.pt --suite dev --routes dev-001 --seeds 0 1 --sheet 8
 
 One episode per town, start and seed, each written to ``--out`` as
 ``<task>_<town>_start<k>_seed<s>.mp4``. Positional ``key=value`` items are dotted ``gym.make``
 kwargs (values read as YAML), laid over the policy's own sensors.
+
+``--suite NAME`` drives a benchmark suite's routes instead (``--routes``, default all), each
+exactly as ``drivesim-eval --suite`` drives it (its town, weather, traffic, route and step
+limit; ``--seeds`` are traffic seeds, default the suite's first): ``<suite>_<route>_seed<s>.mp4``,
+and the episode's ending, to see where and how a policy failed. ``--sheet K`` also writes
+``<name>.png``, K frames of the episode evenly spaced up to its last, in one image.
 
 Each frame: the chase camera on the left; on the right the policy's sensors, top to bottom:
 RGB, depth (turbo colour map, 0-100 m), the semantic classes (when on) and the LiDAR from
@@ -19,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -41,12 +49,28 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--towns", nargs="+", default=["Town01"])
     p.add_argument("--starts", nargs="+", type=start_or_random, default=[1],
                    help="1-4 or random (Navigate: random draws a route)")
-    p.add_argument("--seeds", nargs="+", type=int, default=[0], help="the episodes' traffic seeds")
-    p.add_argument("--max-episode-steps", dest="max_steps", type=int, default=3000, help="the episode's step limit")
+    p.add_argument("--seeds", nargs="+", type=int, default=None,
+                   help="the episodes' traffic seeds (default 0; with --suite its first)")
+    p.add_argument("--max-episode-steps", dest="max_steps", type=int, default=None,
+                   help="the episode's step limit (default 3000; a suite fixes its own)")
+    p.add_argument("--suite", default=None, help="a benchmark suite (shipped name or YAML): drive its routes")
+    p.add_argument("--routes", nargs="+", default=None, help="with --suite: these route ids (default all)")
+    p.add_argument("--sheet", type=int, default=0, metavar="K",
+                   help="also a PNG of K frames evenly spaced up to the last (default none)")
     p.add_argument("--out", type=Path, default=Path("outputs/videos"), help="output folder (default outputs/videos)")
+    given = argv
     args = p.parse_args(argv)
-    if args.max_steps < 1:
+    if args.max_steps is not None and args.max_steps < 1:
         p.error("--max-episode-steps must be >= 1")
+    if args.sheet < 0:
+        p.error(f"--sheet must be >= 0, got {args.sheet}")
+    if args.suite is None and args.routes:
+        p.error("--routes needs --suite")
+    if args.suite is not None:
+        clash = [f for f in ("--env-id", "--towns", "--starts", "--max-episode-steps") if any(
+            g == f or g.startswith(f + "=") for g in given)]
+        if clash:
+            p.error(f"{clash[0]}: a suite fixes its routes and step limit; leave it out with --suite")
     try:
         args.kwargs = parse_overrides(args.overrides)
     except ValueError as e:
@@ -122,6 +146,38 @@ def _caption(step: int, info: dict) -> str:
     return text + f"  collisions {hits}  red lights {int(f('num_red_lights'))}  score {f('driving_score'):.2f}"
 
 
+@dataclass
+class Episode:
+    """What one video drives: ``gym.make`` kwargs, the reset's seed and options, and its file name."""
+
+    env_id: str
+    kwargs: dict
+    seed: int
+    options: dict | None
+    name: str
+
+
+def episodes(args: argparse.Namespace, kwargs: dict) -> list[Episode]:
+    """The episodes ``args`` ask for: a grid of towns × starts × seeds, or a suite's routes × seeds
+    (``ValueError`` naming a bad suite or route id)."""
+    if args.suite is None:
+        steps = args.max_steps or 3000
+        return [Episode(args.env_id, {"town": town, "start": start, **kwargs, "max_episode_steps": steps}, seed,
+                        None, video_name(args.env_id, town, start, seed))
+                for town in args.towns for start in args.starts for seed in (args.seeds or [0])]
+    from drivesim.evaluation.suite import ENV_ID, load_suite, verify_routes
+
+    suite = load_suite(args.suite)
+    verify_routes(suite)
+    ids = [r.id for r in suite.routes]
+    unknown = [r for r in args.routes or [] if r not in ids]
+    if unknown:
+        raise ValueError(f"--routes: {unknown[0]!r} is not a route of suite {suite.label}")
+    return [Episode(ENV_ID, deep_update(suite.env_kwargs(suite.route(rid)), kwargs), seed,
+                    {"route_seed": suite.route(rid).route_seed}, f"{suite.name}_{rid}_seed{seed}.mp4")
+            for rid in (args.routes or ids) for seed in (args.seeds or suite.traffic_seeds[:1])]
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parse(sys.argv[2:] if argv is None else argv)
     require_writable("drivesim-render video", "--out", args.out)
@@ -137,44 +193,64 @@ def main(argv: list[str] | None = None) -> int:
     base: dict[str, Any] = {"sensors": spec.env_kwargs.get("sensors") or {}}
     if args.policy in ("expert", "random"):
         base["sensors"] = {"semantic": True}
-    kwargs = deep_update(base, args.kwargs)
+    try:
+        todo = episodes(args, deep_update(base, args.kwargs))
+    except ValueError as e:
+        print(f"drivesim-render video: error: {e}", file=sys.stderr)
+        return 2
     args.out.mkdir(parents=True, exist_ok=True)
-    for town in args.towns:
-        for start in args.starts:
-            for seed in args.seeds:
-                code = _record(spec, args, kwargs, town, start, seed)
-                if code:
-                    return code
+    for episode in todo:
+        code = _record(spec, episode, args.out, args.sheet)
+        if code:
+            return code
     return 0
 
 
-def _record(spec: Any, args: argparse.Namespace, kwargs: dict, town: str, start: int | str, seed: int) -> int:
-    """One episode to ``--out``; 2 when the env refuses its kwargs."""
+def _record(spec: Any, episode: Episode, out: Path, sheet: int) -> int:
+    """One episode to ``out`` (and its contact sheet); 2 when the env refuses its kwargs."""
     import gymnasium as gym
     import imageio.v2 as imageio
     import torch
 
+    from drivesim.evaluation.rollout import ending
+
     try:
-        env = gym.make(args.env_id, town=town, start=start, **kwargs,
-                       max_episode_steps=args.max_steps, render_mode="rgb_array")
+        env = gym.make(episode.env_id, **episode.kwargs, render_mode="rgb_array")
     except ValueError as e:
         print(f"drivesim-render video: error: {e}", file=sys.stderr)
         return 2
-    obs, info = env.reset(seed=seed)
+    if hasattr(spec.policy, "reset_episode"):  # as drivesim-eval's episodes start
+        spec.policy.reset_episode(episode.seed)
+    obs, info = env.reset(seed=episode.seed, options=episode.options)
     far = float(getattr(env.unwrapped.sensor_cfg.depth, "far", 100.0))
     frames = []
     with torch.no_grad():
-        for step in range(1, args.max_steps + 1):
+        while True:
             obs, _, term, trunc, info = env.step(spec.policy(obs, env))
             chase = np.asarray(env.render()[0].cpu())[..., :3].astype(np.uint8)
-            frames.append(compose(chase, sensor_panels(obs, min(far, 100.0)), _caption(step, info)))
+            frames.append(compose(chase, sensor_panels(obs, min(far, 100.0)), _caption(len(frames) + 1, info)))
             if bool(term.reshape(-1)[0]) or bool(trunc.reshape(-1)[0]):
                 break
     env.close()
-    path = args.out / video_name(args.env_id, town, start, seed)
+    path = out / episode.name
     imageio.mimwrite(path, frames, fps=20, macro_block_size=1)
-    print(f"drivesim-render video: {len(frames)} frames -> {path} ({_caption(len(frames), info)})")
+    if sheet:
+        imageio.imwrite(path.with_suffix(".png"), contact_sheet(frames, sheet))
+    print(f"drivesim-render video: {len(frames)} frames -> {path} (ended by {ending(info)}; "
+          f"{_caption(len(frames), info)})")
     return 0
+
+
+def contact_sheet(frames: list[np.ndarray], k: int, columns: int = 4) -> np.ndarray:
+    """``k`` frames evenly spaced from the first to the last (the ending), half size, in rows."""
+    import cv2
+
+    picks = np.unique(np.linspace(0, len(frames) - 1, min(k, len(frames))).round().astype(int))
+    small = [cv2.resize(frames[i], (frames[i].shape[1] // 2, frames[i].shape[0] // 2), interpolation=cv2.INTER_AREA)
+             for i in picks]
+    small += [np.zeros_like(small[0])] * (-len(small) % columns)
+    rows = [np.concatenate(small[i:i + columns], 1) for i in range(0, len(small), columns)]
+    return np.concatenate(rows, 0)
 
 
 if __name__ == "__main__":

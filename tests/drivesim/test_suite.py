@@ -13,11 +13,12 @@ import pandas as pd
 import pytest
 import yaml
 
-from drivesim.evaluation.suite import SUITE_DIR, load_suite, verify_routes
+from drivesim.evaluation.suite import load_suite, verify_routes
 from drivesim.evaluation.suite_report import infraction_penalty, totals
 from drivesim.evaluation.suite_run import jobs_left, read_episodes, run_suite, start_run
 from drivesim.world.weather import WeatherConfig, WeatherState, draw_state, randomize_can_draw
 from scenes.presets import PRESETS, town_split
+from tests.drivesim.helpers import random_spec, tiny_suite, write_suite
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -60,28 +61,6 @@ def test_held_out_weathers_are_outside_what_training_randomization_draws():
             assert fogs[np.isfinite(fogs)].min() > w["fog_visibility_m"] + 5.0
 
 
-def _write(tmp_path: Path, data: dict) -> Path:
-    path = tmp_path / "suite.yaml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
-
-
-def _tiny(**overrides) -> dict:
-    """A two-route suite on Town02 with short routes and episodes (the tests' own)."""
-    data = yaml.safe_load((SUITE_DIR / "test.yaml").read_text())
-    data.update(route_length_m=[60.0, 120.0], max_episode_steps=120, traffic_seeds=[0, 1])
-    from drivesim.evaluation.suite_routes import draw
-
-    data["routes"] = []
-    for seed, weather in ((0, "clear_noon"), (1, "night")):
-        start = draw("Town02", seed, (60.0, 120.0))
-        data["routes"].append({"id": f"tiny-{seed}", "town": "Town02", "route_seed": seed, "weather": weather,
-                               "traffic_density": 2.0, "length_m": round(start.route.length, 1),
-                               "start_xy": [round(float(v), 2) for v in start.position]})
-    data.update(overrides)
-    return data
-
-
 @pytest.mark.parametrize("change, message", [
     (lambda d: d.update(colour="red"), "suite.yaml: colour: unknown key"),
     (lambda d: d["routes"][0].update(town="random:5"), r"routes\[0\].town: 'random:5' is not a town a test suite"),
@@ -92,17 +71,17 @@ def _tiny(**overrides) -> dict:
     (lambda d: d.update(purpose="train"), "purpose: must be one of test, dev"),
 ])
 def test_a_bad_suite_file_is_refused_naming_the_key(tmp_path, change, message):
-    data = _tiny()
+    data = tiny_suite()
     change(data)
     with pytest.raises(ValueError, match=message):
-        load_suite(str(_write(tmp_path, data)))
+        load_suite(str(write_suite(tmp_path, data)))
 
 
 def test_a_route_the_code_no_longer_draws_is_refused(tmp_path):
-    data = _tiny()
+    data = tiny_suite()
     data["routes"][1]["length_m"] += 3.0
     with pytest.raises(ValueError, match="route tiny-1 is .* by this code: .* needs a new version"):
-        verify_routes(load_suite(str(_write(tmp_path, data))))
+        verify_routes(load_suite(str(write_suite(tmp_path, data))))
 
 
 def test_leaderboard_figures_from_episode_records():
@@ -126,17 +105,11 @@ def test_leaderboard_figures_from_episode_records():
     assert totals([{**records[2]}])["per_km"]["off_road"] is None  # no distance driven: no rate
 
 
-def _random(spec, device, seed):
-    from drivesim.evaluation.rollout import NO_SENSORS, PolicySpec, RandomPolicy
-
-    return PolicySpec(RandomPolicy(seed), {"sensors": NO_SENSORS}, "random")
-
-
 def test_a_run_records_each_episode_and_resumes_without_redriving(tmp_path):
-    suite = load_suite(str(_write(tmp_path, _tiny())))
+    suite = load_suite(str(write_suite(tmp_path, tiny_suite())))
     out = tmp_path / "run"
     start_run(out, suite, {"random": {"source": "random", "sha256": None}})
-    assert run_suite(suite, {"random": "random"}, out, _random) == 4
+    assert run_suite(suite, {"random": "random"}, out, random_spec) == 4
     first = sorted(read_episodes(out), key=lambda r: (r["route_id"], r["traffic_seed"]))
     assert [(r["route_id"], r["traffic_seed"]) for r in first] == [("tiny-0", 0), ("tiny-0", 1), ("tiny-1", 0),
                                                                    ("tiny-1", 1)]
@@ -146,19 +119,19 @@ def test_a_run_records_each_episode_and_resumes_without_redriving(tmp_path):
     lines = part.read_text().splitlines()
     part.write_text(lines[0] + "\n" + lines[1][: len(lines[1]) // 2])
     assert jobs_left(out, suite, ["random"]) == [("random", "tiny-1", [1])]
-    assert run_suite(suite, {"random": "random"}, out, _random) == 1
+    assert run_suite(suite, {"random": "random"}, out, random_spec) == 1
     again = sorted(read_episodes(out), key=lambda r: (r["route_id"], r["traffic_seed"]))
     assert again == first  # the same episode, driven again from the same seeds
-    assert run_suite(suite, {"random": "random"}, out, _random) == 0
+    assert run_suite(suite, {"random": "random"}, out, random_spec) == 0
 
 
 def test_resuming_into_another_suite_version_or_policy_is_refused(tmp_path):
-    suite = load_suite(str(_write(tmp_path, _tiny())))
+    suite = load_suite(str(write_suite(tmp_path, tiny_suite())))
     out = tmp_path / "run"
     start_run(out, suite, {"bc": {"source": "a.pt", "sha256": "1"}})
     with pytest.raises(ValueError, match="policy 'bc' was a.pt there, now b.pt"):
         start_run(out, suite, {"bc": {"source": "b.pt", "sha256": "2"}})
-    newer = load_suite(str(_write(tmp_path, _tiny(version=3))))
+    newer = load_suite(str(write_suite(tmp_path, tiny_suite(version=3))))
     with pytest.raises(ValueError, match="holds a run of suite test@2, not test@3"):
         start_run(out, newer, {"bc": {"source": "a.pt", "sha256": "1"}})
 
@@ -178,7 +151,7 @@ def test_the_cli_refuses_grid_flags_and_unknown_suites(capsys):
 def test_a_killed_suite_evaluation_continues_where_it_stopped(tmp_path):
     """drivesim-eval --suite killed (SIGKILL) after its first episodes: run again, it drives only
     the rest, and every episode is recorded once."""
-    suite_file = _write(tmp_path, _tiny(traffic_seeds=[0, 1, 2]))
+    suite_file = write_suite(tmp_path, tiny_suite(traffic_seeds=[0, 1, 2]))
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "drivesim.cli.eval", "--suite", str(suite_file), "--policy", "random", "--out", str(out),
            "--no-progress"]
