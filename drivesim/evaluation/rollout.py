@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from drivesim.envs.follow import EPISODE_SHARES
+from drivesim.evaluation.places import ending_place
 from drivesim.expert import ScriptedExpert
 
 Policy = Callable[[Any, Any], torch.Tensor]
@@ -100,6 +101,8 @@ class EpisodeResult:
     collisions_pedestrian: int = 0  # walkers hit (only with world.pedestrians)
     ended_by: str = ""
     """one of :data:`ENDINGS` ("" when not known)"""
+    ended_at: str = ""
+    """where on the route it ended: one of :data:`drivesim.evaluation.places.PLACES` ("" when not known)"""
     extra: dict = field(default_factory=dict)
     """the :data:`EXTRA_METRICS` the task reports"""
 
@@ -149,7 +152,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, options: dict | None = 
         lane_invasions=int(_scalar(info["num_lane_invasions"])), off_road=bool(_scalar(info["off_road"])),
         success=bool(_scalar(info["success"])), red_lights=int(_scalar(info.get("num_red_lights", 0))),
         collisions_pedestrian=int(_scalar(info.get("num_collisions_pedestrian", 0))), ended_by=ending(info),
-        extra=extra)
+        ended_at=ending_place(env), extra=extra)
     if "lead_lost" in info:  # a task with a lead to keep (Follow)
         result.extra["followed_safely"] = float(followed_safely(result))
     return result

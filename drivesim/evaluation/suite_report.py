@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from drivesim.envs.town_env import PENALTY_STATIC, PENALTY_VEHICLE
+from drivesim.evaluation.places import BEND_CURVATURE, JUNCTION_NEAR_M, PLACES
 from drivesim.evaluation.rollout import ENDINGS
 from drivesim.evaluation.suite import Suite
 from drivesim.world.pedestrians import PENALTY_PEDESTRIAN
@@ -27,6 +28,9 @@ INFRACTIONS = {
     "agent_blocked": lambda r: int(r["ended_by"] == "blocked"),
     "route_timeout": lambda r: int(r["ended_by"] == "timeout"),
 }
+
+
+PLACE_HEADERS = {"junction": "at a junction", "bend": "on a bend", "lane": "on a lane"}
 
 
 def infraction_penalty(r: dict[str, Any]) -> float:
@@ -50,7 +54,20 @@ def totals(records: list[dict[str, Any]]) -> dict[str, Any]:
         "per_km": {name: (sum(count(r) for r in records) / km if km > 0 else None)
                    for name, count in INFRACTIONS.items()},
         "endings": {e: c for e, c in Counter(r["ended_by"] for r in records).items()},
+        "failures_at": failures_at(records),
     }
+    return out
+
+
+def failures_at(records: list[dict[str, Any]]) -> dict[str, dict[str, int]]:
+    """place → ending → count of the episodes that did not succeed, by where they ended
+    (:data:`PLACES`; "unknown" for records from before the field)."""
+    out: dict[str, dict[str, int]] = {}
+    for r in records:
+        if r["ended_by"] != "success":
+            place = r.get("ended_at") or "unknown"
+            out.setdefault(place, {})
+            out[place][r["ended_by"]] = out[place].get(r["ended_by"], 0) + 1
     return out
 
 
@@ -103,6 +120,14 @@ def markdown(suite: Suite, summary: dict[str, Any], header: list[str]) -> str:
     for label, p in summary["policies"].items():
         per_km = p["total"].get("per_km", {})
         lines.append(f"| {label} | " + " | ".join(_f(per_km.get(k), 2) for k in INFRACTIONS) + " |")
+    lines += ["", "Where the failed episodes ended (all routes; a junction within "
+              f"{JUNCTION_NEAR_M:.0f} m, a bend sharper than r = {1 / BEND_CURVATURE:.0f} m, else a lane):", "",
+              "| policy | " + " | ".join(PLACE_HEADERS[place] for place in PLACES) + " | not recorded |",
+              "|---|" + "---|" * (len(PLACES) + 1)]
+    for label, p in summary["policies"].items():
+        at = p["total"].get("failures_at", {})
+        cells = [f"{sum(at[k].values())} ({_endings(at[k])})" if k in at else "0" for k in (*PLACES, "unknown")]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines += ["", "Per route (means over the traffic seeds):", "",
               "| route | town | weather | length m | " + " | ".join(f"{label} DS / RC" for label in summary["policies"])
               + " |", "|---|---|---|---|" + "---|" * len(summary["policies"])]
@@ -125,13 +150,14 @@ def write_report(out: Path, suite: Suite, records: list[dict[str, Any]], labels:
     (out / "report.md").write_text(markdown(suite, summary, header))
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     keys = ["policy", "route_id", "traffic_seed", "town", "weather", "held_out_weather", "route_length_m",
-            "driving_score", "route_completion", "ended_by", "steps", "collisions_pedestrian", "collisions_vehicle",
+            "driving_score", "route_completion", "ended_by", "ended_at", "steps", "collisions_pedestrian", "collisions_vehicle",
             "collisions_static", "red_lights", "lane_invasions"]
     with (out / "episodes.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, keys, extrasaction="ignore")
         w.writeheader()
         for r in sorted(records, key=lambda r: (r["policy"], r["route_id"], r["traffic_seed"])):
-            w.writerow({k: (f"{r[k]:.4f}" if isinstance(r[k], float) else r[k]) for k in keys})
+            values = {k: r.get(k, "") for k in keys}  # ended_at: "" in records from before it
+            w.writerow({k: (f"{v:.4f}" if isinstance(v, float) else v) for k, v in values.items()})
     return summary
 
 

@@ -7,12 +7,14 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
 import pytest
 import yaml
 
+from drivesim.evaluation.places import PLACES
 from drivesim.evaluation.suite import load_suite, verify_routes
 from drivesim.evaluation.suite_report import infraction_penalty, totals
 from drivesim.evaluation.suite_run import jobs_left, read_episodes, run_suite, start_run
@@ -103,6 +105,27 @@ def test_leaderboard_figures_from_episode_records():
     assert infraction_penalty({**base, "collisions_pedestrian": 1, "collisions_static": 2}) == \
         pytest.approx(0.5 * 0.65 ** 2)
     assert totals([{**records[2]}])["per_km"]["off_road"] is None  # no distance driven: no rate
+    assert t["failures_at"] == {"unknown": {"collision": 1, "off_road": 1}}  # records from before ended_at
+    placed = [{**records[0], "ended_at": "junction"}, {**records[1], "ended_at": "bend"},
+              {**records[2], "ended_at": "bend"}, {**records[2], "ended_at": "lane", "ended_by": "blocked"}]
+    assert totals(placed)["failures_at"] == {"bend": {"collision": 1, "off_road": 1}, "lane": {"blocked": 1}}
+
+
+@pytest.mark.parametrize("command, distance, curvature, place", [
+    (1, 4.0, 0.0, "junction"), (3, 0.0, 0.08, "junction"), (2, 25.0, 0.0, "lane"), (1, 25.0, 0.06, "bend"),
+    (0, 50.0, -0.05, "bend"), (0, 50.0, 0.02, "lane")])
+def test_an_ending_is_placed_at_a_junction_a_bend_or_a_lane(monkeypatch, command, distance, curvature, place):
+    import torch
+
+    from drivesim.dataset import labels
+    from drivesim.evaluation.places import ending_place
+
+    env = SimpleNamespace(unwrapped=SimpleNamespace(route=object(), vehicle_ahead_on_route=None))
+    monkeypatch.setattr(labels, "step_labels", lambda base: {
+        "command": torch.tensor([command]), "junction_distance": torch.tensor([distance]),
+        "curvature_ahead": torch.tensor([curvature])})
+    assert ending_place(env) == place
+    assert ending_place(SimpleNamespace(unwrapped=SimpleNamespace())) == ""  # no route: not known
 
 
 def test_a_run_records_each_episode_and_resumes_without_redriving(tmp_path):
@@ -114,6 +137,7 @@ def test_a_run_records_each_episode_and_resumes_without_redriving(tmp_path):
     assert [(r["route_id"], r["traffic_seed"]) for r in first] == [("tiny-0", 0), ("tiny-0", 1), ("tiny-1", 0),
                                                                    ("tiny-1", 1)]
     assert [r["held_out_weather"] for r in first] == [False, False, True, True]
+    assert all(r["ended_at"] in PLACES for r in first)
     # a kill tore the last line of one file and lost the line before it: only that episode is driven again
     part = out / "episodes" / "random" / "tiny-1.jsonl"
     lines = part.read_text().splitlines()
