@@ -45,10 +45,10 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
                    help="a gym.make kwarg, dotted (e.g. world.weather.enabled=true sensors.semantic=false)")
     p.add_argument("--policy", default="expert", help="expert, random, a checkpoint file or run dir, a BC file")
-    p.add_argument("--env-id", default="DriveSim-LaneKeep-v0")
-    p.add_argument("--towns", nargs="+", default=["Town01"])
-    p.add_argument("--starts", nargs="+", type=start_or_random, default=[1],
-                   help="1-4 or random (Navigate: random draws a route)")
+    p.add_argument("--env-id", default=None, help="the task (default DriveSim-LaneKeep-v0)")
+    p.add_argument("--towns", nargs="+", default=None, help="the towns (default Town01)")
+    p.add_argument("--starts", nargs="+", type=start_or_random, default=None,
+                   help="1-4 or random (Navigate: random draws a route; default 1)")
     p.add_argument("--seeds", nargs="+", type=int, default=None,
                    help="the episodes' traffic seeds (default 0; with --suite its first)")
     p.add_argument("--max-episode-steps", dest="max_steps", type=int, default=None,
@@ -58,7 +58,6 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--sheet", type=int, default=0, metavar="K",
                    help="also a PNG of K frames evenly spaced up to the last (default none)")
     p.add_argument("--out", type=Path, default=Path("outputs/videos"), help="output folder (default outputs/videos)")
-    given = argv
     args = p.parse_args(argv)
     if args.max_steps is not None and args.max_steps < 1:
         p.error("--max-episode-steps must be >= 1")
@@ -66,11 +65,13 @@ def _parse(argv: list[str]) -> argparse.Namespace:
         p.error(f"--sheet must be >= 0, got {args.sheet}")
     if args.suite is None and args.routes:
         p.error("--routes needs --suite")
-    if args.suite is not None:
-        clash = [f for f in ("--env-id", "--towns", "--starts", "--max-episode-steps") if any(
-            g == f or g.startswith(f + "=") for g in given)]
-        if clash:
-            p.error(f"{clash[0]}: a suite fixes its routes and step limit; leave it out with --suite")
+    fixed = {"--env-id": args.env_id, "--towns": args.towns, "--starts": args.starts,
+             "--max-episode-steps": args.max_steps}
+    clash = [flag for flag, value in fixed.items() if value is not None]
+    if args.suite is not None and clash:
+        p.error(f"{clash[0]}: a suite fixes its routes and step limit; leave it out with --suite")
+    args.env_id, args.towns = args.env_id or "DriveSim-LaneKeep-v0", args.towns or ["Town01"]
+    args.starts, args.max_steps = args.starts or [1], args.max_steps or 3000
     try:
         args.kwargs = parse_overrides(args.overrides)
     except ValueError as e:
@@ -161,9 +162,8 @@ def episodes(args: argparse.Namespace, kwargs: dict) -> list[Episode]:
     """The episodes ``args`` ask for: a grid of towns × starts × seeds, or a suite's routes × seeds
     (``ValueError`` naming a bad suite or route id)."""
     if args.suite is None:
-        steps = args.max_steps or 3000
-        return [Episode(args.env_id, {"town": town, "start": start, **kwargs, "max_episode_steps": steps}, seed,
-                        None, video_name(args.env_id, town, start, seed))
+        return [Episode(args.env_id, {"town": town, "start": start, **kwargs, "max_episode_steps": args.max_steps},
+                        seed, None, video_name(args.env_id, town, start, seed))
                 for town in args.towns for start in args.starts for seed in (args.seeds or [0])]
     from drivesim.evaluation.suite import ENV_ID, load_suite, verify_routes
 
