@@ -1,6 +1,6 @@
 """Where on its route an episode ended: at a junction, on a bend or on a plain lane. A failure
 count says how often a policy fails; the place says what it has not learnt (turns at junctions,
-bends a lane follower must steer through, or traffic on a straight lane)."""
+bends a lane follower must steer through, or traffic on a straight road)."""
 from __future__ import annotations
 
 from typing import Any
@@ -8,19 +8,37 @@ from typing import Any
 #: the places, in report order ("" in a record: not known, e.g. an episode from before the field)
 PLACES = ("junction", "bend", "lane")
 JUNCTION_NEAR_M = 10.0  # m: within this of a turn's entry (or inside the junction) is "at the junction"
-BEND_CURVATURE = 1.0 / 30.0  # 1/m: the route's mean curvature over the next 20 m, a bend sharper than r = 30 m
+BEND_CURVATURE = 1.0 / 30.0  # 1/m: a bend turns sharper than r = 30 m over some 10 m stretch ...
+BEND_WINDOW_M = (15.0, 20.0)  # ... of the route from 15 m behind the ego to 20 m ahead (a car that left the
+# road on a bend's far side is still on that bend); 10 m stretches so a lane's small kinks are no bend
+STRETCH_M = 10.0
 
 
 def ending_place(env: Any) -> str:
-    """The place of a single-env town task's ego now (:data:`PLACES`): the route's next junction
-    command within :data:`JUNCTION_NEAR_M`, else its curvature ahead (the ``curvature_ahead``
-    label's), else a lane. "" for an env without a route."""
-    base = env.unwrapped
-    if not hasattr(base, "route") or not hasattr(base, "vehicle_ahead_on_route"):
+    """The place of a single-env town task's ego now (:data:`PLACES`): a junction command within
+    :data:`JUNCTION_NEAR_M` (or inside it), else the route's sharpest curvature around the ego
+    (:func:`sharpest_curvature`) against :data:`BEND_CURVATURE`, else a lane. "" without a route."""
+    route = getattr(env.unwrapped, "route", None)
+    if route is None or not hasattr(route, "command"):
         return ""
-    from drivesim.dataset.labels import step_labels
+    from drivesim.dataset.labels import COMMAND_HORIZON
 
-    labels = step_labels(base)
-    if int(labels["command"][0]) != 0 and float(labels["junction_distance"][0]) <= JUNCTION_NEAR_M:
+    command, distance = route.command(COMMAND_HORIZON)
+    if int(command[0]) != 0 and float(distance[0]) <= JUNCTION_NEAR_M:
         return "junction"
-    return "bend" if abs(float(labels["curvature_ahead"][0])) >= BEND_CURVATURE else "lane"
+    return "bend" if sharpest_curvature(route) >= BEND_CURVATURE else "lane"
+
+
+def sharpest_curvature(route: Any) -> float:
+    """Env 0's largest heading change per metre over any :data:`STRETCH_M` stretch of its route
+    within :data:`BEND_WINDOW_M` of its position (stretches 2.5 m apart)."""
+    import torch
+
+    from drivesim.roads.geometry import angle_difference
+
+    behind, ahead = BEND_WINDOW_M
+    starts = route.s[:1, None] + torch.arange(-behind, ahead - STRETCH_M + 1e-6, 2.5, device=route.s.device)
+    end = (route.length[:1] - 2.5)[:, None]
+    lo, hi = torch.minimum(starts.clamp_min(2.5), end), torch.minimum(starts + STRETCH_M, end)
+    turn = angle_difference(route.heading_at(hi, ds=2.0), route.heading_at(lo, ds=2.0)).abs()
+    return float((turn / (hi - lo).clamp_min(1.0)).max())

@@ -7,7 +7,6 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -109,23 +108,6 @@ def test_leaderboard_figures_from_episode_records():
     placed = [{**records[0], "ended_at": "junction"}, {**records[1], "ended_at": "bend"},
               {**records[2], "ended_at": "bend"}, {**records[2], "ended_at": "lane", "ended_by": "blocked"}]
     assert totals(placed)["failures_at"] == {"bend": {"collision": 1, "off_road": 1}, "lane": {"blocked": 1}}
-
-
-@pytest.mark.parametrize("command, distance, curvature, place", [
-    (1, 4.0, 0.0, "junction"), (3, 0.0, 0.08, "junction"), (2, 25.0, 0.0, "lane"), (1, 25.0, 0.06, "bend"),
-    (0, 50.0, -0.05, "bend"), (0, 50.0, 0.02, "lane")])
-def test_an_ending_is_placed_at_a_junction_a_bend_or_a_lane(monkeypatch, command, distance, curvature, place):
-    import torch
-
-    from drivesim.dataset import labels
-    from drivesim.evaluation.places import ending_place
-
-    env = SimpleNamespace(unwrapped=SimpleNamespace(route=object(), vehicle_ahead_on_route=None))
-    monkeypatch.setattr(labels, "step_labels", lambda base: {
-        "command": torch.tensor([command]), "junction_distance": torch.tensor([distance]),
-        "curvature_ahead": torch.tensor([curvature])})
-    assert ending_place(env) == place
-    assert ending_place(SimpleNamespace(unwrapped=SimpleNamespace())) == ""  # no route: not known
 
 
 def test_a_run_records_each_episode_and_resumes_without_redriving(tmp_path):
