@@ -95,6 +95,7 @@ nav:
       - Table 7 (LaneKeep): results/table7_lanekeep.md
       - Table 8 (Follow): results/table8_follow.md
       - Held-out benchmark: results/benchmark_suite.md
+      - Driving unseen towns, pilots: results/heldout_driver_pilots.md
       - Navigate, expert and random: results/navigate_expert_random.md
       - Expert and random, LaneKeep and Follow: results/expert_random_tasks.md
       - Archive (superseded): results/archive/index.md
