@@ -8,8 +8,8 @@ from typing import Any
 #: the places, in report order ("" in a record: not known, e.g. an episode from before the field)
 PLACES = ("junction", "bend", "lane")
 JUNCTION_NEAR_M = 10.0  # m: within this of a turn's entry (or inside the junction) is "at the junction"
-BEND_CURVATURE = 1.0 / 30.0  # 1/m: a bend turns sharper than r = 30 m over some 10 m stretch ...
-BEND_WINDOW_M = (15.0, 20.0)  # ... of the route from 15 m behind the ego to 20 m ahead (a car that left the
+BEND_CURVATURE = 1.0 / 30.0  # 1/m: a bend turns sharper than r = 30 m over one of the 10 m stretches ...
+BEND_WINDOW_M = (15.0, 25.0)  # ... of the route from 15 m behind the ego to 25 m ahead (a car that left the
 # road on a bend's far side is still on that bend); 10 m stretches so a lane's small kinks are no bend
 STRETCH_M = 10.0
 
@@ -30,15 +30,9 @@ def ending_place(env: Any) -> str:
 
 
 def sharpest_curvature(route: Any) -> float:
-    """Env 0's largest heading change per metre over any :data:`STRETCH_M` stretch of its route
-    within :data:`BEND_WINDOW_M` of its position (stretches 2.5 m apart)."""
-    import torch
-
-    from drivesim.roads.geometry import angle_difference
-
+    """Env 0's largest |curvature| over the :data:`STRETCH_M` stretches of its route that tile
+    :data:`BEND_WINDOW_M` around its position (the route's own ``curvature_profile``)."""
     behind, ahead = BEND_WINDOW_M
-    starts = route.s[:1, None] + torch.arange(-behind, ahead - STRETCH_M + 1e-6, 2.5, device=route.s.device)
-    end = (route.length[:1] - 2.5)[:, None]
-    lo, hi = torch.minimum(starts.clamp_min(2.5), end), torch.minimum(starts + STRETCH_M, end)
-    turn = angle_difference(route.heading_at(hi, ds=2.0), route.heading_at(lo, ds=2.0)).abs()
-    return float((turn / (hi - lo).clamp_min(1.0)).max())
+    start = (route.s - behind).clamp_min(2.5)
+    _, curvature = route.curvature_profile(start, behind + ahead, samples=round((behind + ahead) / STRETCH_M))
+    return float(curvature[0].max())
