@@ -94,14 +94,17 @@ def _same_light(hour_a: float, hour_b: float) -> bool:
     return abs(hour_a - hour_b) <= 0.5 or all(dark)
 
 
+def town_seen(exposure: dict[str, Any], town: str) -> bool:
+    """Whether a policy of ``exposure`` trained or was selected on ``town``."""
+    return town in exposure["towns"] or town in exposure["selection_towns"]
+
+
 def seen_by(exposure: dict[str, Any] | None, town: str, weather: dict[str, float]) -> list[str]:
     """Why a route in ``town`` and ``weather`` is not held out for a policy of ``exposure``:
     ``["town", "weather"]`` or a part of them, ``["unknown"]`` when nothing is recorded."""
     if exposure is None:
         return ["unknown"]
-    why = []
-    if town in exposure["towns"] or town in exposure["selection_towns"]:
-        why.append("town")
+    why = ["town"] if town_seen(exposure, town) else []
     key = _weather_key(weather)
     for w in exposure["weathers"]:
         if w in (UNRECORDED, "randomized"):

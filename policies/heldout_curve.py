@@ -126,13 +126,10 @@ def run_grid(run: Run, towns: Sequence[str] | None, starts: Sequence[Any] | None
 def seen_towns(checkpoint: Path, towns: Sequence[str]) -> list[str]:
     """The towns of ``towns`` the checkpoint (with its BC start and prior data) trained or was
     selected on; every town when nothing is recorded."""
-    from policies.exposure import training_exposure
+    from policies.exposure import town_seen, training_exposure
 
     exposure = training_exposure(str(checkpoint))
-    if exposure is None:
-        return list(towns)
-    seen = set(exposure["towns"]) | set(exposure["selection_towns"])
-    return [t for t in towns if t in seen]
+    return [t for t in towns if exposure is None or town_seen(exposure, t)]
 
 
 def point_file(out: Path, run: Run, c: Checkpoint) -> Path:

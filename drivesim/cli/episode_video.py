@@ -174,7 +174,7 @@ def episodes(args: argparse.Namespace, kwargs: dict) -> list[Episode]:
     if unknown:
         raise ValueError(f"--routes: {unknown[0]!r} is not a route of suite {suite.label}")
     return [Episode(ENV_ID, deep_update(suite.env_kwargs(suite.route(rid)), kwargs), seed,
-                    {"route_seed": suite.route(rid).route_seed}, f"{suite.name}_{rid}_seed{seed}.mp4")
+                    suite.reset_options(suite.route(rid)), f"{suite.name}_{rid}_seed{seed}.mp4")
             for rid in (args.routes or ids) for seed in (args.seeds or suite.traffic_seeds[:1])]
 
 

@@ -63,6 +63,10 @@ class Suite:
     def route(self, route_id: str) -> SuiteRoute:
         return next(r for r in self.routes if r.id == route_id)
 
+    def reset_options(self, route: SuiteRoute) -> dict[str, Any]:
+        """The ``env.reset`` options that put an episode on ``route``."""
+        return {"route_seed": route.route_seed}
+
     def env_kwargs(self, route: SuiteRoute) -> dict[str, Any]:
         """The Navigate kwargs of ``route`` (lights, walkers and lane changes on: Navigate's default)."""
         return {"town": route.town, "route_length": list(self.route_length_m), "traffic_density": route.traffic_density,

@@ -90,7 +90,7 @@ def drive_job(job: tuple[str, str, str, list[int], str, Resolver, Suite, str]) -
     _drop_torn_tail(path)
     try:
         for seed in seeds:
-            result = run_episode(env, policy.policy, seed, options={"route_seed": route.route_seed})
+            result = run_episode(env, policy.policy, seed, options=suite.reset_options(route))
             record = _record(result, label, route, suite, float(env.unwrapped.route.length[0]))
             with path.open("a") as f:
                 f.write(json.dumps(record) + "\n")
