@@ -9,7 +9,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import torch
@@ -20,6 +20,9 @@ from policies.pretrain.driving_model import AUX_LABELS, DrivingModel
 from policies.rl.config import PolicyConfig
 from policies.rl.stop_signals import StopSignals
 from scenes.configtools import require
+
+#: the action's dimensions, in order (the env's ``[steer, pedal]`` in [-1, 1])
+ACTIONS = ("steer", "pedal")
 
 
 @dataclass
@@ -37,6 +40,9 @@ class BCConfig:
     # are a few % of an expert dataset, and plain regression predicts them towards the mean
     balance_power: float = 0.0
     balance_bins: int = 8  # bins per action dimension of that frequency histogram
+    # the action dimensions that histogram covers: ``[steer]`` up-weights sharp steering only,
+    # without also up-weighting the braking frames the joint histogram favours
+    balance_actions: tuple[str, ...] = ACTIONS
     random_shift_pad: int = 4  # as the SAC configs
     save_interval: int = 500  # updates between resume points (and one at every epoch's end); 0 = epochs only
     # 0: every frame decoded in memory; N: frames streamed from the shards, N episodes decoded at
@@ -63,6 +69,9 @@ class BCConfig:
                 f"must be >= 0 (0 = in memory), got {self.stream_window}")
         require(0.0 <= self.balance_power <= 1.0, f"{at}balance_power", f"must be in [0, 1], got {self.balance_power}")
         require(self.balance_bins >= 2, f"{at}balance_bins", f"must be >= 2, got {self.balance_bins}")
+        unknown = [a for a in self.balance_actions if a not in ACTIONS]
+        require(bool(self.balance_actions) and not unknown and len(set(self.balance_actions)) == len(self.balance_actions),
+                f"{at}balance_actions", f"must name distinct actions of {list(ACTIONS)}, got {list(self.balance_actions)}")
         require(self.random_shift_pad >= 0, f"{at}random_shift_pad", f"must be >= 0, got {self.random_shift_pad}")
         require(self.save_interval >= 0, f"{at}save_interval", f"must be >= 0, got {self.save_interval}")
         require(0.0 <= self.val_fraction < 1.0, f"{at}val_fraction", f"must be in [0, 1), got {self.val_fraction}")
@@ -73,11 +82,14 @@ def label_stats(ds: DrivingDataset, names: tuple[str, ...]) -> dict[str, tuple[f
     return {k: (float(ds.labels[k].float().mean()), float(ds.labels[k].float().std())) for k in names}
 
 
-def action_balance_weights(action: torch.Tensor, bins: int, power: float) -> torch.Tensor:
+def action_balance_weights(action: torch.Tensor, bins: int, power: float,
+                           dims: Sequence[str] = ACTIONS) -> torch.Tensor:
     """Per-frame sampling weights (N,), mean 1: ``(1 / n_bin) ** power`` over a joint histogram of
-    the actions in [-1, 1] with ``bins`` bins per dimension (inverse-frequency re-sampling of
-    imbalanced regression targets; ``power`` 0.5 is its square-root form)."""
-    idx = ((action.float().clamp(-1, 1) + 1) / 2 * bins).long().clamp_max(bins - 1)
+    the action dimensions ``dims`` (names of ACTIONS) in [-1, 1] with ``bins`` bins per dimension
+    (inverse-frequency re-sampling of imbalanced regression targets; ``power`` 0.5 is its
+    square-root form)."""
+    picked = action[:, [ACTIONS.index(d) for d in dims]]
+    idx = ((picked.float().clamp(-1, 1) + 1) / 2 * bins).long().clamp_max(bins - 1)
     flat = (idx * bins ** torch.arange(idx.shape[1] - 1, -1, -1)).sum(1)
     counts = torch.bincount(flat, minlength=bins ** idx.shape[1]).float()
     w = counts[flat].pow(-power)
@@ -104,14 +116,14 @@ def evaluate(model: DrivingModel, ds: DrivingDataset, batch_size: int = 128) -> 
     in its own units."""
     model.eval()
     pad, ds.random_shift_pad = ds.random_shift_pad, 0
-    err: dict[str, list[torch.Tensor]] = {"steer": [], "pedal": [], **{k: [] for k in model.aux_labels}}
+    err: dict[str, list[torch.Tensor]] = {**{a: [] for a in ACTIONS}, **{k: [] for k in model.aux_labels}}
     try:
         for i in range(0, len(ds), batch_size):
             obs, action, labels = ds.batch(torch.arange(i, min(i + batch_size, len(ds))))
             pred_action, preds = model(obs)
             d = (pred_action - action).abs()
-            err["steer"].append(d[:, 0])
-            err["pedal"].append(d[:, 1])
+            for i_action, name in enumerate(ACTIONS):
+                err[name].append(d[:, i_action])
             for k, v in model.denormalise(preds).items():
                 err[k].append((v - labels[k].float()).abs())
     finally:
@@ -154,7 +166,8 @@ def train_bc(train: DrivingDataset, validations: Mapping[str, DrivingDataset], c
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=total, pct_start=warmup)
     out.mkdir(parents=True, exist_ok=True)
     gen = torch.Generator().manual_seed(cfg.seed)
-    weights = action_balance_weights(train.action, cfg.balance_bins, cfg.balance_power) if cfg.balance_power else None
+    weights = action_balance_weights(train.action, cfg.balance_bins, cfg.balance_power, cfg.balance_actions) \
+        if cfg.balance_power else None
     made_with = dict(made_with or {})
     p = bc_resume.restore(resume_from, model, opt, sched, gen) if resume_from else bc_resume.Progress()
     if resume_from:

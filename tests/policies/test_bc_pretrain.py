@@ -173,8 +173,23 @@ def test_balanced_sampling_draws_rare_actions_more_often():
     assert float(action_balance_weights(action, 8, 1.0)[50]) > float(action_balance_weights(action, 8, 1.0)[0])
 
 
+def test_steer_only_balancing_up_weights_sharp_steering_and_not_braking():
+    from policies.pretrain.driving_train import action_balance_weights
+
+    action = torch.zeros(1000, 2)
+    action[:20, 0] = 0.9  # a sharp bend in 2 % of the frames
+    action[20:70, 1] = -1.0  # hard braking in 5 %, steering straight
+    w = action_balance_weights(action, bins=8, power=1.0, dims=("steer",))
+    assert float(w[:20].sum() / w.sum()) == pytest.approx(0.5)  # two steering bins, drawn equally
+    assert float(w[20]) == pytest.approx(float(w[100]))  # braking is not favoured over cruising
+    joint = action_balance_weights(action, bins=8, power=1.0)
+    assert float(joint[20]) > float(joint[100])
+
+
 @pytest.mark.parametrize("item, key", [("balance_power=1.5", "balance_power"), ("balance_power=-0.1", "balance_power"),
-                                       ("balance_bins=1", "balance_bins"), ("balance_powr=0.5", "balance_powr")])
+                                       ("balance_bins=1", "balance_bins"), ("balance_powr=0.5", "balance_powr"),
+                                       ("balance_actions=[brake]", "balance_actions"),
+                                       ("balance_actions=[]", "balance_actions")])
 def test_bad_pretrain_items_are_refused_in_one_line_naming_the_key(item, key, synthetic_dataset, tmp_path, capsys):
     from drivesim.cli.pretrain_driving import main
 
