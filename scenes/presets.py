@@ -60,11 +60,11 @@ def random_spec(seed: int) -> TownSpec:
 
 
 def split_seeds(split: str, count: int, offset: int = 0) -> list[int]:
-    """``count`` random-town seeds of a split ("train" or "test")."""
+    """``count`` random-town seeds of a split ("train", "test" or "val"), from ``offset`` on."""
     if split not in SPLITS:
         raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
     lo, hi = SPLITS[split]
-    if not 0 <= offset and lo + offset + count <= hi:
+    if offset < 0 or lo + offset + count > hi:
         raise ValueError(f"split {split!r} holds {hi - lo} seeds; offset {offset} + count {count} exceeds it")
     return list(range(lo + offset, lo + offset + count))
 

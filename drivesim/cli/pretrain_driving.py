@@ -108,6 +108,20 @@ def model_sensors(recorded: dict, overrides: dict) -> dict:
     return model
 
 
+def check_splits(train_paths: list[Path], val_paths: list[Path]) -> None:
+    """ValueError naming the first episode of a town a BC model must not read: a test-split town
+    anywhere, a validation-split town among the training episodes (it may only be validated on)."""
+    from drivesim.dataset import read_meta
+    from scenes.presets import town_split
+
+    for flag, paths, refused in (("--data", train_paths, ("test", "val")), ("--val-data", val_paths, ("test",))):
+        for path in paths:
+            split = town_split(str(read_meta(path)["town"]))
+            if split in refused:
+                use = "it may only be validated on (--val-data)" if split == "val" else "it is read only to report"
+                raise ValueError(f"{flag}: {path} is an episode of a {split}-split town; {use}")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     require_writable("drivesim-pretrain", "--out", args.out)
@@ -132,6 +146,7 @@ def main(argv: list[str] | None = None) -> int:
         val_paths = select_episodes(args.val_data) if args.val_data else []
         if args.val_data and not val_paths:
             raise ValueError(f"--val-data: no episodes in {args.val_data}")
+        check_splits(paths, val_paths)
     except (ValueError, ShardError, OSError) as e:
         print(f"drivesim-pretrain: error: {e}", file=sys.stderr)
         return 2

@@ -37,6 +37,8 @@ DATASET_SENSORS = {"rgb": {"width": 64, "height": 64}, "depth": {"width": 64, "h
                    "state": {"route": "command"}}
 TASKS = ("DriveSim-LaneKeep-v0", "DriveSim-Follow-v0", "DriveSim-Navigate-v0")
 COMPACT_FLOATS = ("float16", "float32")
+#: what a dataset is for: training (train-split towns and presets) or validation (validation-split towns)
+PURPOSES = ("train", "validation")
 #: ``driver_loader(path) -> policy``; ``policy(obs, env) -> action (num_envs, 2)``; picklable (spawned workers load it)
 DriverLoader = Callable[[str], Callable[[Any, Any], Any]]
 
@@ -59,7 +61,10 @@ class DatasetConfig:
     """What to collect. Episodes are the product ``tasks × towns × starts × seeds`` (the seed is
     the traffic seed of the env's reset and of the noise). ``towns`` are followed by
     ``random_towns`` procedural towns of the train split (seeds ``random_towns_offset`` on);
-    no dataset may use a town of the test or validation splits. A start is 1-4 or ``random``
+    no training dataset may use a town of the test or validation splits. ``purpose:
+    validation`` makes a dataset of validation-split towns instead (its random towns drawn from
+    that split), which a BC model may validate on but never train on; no dataset holds a test
+    town. A start is 1-4 or ``random``
     (Navigate: a new random route per episode, drawn from its seed). ``traffic_densities``, when
     given, are cycled over the towns (``density_cycle: towns``) or over the towns and each town's
     seeds (``episodes``: every town drives every density, so a subset of towns holds them all);
@@ -81,6 +86,7 @@ class DatasetConfig:
     compact_float: str = "float16"  # storage of large float groups (depth, LiDAR), as the replay stores them
     compression: str = "gzip"
     privileged: bool = False  # allow a state with the route waypoints (a privileged baseline's data)
+    purpose: str = "train"  # "validation": validation-split towns, for drivesim-pretrain --val-data only
 
     def validate(self, prefix: str = "") -> None:
         at = f"{prefix}." if prefix else ""
@@ -99,6 +105,7 @@ class DatasetConfig:
                 "set beside env_kwargs.traffic_density: give one of them")
         for name in ("tasks", "starts", "seeds"):
             require(len(getattr(self, name)) > 0, f"{at}{name}", "must not be empty")
+        require(self.purpose in PURPOSES, f"{at}purpose", f"must be one of {', '.join(PURPOSES)}, got {self.purpose!r}")
         require(len(self.all_towns()) > 0, f"{at}towns", "must not be empty (or give random_towns)")
         from scenes import resolve_spec
         from scenes.presets import town_split
@@ -108,8 +115,11 @@ class DatasetConfig:
                 resolve_spec(town)
             except (ValueError, OSError) as e:
                 raise config_error(f"{at}towns[{i}]", str(e).removeprefix("town: ")) from None
-            require(town_split(town) not in ("test", "val"), f"{at}towns[{i}]",
-                    f"{town} is a {town_split(town)}-split town: training data never holds one")
+            split = town_split(town)
+            allowed = ("val",) if self.purpose == "validation" else (None, "train")
+            require(split in allowed, f"{at}towns[{i}]", f"{town} is a {f'{split}-split' if split else 'preset'} town: "
+                    + ("a validation dataset holds validation-split towns only" if self.purpose == "validation"
+                       else "training data never holds a test or validation town"))
         require(self.max_episode_steps >= 1, f"{at}max_episode_steps", f"must be >= 1, got {self.max_episode_steps}")
         require(self.compact_float in COMPACT_FLOATS, f"{at}compact_float",
                 f"must be one of {', '.join(COMPACT_FLOATS)}, got {self.compact_float!r}")
@@ -131,10 +141,12 @@ class DatasetConfig:
                 for seed in self.seeds]
 
     def all_towns(self) -> list[str]:
-        """``towns``, then the ``random_towns`` of the train split."""
+        """``towns``, then the ``random_towns`` of the train split (a validation dataset's: the
+        validation split)."""
         from scenes.presets import split_seeds
 
-        return [*self.towns, *(f"random:{s}" for s in split_seeds("train", self.random_towns, self.random_towns_offset))]
+        split = "val" if self.purpose == "validation" else "train"
+        return [*self.towns, *(f"random:{s}" for s in split_seeds(split, self.random_towns, self.random_towns_offset))]
 
     def density_of(self, town: str, seed: int) -> float | None:
         """The traffic density of ``town``'s episode of ``seed`` (None: the env's default)."""

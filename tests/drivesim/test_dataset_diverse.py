@@ -73,6 +73,19 @@ def test_a_dataset_never_holds_a_held_out_town_and_bad_keys_are_named(data, mess
         dataset_config(data)
 
 
+def test_a_validation_dataset_draws_validation_split_towns_only():
+    cfg = dataset_config({"purpose": "validation", "towns": ["random:2000900"], "random_towns": 2,
+                          "random_towns_offset": 1000})
+    assert cfg.all_towns() == ["random:2000900", "random:2001000", "random:2001001"]
+    for town, kind in (("random:5", "train-split"), ("Town01", "preset"), ("random:1000001", "test-split")):
+        with pytest.raises(ValueError, match=rf"towns\[0\]: {town} is a {kind} town: a validation dataset holds"):
+            dataset_config({"purpose": "validation", "towns": [town]})
+    with pytest.raises(ValueError, match="purpose: must be one of train, validation, got 'test'"):
+        dataset_config({"purpose": "test"})
+    with pytest.raises(ValueError, match="offset 999999 \\+ count 2 exceeds"):
+        dataset_config({"purpose": "validation", "towns": [], "random_towns": 2, "random_towns_offset": 999_999})
+
+
 def test_the_shipped_diverse_config_loads_by_name_and_covers_the_split():
     cfg = load_config(["navigate_diverse", "random_towns=5"])
     assert cfg.tasks == ("DriveSim-Navigate-v0",) and cfg.starts == ("random",)

@@ -198,6 +198,26 @@ def test_bad_pretrain_items_are_refused_in_one_line_naming_the_key(item, key, sy
     assert len(err.splitlines()) == 1 and key in err and "Traceback" not in err
 
 
+@pytest.mark.parametrize("town, flag, message", [
+    ("random:2000004", "--data", "val-split town; it may only be validated on (--val-data)"),
+    ("random:1000001", "--data", "test-split town; it is read only to report"),
+    ("random:1000001", "--val-data", "test-split town; it is read only to report")])
+def test_bc_never_trains_on_a_held_out_town_nor_validates_on_a_test_town(town, flag, message, synthetic_dataset,
+                                                                        tmp_path, capsys):
+    from drivesim.cli.pretrain_driving import main
+
+    held = tmp_path / "held" / "episodes"
+    held.mkdir(parents=True)
+    ep = _episode(np.random.default_rng(1), 8)
+    write_episode(held / "ep.h5", ep["obs"], ep["arrays"], ep["labels"],
+                  {"task": "DriveSim-LaneKeep-v0", "town": town, "start": 1, "seed": 0, "steps": 8, "state_layout": []})
+    data = [str(synthetic_dataset), str(held.parent)] if flag == "--data" else [str(synthetic_dataset)]
+    val = ["--val-data", str(held.parent)] if flag == "--val-data" else []
+    assert main(["--data", *data, *val, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{flag}: " in err and message in err and not (tmp_path / "o" / "bc.pt").exists()
+
+
 def test_balanced_training_runs_and_draws_by_weight(synthetic_dataset, tmp_path, monkeypatch):
     drawn = []
     real = torch.multinomial
