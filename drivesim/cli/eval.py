@@ -9,7 +9,8 @@ to report results, ``dev`` to choose models) and writes the leaderboard's figure
 ``drivesim-eval select --suite dev --policy A B ...`` chooses among models on a dev suite and
 records what the choice read (``selection.json``); ``drivesim-eval curve RUN ...`` drives a
 training run's checkpoints on towns it never saw: its held-out learning curve; ``drivesim-eval
-pair BASE CANDIDATE`` pairs two suite evaluations episode by episode.
+pair BASE CANDIDATE`` pairs two suite evaluations episode by episode; ``drivesim-eval probe
+BC.pt --data ...`` reads a BC model's errors on expert frames by situation.
 
 A policy is ``expert`` (the scripted driver), ``random``, a checkpoint file, or a run directory
 (its newest checkpoint); ``name=spec`` sets the row label. Tables: cell = maximum episode reward
@@ -36,7 +37,9 @@ SUBCOMMANDS = {"select": ("choose among models on a dev suite, recording what th
                "curve": ("a run's held-out learning curve: its checkpoints driven on unseen towns",
                          lazy_main("drivesim.cli.eval_curve")),
                "pair": ("two suite evaluations paired episode by episode: a pilot against its baseline",
-                        lazy_main("drivesim.cli.eval_pair"))}
+                        lazy_main("drivesim.cli.eval_pair")),
+               "probe": ("a BC model's offline errors on datasets' expert frames, by situation",
+                         lazy_main("drivesim.cli.eval_probe"))}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -45,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _evaluate(argv: list[str]) -> int:
     p = program_parser("drivesim-eval", __doc__, {name: line for name, (line, _) in SUBCOMMANDS.items()},
-                       usage="drivesim-eval [select|curve|pair] [options]")
+                       usage="drivesim-eval [select|curve|pair|probe] [options]")
     p.add_argument("--policy", nargs="+", default=["expert", "random"],
                    help="expert, random, a checkpoint file or run dir, a BC file (bc.pt); label=spec to name a row")
     p.add_argument("--env-id", default="DriveSim-LaneKeep-v0")

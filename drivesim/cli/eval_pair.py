@@ -11,10 +11,10 @@ per km, endings and failure places. One model a side: a pilot's reading, not a r
 """
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
+from drivesim.cli.output_paths import print_and_write, require_writable
 from drivesim.cli.program import program_parser
 
 PROG = "drivesim-eval pair"
@@ -26,11 +26,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("candidate", help="the candidate's suite evaluation folder (FOLDER or FOLDER:LABEL)")
     p.add_argument("--out", type=Path, help="folder for pair.md and pair.json")
     args = p.parse_args(argv)
-    from drivesim.evaluation.pairing import load_side, markdown, pair
+    from drivesim.experiments.pairing import load_side, markdown, pair
 
     if args.out is not None:
-        from drivesim.cli.output_paths import require_writable
-
         require_writable(PROG, "--out", args.out)
     try:
         base, candidate = load_side(args.base), load_side(args.candidate)
@@ -39,9 +37,5 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
     text = markdown(base, candidate, result)
-    print(text, end="")
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "pair.md").write_text(text)
-        (args.out / "pair.json").write_text(json.dumps(result, indent=1))
+    print_and_write(text, result, args.out, "pair")
     return 0

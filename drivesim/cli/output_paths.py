@@ -1,9 +1,11 @@
 """Output folders checked before any work: a CLI that cannot write its results says so at once."""
 from __future__ import annotations
 
+import json
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 
 def unwritable_reason(folder: str | os.PathLike) -> str | None:
@@ -30,3 +32,13 @@ def require_writable(prog: str, flag: str, folder: str | os.PathLike) -> None:
     if reason is not None:
         print(f"{prog}: error: {flag}: {reason}", file=sys.stderr)
         raise SystemExit(2)
+
+
+def print_and_write(text: str, figures: Any, out: Path | None, stem: str) -> None:
+    """Print a Markdown page; with ``out``, also write it as ``<out>/<stem>.md`` beside its
+    figures as ``<out>/<stem>.json``."""
+    print(text, end="")
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / f"{stem}.md").write_text(text)
+        (out / f"{stem}.json").write_text(json.dumps(figures, indent=1))

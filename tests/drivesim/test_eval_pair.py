@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from drivesim.cli.eval_pair import main
-from drivesim.evaluation.pairing import load_side, pair
+from drivesim.experiments.pairing import load_side, pair
 
 SUITE = {"suite": "dev", "version": 2, "suite_sha256": "ab" * 32}
 RECORD = {"collisions_pedestrian": 0, "collisions_vehicle": 0, "collisions_static": 0, "red_lights": 0,

@@ -5,6 +5,7 @@ import numpy as np
 
 from policies.configs import DenseNetConfig, PointNet2Config, SALevel, ViTConfig
 from policies.pretrain.driving_model import AUX_LABELS
+from tests.rl.helpers import TINY_FUSION
 
 
 def tiny_vit(**kw) -> ViTConfig:
@@ -24,6 +25,10 @@ def tiny_pointnet2(**kw) -> PointNet2Config:
                 global_mlp=(128,), head=(), dropout=0.0, out_dim=64)
     return PointNet2Config(**{**base, **kw})
 
+
+#: the BC model's policy section with the tiny fusion encoders (a few seconds of updates on the CPU)
+TINY_BC_POLICY = {"fusion": "cpu", "fusion_overrides": TINY_FUSION, "latent_dim": 16, "actor_hidden_dims": [32],
+                  "critic_hidden_dims": [32]}
 
 COMMAND_LAYOUT = ["speed", "steering", "acceleration", "command_follow", "command_left", "command_straight",
                   "command_right", "junction_distance"]

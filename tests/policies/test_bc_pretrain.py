@@ -15,11 +15,9 @@ from policies.pretrain.driving_train import BCConfig, evaluate, train_bc
 from policies.rl.bc_file import BCFileError, read_bc_file
 from policies.rl.config import PolicyConfig, train_config
 from policies.rl.networks import SACActorCritic
-from tests.policies.helpers import COMMAND_LAYOUT, synthetic_episode as _episode
+from tests.policies.helpers import COMMAND_LAYOUT, TINY_BC_POLICY as POLICY, synthetic_episode as _episode
 from tests.rl.helpers import TINY_FUSION
 
-POLICY = {"fusion": "cpu", "fusion_overrides": TINY_FUSION, "latent_dim": 16, "actor_hidden_dims": [32],
-          "critic_hidden_dims": [32]}
 
 
 

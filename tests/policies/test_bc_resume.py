@@ -17,10 +17,8 @@ from policies.pretrain.driving_model import AUX_LABELS
 from policies.pretrain.driving_train import BCConfig, BCStopped, train_bc
 from policies.rl.config import PolicyConfig
 from scenes.configtools import to_plain
-from tests.rl.helpers import TINY_FUSION
+from tests.policies.helpers import TINY_BC_POLICY as POLICY
 
-POLICY = {"fusion": "cpu", "fusion_overrides": TINY_FUSION, "latent_dim": 16, "actor_hidden_dims": [32],
-          "critic_hidden_dims": [32]}
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,110 @@
+"""A BC model's offline errors on the expert frames of a dataset, by driving situation.
+
+Driving a suite says *that* a policy fails; this says what it misreads where. On the expert's own
+frames (no compounding error), the action and the auxiliary perception heads are compared with
+the labels on straight road, on bends (the curvature ahead sharper than the ending places' bend
+radius), where the expert steers hard, and in junction turns. Run on the model's own validation
+episodes and on a validation-split dataset, it shows which errors grow in towns the model never
+saw: a steering ratio below 1 on bends is a policy that under-steers them; a curvature ratio below
+1 is one that does not see how sharp they are.
+"""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import numpy as np
+import torch
+
+from drivesim.evaluation.places import BEND_CURVATURE
+from drivesim.roads.route_tracker import COMMANDS
+from policies.pretrain.driving import DrivingDataset
+from policies.pretrain.driving_model import DrivingModel
+
+STRAIGHT_CURVATURE = 0.01  # 1/m: below it a follow frame counts as straight road (r > 100 m)
+SHARP_STEER = 0.5  # |expert steering| above it: a hard-steering frame
+TURNS = tuple(COMMANDS.index(c) for c in ("left", "right"))
+#: where the magnitude ratios mean something (on straight road both magnitudes are near zero)
+RATIO_SITUATIONS = ("follow, bend", "follow, hard steering", "turn")
+
+
+def situations(labels: Mapping[str, np.ndarray], action: np.ndarray) -> dict[str, np.ndarray]:
+    """situation -> frame mask: all, follow on straight road, follow on a bend, follow with hard
+    steering, a left or right turn."""
+    command, curvature = labels["command"], np.abs(labels["curvature_ahead"])
+    follow = command == COMMANDS.index("follow")
+    return {"all": np.ones(len(command), bool),
+            "follow, straight": follow & (curvature < STRAIGHT_CURVATURE),
+            "follow, bend": follow & (curvature > BEND_CURVATURE),
+            "follow, hard steering": follow & (np.abs(action[:, 0]) > SHARP_STEER),
+            "turn": np.isin(command, TURNS)}
+
+
+@torch.no_grad()
+def predictions(model: DrivingModel, ds: DrivingDataset, batch_size: int = 256
+                ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """(actions (N, 2), {aux label: prediction (N,) in its units}) on every frame, unaugmented."""
+    model.eval()
+    pad, ds.random_shift_pad = ds.random_shift_pad, 0
+    actions, aux = [], {k: [] for k in model.aux_labels}
+    try:
+        for i in range(0, len(ds), batch_size):
+            obs, _, _ = ds.batch(torch.arange(i, min(i + batch_size, len(ds))))
+            action, preds = model(obs)
+            actions.append(action)
+            for k, v in model.denormalise(preds).items():
+                aux[k].append(v)
+    finally:
+        ds.random_shift_pad = pad
+    return torch.cat(actions).numpy(), {k: torch.cat(v).numpy() for k, v in aux.items()}
+
+
+def _ratio(predicted: np.ndarray, true: np.ndarray) -> float | None:
+    scale = float(np.abs(true).mean())
+    return float(np.abs(predicted).mean()) / scale if scale > 1e-6 else None
+
+
+def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
+    """situation -> {frames, steer_mae, pedal_mae, steer_ratio (mean |predicted| / mean |expert|
+    steering, in :data:`RATIO_SITUATIONS`), steer_sign (share of frames steering > 0.1 whose sign is the expert's), and per aux
+    label its MAE, with curvature_ratio as steer_ratio for the curvature ahead}."""
+    action = ds.action.numpy()
+    labels = {k: v.numpy() for k, v in ds.labels.items()}
+    predicted, aux = predictions(model, ds)
+    out: dict[str, dict[str, Any]] = {}
+    for name, mask in situations(labels, action).items():
+        n = int(mask.sum())
+        row: dict[str, Any] = {"frames": n}
+        if n:
+            steer, expert = predicted[mask, 0], action[mask, 0]
+            strong = np.abs(expert) > 0.1
+            row.update(steer_mae=float(np.abs(steer - expert).mean()),
+                       pedal_mae=float(np.abs(predicted[mask, 1] - action[mask, 1]).mean()),
+                       steer_ratio=_ratio(steer, expert) if name in RATIO_SITUATIONS else None,
+                       steer_sign=float(np.mean(np.sign(steer[strong]) == np.sign(expert[strong])))
+                       if strong.any() else None)
+            for k, v in aux.items():
+                row[f"{k}_mae"] = float(np.abs(v[mask] - labels[k][mask]).mean())
+            if "curvature_ahead" in aux and name in RATIO_SITUATIONS:
+                row["curvature_ratio"] = _ratio(aux["curvature_ahead"][mask], labels["curvature_ahead"][mask])
+        out[name] = row
+    return out
+
+
+COLUMNS = (("frames", "frames", "{}"), ("steer_mae", "steer MAE", "{:.3f}"),
+           ("steer_ratio", "steering ratio (predicted / expert)", "{:.2f}"), ("steer_sign", "steering sign right", "{:.2f}"),
+           ("curvature_ahead_mae", "curvature MAE (1/m)", "{:.4f}"),
+           ("curvature_ratio", "curvature ratio (predicted / true)", "{:.2f}"),
+           ("lateral_error_mae", "lateral MAE (m)", "{:.3f}"), ("heading_error_mae", "heading MAE (rad)", "{:.3f}"))
+
+
+def markdown(results: Mapping[str, dict[str, dict[str, Any]]]) -> str:
+    """One table per dataset: a row per situation."""
+    lines = []
+    for data, table in results.items():
+        lines += [f"## {data}", "", "| situation | " + " | ".join(h for _, h, _ in COLUMNS) + " |",
+                  "|---|" + "---|" * len(COLUMNS)]
+        for situation, row in table.items():
+            cells = [fmt.format(row[k]) if row.get(k) is not None else "–" for k, _, fmt in COLUMNS]
+            lines.append(f"| {situation} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)

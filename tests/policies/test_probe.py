@@ -1,0 +1,77 @@
+"""drivesim-eval probe: a BC model's offline errors by driving situation, on frames whose
+situation is known."""
+import json
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from drivesim.dataset import write_episode
+from drivesim.evaluation.places import BEND_CURVATURE
+from policies.pretrain.driving import DrivingDataset, select_episodes
+from policies.pretrain.driving_model import DrivingModel
+from policies.pretrain.probe import predictions, probe, situations
+from policies.rl.config import PolicyConfig
+from tests.policies.helpers import TINY_BC_POLICY, synthetic_episode
+
+# 40 frames a situation: straight follow, a follow bend, a hard-steering follow bend, a left turn
+SITUATION_OF = np.repeat(np.arange(4), 40)
+
+
+@pytest.fixture(scope="module")
+def probed(tmp_path_factory):
+    root = tmp_path_factory.mktemp("probe_data")
+    (root / "episodes").mkdir()
+    ep = synthetic_episode(np.random.default_rng(0), len(SITUATION_OF))
+    ep["labels"]["curvature_ahead"] = np.array([0.0, 2 * BEND_CURVATURE, -2 * BEND_CURVATURE, 0.05],
+                                               np.float32)[SITUATION_OF]
+    ep["labels"]["command"] = np.array([0, 0, 0, 1])[SITUATION_OF]
+    ep["arrays"]["action"][:, 0] = np.array([0.0, 0.3, -0.8, 0.6], np.float32)[SITUATION_OF]
+    write_episode(root / "episodes" / "ep0.h5", ep["obs"], ep["arrays"], ep["labels"],
+                  {"task": "DriveSim-Navigate-v0", "town": "random:2000900", "start": "random", "seed": 0,
+                   "steps": len(SITUATION_OF), "state_layout": []})
+    ds = DrivingDataset(select_episodes(root))
+    torch.manual_seed(0)
+    model = DrivingModel(ds.obs_spec(), PolicyConfig(**TINY_BC_POLICY), label_stats={"curvature_ahead": (0.0, 0.05)})
+    return root, model, ds
+
+
+def test_situations_split_frames_by_command_curvature_and_steering():
+    labels = {"command": np.array([0, 0, 0, 1, 3, 2]), "curvature_ahead": np.array([0.0, 0.05, -0.05, 0.0, 0.1, 0.0])}
+    action = np.array([[0.0, 0], [0.2, 0], [-0.7, 0], [0.6, 0], [-0.6, 0], [0.0, 0]])
+    masks = situations(labels, action)
+    assert [np.flatnonzero(masks[k]).tolist() for k in masks] == [[0, 1, 2, 3, 4, 5], [0], [1, 2], [2], [3, 4]]
+
+
+def test_probe_errors_are_those_of_the_models_own_predictions(probed):
+    _, model, ds = probed
+    out = probe(model, ds)
+    assert [out[k]["frames"] for k in out] == [160, 40, 80, 40, 40]
+    steer, aux = predictions(model, ds)
+    bend = slice(40, 120)
+    assert out["follow, bend"]["steer_mae"] == pytest.approx(float(np.abs(steer[bend, 0] - ds.action[bend, 0].numpy()).mean()),
+                                                            rel=1e-5)
+    assert out["follow, bend"]["steer_ratio"] == pytest.approx(
+        float(np.abs(steer[bend, 0]).mean() / np.abs(ds.action[bend, 0].numpy()).mean()), rel=1e-5)
+    assert out["turn"]["curvature_ratio"] == pytest.approx(float(np.abs(aux["curvature_ahead"][120:]).mean()) / 0.05,
+                                                           rel=1e-4)
+    assert out["follow, straight"]["steer_ratio"] is None and "curvature_ratio" not in out["follow, straight"]
+
+
+def test_the_command_probes_own_validation_and_given_data(probed, tmp_path, capsys):
+    from drivesim.cli.eval_probe import main
+
+    root, model, _ = probed
+    model.save(tmp_path / "bc" / "bc.pt")
+    (tmp_path / "bc" / "pretrain.yaml").write_text(yaml.safe_dump({"val_episodes": [str(root / "episodes" / "ep0.h5")]}))
+    assert main([str(tmp_path / "bc" / "bc.pt"), "--own-val", "--data", f"heldout={root}", "--out",
+                 str(tmp_path / "p")]) == 0
+    result = json.loads((tmp_path / "p" / "probe.json").read_text())
+    assert list(result) == ["own validation episodes", "heldout"]
+    assert result["heldout"] == result["own validation episodes"]  # the same frames, the same figures
+    assert "| follow, bend | 80 |" in capsys.readouterr().out
+    assert main([str(tmp_path / "bc" / "bc.pt"), "--data", "no-label"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--data: 'no-label' is not LABEL=DIR" in err
+    assert main([str(root / "episodes" / "ep0.h5"), "--data", f"x={root}"]) == 2
