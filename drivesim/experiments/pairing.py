@@ -66,8 +66,9 @@ def check_pairable(base: Side, candidate: Side) -> list[tuple[str, int]]:
     """The (route, traffic seed) keys both sides drove, in order; ValueError when the suites
     differ or no episode pairs."""
     if base.suite != candidate.suite:
-        raise ValueError(f"the two sides ran different suites: {base.suite[0]}@{base.suite[1]} "
-                         f"({base.suite[2][:12]}) and {candidate.suite[0]}@{candidate.suite[1]} ({candidate.suite[2][:12]})")
+        (name, version, sha), (other, other_version, other_sha) = base.suite, candidate.suite
+        raise ValueError(f"the two sides ran different suites: {name}@{version} ({sha[:12]}) and "
+                         f"{other}@{other_version} ({other_sha[:12]})")
     keys = sorted(set(base.records) & set(candidate.records))
     if not keys:
         raise ValueError(f"{base.folder} and {candidate.folder}: no episode (route, traffic seed) in common")

@@ -69,9 +69,9 @@ class BCConfig:
                 f"must be >= 0 (0 = in memory), got {self.stream_window}")
         require(0.0 <= self.balance_power <= 1.0, f"{at}balance_power", f"must be in [0, 1], got {self.balance_power}")
         require(self.balance_bins >= 2, f"{at}balance_bins", f"must be >= 2, got {self.balance_bins}")
-        unknown = [a for a in self.balance_actions if a not in ACTIONS]
-        require(bool(self.balance_actions) and not unknown and len(set(self.balance_actions)) == len(self.balance_actions),
-                f"{at}balance_actions", f"must name distinct actions of {list(ACTIONS)}, got {list(self.balance_actions)}")
+        dims = list(self.balance_actions)
+        require(bool(dims) and set(dims) <= set(ACTIONS) and len(set(dims)) == len(dims), f"{at}balance_actions",
+                f"must name distinct actions of {list(ACTIONS)}, got {dims}")
         require(self.random_shift_pad >= 0, f"{at}random_shift_pad", f"must be >= 0, got {self.random_shift_pad}")
         require(self.save_interval >= 0, f"{at}save_interval", f"must be >= 0, got {self.save_interval}")
         require(0.0 <= self.val_fraction < 1.0, f"{at}val_fraction", f"must be in [0, 1), got {self.val_fraction}")

@@ -65,8 +65,8 @@ def _ratio(predicted: np.ndarray, true: np.ndarray) -> float | None:
 
 def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
     """situation -> {frames, steer_mae, pedal_mae, steer_ratio (mean |predicted| / mean |expert|
-    steering, in :data:`RATIO_SITUATIONS`), steer_sign (share of frames steering > 0.1 whose sign is the expert's), and per aux
-    label its MAE, with curvature_ratio as steer_ratio for the curvature ahead}."""
+    steering, in :data:`RATIO_SITUATIONS`), steer_sign (share of frames steering > 0.1 whose sign
+    is the expert's), and per aux label its MAE, with curvature_ratio as steer_ratio for the curvature ahead}."""
     action = ds.action.numpy()
     labels = {k: v.numpy() for k, v in ds.labels.items()}
     predicted, aux = predictions(model, ds)
@@ -91,7 +91,8 @@ def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
 
 
 COLUMNS = (("frames", "frames", "{}"), ("steer_mae", "steer MAE", "{:.3f}"),
-           ("steer_ratio", "steering ratio (predicted / expert)", "{:.2f}"), ("steer_sign", "steering sign right", "{:.2f}"),
+           ("steer_ratio", "steering ratio (predicted / expert)", "{:.2f}"),
+           ("steer_sign", "steering sign right", "{:.2f}"),
            ("curvature_ahead_mae", "curvature MAE (1/m)", "{:.4f}"),
            ("curvature_ratio", "curvature ratio (predicted / true)", "{:.2f}"),
            ("lateral_error_mae", "lateral MAE (m)", "{:.3f}"), ("heading_error_mae", "heading MAE (rad)", "{:.3f}"))

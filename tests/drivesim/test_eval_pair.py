@@ -42,7 +42,8 @@ def test_pairs_by_route_and_traffic_seed_and_tests_over_routes(tmp_path):
     assert ds["difference"] == pytest.approx((5 * 0.3 - 0.2) / 6)
     assert (ds["routes_up"], ds["routes_down"]) == (5, 1)
     assert ds["sign_p"] == pytest.approx(14 / 64)  # two-sided exact binomial, 1 of 6 down
-    assert ds["permutation_p"] == pytest.approx(4 / 64)  # flips with |mean| >= observed: all-up, 1-flip of the 0.2, their mirrors
+    # the flips with |mean| >= observed: none, the -0.2's alone, and their mirrors
+    assert ds["permutation_p"] == pytest.approx(4 / 64)
     assert out["totals"]["base"]["per_km"]["collisions_vehicle"] == pytest.approx(18 / 3.6)
 
 

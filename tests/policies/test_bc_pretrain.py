@@ -213,7 +213,8 @@ def test_bc_never_trains_on_a_held_out_town_nor_validates_on_a_test_town(town, f
     val = ["--val-data", str(held.parent)] if flag == "--val-data" else []
     assert main(["--data", *data, *val, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and f"{flag}: " in err and message in err and not (tmp_path / "o" / "bc.pt").exists()
+    assert len(err.splitlines()) == 1 and f"{flag}: " in err and message in err
+    assert not (tmp_path / "o" / "bc.pt").exists()
 
 
 def test_balanced_training_runs_and_draws_by_weight(synthetic_dataset, tmp_path, monkeypatch):

@@ -50,8 +50,8 @@ def test_probe_errors_are_those_of_the_models_own_predictions(probed):
     assert [out[k]["frames"] for k in out] == [160, 40, 80, 40, 40]
     steer, aux = predictions(model, ds)
     bend = slice(40, 120)
-    assert out["follow, bend"]["steer_mae"] == pytest.approx(float(np.abs(steer[bend, 0] - ds.action[bend, 0].numpy()).mean()),
-                                                            rel=1e-5)
+    expert = ds.action[bend, 0].numpy()
+    assert out["follow, bend"]["steer_mae"] == pytest.approx(float(np.abs(steer[bend, 0] - expert).mean()), rel=1e-5)
     assert out["follow, bend"]["steer_ratio"] == pytest.approx(
         float(np.abs(steer[bend, 0]).mean() / np.abs(ds.action[bend, 0].numpy()).mean()), rel=1e-5)
     assert out["turn"]["curvature_ratio"] == pytest.approx(float(np.abs(aux["curvature_ahead"][120:]).mean()) / 0.05,
@@ -64,7 +64,8 @@ def test_the_command_probes_own_validation_and_given_data(probed, tmp_path, caps
 
     root, model, _ = probed
     model.save(tmp_path / "bc" / "bc.pt")
-    (tmp_path / "bc" / "pretrain.yaml").write_text(yaml.safe_dump({"val_episodes": [str(root / "episodes" / "ep0.h5")]}))
+    own_val = {"val_episodes": [str(root / "episodes" / "ep0.h5")]}
+    (tmp_path / "bc" / "pretrain.yaml").write_text(yaml.safe_dump(own_val))
     assert main([str(tmp_path / "bc" / "bc.pt"), "--own-val", "--data", f"heldout={root}", "--out",
                  str(tmp_path / "p")]) == 0
     result = json.loads((tmp_path / "p" / "probe.json").read_text())
