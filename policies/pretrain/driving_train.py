@@ -111,24 +111,33 @@ def losses(model: DrivingModel, obs: Mapping[str, torch.Tensor], action: torch.T
 
 
 @torch.no_grad()
+def predictions(model: DrivingModel, ds: DrivingDataset, batch_size: int = 128
+                ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The model's deterministic actions (N, 2) and its aux predictions ``{label: (N,)}`` in the
+    labels' units, on every frame of ``ds`` in order, without augmentation."""
+    model.eval()
+    pad, ds.random_shift_pad = ds.random_shift_pad, 0
+    actions, aux = [], {k: [] for k in model.aux_labels}
+    try:
+        for i in range(0, len(ds), batch_size):
+            obs, _, _ = ds.batch(torch.arange(i, min(i + batch_size, len(ds))))
+            action, preds = model(obs)
+            actions.append(action)
+            for k, v in model.denormalise(preds).items():
+                aux[k].append(v)
+    finally:
+        ds.random_shift_pad = pad
+    return torch.cat(actions).numpy(), {k: torch.cat(v).numpy() for k, v in aux.items()}
+
+
 def evaluate(model: DrivingModel, ds: DrivingDataset, batch_size: int = 128) -> dict[str, float]:
     """Mean absolute errors on ``ds`` (no augmentation): the action (steer, pedal) and each label
     in its own units."""
-    model.eval()
-    pad, ds.random_shift_pad = ds.random_shift_pad, 0
-    err: dict[str, list[torch.Tensor]] = {**{a: [] for a in ACTIONS}, **{k: [] for k in model.aux_labels}}
-    try:
-        for i in range(0, len(ds), batch_size):
-            obs, action, labels = ds.batch(torch.arange(i, min(i + batch_size, len(ds))))
-            pred_action, preds = model(obs)
-            d = (pred_action - action).abs()
-            for i_action, name in enumerate(ACTIONS):
-                err[name].append(d[:, i_action])
-            for k, v in model.denormalise(preds).items():
-                err[k].append((v - labels[k].float()).abs())
-    finally:
-        ds.random_shift_pad = pad
-    return {f"mae_{k}": float(torch.cat(v).mean()) for k, v in err.items()}
+    action, aux = predictions(model, ds, batch_size)
+    expert = ds.action.numpy()
+    out = {f"mae_{name}": float(np.abs(action[:, i] - expert[:, i]).mean()) for i, name in enumerate(ACTIONS)}
+    out.update({f"mae_{k}": float(np.abs(v - ds.labels[k].float().numpy()).mean()) for k, v in aux.items()})
+    return out
 
 
 class BCStopped(Exception):

@@ -13,15 +13,16 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 import numpy as np
-import torch
 
 from drivesim.evaluation.places import BEND_CURVATURE
 from drivesim.roads.route_tracker import COMMANDS
 from policies.pretrain.driving import DrivingDataset
 from policies.pretrain.driving_model import DrivingModel
+from policies.pretrain.driving_train import predictions
 
 STRAIGHT_CURVATURE = 0.01  # 1/m: below it a follow frame counts as straight road (r > 100 m)
 SHARP_STEER = 0.5  # |expert steering| above it: a hard-steering frame
+SIGNED_STEER = 0.1  # |expert steering| above it: a frame whose steering sign is counted
 TURNS = tuple(COMMANDS.index(c) for c in ("left", "right"))
 #: where the magnitude ratios mean something (on straight road both magnitudes are near zero)
 RATIO_SITUATIONS = ("follow, bend", "follow, hard steering", "turn")
@@ -39,25 +40,6 @@ def situations(labels: Mapping[str, np.ndarray], action: np.ndarray) -> dict[str
             "turn": np.isin(command, TURNS)}
 
 
-@torch.no_grad()
-def predictions(model: DrivingModel, ds: DrivingDataset, batch_size: int = 256
-                ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """(actions (N, 2), {aux label: prediction (N,) in its units}) on every frame, unaugmented."""
-    model.eval()
-    pad, ds.random_shift_pad = ds.random_shift_pad, 0
-    actions, aux = [], {k: [] for k in model.aux_labels}
-    try:
-        for i in range(0, len(ds), batch_size):
-            obs, _, _ = ds.batch(torch.arange(i, min(i + batch_size, len(ds))))
-            action, preds = model(obs)
-            actions.append(action)
-            for k, v in model.denormalise(preds).items():
-                aux[k].append(v)
-    finally:
-        ds.random_shift_pad = pad
-    return torch.cat(actions).numpy(), {k: torch.cat(v).numpy() for k, v in aux.items()}
-
-
 def _ratio(predicted: np.ndarray, true: np.ndarray) -> float | None:
     scale = float(np.abs(true).mean())
     return float(np.abs(predicted).mean()) / scale if scale > 1e-6 else None
@@ -65,8 +47,9 @@ def _ratio(predicted: np.ndarray, true: np.ndarray) -> float | None:
 
 def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
     """situation -> {frames, steer_mae, pedal_mae, steer_ratio (mean |predicted| / mean |expert|
-    steering, in :data:`RATIO_SITUATIONS`), steer_sign (share of frames steering > 0.1 whose sign
-    is the expert's), and per aux label its MAE, with curvature_ratio as steer_ratio for the curvature ahead}."""
+    steering, in :data:`RATIO_SITUATIONS`), steer_sign (share of the frames steering harder than
+    :data:`SIGNED_STEER` whose sign is the expert's), and per aux label its MAE, with
+    curvature_ratio as steer_ratio for the curvature ahead}."""
     action = ds.action.numpy()
     labels = {k: v.numpy() for k, v in ds.labels.items()}
     predicted, aux = predictions(model, ds)
@@ -76,7 +59,7 @@ def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
         row: dict[str, Any] = {"frames": n}
         if n:
             steer, expert = predicted[mask, 0], action[mask, 0]
-            strong = np.abs(expert) > 0.1
+            strong = np.abs(expert) > SIGNED_STEER
             row.update(steer_mae=float(np.abs(steer - expert).mean()),
                        pedal_mae=float(np.abs(predicted[mask, 1] - action[mask, 1]).mean()),
                        steer_ratio=_ratio(steer, expert) if name in RATIO_SITUATIONS else None,

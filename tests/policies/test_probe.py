@@ -11,7 +11,8 @@ from drivesim.dataset import write_episode
 from drivesim.evaluation.places import BEND_CURVATURE
 from policies.pretrain.driving import DrivingDataset, select_episodes
 from policies.pretrain.driving_model import DrivingModel
-from policies.pretrain.probe import predictions, probe, situations
+from policies.pretrain.driving_train import predictions
+from policies.pretrain.probe import probe, situations
 from policies.rl.config import PolicyConfig
 from tests.policies.helpers import TINY_BC_POLICY, synthetic_episode
 
