@@ -23,6 +23,7 @@ from policies.pretrain.driving_train import predictions
 STRAIGHT_CURVATURE = 0.01  # 1/m: below it a follow frame counts as straight road (r > 100 m)
 SHARP_STEER = 0.5  # |expert steering| above it: a hard-steering frame
 SIGNED_STEER = 0.1  # |expert steering| above it: a frame whose steering sign is counted
+BRAKE_PEDAL = -0.2  # expert pedal below it: a braking frame (a leader, a red light, a curve ahead)
 TURNS = tuple(COMMANDS.index(c) for c in ("left", "right"))
 #: where the magnitude ratios mean something (on straight road both magnitudes are near zero)
 RATIO_SITUATIONS = ("follow, bend", "follow, hard steering", "turn")
@@ -30,14 +31,15 @@ RATIO_SITUATIONS = ("follow, bend", "follow, hard steering", "turn")
 
 def situations(labels: Mapping[str, np.ndarray], action: np.ndarray) -> dict[str, np.ndarray]:
     """situation -> frame mask: all, follow on straight road, follow on a bend, follow with hard
-    steering, a left or right turn."""
+    steering, a left or right turn, the expert braking."""
     command, curvature = labels["command"], np.abs(labels["curvature_ahead"])
     follow = command == COMMANDS.index("follow")
     return {"all": np.ones(len(command), bool),
             "follow, straight": follow & (curvature < STRAIGHT_CURVATURE),
             "follow, bend": follow & (curvature > BEND_CURVATURE),
             "follow, hard steering": follow & (np.abs(action[:, 0]) > SHARP_STEER),
-            "turn": np.isin(command, TURNS)}
+            "turn": np.isin(command, TURNS),
+            "expert brakes": action[:, 1] < BRAKE_PEDAL}
 
 
 def _ratio(predicted: np.ndarray, true: np.ndarray) -> float | None:
@@ -48,7 +50,8 @@ def _ratio(predicted: np.ndarray, true: np.ndarray) -> float | None:
 def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
     """situation -> {frames, steer_mae, pedal_mae, steer_ratio (mean |predicted| / mean |expert|
     steering, in :data:`RATIO_SITUATIONS`), steer_sign (share of the frames steering harder than
-    :data:`SIGNED_STEER` whose sign is the expert's), and per aux label its MAE, with
+    :data:`SIGNED_STEER` whose sign is the expert's), brakes_too (the share of the expert's braking
+    frames where the model brakes as well), and per aux label its MAE, with
     curvature_ratio as steer_ratio for the curvature ahead}."""
     action = ds.action.numpy()
     labels = {k: v.numpy() for k, v in ds.labels.items()}
@@ -64,7 +67,8 @@ def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
                        pedal_mae=float(np.abs(predicted[mask, 1] - action[mask, 1]).mean()),
                        steer_ratio=_ratio(steer, expert) if name in RATIO_SITUATIONS else None,
                        steer_sign=float(np.mean(np.sign(steer[strong]) == np.sign(expert[strong])))
-                       if strong.any() else None)
+                       if strong.any() else None,
+                       brakes_too=float(np.mean(predicted[mask, 1] < 0.0)) if name == "expert brakes" else None)
             for k, v in aux.items():
                 row[f"{k}_mae"] = float(np.abs(v[mask] - labels[k][mask]).mean())
             if "curvature_ahead" in aux and name in RATIO_SITUATIONS:
@@ -75,7 +79,8 @@ def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
 
 COLUMNS = (("frames", "frames", "{}"), ("steer_mae", "steer MAE", "{:.3f}"),
            ("steer_ratio", "steering ratio (predicted / expert)", "{:.2f}"),
-           ("steer_sign", "steering sign right", "{:.2f}"),
+           ("steer_sign", "steering sign right", "{:.2f}"), ("pedal_mae", "pedal MAE", "{:.3f}"),
+           ("brakes_too", "brakes too", "{:.2f}"),
            ("curvature_ahead_mae", "curvature MAE (1/m)", "{:.4f}"),
            ("curvature_ratio", "curvature ratio (predicted / true)", "{:.2f}"),
            ("lateral_error_mae", "lateral MAE (m)", "{:.3f}"), ("heading_error_mae", "heading MAE (rad)", "{:.3f}"))
