@@ -3,10 +3,11 @@
 Driving a suite says *that* a policy fails; this says what it misreads where. On the expert's own
 frames (no compounding error), the action and the auxiliary perception heads are compared with
 the labels on straight road, on bends (the curvature ahead sharper than the ending places' bend
-radius), where the expert steers hard, and in junction turns. Run on the model's own validation
-episodes and on a validation-split dataset, it shows which errors grow in towns the model never
-saw: a steering ratio below 1 on bends is a policy that under-steers them; a curvature ratio below
-1 is one that does not see how sharp they are.
+radius), where the expert steers hard, in junction turns, where it brakes and where it pulls away
+from standstill. Run on the model's own validation episodes and on a validation-split dataset, it
+shows which errors grow in towns the model never saw: a steering ratio below 1 on bends is a policy
+that under-steers them; a curvature ratio below 1 is one that does not see how sharp they are; a
+pedal sign that is often wrong at standing starts is one that stays put.
 """
 from __future__ import annotations
 
@@ -23,7 +24,8 @@ from policies.pretrain.driving_train import predictions
 STRAIGHT_CURVATURE = 0.01  # 1/m: below it a follow frame counts as straight road (r > 100 m)
 SHARP_STEER = 0.5  # |expert steering| above it: a hard-steering frame
 SIGNED_STEER = 0.1  # |expert steering| above it: a frame whose steering sign is counted
-BRAKE_PEDAL = -0.2  # expert pedal below it: a braking frame (a leader, a red light, a curve ahead)
+SIGNED_PEDAL = 0.2  # |expert pedal| above it: a frame whose pedal sign is counted; below -it, braking
+STANDSTILL_SPEED = 0.5  # m/s: below it with the expert's pedal down, a standing start
 TURNS = tuple(COMMANDS.index(c) for c in ("left", "right"))
 #: where the magnitude ratios mean something (on straight road both magnitudes are near zero)
 RATIO_SITUATIONS = ("follow, bend", "follow, hard steering", "turn")
@@ -31,7 +33,8 @@ RATIO_SITUATIONS = ("follow, bend", "follow, hard steering", "turn")
 
 def situations(labels: Mapping[str, np.ndarray], action: np.ndarray) -> dict[str, np.ndarray]:
     """situation -> frame mask: all, follow on straight road, follow on a bend, follow with hard
-    steering, a left or right turn, the expert braking."""
+    steering, a left or right turn, the expert braking, the expert pulling away from standstill
+    (where a BC that has learnt "slow stays slow", the inertia problem, stays put)."""
     command, curvature = labels["command"], np.abs(labels["curvature_ahead"])
     follow = command == COMMANDS.index("follow")
     return {"all": np.ones(len(command), bool),
@@ -39,7 +42,8 @@ def situations(labels: Mapping[str, np.ndarray], action: np.ndarray) -> dict[str
             "follow, bend": follow & (curvature > BEND_CURVATURE),
             "follow, hard steering": follow & (np.abs(action[:, 0]) > SHARP_STEER),
             "turn": np.isin(command, TURNS),
-            "expert brakes": action[:, 1] < BRAKE_PEDAL}
+            "expert brakes": action[:, 1] < -SIGNED_PEDAL,
+            "standing start": (labels["speed"] < STANDSTILL_SPEED) & (action[:, 1] > SIGNED_PEDAL)}
 
 
 def _ratio(predicted: np.ndarray, true: np.ndarray) -> float | None:
@@ -50,8 +54,8 @@ def _ratio(predicted: np.ndarray, true: np.ndarray) -> float | None:
 def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
     """situation -> {frames, steer_mae, pedal_mae, steer_ratio (mean |predicted| / mean |expert|
     steering, in :data:`RATIO_SITUATIONS`), steer_sign (share of the frames steering harder than
-    :data:`SIGNED_STEER` whose sign is the expert's), brakes_too (the share of the expert's braking
-    frames where the model brakes as well), and per aux label its MAE, with
+    :data:`SIGNED_STEER` whose sign is the expert's), pedal_sign (the same for the pedal beyond
+    :data:`SIGNED_PEDAL`: braking when the expert brakes, pulling away when it does), and per aux label its MAE, with
     curvature_ratio as steer_ratio for the curvature ahead}."""
     action = ds.action.numpy()
     labels = {k: v.numpy() for k, v in ds.labels.items()}
@@ -63,12 +67,15 @@ def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
         if n:
             steer, expert = predicted[mask, 0], action[mask, 0]
             strong = np.abs(expert) > SIGNED_STEER
+            pedal, expert_pedal = predicted[mask, 1], action[mask, 1]
+            pressed = np.abs(expert_pedal) > SIGNED_PEDAL
             row.update(steer_mae=float(np.abs(steer - expert).mean()),
-                       pedal_mae=float(np.abs(predicted[mask, 1] - action[mask, 1]).mean()),
+                       pedal_mae=float(np.abs(pedal - expert_pedal).mean()),
                        steer_ratio=_ratio(steer, expert) if name in RATIO_SITUATIONS else None,
                        steer_sign=float(np.mean(np.sign(steer[strong]) == np.sign(expert[strong])))
                        if strong.any() else None,
-                       brakes_too=float(np.mean(predicted[mask, 1] < 0.0)) if name == "expert brakes" else None)
+                       pedal_sign=float(np.mean(np.sign(pedal[pressed]) == np.sign(expert_pedal[pressed])))
+                       if pressed.any() else None)
             for k, v in aux.items():
                 row[f"{k}_mae"] = float(np.abs(v[mask] - labels[k][mask]).mean())
             if "curvature_ahead" in aux and name in RATIO_SITUATIONS:
@@ -80,7 +87,7 @@ def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
 COLUMNS = (("frames", "frames", "{}"), ("steer_mae", "steer MAE", "{:.3f}"),
            ("steer_ratio", "steering ratio (predicted / expert)", "{:.2f}"),
            ("steer_sign", "steering sign right", "{:.2f}"), ("pedal_mae", "pedal MAE", "{:.3f}"),
-           ("brakes_too", "brakes too", "{:.2f}"),
+           ("pedal_sign", "pedal sign right", "{:.2f}"),
            ("curvature_ahead_mae", "curvature MAE (1/m)", "{:.4f}"),
            ("curvature_ratio", "curvature ratio (predicted / true)", "{:.2f}"),
            ("lateral_error_mae", "lateral MAE (m)", "{:.3f}"), ("heading_error_mae", "heading MAE (rad)", "{:.3f}"))

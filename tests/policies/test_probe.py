@@ -16,7 +16,8 @@ from policies.pretrain.probe import probe, situations
 from policies.rl.config import PolicyConfig
 from tests.policies.helpers import TINY_BC_POLICY, synthetic_episode
 
-# 40 frames a situation: straight follow, a follow bend, a hard-steering follow bend, a left turn (braking)
+# 40 frames a situation: straight follow, a follow bend (from standstill), a hard-steering follow bend, a left
+# turn (braking)
 SITUATION_OF = np.repeat(np.arange(4), 40)
 
 
@@ -30,6 +31,7 @@ def probed(tmp_path_factory):
     ep["labels"]["command"] = np.array([0, 0, 0, 1])[SITUATION_OF]
     ep["arrays"]["action"][:, 0] = np.array([0.0, 0.3, -0.8, 0.6], np.float32)[SITUATION_OF]
     ep["arrays"]["action"][:, 1] = np.array([0.3, 0.3, 0.3, -0.5], np.float32)[SITUATION_OF]
+    ep["labels"]["speed"] = np.array([5.0, 0.0, 5.0, 5.0], np.float32)[SITUATION_OF]
     write_episode(root / "episodes" / "ep0.h5", ep["obs"], ep["arrays"], ep["labels"],
                   {"task": "DriveSim-Navigate-v0", "town": "random:2000900", "start": "random", "seed": 0,
                    "steps": len(SITUATION_OF), "state_layout": []})
@@ -40,16 +42,18 @@ def probed(tmp_path_factory):
 
 
 def test_situations_split_frames_by_command_curvature_and_steering():
-    labels = {"command": np.array([0, 0, 0, 1, 3, 2]), "curvature_ahead": np.array([0.0, 0.05, -0.05, 0.0, 0.1, 0.0])}
-    action = np.array([[0.0, 0], [0.2, 0], [-0.7, 0], [0.6, 0], [-0.6, -0.1], [0.0, -0.9]])
+    labels = {"command": np.array([0, 0, 0, 1, 3, 2]), "curvature_ahead": np.array([0.0, 0.05, -0.05, 0.0, 0.1, 0.0]),
+              "speed": np.array([0.0, 0.0, 3.0, 3.0, 3.0, 0.0])}
+    action = np.array([[0.0, 0.5], [0.2, 0.1], [-0.7, 0.5], [0.6, 0], [-0.6, -0.1], [0.0, -0.9]])
     masks = situations(labels, action)
-    assert [np.flatnonzero(masks[k]).tolist() for k in masks] == [[0, 1, 2, 3, 4, 5], [0], [1, 2], [2], [3, 4], [5]]
+    assert [np.flatnonzero(masks[k]).tolist() for k in masks] == [[0, 1, 2, 3, 4, 5], [0], [1, 2], [2], [3, 4], [5],
+                                                                  [0]]
 
 
 def test_probe_errors_are_those_of_the_models_own_predictions(probed):
     _, model, ds = probed
     out = probe(model, ds)
-    assert [out[k]["frames"] for k in out] == [160, 40, 80, 40, 40, 40]
+    assert [out[k]["frames"] for k in out] == [160, 40, 80, 40, 40, 40, 40]
     steer, aux = predictions(model, ds)
     bend = slice(40, 120)
     expert = ds.action[bend, 0].numpy()
@@ -58,9 +62,9 @@ def test_probe_errors_are_those_of_the_models_own_predictions(probed):
         float(np.abs(steer[bend, 0]).mean() / np.abs(ds.action[bend, 0].numpy()).mean()), rel=1e-5)
     assert out["turn"]["curvature_ratio"] == pytest.approx(float(np.abs(aux["curvature_ahead"][120:]).mean()) / 0.05,
                                                            rel=1e-4)
-    assert out["expert brakes"]["brakes_too"] == pytest.approx(float(np.mean(steer[120:, 1] < 0)))
+    assert out["expert brakes"]["pedal_sign"] == pytest.approx(float(np.mean(steer[120:, 1] < 0)))
     assert out["expert brakes"]["pedal_mae"] == pytest.approx(float(np.abs(steer[120:, 1] + 0.5).mean()), rel=1e-5)
-    assert out["turn"]["brakes_too"] is None
+    assert out["standing start"]["pedal_sign"] == pytest.approx(float(np.mean(steer[40:80, 1] > 0)))
     assert out["follow, straight"]["steer_ratio"] is None and "curvature_ratio" not in out["follow, straight"]
 
 
