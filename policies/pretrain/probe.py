@@ -46,6 +46,12 @@ def situations(labels: Mapping[str, np.ndarray], action: np.ndarray) -> dict[str
             "standing start": (labels["speed"] < STANDSTILL_SPEED) & (action[:, 1] > SIGNED_PEDAL)}
 
 
+def _sign_share(predicted: np.ndarray, expert: np.ndarray, threshold: float) -> float | None:
+    """The share of the frames where |expert| > threshold whose predicted sign is the expert's."""
+    counted = np.abs(expert) > threshold
+    return float(np.mean(np.sign(predicted[counted]) == np.sign(expert[counted]))) if counted.any() else None
+
+
 def _ratio(predicted: np.ndarray, true: np.ndarray) -> float | None:
     scale = float(np.abs(true).mean())
     return float(np.abs(predicted).mean()) / scale if scale > 1e-6 else None
@@ -55,8 +61,8 @@ def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
     """situation -> {frames, steer_mae, pedal_mae, steer_ratio (mean |predicted| / mean |expert|
     steering, in :data:`RATIO_SITUATIONS`), steer_sign (share of the frames steering harder than
     :data:`SIGNED_STEER` whose sign is the expert's), pedal_sign (the same for the pedal beyond
-    :data:`SIGNED_PEDAL`: braking when the expert brakes, pulling away when it does), and per aux label its MAE, with
-    curvature_ratio as steer_ratio for the curvature ahead}."""
+    :data:`SIGNED_PEDAL`: braking when the expert brakes, pulling away when it does), and per aux
+    label its MAE, with curvature_ratio as steer_ratio for the curvature ahead}."""
     action = ds.action.numpy()
     labels = {k: v.numpy() for k, v in ds.labels.items()}
     predicted, aux = predictions(model, ds)
@@ -66,16 +72,12 @@ def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
         row: dict[str, Any] = {"frames": n}
         if n:
             steer, expert = predicted[mask, 0], action[mask, 0]
-            strong = np.abs(expert) > SIGNED_STEER
             pedal, expert_pedal = predicted[mask, 1], action[mask, 1]
-            pressed = np.abs(expert_pedal) > SIGNED_PEDAL
             row.update(steer_mae=float(np.abs(steer - expert).mean()),
                        pedal_mae=float(np.abs(pedal - expert_pedal).mean()),
                        steer_ratio=_ratio(steer, expert) if name in RATIO_SITUATIONS else None,
-                       steer_sign=float(np.mean(np.sign(steer[strong]) == np.sign(expert[strong])))
-                       if strong.any() else None,
-                       pedal_sign=float(np.mean(np.sign(pedal[pressed]) == np.sign(expert_pedal[pressed])))
-                       if pressed.any() else None)
+                       steer_sign=_sign_share(steer, expert, SIGNED_STEER),
+                       pedal_sign=_sign_share(pedal, expert_pedal, SIGNED_PEDAL))
             for k, v in aux.items():
                 row[f"{k}_mae"] = float(np.abs(v[mask] - labels[k][mask]).mean())
             if "curvature_ahead" in aux and name in RATIO_SITUATIONS:

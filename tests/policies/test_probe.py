@@ -54,17 +54,17 @@ def test_probe_errors_are_those_of_the_models_own_predictions(probed):
     _, model, ds = probed
     out = probe(model, ds)
     assert [out[k]["frames"] for k in out] == [160, 40, 80, 40, 40, 40, 40]
-    steer, aux = predictions(model, ds)
+    predicted, aux = predictions(model, ds)
     bend = slice(40, 120)
     expert = ds.action[bend, 0].numpy()
-    assert out["follow, bend"]["steer_mae"] == pytest.approx(float(np.abs(steer[bend, 0] - expert).mean()), rel=1e-5)
+    assert out["follow, bend"]["steer_mae"] == pytest.approx(float(np.abs(predicted[bend, 0] - expert).mean()), rel=1e-5)
     assert out["follow, bend"]["steer_ratio"] == pytest.approx(
-        float(np.abs(steer[bend, 0]).mean() / np.abs(ds.action[bend, 0].numpy()).mean()), rel=1e-5)
+        float(np.abs(predicted[bend, 0]).mean() / np.abs(ds.action[bend, 0].numpy()).mean()), rel=1e-5)
     assert out["turn"]["curvature_ratio"] == pytest.approx(float(np.abs(aux["curvature_ahead"][120:]).mean()) / 0.05,
                                                            rel=1e-4)
-    assert out["expert brakes"]["pedal_sign"] == pytest.approx(float(np.mean(steer[120:, 1] < 0)))
-    assert out["expert brakes"]["pedal_mae"] == pytest.approx(float(np.abs(steer[120:, 1] + 0.5).mean()), rel=1e-5)
-    assert out["standing start"]["pedal_sign"] == pytest.approx(float(np.mean(steer[40:80, 1] > 0)))
+    assert out["expert brakes"]["pedal_sign"] == pytest.approx(float(np.mean(predicted[120:, 1] < 0)))
+    assert out["expert brakes"]["pedal_mae"] == pytest.approx(float(np.abs(predicted[120:, 1] + 0.5).mean()), rel=1e-5)
+    assert out["standing start"]["pedal_sign"] == pytest.approx(float(np.mean(predicted[40:80, 1] > 0)))
     assert out["follow, straight"]["steer_ratio"] is None and "curvature_ratio" not in out["follow, straight"]
 
 
