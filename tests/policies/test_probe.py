@@ -57,7 +57,8 @@ def test_probe_errors_are_those_of_the_models_own_predictions(probed):
     predicted, aux = predictions(model, ds)
     bend = slice(40, 120)
     expert = ds.action[bend, 0].numpy()
-    assert out["follow, bend"]["steer_mae"] == pytest.approx(float(np.abs(predicted[bend, 0] - expert).mean()), rel=1e-5)
+    assert out["follow, bend"]["steer_mae"] == pytest.approx(float(np.abs(predicted[bend, 0] - expert).mean()),
+                                                            rel=1e-5)
     assert out["follow, bend"]["steer_ratio"] == pytest.approx(
         float(np.abs(predicted[bend, 0]).mean() / np.abs(ds.action[bend, 0].numpy()).mean()), rel=1e-5)
     assert out["turn"]["curvature_ratio"] == pytest.approx(float(np.abs(aux["curvature_ahead"][120:]).mean()) / 0.05,
