@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import torch
 
 from drivesim.roads.geometry import angle_difference
+from drivesim.world.vehicle import least_braking
 
 @dataclass
 class ExpertConfig:
@@ -66,4 +67,6 @@ class ScriptedExpert:
         pedal = cfg.speed_gain * err
         # a leader far closer than the standstill gap: brake fully
         pedal = torch.where(gap < cfg.min_gap * 0.75, torch.full_like(pedal, -1.0), pedal)
-        return torch.stack([steer, pedal.clamp(-1.0, 1.0)], dim=-1)
+        # a stopped (or stopping) car's label: the least brake that holds it, not a full brake
+        pedal = least_braking(pedal.clamp(-1.0, 1.0), v, veh)
+        return torch.stack([steer, pedal], dim=-1)

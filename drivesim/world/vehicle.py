@@ -58,6 +58,18 @@ class VehicleConfig:
                 "wheelbase + rear_overhang must not exceed length")
 
 
+def least_braking(pedal: torch.Tensor, speed: torch.Tensor, cfg: VehicleConfig) -> torch.Tensor:
+    """``pedal`` with any braking beyond what stops the car within one step cut back to it.
+
+    Speed clamps at 0, so every pedal at or below ``-speed / (max_brake * dt)`` gives the same
+    next state: a stopped car's full brake and its pedal 0 are one action. An imitation label
+    should name that action once (the least pedal): otherwise a learner that sees -1 at one
+    standstill and +1 at the next standing start averages them into not moving off.
+    """
+    stopping = -speed / (cfg.max_brake * cfg.dt)
+    return torch.where(pedal < 0.0, torch.maximum(pedal, stopping), pedal)
+
+
 class VehicleModel:
     """State (B, 6) = [x, y, yaw, speed, steer, accel] on ``device``; :meth:`step` advances
     all envs by ``cfg.dt`` for a (B, 2) action already in [-1, 1]."""

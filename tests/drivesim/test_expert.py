@@ -116,3 +116,33 @@ def test_the_expert_brakes_for_a_car_cutting_in():
         assert not bool(info["collision_vehicle"][0]) and not bool(terminated[0])
     assert min(gaps) > 1.0 and min(speeds) < 3.5
     env.close()
+
+
+def test_a_stopped_expert_behind_a_close_car_holds_with_pedal_zero():
+    """Closer than its standstill gap the expert brakes fully while moving; once stopped its label
+    is the least brake that holds the car (0), the same action as a full brake at 0 m/s."""
+    import gymnasium as gym
+    import torch
+
+    from drivesim.expert import ScriptedExpert
+    from drivesim.world.vehicle import SPEED
+
+    env = gym.make("DriveSim-LaneKeep-v0", town="Town03", start=1, traffic_density=0.0, sensors=NO_SENSORS,
+                   traffic={"max_vehicles": 1})
+    env.reset(seed=0)
+    u = env.unwrapped
+    lane, ego_s = int(u._ego_lane[0]), float(u._ego_s[0])
+    tr = u.traffic
+    rear_gap = 1.0  # m from the ego's bumper to the car's rear, under 0.75 of the 3 m standstill gap
+    front = ego_s + u.vehicle_cfg.length / 2 + rear_gap + tr.cfg.car_length / 2
+    tr.place_routed(torch.arange(1), 0, [[lane] + u.town.lanes.lanes[lane].successors], torch.tensor([lane]),
+                    torch.tensor([front]), torch.tensor([0.0]))
+    env.step(torch.zeros(1, 2))  # the NPC view the expert reads is refreshed by a step
+    gap, _ = u.vehicle_ahead_on_route()
+    assert float(gap[0]) < 2.25
+    expert = ScriptedExpert(u)
+    u.vehicle.state[0, SPEED] = 0.0
+    assert float(expert.act()[0, 1]) == 0.0
+    u.vehicle.state[0, SPEED] = 5.0
+    assert float(expert.act()[0, 1]) == -1.0
+    env.close()

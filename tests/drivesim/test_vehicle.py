@@ -66,3 +66,27 @@ def test_batch_rows_are_independent():
         single.step(a[1:2])
     assert torch.allclose(m.state[1], single.state[0])
     assert float(m.state[2, SPEED]) == 0.0 and float(m.state[0, SPEED]) > 0
+
+
+def test_least_braking_is_the_same_action_as_the_pedal_it_replaces():
+    """Braking past a stop does nothing more (speed clamps at 0): the cut-back pedal gives the same
+    next state, a stopped car's full brake becomes 0, and throttle or a brake that does not stop
+    the car within the step is kept."""
+    from drivesim.world.vehicle import least_braking
+
+    cfg = VehicleConfig()
+    gen = torch.Generator().manual_seed(0)
+    speed = torch.cat([torch.zeros(4), torch.rand(60, generator=gen) * 0.8, torch.rand(36, generator=gen) * 15])
+    pedal = torch.rand(100, generator=gen) * 2 - 1
+    pedal[:4] = torch.tensor([-1.0, -0.3, 0.0, 0.5])
+    least = least_braking(pedal, speed, cfg)
+    states = []
+    for p in (pedal, least):
+        m = make(num_envs=100)
+        m.state[:, SPEED] = speed
+        states.append(m.step(torch.stack([torch.zeros(100), p], -1)).clone())
+    assert torch.allclose(states[0], states[1], atol=1e-5)
+    assert least[:4].tolist() == [0.0, 0.0, 0.0, 0.5]
+    assert bool((least >= pedal).all()) and bool((least.abs() <= pedal.abs()).all())
+    kept = (pedal >= 0) | (speed > -pedal * cfg.max_brake * cfg.dt)
+    assert torch.equal(least[kept], pedal[kept]) and bool((~kept[4:]).any())
