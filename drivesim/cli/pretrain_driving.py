@@ -122,6 +122,18 @@ def check_splits(train_paths: list[Path], val_paths: list[Path]) -> None:
                 raise ValueError(f"{flag}: {path} is an episode of a {split}-split town; {use}")
 
 
+def check_labels(paths: list[Path], names: tuple[str, ...]) -> None:
+    """ValueError naming the first episode that does not record a label the auxiliary heads need
+    (one collected before the label existed)."""
+    from drivesim.dataset.shards import label_names
+
+    for path in paths:
+        missing = [k for k in names if k not in label_names(path)]
+        if missing:
+            raise ValueError(f"aux_labels: {path} does not record {missing[0]!r} (collected before the label "
+                             "existed); collect it again or leave the label out")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     require_writable("drivesim-pretrain", "--out", args.out)
@@ -147,6 +159,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.val_data and not val_paths:
             raise ValueError(f"--val-data: no episodes in {args.val_data}")
         check_splits(paths, val_paths)
+        check_labels([*paths, *val_paths], cfg.aux_labels if cfg.policy.fusion is not None else ())
     except (ValueError, ShardError, OSError) as e:
         print(f"drivesim-pretrain: error: {e}", file=sys.stderr)
         return 2

@@ -7,6 +7,7 @@ from typing import Any
 import torch
 
 from drivesim.roads.geometry import angle_difference
+from drivesim.world.traffic_lights import AMBER, RED
 from drivesim.world.vehicle import SPEED
 
 #: label name -> meaning (units); all float32 except ``command`` (int64, an index of COMMANDS)
@@ -19,6 +20,7 @@ LABELS = {
     "lead_distance": "bumper-to-bumper gap to the vehicle ahead on the route, capped at LEAD_RANGE (m)",
     "lead_relative_speed": "lead speed - ego speed, 0 without a lead (m/s)",
     "curvature_ahead": "signed mean route curvature over the next CURVATURE_HORIZON metres, + left (1/m)",
+    "light_red": "1 where the ego's approach shows red or amber with its stop line up to COMMAND_HORIZON ahead, else 0",
 }
 LEAD_RANGE = 80.0  # m: the range the env searches for a vehicle ahead
 CURVATURE_HORIZON = 20.0  # m
@@ -39,4 +41,14 @@ def step_labels(env: Any, command_horizon: float = COMMAND_HORIZON) -> dict[str,
             "speed": speed.float(), "command": command.long(), "junction_distance": junction.float(),
             "lead_distance": gap.clamp(max=LEAD_RANGE).float(),
             "lead_relative_speed": torch.where(has_lead, v_lead - speed, torch.zeros_like(speed)).float(),
-            "curvature_ahead": curvature.float()}
+            "curvature_ahead": curvature.float(), "light_red": _light_red(env, command_horizon)}
+
+
+def _light_red(env: Any, horizon: float) -> torch.Tensor:
+    """(B,) the ``light_red`` label: what the camera must read for the BC not to learn "standing
+    still: stay" (a red light stops the expert; the same place on green does not)."""
+    lights = getattr(env, "lights", None)
+    if lights is None:
+        return torch.zeros(env.num_envs, device=env.device)
+    colour, line = lights.ego_lights(env._ego_lane, env._ego_s, env.vehicle_cfg.length / 2)
+    return (((colour == RED) | (colour == AMBER)) & (line > -1.0) & (line < horizon)).float()

@@ -71,6 +71,13 @@ def read_meta(path: str | os.PathLike) -> dict[str, Any]:
         raise ShardError(f"{path}: not a readable drivesim episode shard ({type(e).__name__}: {e})") from None
 
 
+def label_names(path: str | os.PathLike) -> list[str]:
+    """The per-step labels an episode shard records (read without decoding them)."""
+    read_meta(path)  # a file that is no shard is named by its error
+    with h5py.File(path, "r") as f:
+        return list(f["labels"])
+
+
 def read_episode(path: str | os.PathLike, obs_groups: Sequence[str] | None = None) -> dict[str, Any]:
     """A whole episode: ``{"obs": {...}, "labels": {...}, "action": ..., ..., "meta": {...}}``;
     ``obs_groups`` decodes only those sensor groups (None: all)."""

@@ -18,6 +18,13 @@ FLOAT_LABELS = ("lateral_error", "heading_error", "speed", "junction_distance", 
                 "lead_relative_speed", "curvature_ahead")
 
 
+def stack_labels(episodes: Sequence[dict[str, Any]]) -> dict[str, torch.Tensor]:
+    """The labels every one of ``episodes`` records, concatenated (a label added to the collection
+    later is absent from older episodes; ``drivesim-pretrain`` refuses such data for a head that needs it)."""
+    names = [k for k in episodes[0]["labels"] if all(k in ep["labels"] for ep in episodes)]
+    return {k: torch.from_numpy(np.concatenate([ep["labels"][k] for ep in episodes])) for k in names}
+
+
 def select_episodes(root: str | os.PathLike, towns: Iterable[str] | None = None, tasks: Iterable[str] | None = None,
                     seeds: Iterable[int] | None = None) -> list[Path]:
     """The episode shards under ``root`` whose town / task / seed is among the given ones."""
@@ -79,8 +86,7 @@ class DrivingDataset(Dataset):
             if v.is_floating_point():
                 self.obs[g] = v.float()
         self.action = torch.from_numpy(np.concatenate([ep["action"] for ep in loaded])).float()
-        self.labels = {k: torch.from_numpy(np.concatenate([ep["labels"][k] for ep in loaded]))
-                       for k in loaded[0]["labels"]}
+        self.labels = stack_labels(loaded)
         self.noisy = torch.from_numpy(np.concatenate([ep["noisy"] for ep in loaded]))
         self.episode_index = torch.cat([torch.full((ep["meta"]["steps"],), i) for i, ep in enumerate(loaded)])
         self.metas = [ep["meta"] for ep in loaded]

@@ -9,20 +9,23 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import torch
 import torch.nn as nn
 
+from drivesim.dataset.labels import LABELS
 from policies.rl.bc_file import FORMAT, BCFileError, read_bc_file
 from policies.rl.checkpoint import spec_to_plain
 from policies.rl.config import PolicyConfig, section_kwargs, to_plain
 from policies.rl.networks import ObsSpec, SACActorCritic
 from scenes.configtools import from_dict
 
-#: labels the auxiliary heads predict from the sensor feature (perception targets)
+#: labels the auxiliary heads predict from the sensor feature by default (perception targets)
 AUX_LABELS = ("lateral_error", "heading_error", "junction_distance", "lead_distance", "lead_relative_speed",
               "curvature_ahead")
+#: every label a head may regress (``BCConfig.aux_labels``): the dataset's labels but the command's index
+REGRESSION_LABELS = tuple(k for k in LABELS if k != "command")
 
 
 def spec_from_plain(plain: Mapping[str, Any]) -> ObsSpec:
@@ -30,11 +33,13 @@ def spec_from_plain(plain: Mapping[str, Any]) -> ObsSpec:
 
 
 class DrivingModel(nn.Module):
-    """``policy`` (a :class:`SACActorCritic`) and one linear head per auxiliary label on
-    ``policy.encoder.sensor_features``; labels are predicted normalised by ``label_stats``."""
+    """``policy`` (a :class:`SACActorCritic`) and one linear head per auxiliary label
+    (``aux_labels``) on ``policy.encoder.sensor_features``; labels are predicted normalised by
+    ``label_stats``."""
 
     def __init__(self, spec: ObsSpec, policy_cfg: PolicyConfig, num_actions: int = 2,
-                 label_stats: Mapping[str, tuple[float, float]] | None = None) -> None:
+                 label_stats: Mapping[str, tuple[float, float]] | None = None,
+                 aux_labels: Sequence[str] = AUX_LABELS) -> None:
         super().__init__()
         name, kwargs = section_kwargs(policy_cfg)
         if name != "SACActorCritic":
@@ -43,7 +48,7 @@ class DrivingModel(nn.Module):
         self.spec = dict(spec)
         self.policy = SACActorCritic(spec, num_actions, **kwargs)
         encoder = self.policy.encoder
-        self.aux_labels = AUX_LABELS if encoder.fusion is not None else ()
+        self.aux_labels = tuple(aux_labels) if encoder.fusion is not None else ()
         feat = encoder.proj[0].out_features if encoder.proj is not None else \
             (encoder.fusion.feature_dim if encoder.fusion is not None else 0)
         self.aux = nn.ModuleDict({k: nn.Linear(feat, 1) for k in self.aux_labels})
@@ -75,7 +80,8 @@ class DrivingModel(nn.Module):
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         payload = {"format": FORMAT, "policy_config": to_plain(self.policy_cfg), "obs_spec": spec_to_plain(self.spec),
-                   "num_actions": self.policy.num_actions, "state_dict": self.state_dict(), **to_plain(dict(extra or {}))}
+                   "num_actions": self.policy.num_actions, "aux_labels": list(self.aux_labels),
+                   "state_dict": self.state_dict(), **to_plain(dict(extra or {}))}
         tmp = path.with_name(path.name + ".tmp")
         torch.save(payload, tmp)
         os.replace(tmp, path)
@@ -88,7 +94,8 @@ def load_bc_model(path: str | os.PathLike, map_location: str | torch.device = "c
     try:
         cfg = from_dict(PolicyConfig, payload["policy_config"], "policy")
         stats = {k: tuple(v) for k, v in payload.get("label_stats", {}).items()}
-        model = DrivingModel(spec_from_plain(payload["obs_spec"]), cfg, int(payload["num_actions"]), stats)
+        model = DrivingModel(spec_from_plain(payload["obs_spec"]), cfg, int(payload["num_actions"]), stats,
+                             payload.get("aux_labels", AUX_LABELS))  # files from before the key: the default heads
         model.load_state_dict(payload["state_dict"])
     except (ValueError, RuntimeError, TypeError) as e:
         raise BCFileError(f"{path}: does not build a BC model ({e})") from None

@@ -16,7 +16,7 @@ import torch
 
 from policies.pretrain import bc_resume
 from policies.pretrain.driving import DrivingDataset
-from policies.pretrain.driving_model import AUX_LABELS, DrivingModel
+from policies.pretrain.driving_model import AUX_LABELS, REGRESSION_LABELS, DrivingModel
 from policies.rl.config import PolicyConfig
 from policies.rl.stop_signals import StopSignals
 from scenes.configtools import require
@@ -35,6 +35,9 @@ class BCConfig:
     lr: float = 3e-4
     weight_decay: float = 1e-4
     aux_weight: float = 0.5  # weight of the mean normalised label loss beside the action loss
+    # the labels the auxiliary heads predict (fusion models only); ``light_red`` and ``speed`` ask the
+    # sensor feature for what a stopped car needs to know to go again (Codevilla et al. 2019's inertia)
+    aux_labels: tuple[str, ...] = AUX_LABELS
     # draw frames with probability ∝ (1 / frequency of their action's bin) ** balance_power
     # (0 = every frame once per epoch): rare actions (hard braking, full throttle from a stop)
     # are a few % of an expert dataset, and plain regression predicts them towards the mean
@@ -65,6 +68,11 @@ class BCConfig:
         require(self.lr > 0, f"{at}lr", f"must be > 0, got {self.lr}")
         require(self.weight_decay >= 0, f"{at}weight_decay", f"must be >= 0, got {self.weight_decay}")
         require(self.aux_weight >= 0, f"{at}aux_weight", f"must be >= 0, got {self.aux_weight}")
+        bad = [k for k in self.aux_labels if k not in REGRESSION_LABELS]
+        require(not bad, f"{at}aux_labels", f"unknown label {bad[0]!r} (valid: {', '.join(REGRESSION_LABELS)})"
+                if bad else "")
+        twice = [k for i, k in enumerate(self.aux_labels) if k in self.aux_labels[:i]]
+        require(not twice, f"{at}aux_labels", f"names {twice[0]!r} twice" if twice else "")
         require(self.stream_window >= 0, f"{at}stream_window",
                 f"must be >= 0 (0 = in memory), got {self.stream_window}")
         require(0.0 <= self.balance_power <= 1.0, f"{at}balance_power", f"must be in [0, 1], got {self.balance_power}")
@@ -161,11 +169,11 @@ def train_bc(train: DrivingDataset, validations: Mapping[str, DrivingDataset], c
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     spec = train.obs_spec()
-    aux = AUX_LABELS if cfg.policy.fusion is not None else ()
+    aux = tuple(cfg.aux_labels) if cfg.policy.fusion is not None else ()
     policy_cfg = cfg.policy
     if policy_cfg.actor_branches != "none" and not policy_cfg.state_layout:  # saved in the BC file
         policy_cfg = dataclasses.replace(policy_cfg, state_layout=tuple(train.metas[0].get("state_layout") or ()))
-    model = DrivingModel(spec, policy_cfg, int(train.action.shape[1]), label_stats(train, aux))
+    model = DrivingModel(spec, policy_cfg, int(train.action.shape[1]), label_stats(train, aux), aux)
     params = [p for n, p in model.named_parameters() if not n.startswith(("policy.critic", "policy.encoder_target"))]
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay, fused=True)
     per_epoch = math.ceil(len(train) / cfg.batch_size)

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from drivesim.dataset import read_episode, select_state
+from policies.pretrain.driving import stack_labels
 from policies.rl.augment import augment_images
 
 SMALL_GROUPS = ("state",)  # kept in memory with the actions and labels
@@ -52,8 +53,7 @@ class StreamingDrivingDataset:
         self.offsets = torch.cat([torch.zeros(1, dtype=torch.long), lengths.cumsum(0)])
         self.episode_index = torch.repeat_interleave(torch.arange(len(small)), lengths)
         self.action = torch.from_numpy(np.concatenate([ep["action"] for ep in small])).float()
-        self.labels = {k: torch.from_numpy(np.concatenate([ep["labels"][k] for ep in small]))
-                       for k in small[0]["labels"]}
+        self.labels = stack_labels(small)
         self.noisy = torch.from_numpy(np.concatenate([ep["noisy"] for ep in small]))
         self.small = {g: torch.from_numpy(np.concatenate([ep["obs"][g] for ep in small])).float()
                       for g in self.groups if g in SMALL_GROUPS}

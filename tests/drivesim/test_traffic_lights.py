@@ -152,3 +152,36 @@ def test_the_state_can_hold_the_light_as_a_privileged_entry():
     assert colour in (GREEN, AMBER, RED) and light[:3].tolist() == [float(colour == c) for c in (GREEN, AMBER, RED)]
     assert float(light[3]) == pytest.approx(float(info["stop_line_distance"][0]), abs=0.5)
     env.close()
+
+
+def test_the_light_red_label_is_one_exactly_while_the_approach_ahead_shows_red_or_amber():
+    """The auxiliary label a BC model learns to read off the camera: on for red and amber within
+    the command horizon, off for green, off for a line beyond the horizon and without lights."""
+    from drivesim.dataset.labels import COMMAND_HORIZON, step_labels
+
+    world = {"traffic_lights": {"enabled": True, "random_offsets": False, "green_s": 1.0, "amber_s": 0.5,
+                                "all_red_s": 0.5}}
+    env = gym.make("DriveSim-LaneKeep-v0", town="Town01", start=1, traffic_density=0.0, world=world,
+                   sensors={**NO_SENSORS, "state": {"route": "command"}})
+    env.reset(seed=0)
+    u = env.unwrapped
+    far = COMMAND_HORIZON + 10.0
+    lane = max((u.town.lanes.lanes[a.lanes[0]] for a in u.lights.approaches), key=lambda lane: lane.length)
+    assert lane.length > far + 5.0
+    seen = {}
+    for before_line, inside in ((20.0, True), (far, False)):
+        xy, yaw = u.town.lanes.pose_at(lane.index, lane.length - before_line)
+        u.vehicle.reset(torch.arange(1), torch.tensor(np.array([xy])), torch.tensor([yaw]))
+        for _ in range(int(2 * 3.0 / u.vehicle_cfg.dt) + 2):  # a whole cycle, the car standing
+            _, _, _, _, info = env.step(torch.zeros(1, 2))
+            colour = int(info["traffic_light"][0])
+            label = float(step_labels(u)["light_red"][0])
+            assert label == float(inside and colour in (RED, AMBER)), (before_line, colour, label)
+            seen.setdefault(before_line, set()).add(colour)
+    assert {GREEN, AMBER, RED} <= seen[20.0] and {GREEN, AMBER, RED} <= seen[far]
+    env.close()
+    env = gym.make("DriveSim-LaneKeep-v0", town="Town01", start=1, traffic_density=0.0,
+                   world={"traffic_lights": {"enabled": False}}, sensors={**NO_SENSORS, "state": {"route": "command"}})
+    env.reset(seed=0)
+    assert float(step_labels(env.unwrapped)["light_red"][0]) == 0.0
+    env.close()

@@ -3,6 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from pathlib import Path
+
+import yaml
+
+from drivesim.dataset import write_episode
 from policies.configs import DenseNetConfig, PointNet2Config, SALevel, ViTConfig
 from policies.pretrain.driving_model import AUX_LABELS
 from tests.rl.helpers import TINY_FUSION
@@ -51,3 +56,19 @@ def synthetic_episode(rng: np.random.Generator, steps: int) -> dict:
     arrays = {"action": action, "applied_action": action, "noisy": np.zeros(steps, bool),
               "reward": np.zeros(steps, np.float32)}
     return {"obs": {"rgb": rgb, "depth": depth, "lidar": lidar, "state": state}, "arrays": arrays, "labels": labels}
+
+
+def synthetic_folder(root: Path, episodes: list[tuple[str, int]], steps: int = 8) -> Path:
+    """A Navigate dataset folder of synthetic episodes, one per ``(town, seed)``, with its ``dataset.yaml``."""
+    (root / "episodes").mkdir(parents=True)
+    rng = np.random.default_rng(0)
+    for town, seed in episodes:
+        ep = synthetic_episode(rng, steps)
+        meta = {"task": "DriveSim-Navigate-v0", "town": town, "start": "random", "seed": seed, "steps": steps,
+                "state_layout": COMMAND_LAYOUT}
+        write_episode(root / "episodes" / f"{town.replace(':', '_')}_seed{seed}.h5", ep["obs"], ep["arrays"],
+                      ep["labels"], meta)
+    sensors = {"rgb": {"width": 32, "height": 32}, "depth": {"width": 32, "height": 32}, "lidar": {"num_points": 128},
+               "state": {"route": "command"}}
+    (root / "dataset.yaml").write_text(yaml.safe_dump({"sensors": sensors}))
+    return root

@@ -1,35 +1,18 @@
 """``drivesim-pretrain --per-town K``: the K lowest seeds of each town, across the --data folders
 (the nested subsets of a generalisation curve's towns-count points)."""
-import numpy as np
 import pytest
 import yaml
 
-from drivesim.dataset import write_episode
 from policies.pretrain.driving import first_per_town, select_episodes
-from tests.policies.helpers import COMMAND_LAYOUT, synthetic_episode
+from tests.policies.helpers import synthetic_folder
 from tests.rl.helpers import TINY_FUSION
-
-
-def _folder(root, episodes):
-    (root / "episodes").mkdir(parents=True)
-    rng = np.random.default_rng(0)
-    for town, seed in episodes:
-        ep = synthetic_episode(rng, 8)
-        meta = {"task": "DriveSim-Navigate-v0", "town": town, "start": "random", "seed": seed, "steps": 8,
-                "state_layout": COMMAND_LAYOUT}
-        write_episode(root / "episodes" / f"{town.replace(':', '_')}_seed{seed}.h5", ep["obs"], ep["arrays"],
-                      ep["labels"], meta)
-    sensors = {"rgb": {"width": 32, "height": 32}, "depth": {"width": 32, "height": 32}, "lidar": {"num_points": 128},
-               "state": {"route": "command"}}
-    (root / "dataset.yaml").write_text(yaml.safe_dump({"sensors": sensors}))
-    return root
 
 
 @pytest.fixture(scope="module")
 def two_folders(tmp_path_factory):
     root = tmp_path_factory.mktemp("per_town")
-    one = _folder(root / "one", [("random:0", s) for s in (3, 0, 2, 1)])
-    other = _folder(root / "other", [("random:1", 1), ("random:1", 0), ("random:2", 5)])
+    one = synthetic_folder(root / "one", [("random:0", s) for s in (3, 0, 2, 1)])
+    other = synthetic_folder(root / "other", [("random:1", 1), ("random:1", 0), ("random:2", 5)])
     return one, other
 
 
