@@ -34,16 +34,23 @@ RATIO_SITUATIONS = ("follow, bend", "follow, hard steering", "turn")
 def situations(labels: Mapping[str, np.ndarray], action: np.ndarray) -> dict[str, np.ndarray]:
     """situation -> frame mask: all, follow on straight road, follow on a bend, follow with hard
     steering, a left or right turn, the expert braking, the expert pulling away from standstill
-    (where a BC that has learnt "slow stays slow", the inertia problem, stays put)."""
+    (where a BC that has learnt "slow stays slow", the inertia problem, stays put); with a
+    ``light_red`` label also standing at a red light (the expert holds) and the standing starts
+    without one (it goes): a model that holds on both has not read the light."""
     command, curvature = labels["command"], np.abs(labels["curvature_ahead"])
     follow = command == COMMANDS.index("follow")
+    lights = {}
+    if "light_red" in labels:  # data that records the light: does the model hold at red and go on green?
+        standing = labels["speed"] < STANDSTILL_SPEED
+        red, goes = labels["light_red"] > 0.5, action[:, 1] > SIGNED_PEDAL
+        lights = {"standing at a red light": standing & red, "standing start, no red light": standing & ~red & goes}
     return {"all": np.ones(len(command), bool),
             "follow, straight": follow & (curvature < STRAIGHT_CURVATURE),
             "follow, bend": follow & (curvature > BEND_CURVATURE),
             "follow, hard steering": follow & (np.abs(action[:, 0]) > SHARP_STEER),
             "turn": np.isin(command, TURNS),
             "expert brakes": action[:, 1] < -SIGNED_PEDAL,
-            "standing start": (labels["speed"] < STANDSTILL_SPEED) & (action[:, 1] > SIGNED_PEDAL)}
+            "standing start": (labels["speed"] < STANDSTILL_SPEED) & (action[:, 1] > SIGNED_PEDAL), **lights}
 
 
 def _sign_share(predicted: np.ndarray, expert: np.ndarray, threshold: float) -> float | None:
@@ -92,7 +99,8 @@ COLUMNS = (("frames", "frames", "{}"), ("steer_mae", "steer MAE", "{:.3f}"),
            ("pedal_sign", "pedal sign right", "{:.2f}"),
            ("curvature_ahead_mae", "curvature MAE (1/m)", "{:.4f}"),
            ("curvature_ratio", "curvature ratio (predicted / true)", "{:.2f}"),
-           ("lateral_error_mae", "lateral MAE (m)", "{:.3f}"), ("heading_error_mae", "heading MAE (rad)", "{:.3f}"))
+           ("lateral_error_mae", "lateral MAE (m)", "{:.3f}"), ("heading_error_mae", "heading MAE (rad)", "{:.3f}"),
+           ("light_red_mae", "red-light MAE", "{:.2f}"))
 
 
 def markdown(results: Mapping[str, dict[str, dict[str, Any]]]) -> str:

@@ -48,6 +48,12 @@ def test_situations_split_frames_by_command_curvature_and_steering():
     masks = situations(labels, action)
     assert [np.flatnonzero(masks[k]).tolist() for k in masks] == [[0, 1, 2, 3, 4, 5], [0], [1, 2], [2], [3, 4], [5],
                                                                   [0]]
+    labels["light_red"] = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    lights = situations(labels, action)
+    assert np.flatnonzero(lights["standing at a red light"]).tolist() == [0, 5]
+    assert not lights["standing start, no red light"].any()  # frame 0 pulls away but its light is red
+    labels["light_red"][0] = 0.0
+    assert np.flatnonzero(situations(labels, action)["standing start, no red light"]).tolist() == [0]
 
 
 def test_probe_errors_are_those_of_the_models_own_predictions(probed):
