@@ -93,7 +93,7 @@ def test_noisy_steps_carry_the_clean_expert_action(tiny_dataset):
     env.close()
     assert ep["obs"]["state"].shape == (STEPS, 8)  # command mode: no waypoints in the state
     assert set(ep["labels"]) == {"lateral_error", "heading_error", "speed", "command", "junction_distance",
-                                 "lead_distance", "lead_relative_speed", "curvature_ahead"}
+                                 "lead_distance", "lead_relative_speed", "curvature_ahead", "light_red"}
     assert np.allclose(ep["labels"]["speed"], ep["obs"]["state"][:, 0])
 
 
