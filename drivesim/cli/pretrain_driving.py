@@ -159,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.val_data and not val_paths:
             raise ValueError(f"--val-data: no episodes in {args.val_data}")
         check_splits(paths, val_paths)
-        check_labels([*paths, *val_paths], cfg.aux_labels if cfg.policy.fusion is not None else ())
+        check_labels([*paths, *val_paths], cfg.heads())
     except (ValueError, ShardError, OSError) as e:
         print(f"drivesim-pretrain: error: {e}", file=sys.stderr)
         return 2

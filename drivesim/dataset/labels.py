@@ -7,7 +7,6 @@ from typing import Any
 import torch
 
 from drivesim.roads.geometry import angle_difference
-from drivesim.world.traffic_lights import AMBER, RED
 from drivesim.world.vehicle import SPEED
 
 #: label name -> meaning (units); all float32 except ``command`` (int64, an index of COMMANDS)
@@ -50,5 +49,4 @@ def _light_red(env: Any, horizon: float) -> torch.Tensor:
     lights = getattr(env, "lights", None)
     if lights is None:
         return torch.zeros(env.num_envs, device=env.device)
-    colour, line = lights.ego_lights(env._ego_lane, env._ego_s, env.vehicle_cfg.length / 2)
-    return (((colour == RED) | (colour == AMBER)) & (line > -1.0) & (line < horizon)).float()
+    return lights.red_ahead(env._ego_lane, env._ego_s, env.vehicle_cfg.length / 2, horizon).float()

@@ -209,6 +209,12 @@ class TrafficLights:
         gap = self.lanes.length[lane] - STOP_LINE_OFFSET - s - front
         return colour, torch.where(colour != NONE, gap, torch.full_like(gap, 1e3))
 
+    def red_ahead(self, lane: torch.Tensor, s: torch.Tensor, front: float, within: float) -> torch.Tensor:
+        """(B,) whether the ego's approach shows red or amber with its stop line less than ``within``
+        metres ahead of the front bumper (or just behind it)."""
+        colour, line = self.ego_lights(lane, s, front)
+        return ((colour == RED) | (colour == AMBER)) & (line > -1.0) & (line < within)
+
     def stop_ahead(self, lane: torch.Tensor, s: torch.Tensor, speed: torch.Tensor, front: float, gap: torch.Tensor,
                    v_lead: torch.Tensor, brake: float = 3.0) -> tuple[torch.Tensor, torch.Tensor]:
         """The expert's leader (gap, speed) with a red light, or an amber one it can stop for at

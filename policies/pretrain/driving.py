@@ -14,10 +14,6 @@ from torch.utils.data import Dataset
 from drivesim.dataset import list_episodes, read_episode, read_meta, select_state
 from policies.rl.augment import augment_images
 
-FLOAT_LABELS = ("lateral_error", "heading_error", "speed", "junction_distance", "lead_distance",
-                "lead_relative_speed", "curvature_ahead")
-
-
 def stack_labels(episodes: Sequence[dict[str, Any]]) -> dict[str, torch.Tensor]:
     """The labels every one of ``episodes`` records, concatenated (a label added to the collection
     later is absent from older episodes; ``drivesim-pretrain`` refuses such data for a head that needs it)."""

@@ -85,6 +85,10 @@ class BCConfig:
         require(0.0 <= self.val_fraction < 1.0, f"{at}val_fraction", f"must be in [0, 1), got {self.val_fraction}")
         self.policy.validate(f"{at}policy")
 
+    def heads(self) -> tuple[str, ...]:
+        """The labels the auxiliary heads regress: ``aux_labels``, none without a fusion encoder."""
+        return tuple(self.aux_labels) if self.policy.fusion is not None else ()
+
 
 def label_stats(ds: DrivingDataset, names: tuple[str, ...]) -> dict[str, tuple[float, float]]:
     return {k: (float(ds.labels[k].float().mean()), float(ds.labels[k].float().std())) for k in names}
@@ -169,7 +173,7 @@ def train_bc(train: DrivingDataset, validations: Mapping[str, DrivingDataset], c
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     spec = train.obs_spec()
-    aux = tuple(cfg.aux_labels) if cfg.policy.fusion is not None else ()
+    aux = cfg.heads()
     policy_cfg = cfg.policy
     if policy_cfg.actor_branches != "none" and not policy_cfg.state_layout:  # saved in the BC file
         policy_cfg = dataclasses.replace(policy_cfg, state_layout=tuple(train.metas[0].get("state_layout") or ()))

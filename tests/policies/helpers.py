@@ -1,10 +1,9 @@
 """Tiny encoder configs that train in seconds on two CPU cores, and synthetic BC episodes."""
 from __future__ import annotations
 
-import numpy as np
-
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from drivesim.dataset import write_episode
