@@ -7,7 +7,10 @@
 ``pretrain.yaml`` beside the BC file); ``--data LABEL=DIR`` adds datasets, e.g. one recorded with
 ``purpose=validation`` in validation-split towns. Prints, and with ``--out`` writes ``probe.md``
 and ``probe.json``: per dataset and situation the frames, the steering error, the ratio of
-predicted to expert steering, and the perception heads' errors with the curvature ratio.
+predicted to expert steering, and the perception heads' errors with the curvature ratio; then
+(``state_reliance.md`` / ``.json``) how much the action moves when each entry of the state vector
+is shuffled across frames (:mod:`policies.pretrain.state_reliance`): a model that reads its own
+acceleration back to set its pedal shows it there.
 """
 from __future__ import annotations
 
@@ -61,11 +64,17 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     from policies.pretrain.driving import DrivingDataset
+    from policies.pretrain import state_reliance
     from policies.pretrain.probe import markdown, probe
 
     torch.set_num_threads(args.threads)
     layout = payload.get("state_layout") or None
-    results = {label: probe(model, DrivingDataset(paths, state_layout=layout)) for label, paths in sets.items()}
-    text = f"# Probe of `{args.model}`\n\n" + markdown(results)
-    print_and_write(text, results, args.out, "probe")
+    results, reliance = {}, {}
+    for label, paths in sets.items():
+        ds = DrivingDataset(paths, state_layout=layout)
+        results[label] = probe(model, ds)
+        reliance[label] = state_reliance.state_reliance(model, ds, layout or ds.metas[0].get("state_layout", []))
+    print_and_write(f"# Probe of `{args.model}`\n\n" + markdown(results), results, args.out, "probe")
+    print_and_write(f"# What the action of `{args.model}` reads from its state\n\n" + state_reliance.markdown(reliance),
+                    reliance, args.out, "state_reliance")
     return 0
