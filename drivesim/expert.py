@@ -33,6 +33,13 @@ class ScriptedExpert:
         self.cfg = cfg or ExpertConfig()
 
     def act(self) -> torch.Tensor:
+        """The actions (B, 2): [steer, pedal] in [-1, 1]."""
+        return self.plan()[0]
+
+    def plan(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(actions (B, 2), target speed (B,))``: the speed (m/s) its pedal steers towards, the
+        lowest of the limit, the curve ahead, the route end and the gap ahead (which counts a red
+        light's stop line): what a driver must read off the scene to set the pedal."""
         cfg, st = self.cfg, self.env.privileged_state()
         veh = self.env.vehicle_cfg
         routes = st["routes"]
@@ -69,4 +76,4 @@ class ScriptedExpert:
         pedal = torch.where(gap < cfg.min_gap * 0.75, torch.full_like(pedal, -1.0), pedal)
         # a stopped (or stopping) car's label: the least brake that holds it, not a full brake
         pedal = least_braking(pedal.clamp(-1.0, 1.0), v, veh)
-        return torch.stack([steer, pedal], dim=-1)
+        return torch.stack([steer, pedal], dim=-1), v_target

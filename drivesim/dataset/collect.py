@@ -207,8 +207,9 @@ def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, i
     clean, applied, noisy, by_expert, rewards = [], [], [], [], []
     while True:
         frames.append(_numpy_obs(obs, compact))
-        labels.append({k: v[0].cpu().numpy() for k, v in step_labels(base).items()})
-        action = expert.act()
+        action, target_speed = expert.plan()
+        labels.append({**{k: v[0].cpu().numpy() for k, v in step_labels(base).items()},
+                       "target_speed": target_speed[0].float().cpu().numpy()})
         drive = action
         expert_drives = driver is None or mixing.random() < cfg.driver.expert_probability
         if not expert_drives:

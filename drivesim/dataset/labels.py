@@ -9,7 +9,8 @@ import torch
 from drivesim.roads.geometry import angle_difference
 from drivesim.world.vehicle import SPEED
 
-#: label name -> meaning (units); all float32 except ``command`` (int64, an index of COMMANDS)
+#: label name -> meaning (units); all float32 except ``command`` (int64, an index of COMMANDS).
+#: :func:`step_labels` gives all but ``target_speed``, which the collection takes from the expert itself
 LABELS = {
     "lateral_error": "signed offset from the route, + left (m)",
     "heading_error": "ego yaw - lane heading, wrapped (rad)",
@@ -20,6 +21,7 @@ LABELS = {
     "lead_relative_speed": "lead speed - ego speed, 0 without a lead (m/s)",
     "curvature_ahead": "signed mean route curvature over the next CURVATURE_HORIZON metres, + left (1/m)",
     "light_red": "1 where the ego's approach shows red or amber with its stop line up to COMMAND_HORIZON ahead, else 0",
+    "target_speed": "the expert's target speed, which its pedal steers towards (m/s; drivesim.expert.ScriptedExpert.plan)",
 }
 LEAD_RANGE = 80.0  # m: the range the env searches for a vehicle ahead
 CURVATURE_HORIZON = 20.0  # m

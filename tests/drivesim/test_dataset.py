@@ -17,7 +17,7 @@ import yaml
 from drivesim.dataset import (DatasetConfig, NoiseConfig, ShardError, collect, dataset_config, list_episodes,
                               read_episode, read_meta, write_episode)
 from drivesim.dataset.noise import BurstNoise
-from drivesim.expert import ScriptedExpert
+from drivesim.expert import ExpertConfig, ScriptedExpert
 
 REPO = Path(__file__).resolve().parents[2]
 TINY = {"rgb": {"width": 16, "height": 16}, "depth": {"width": 16, "height": 16}, "lidar": {"enabled": False}}
@@ -88,13 +88,21 @@ def test_noisy_steps_carry_the_clean_expert_action(tiny_dataset):
     expert = ScriptedExpert(env.unwrapped)
     for t in range(STEPS):
         assert np.array_equal(obs["rgb"][0].numpy(), ep["obs"]["rgb"][t]), t
-        assert np.array_equal(expert.act()[0].numpy(), ep["action"][t]), t
+        action, target_speed = expert.plan()
+        assert np.array_equal(action[0].numpy(), ep["action"][t]), t
+        assert float(target_speed[0]) == pytest.approx(float(ep["labels"]["target_speed"][t])), t
         obs, *_ = env.step(torch.as_tensor(ep["applied_action"][t:t + 1]))
     env.close()
     assert ep["obs"]["state"].shape == (STEPS, 8)  # command mode: no waypoints in the state
     assert set(ep["labels"]) == {"lateral_error", "heading_error", "speed", "command", "junction_distance",
-                                 "lead_distance", "lead_relative_speed", "curvature_ahead", "light_red"}
+                                 "lead_distance", "lead_relative_speed", "curvature_ahead", "light_red",
+                                 "target_speed"}
     assert np.allclose(ep["labels"]["speed"], ep["obs"]["state"][:, 0])
+    # the pedal steers towards the target speed: pedal = gain x (target - speed) wherever it is not saturated
+    pedal, speed, target = ep["action"][:, 1], ep["labels"]["speed"], ep["labels"]["target_speed"]
+    free = (pedal > 0.0) & (pedal < 1.0)
+    assert free.sum() > 10
+    assert np.allclose(pedal[free], ExpertConfig().speed_gain * (target[free] - speed[free]), atol=1e-4)
 
 
 @pytest.mark.slow
@@ -180,7 +188,9 @@ def test_dagger_collection_labels_the_drivers_states_with_the_expert(tmp_path):
     env.reset(seed=0)
     expert = ScriptedExpert(env.unwrapped)
     for t in range(len(by_expert)):
-        assert np.array_equal(expert.act()[0].numpy(), ep["action"][t]), t
+        action, target_speed = expert.plan()
+        assert np.array_equal(action[0].numpy(), ep["action"][t]), t
+        assert float(target_speed[0]) == pytest.approx(float(ep["labels"]["target_speed"][t])), t
         env.step(torch.as_tensor(ep["applied_action"][t:t + 1]))
     env.close()
     assert np.abs(ep["action"][~by_expert, 0] - 0.6).mean() > 0.1  # the expert steers against the weave

@@ -44,7 +44,8 @@ def test_the_heads_are_the_configured_labels_and_the_file_loads_with_them(folder
     ("aux_labels=[light_red]", "aux_labels: {ep} does not record 'light_red' (collected before the label existed); "
                                "collect it again or leave the label out"),
     ("aux_labels=[command]", "aux_labels: unknown label 'command' (valid: lateral_error, heading_error, speed, "
-                             "junction_distance, lead_distance, lead_relative_speed, curvature_ahead, light_red)"),
+                             "junction_distance, lead_distance, lead_relative_speed, curvature_ahead, light_red, "
+                             "target_speed)"),
     ("aux_labels=[speed,speed]", "aux_labels: names 'speed' twice"),
 ])
 def test_a_head_the_data_cannot_train_is_refused_before_any_work(folder, tmp_path, capsys, item, message):
