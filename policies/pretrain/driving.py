@@ -56,8 +56,14 @@ def split_episodes(paths: Sequence[Path], val_fraction: float, seed: int = 0) ->
     return sorted(p for p in paths if p not in val), val
 
 
+def widen(obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """Float groups as float32 (the encoders' input); others as they are."""
+    return {g: v.float() if v.is_floating_point() else v for g, v in obs.items()}
+
+
 class DrivingDataset(Dataset):
-    """All frames of ``episodes`` in memory (decompressed once). An item is ``(obs, action,
+    """All frames of ``episodes`` in memory (decompressed once; float groups such as depth and
+    LiDAR kept as stored, float16, and widened per batch). An item is ``(obs, action,
     labels)``: ``obs`` per sensor group in the env's layout (rgb (H, W, 3) uint8, depth (H, W),
     lidar (N, 3), state (D,) float32), ``action`` (2,) the expert's clean action, ``labels`` the
     per-step labels. :meth:`collate` stacks a batch and applies the SAC augmentation.
@@ -77,10 +83,11 @@ class DrivingDataset(Dataset):
             missing = [g for g in self.groups if g not in ep["obs"]]
             if missing:
                 raise ValueError(f"{p}: has no sensor group {missing} (it holds {sorted(ep['obs'])})")
-        self.obs = {g: torch.from_numpy(np.concatenate([ep["obs"][g] for ep in loaded])) for g in self.groups}
-        for g, v in self.obs.items():  # float16 on disk; the encoders take float32
-            if v.is_floating_point():
-                self.obs[g] = v.float()
+        # one group at a time, each episode's copy dropped once joined: the peak is the frames plus
+        # one group, not twice the frames (float32 depth of 100k frames at 128 px alone is 6.5 GB)
+        self.obs = {}
+        for g in self.groups:
+            self.obs[g] = torch.from_numpy(np.concatenate([ep["obs"].pop(g) for ep in loaded]))
         self.action = torch.from_numpy(np.concatenate([ep["action"] for ep in loaded])).float()
         self.labels = stack_labels(loaded)
         self.noisy = torch.from_numpy(np.concatenate([ep["noisy"] for ep in loaded]))
@@ -92,7 +99,12 @@ class DrivingDataset(Dataset):
 
     def obs_spec(self) -> dict[str, tuple[tuple[int, ...], torch.dtype]]:
         """Each sensor group's frame shape and dtype, as the model is built from them."""
-        return {g: (tuple(v.shape[1:]), v.dtype) for g, v in self.obs.items()}
+        return {g: (tuple(v.shape[1:]), torch.float32 if v.is_floating_point() else v.dtype)
+                for g, v in self.obs.items()}
+
+    def frames(self, index: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The frames at ``index`` as the encoders take them (float groups as float32), unaugmented."""
+        return widen({g: v[index] for g, v in self.obs.items()})
 
     def epoch_order(self, gen: torch.Generator, weights: torch.Tensor | None = None) -> torch.Tensor:
         """One epoch's frame order: a permutation, or ``len`` draws by ``weights``."""
@@ -101,12 +113,11 @@ class DrivingDataset(Dataset):
         return torch.multinomial(weights, len(self), replacement=True, generator=gen)
 
     def __getitem__(self, i: int) -> tuple[dict[str, torch.Tensor], torch.Tensor, dict[str, torch.Tensor]]:
-        return ({g: v[i] for g, v in self.obs.items()}, self.action[i], {k: v[i] for k, v in self.labels.items()})
+        return widen({g: v[i] for g, v in self.obs.items()}), self.action[i], {k: v[i] for k, v in self.labels.items()}
 
     def batch(self, index: torch.Tensor) -> tuple[dict[str, torch.Tensor], torch.Tensor, dict[str, torch.Tensor]]:
         """The frames at ``index`` as one augmented batch (faster than ``collate`` of items)."""
-        obs = {g: v[index] for g, v in self.obs.items()}
-        return (augment_images(obs, self.random_shift_pad), self.action[index],
+        return (augment_images(self.frames(index), self.random_shift_pad), self.action[index],
                 {k: v[index] for k, v in self.labels.items()})
 
     def collate(self, items: list[Any]) -> tuple[dict[str, torch.Tensor], torch.Tensor, dict[str, torch.Tensor]]:

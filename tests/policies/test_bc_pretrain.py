@@ -48,10 +48,21 @@ def trained(synthetic_dataset, tmp_path_factory):
     torch.manual_seed(0)
     from policies.pretrain.driving_model import DrivingModel
 
-    untrained = DrivingModel({g: (tuple(v.shape[1:]), v.dtype) for g, v in train.obs.items()}, cfg.policy)
+    untrained = DrivingModel(train.obs_spec(), cfg.policy)
     before = evaluate(untrained, vals["val"])
     last = train_bc(train, vals, cfg, out, extra={"sensors": {"rgb": {"width": 32}}}, log=lambda _: None)
     return out, before, last
+
+
+def test_float_frames_stay_half_in_memory_and_reach_the_model_as_float32(synthetic_dataset):
+    ds = DrivingDataset(select_episodes(synthetic_dataset, towns=["Town01"]))
+    floats = [g for g, v in ds.obs.items() if v.is_floating_point() and g != "state"]
+    assert floats and all(ds.obs[g].dtype == torch.float16 for g in floats)
+    assert all(ds.obs_spec()[g][1] == torch.float32 for g in floats)
+    obs, _, _ = ds.batch(torch.arange(4))
+    item, _, _ = ds[0]
+    assert all(obs[g].dtype == torch.float32 and item[g].dtype == torch.float32 for g in floats)
+    assert torch.equal(obs["state"], ds.obs["state"][:4].float())
 
 
 @pytest.mark.slow
