@@ -120,7 +120,9 @@ class BCPolicy:
         self.model, self.payload = load_bc_model(self.path, device)
 
     def __call__(self, obs: Mapping[str, Any], env: Any) -> Any:
-        return self.model.act_inference({k: v.to(self.device) for k, v in obs.items()}).to(env.unwrapped.device)
+        vehicle = getattr(env.unwrapped, "vehicle_cfg", None)  # the braking limits a speed-law pedal respects
+        action = self.model.act_inference({k: v.to(self.device) for k, v in obs.items()}, vehicle)
+        return action.to(env.unwrapped.device)
 
     def __reduce__(self):
         return BCPolicy, (self.path, self.device)

@@ -185,6 +185,10 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.time()
     state = SensorSuiteConfig.from_dict(sensors).state
     layout = state.layout() if state.enabled else None
+    if cfg.pedal == "target_speed" and "speed" not in (layout or []):
+        print("drivesim-pretrain: error: pedal: target_speed needs the speed in the state (sensors.state.ego)",
+              file=sys.stderr)
+        return 2
     if cfg.stream_window:  # the sensor frames stay in the shards, a window of episodes decoded at a time
         from functools import partial
 

@@ -17,6 +17,7 @@ import torch
 from policies.pretrain import bc_resume
 from policies.pretrain.driving import DrivingDataset
 from policies.pretrain.driving_model import AUX_LABELS, REGRESSION_LABELS, DrivingModel
+from policies.pretrain.speed_control import PEDAL_SOURCES
 from policies.rl.config import PolicyConfig
 from policies.rl.stop_signals import StopSignals
 from scenes.configtools import require
@@ -38,6 +39,10 @@ class BCConfig:
     # the labels the auxiliary heads predict (fusion models only); ``light_red`` and ``speed`` ask the
     # sensor feature for what a stopped car needs to know to go again (Codevilla et al. 2019's inertia)
     aux_labels: tuple[str, ...] = AUX_LABELS
+    # where the driving pedal comes from: ``actor`` (its output) or ``target_speed`` (the expert's
+    # speed law applied to the target_speed head, which reads the scene and the route, not the
+    # ego entries: no copy of the last pedal, no inertia at a standstill; policies.pretrain.speed_control)
+    pedal: str = "actor"
     # draw frames with probability ∝ (1 / frequency of their action's bin) ** balance_power
     # (0 = every frame once per epoch): rare actions (hard braking, full throttle from a stop)
     # are a few % of an expert dataset, and plain regression predicts them towards the mean
@@ -71,6 +76,10 @@ class BCConfig:
         bad = [k for k in self.aux_labels if k not in REGRESSION_LABELS]
         require(not bad, f"{at}aux_labels", f"unknown label {bad[0]!r} (valid: {', '.join(REGRESSION_LABELS)})"
                 if bad else "")
+        require(self.pedal in PEDAL_SOURCES, f"{at}pedal", f"must be one of {', '.join(PEDAL_SOURCES)}, got "
+                f"{self.pedal!r}")
+        require(self.pedal == "actor" or ("target_speed" in self.aux_labels and self.policy.fusion is not None),
+                f"{at}pedal", "target_speed needs target_speed in aux_labels and a fusion encoder")
         twice = [k for i, k in enumerate(self.aux_labels) if k in self.aux_labels[:i]]
         require(not twice, f"{at}aux_labels", f"names {twice[0]!r} twice" if twice else "")
         require(self.stream_window >= 0, f"{at}stream_window",
@@ -125,7 +134,7 @@ def losses(model: DrivingModel, obs: Mapping[str, torch.Tensor], action: torch.T
 @torch.no_grad()
 def predictions(model: DrivingModel, ds: DrivingDataset, batch_size: int = 128
                 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """The model's deterministic actions (N, 2) and its aux predictions ``{label: (N,)}`` in the
+    """The model's deterministic driving actions (N, 2) and its aux predictions ``{label: (N,)}`` in the
     labels' units, on every frame of ``ds`` in order, without augmentation."""
     model.eval()
     pad, ds.random_shift_pad = ds.random_shift_pad, 0
@@ -134,7 +143,7 @@ def predictions(model: DrivingModel, ds: DrivingDataset, batch_size: int = 128
         for i in range(0, len(ds), batch_size):
             obs, _, _ = ds.batch(torch.arange(i, min(i + batch_size, len(ds))))
             action, preds = model(obs)
-            actions.append(action)
+            actions.append(model.driving_action(action, preds, obs["state"]) if "state" in obs else action)
             for k, v in model.denormalise(preds).items():
                 aux[k].append(v)
     finally:
@@ -175,9 +184,9 @@ def train_bc(train: DrivingDataset, validations: Mapping[str, DrivingDataset], c
     spec = train.obs_spec()
     aux = cfg.heads()
     policy_cfg = cfg.policy
-    if policy_cfg.actor_branches != "none" and not policy_cfg.state_layout:  # saved in the BC file
+    if (policy_cfg.actor_branches != "none" or cfg.pedal != "actor") and not policy_cfg.state_layout:  # in the file
         policy_cfg = dataclasses.replace(policy_cfg, state_layout=tuple(train.metas[0].get("state_layout") or ()))
-    model = DrivingModel(spec, policy_cfg, int(train.action.shape[1]), label_stats(train, aux), aux)
+    model = DrivingModel(spec, policy_cfg, int(train.action.shape[1]), label_stats(train, aux), aux, cfg.pedal)
     params = [p for n, p in model.named_parameters() if not n.startswith(("policy.critic", "policy.encoder_target"))]
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay, fused=True)
     per_epoch = math.ceil(len(train) / cfg.batch_size)

@@ -41,6 +41,9 @@ def load_pretrained_into(policy: torch.nn.Module, path: str | os.PathLike, actor
     name; the target encoder starts equal. Returns the loaded names. Shapes must match: a
     mismatch is refused naming the file and the first differing tensor."""
     payload = read_bc_file(path)
+    if actor and payload.get("pedal", "actor") != "actor":
+        raise BCFileError(f"{path}: drives its pedal by a speed law on its {payload['pedal']} head, which a SAC "
+                          "actor has not; load its encoder only (no actor)")
     prefixes = ("policy.encoder.",) + (("policy.actor.",) if actor else ())
     own = policy.state_dict()
     picked = {}

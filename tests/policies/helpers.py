@@ -57,12 +57,15 @@ def synthetic_episode(rng: np.random.Generator, steps: int) -> dict:
     return {"obs": {"rgb": rgb, "depth": depth, "lidar": lidar, "state": state}, "arrays": arrays, "labels": labels}
 
 
-def synthetic_folder(root: Path, episodes: list[tuple[str, int]], steps: int = 8) -> Path:
-    """A Navigate dataset folder of synthetic episodes, one per ``(town, seed)``, with its ``dataset.yaml``."""
+def synthetic_folder(root: Path, episodes: list[tuple[str, int]], steps: int = 8,
+                     extra_labels: tuple[str, ...] = ()) -> Path:
+    """A Navigate dataset folder of synthetic episodes, one per ``(town, seed)``, with its
+    ``dataset.yaml``; ``extra_labels`` are added as random labels."""
     (root / "episodes").mkdir(parents=True)
     rng = np.random.default_rng(0)
     for town, seed in episodes:
         ep = synthetic_episode(rng, steps)
+        ep["labels"].update({k: rng.normal(0, 1, steps).astype(np.float32) for k in extra_labels})
         meta = {"task": "DriveSim-Navigate-v0", "town": town, "start": "random", "seed": seed, "steps": steps,
                 "state_layout": COMMAND_LAYOUT}
         write_episode(root / "episodes" / f"{town.replace(':', '_')}_seed{seed}.h5", ep["obs"], ep["arrays"],

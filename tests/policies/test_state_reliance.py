@@ -21,6 +21,9 @@ class ReadsAcceleration(torch.nn.Module):
     def denormalise(self, preds):
         return {}
 
+    def driving_action(self, action, preds, state):
+        return action
+
 
 class Frames:
     def __init__(self, n: int):
