@@ -148,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
             from policies.pretrain.dagger_check import check_dagger_drivers
             from scenes.configtools import to_plain
 
-            check_dagger_drivers(list(args.data), to_plain(cfg.policy))
+            check_dagger_drivers(list(args.data), to_plain(cfg.policy), cfg.pedal)
         paths = [p for root in args.data for p in select_episodes(root, towns=args.towns)]
         if args.per_town is not None:
             paths = first_per_town(paths, args.per_town)

@@ -1,5 +1,6 @@
 """Each variant learns from its own policy's states: DAgger data driven by a policy of another
-model variant (other fusion, other modalities) is refused before BC trains on it."""
+model variant (other fusion, other modalities, another pedal source) is refused before BC trains
+on it."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -23,6 +24,15 @@ def driver_policy_config(spec: str) -> dict[str, Any] | None:
     return (load_torch_data(checkpoint_files(spec)[0], map_location="cpu").get("config") or {}).get("policy")
 
 
+def driver_pedal(spec: str) -> str:
+    """Where a DAgger driver's pedal came from: a BC file's ``pedal``, a SAC policy's actor."""
+    from policies.evaluation import is_bc_file
+    from policies.rl.bc_file import read_bc_file
+
+    path = Path(spec)
+    return str(read_bc_file(path).get("pedal", "actor")) if path.is_file() and is_bc_file(path) else "actor"
+
+
 def variant(policy_cfg: dict[str, Any]) -> dict[str, Any] | None:
     """The fusion model a policy config builds, as plain data (None: no fusion model)."""
     from policies.configs import config_from_dict, get_config
@@ -35,8 +45,9 @@ def variant(policy_cfg: dict[str, Any]) -> dict[str, Any] | None:
     return cfg.to_dict()
 
 
-def check_dagger_drivers(roots: list[Path], own_policy: dict[str, Any]) -> None:
-    """``ValueError`` naming the first folder whose DAgger driver is another variant's (or gone)."""
+def check_dagger_drivers(roots: list[Path], own_policy: dict[str, Any], own_pedal: str = "actor") -> None:
+    """``ValueError`` naming the first folder whose DAgger driver is another variant's (or gone):
+    another fusion model, or the same one with its pedal from elsewhere (actor or speed law)."""
     own = variant(own_policy)
     for root in roots:
         saved = root / "dataset.yaml"
@@ -48,7 +59,7 @@ def check_dagger_drivers(roots: list[Path], own_policy: dict[str, Any]) -> None:
         if theirs is None:
             raise ValueError(f"--data: {root} was driven by {spec}, which is gone: it cannot be checked to be this "
                              "model's variant (allow_other_driver=true to train on it anyway)")
-        if variant(theirs) != own:
+        if variant(theirs) != own or driver_pedal(spec) != own_pedal:
             raise ValueError(f"--data: {root} holds DAgger data driven by {spec}, a policy of another model variant; "
                              "each variant learns from its own policy's states (allow_other_driver=true to train "
                              "on it anyway)")

@@ -22,6 +22,7 @@ def _dataset(root, driver=None):
     rng = np.random.default_rng(0)
     for i in range(2):
         ep = synthetic_episode(rng, 24)
+        ep["labels"]["target_speed"] = rng.uniform(0, 8, 24).astype(np.float32)
         ep["obs"]["state"] = np.tile(np.arange(8, dtype=np.float32), (24, 1))
         meta = {"task": "DriveSim-LaneKeep-v0", "town": "Town01", "start": 1, "seed": i, "steps": 24,
                 "state_layout": COMMAND_LAYOUT, "weather": None}
@@ -53,3 +54,15 @@ def test_dagger_data_whose_driver_is_gone_is_refused(tmp_path, capsys):
     dagger = _dataset(tmp_path / "dagger", driver=str(tmp_path / "nowhere" / "bc.pt"))
     assert _bc([dagger], tmp_path / "bc", FUSION) == 2
     assert "which is gone" in capsys.readouterr().err
+
+
+def test_dagger_data_driven_by_the_speed_law_is_refused_for_an_actor_pedal_model(tmp_path, capsys):
+    """The same fusion model with its pedal from the target-speed head drives other states."""
+    law = ("pedal=target_speed", "aux_labels=[target_speed]")
+    expert = _dataset(tmp_path / "expert")
+    assert _bc([expert], tmp_path / "bc0_law", FUSION, *law) == 0
+    dagger = _dataset(tmp_path / "dagger", driver=str(tmp_path / "bc0_law" / "bc.pt"))
+    capsys.readouterr()
+    assert _bc([expert, dagger], tmp_path / "bc_actor", FUSION) == 2
+    assert "another model variant" in capsys.readouterr().err
+    assert _bc([expert, dagger], tmp_path / "bc_law", FUSION, *law) == 0
