@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import torch
 
 from drivesim.roads.geometry import angle_difference
-from drivesim.world.vehicle import least_braking
+from drivesim.world.vehicle import VehicleConfig, least_braking
 
 @dataclass
 class ExpertConfig:
@@ -23,6 +23,14 @@ class ExpertConfig:
     min_gap: float = 3.0  # m standstill gap
     speed_gain: float = 0.6  # pedal per m/s of speed error
     comfortable_brake: float = 3.0
+
+
+def pedal_towards(target_speed: torch.Tensor, speed: torch.Tensor, vehicle: VehicleConfig,
+                  gain: float = ExpertConfig.speed_gain) -> torch.Tensor:
+    """The expert's speed law: the pedal for ``target_speed`` at ``speed`` (both m/s),
+    proportional, clamped to [-1, 1], braking no harder than what stops the car within one step
+    (a stopped car's label is the least brake that holds it, not a full brake)."""
+    return least_braking((gain * (target_speed - speed)).clamp(-1.0, 1.0), speed, vehicle)
 
 
 class ScriptedExpert:
@@ -70,10 +78,7 @@ class ScriptedExpert:
         v_gap = torch.minimum(safe / cfg.time_headway,
                               torch.sqrt(2 * cfg.comfortable_brake * safe + v_lead.clamp_min(0) ** 2))
         v_target = torch.minimum(v_target, v_gap)
-        err = v_target - v
-        pedal = cfg.speed_gain * err
-        # a leader far closer than the standstill gap: brake fully
-        pedal = torch.where(gap < cfg.min_gap * 0.75, torch.full_like(pedal, -1.0), pedal)
-        # a stopped (or stopping) car's label: the least brake that holds it, not a full brake
-        pedal = least_braking(pedal.clamp(-1.0, 1.0), v, veh)
+        pedal = pedal_towards(v_target, v, veh, cfg.speed_gain)
+        # a leader far closer than the standstill gap: brake fully (as least_braking allows)
+        pedal = torch.where(gap < cfg.min_gap * 0.75, least_braking(torch.full_like(pedal, -1.0), v, veh), pedal)
         return torch.stack([steer, pedal], dim=-1), v_target

@@ -9,9 +9,10 @@ from typing import Any
 import yaml
 
 
-def driver_policy_config(spec: str) -> dict[str, Any] | None:
-    """The ``policy`` config (plain) of a DAgger driver: a BC file's or a SAC checkpoint's; None
-    when the file is gone."""
+def driver_variant(spec: str) -> tuple[dict[str, Any], str] | None:
+    """A DAgger driver's ``policy`` config (plain) and where its pedal came from: a BC file's
+    (its ``pedal``), or a SAC checkpoint's (its actor); None when the file is gone or names no
+    policy."""
     from policies.evaluation import checkpoint_files, is_bc_file
     from policies.rl.bc_file import read_bc_file
     from policies.safe_files import load_torch_data
@@ -20,17 +21,10 @@ def driver_policy_config(spec: str) -> dict[str, Any] | None:
     if not path.exists():
         return None
     if path.is_file() and is_bc_file(path):
-        return read_bc_file(path)["policy_config"]
-    return (load_torch_data(checkpoint_files(spec)[0], map_location="cpu").get("config") or {}).get("policy")
-
-
-def driver_pedal(spec: str) -> str:
-    """Where a DAgger driver's pedal came from: a BC file's ``pedal``, a SAC policy's actor."""
-    from policies.evaluation import is_bc_file
-    from policies.rl.bc_file import read_bc_file
-
-    path = Path(spec)
-    return str(read_bc_file(path).get("pedal", "actor")) if path.is_file() and is_bc_file(path) else "actor"
+        payload = read_bc_file(path)
+        return payload["policy_config"], str(payload.get("pedal", "actor"))
+    policy = (load_torch_data(checkpoint_files(spec)[0], map_location="cpu").get("config") or {}).get("policy")
+    return (policy, "actor") if policy is not None else None
 
 
 def variant(policy_cfg: dict[str, Any]) -> dict[str, Any] | None:
@@ -55,11 +49,11 @@ def check_dagger_drivers(roots: list[Path], own_policy: dict[str, Any], own_peda
         spec = driver.get("policy")
         if not spec:
             continue  # the expert drove
-        theirs = driver_policy_config(spec)
+        theirs = driver_variant(spec)
         if theirs is None:
             raise ValueError(f"--data: {root} was driven by {spec}, which is gone: it cannot be checked to be this "
                              "model's variant (allow_other_driver=true to train on it anyway)")
-        if variant(theirs) != own or driver_pedal(spec) != own_pedal:
+        if (variant(theirs[0]), theirs[1]) != (own, own_pedal):
             raise ValueError(f"--data: {root} holds DAgger data driven by {spec}, a policy of another model variant; "
                              "each variant learns from its own policy's states (allow_other_driver=true to train "
                              "on it anyway)")

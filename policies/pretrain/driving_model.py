@@ -96,14 +96,13 @@ class DrivingModel(nn.Module):
         action, preds = self(obs)
         return self.driving_action(action, preds, obs["state"], vehicle)
 
-    def driving_action(self, action: torch.Tensor, preds: Mapping[str, torch.Tensor], state: torch.Tensor,
+    def driving_action(self, action: torch.Tensor, preds: Mapping[str, torch.Tensor], state: torch.Tensor | None,
                        vehicle: VehicleConfig | None = None) -> torch.Tensor:
         """The action the car is driven with, from :meth:`forward`'s output: ``action`` itself, or
         with ``pedal="target_speed"`` its pedal replaced by the speed law's."""
         if self.pedal == "actor":
             return action
-        i = self.aux_labels.index("target_speed")
-        target = preds["target_speed"] * self.label_std[i] + self.label_mean[i]
+        target = self.denormalise(preds)["target_speed"]
         pedal = pedal_towards(target, state[:, self.speed_column].float(), vehicle or VehicleConfig(), SPEED_GAIN)
         return torch.cat([action[:, :1], pedal[:, None].to(action.dtype), action[:, 2:]], dim=-1)
 

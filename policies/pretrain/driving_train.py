@@ -143,7 +143,7 @@ def predictions(model: DrivingModel, ds: DrivingDataset, batch_size: int = 128
         for i in range(0, len(ds), batch_size):
             obs, _, _ = ds.batch(torch.arange(i, min(i + batch_size, len(ds))))
             action, preds = model(obs)
-            actions.append(model.driving_action(action, preds, obs["state"]) if "state" in obs else action)
+            actions.append(model.driving_action(action, preds, obs.get("state")))
             for k, v in model.denormalise(preds).items():
                 aux[k].append(v)
     finally:

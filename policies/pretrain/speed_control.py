@@ -5,7 +5,7 @@ waypoints).
 Why: a BC model that outputs the pedal itself can fit the expert by repeating its last pedal
 (the state's acceleration entry) or, without it, stands still where a stop and a pull-away look
 alike (Codevilla et al. 2019's inertia). The target speed has neither shortcut: the expert's
-own law (:meth:`drivesim.expert.ScriptedExpert.plan`) is ``pedal = least_braking(clamp(gain (v* - v)))``,
+own law (:func:`drivesim.expert.pedal_towards`) is ``pedal = least_braking(clamp(gain (v* - v)))``,
 so the model only has to read ``v*`` (the limit, the curve ahead, the gap, a red light's stop
 line) off the scene and the route. Its head sees the sensor feature and the route signal of the
 state, never the ego entries (speed, steering, acceleration), so it cannot echo the car's speed.
@@ -17,25 +17,20 @@ from typing import Sequence
 import torch
 import torch.nn as nn
 
+from drivesim.expert import ExpertConfig, pedal_towards
 from drivesim.sensors.config import EGO_ENTRIES
-from drivesim.world.vehicle import VehicleConfig, least_braking
+
+__all__ = ["PEDAL_SOURCES", "SPEED_GAIN", "TargetSpeedHead", "pedal_towards", "route_columns"]
 
 #: where the BC model's pedal comes from: its actor, or the speed controller of its target-speed head
 PEDAL_SOURCES = ("actor", "target_speed")
-#: the expert's speed gain (``ExpertConfig.speed_gain``), pedal per m/s of speed error
-SPEED_GAIN = 0.6
+#: the expert's speed gain, pedal per m/s of speed error
+SPEED_GAIN = ExpertConfig.speed_gain
 
 
 def route_columns(layout: Sequence[str]) -> list[int]:
     """The state columns the target-speed head may read: all but the ego entries."""
     return [i for i, name in enumerate(layout) if name not in EGO_ENTRIES]
-
-
-def pedal_towards(target_speed: torch.Tensor, speed: torch.Tensor, vehicle: VehicleConfig,
-                  gain: float = SPEED_GAIN) -> torch.Tensor:
-    """The expert's pedal for ``target_speed`` at ``speed`` (both m/s): proportional, clamped to
-    [-1, 1], braking no harder than what stops the car within one step."""
-    return least_braking((gain * (target_speed - speed)).clamp(-1.0, 1.0), speed, vehicle)
 
 
 class TargetSpeedHead(nn.Module):

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from drivesim.sensors.config import EGO_ENTRIES
-from policies.pretrain.driving import DrivingDataset, widen
+from policies.pretrain.driving import DrivingDataset
 from policies.pretrain.driving_model import DrivingModel
 from policies.pretrain.driving_train import predictions
 
@@ -64,7 +64,7 @@ def state_reliance(model: DrivingModel, ds: DrivingDataset, layout: Sequence[str
     rng = np.random.default_rng(seed)
     n = len(ds)
     index = torch.as_tensor(np.sort(rng.choice(n, size=min(n, MAX_FRAMES), replace=False)))
-    obs, expert = widen({g: v[index] for g, v in ds.obs.items()}), ds.action[index]
+    obs, expert = ds.frames(index), ds.action[index]
     base, _ = predictions(model, _Frames(obs, expert))
     expert_np = expert.numpy()
     out = {"as recorded": _row(base, base, expert_np)}

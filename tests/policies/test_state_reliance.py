@@ -36,8 +36,11 @@ class Frames:
     def __len__(self):
         return len(self.action)
 
+    def frames(self, index):
+        return {g: v[index] for g, v in self.obs.items()}
+
     def batch(self, index):
-        return {g: v[index] for g, v in self.obs.items()}, self.action[index], {}
+        return self.frames(index), self.action[index], {}
 
 
 def test_state_blocks_are_each_ego_entry_then_the_route_signal():
