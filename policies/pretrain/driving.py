@@ -74,25 +74,40 @@ class DrivingDataset(Dataset):
         if not episodes:
             raise ValueError("DrivingDataset: no episodes (check the dataset folder and the town / task filters)")
         self.random_shift_pad = int(random_shift_pad)
-        loaded = [read_episode(p) for p in episodes]
-        if state_layout is not None:
-            for p, ep in zip(episodes, loaded):
+        self.groups: tuple[str, ...] = ()
+        obs: dict[str, np.ndarray] = {}
+        actions, labels, noisy, self.metas = [], [], [], []
+        total, at = sum(int(read_meta(p)["steps"]) for p in episodes), 0
+        # each episode decoded, copied into arrays allocated once and dropped before the next: the
+        # peak is the frames plus one episode (joining decoded episodes needed about 1.6x the frames)
+        for p in episodes:
+            ep = read_episode(p)
+            if state_layout is not None:
                 select_state(ep, state_layout, p)
-        self.groups = tuple(groups) if groups is not None else tuple(sorted(loaded[0]["obs"]))
-        for p, ep in zip(episodes, loaded):
+            if not obs:
+                self.groups = tuple(groups) if groups is not None else tuple(sorted(ep["obs"]))
             missing = [g for g in self.groups if g not in ep["obs"]]
             if missing:
                 raise ValueError(f"{p}: has no sensor group {missing} (it holds {sorted(ep['obs'])})")
-        # one group at a time, each episode's copy dropped once joined: the peak is the frames plus
-        # one group, not twice the frames (float32 depth of 100k frames at 128 px alone is 6.5 GB)
-        self.obs = {}
-        for g in self.groups:
-            self.obs[g] = torch.from_numpy(np.concatenate([ep["obs"].pop(g) for ep in loaded]))
-        self.action = torch.from_numpy(np.concatenate([ep["action"] for ep in loaded])).float()
-        self.labels = stack_labels(loaded)
-        self.noisy = torch.from_numpy(np.concatenate([ep["noisy"] for ep in loaded]))
-        self.episode_index = torch.cat([torch.full((ep["meta"]["steps"],), i) for i, ep in enumerate(loaded)])
-        self.metas = [ep["meta"] for ep in loaded]
+            steps = int(ep["meta"]["steps"])
+            for g in self.groups:
+                frames = ep["obs"].pop(g)
+                if g not in obs:
+                    obs[g] = np.empty((total, *frames.shape[1:]), frames.dtype)
+                if frames.shape[1:] != obs[g].shape[1:] or len(frames) != steps:
+                    raise ValueError(f"{p}: {g} frames {frames.shape} do not match the other episodes' "
+                                     f"{obs[g].shape[1:]} or its {steps} steps")
+                obs[g][at:at + steps] = frames
+            at += steps
+            actions.append(ep["action"])
+            labels.append({"labels": ep["labels"]})
+            noisy.append(ep["noisy"])
+            self.metas.append(ep["meta"])
+        self.obs = {g: torch.from_numpy(v) for g, v in obs.items()}
+        self.action = torch.from_numpy(np.concatenate(actions)).float()
+        self.labels = stack_labels(labels)
+        self.noisy = torch.from_numpy(np.concatenate(noisy))
+        self.episode_index = torch.cat([torch.full((m["steps"],), i) for i, m in enumerate(self.metas)])
 
     def __len__(self) -> int:
         return len(self.action)

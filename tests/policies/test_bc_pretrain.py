@@ -65,6 +65,26 @@ def test_float_frames_stay_half_in_memory_and_reach_the_model_as_float32(synthet
     assert torch.equal(obs["state"], ds.obs["state"][:4].float())
 
 
+def test_loaded_frames_are_each_episodes_own_in_order(synthetic_dataset, tmp_path):
+    from drivesim.dataset import read_episode
+
+    paths = select_episodes(synthetic_dataset, towns=["Town01"])
+    ds = DrivingDataset(paths)
+    episodes = [read_episode(p) for p in paths]
+    for g in ds.groups:
+        assert torch.equal(ds.obs[g], torch.from_numpy(np.concatenate([ep["obs"][g] for ep in episodes])))
+    assert torch.equal(ds.action, torch.from_numpy(np.concatenate([ep["action"] for ep in episodes])).float())
+    assert torch.equal(ds.episode_index, torch.cat([torch.full((96,), i) for i in range(len(paths))]))
+    # an episode whose frames differ in shape from the others' is named, not silently cut
+    rng = np.random.default_rng(3)
+    odd = _episode(rng, 8)
+    odd["obs"]["depth"] = odd["obs"]["depth"][:, :-1]
+    write_episode(tmp_path / "odd.h5", odd["obs"], odd["arrays"], odd["labels"],
+                  {"task": "DriveSim-LaneKeep-v0", "town": "Town01", "start": 1, "seed": 9, "steps": 8, "state_layout": []})
+    with pytest.raises(ValueError, match="odd.h5: depth frames"):
+        DrivingDataset([paths[0], tmp_path / "odd.h5"])
+
+
 @pytest.mark.slow
 def test_bc_loss_falls_and_errors_are_reported_per_label(trained):
     out, before, last = trained
