@@ -28,7 +28,8 @@ def driver_variant(spec: str) -> tuple[dict[str, Any], str] | None:
 
 
 def variant(policy_cfg: dict[str, Any]) -> dict[str, Any] | None:
-    """The fusion model a policy config builds, as plain data (None: no fusion model)."""
+    """The fusion model a policy config builds and whether its follow branch sees the target point,
+    as plain data (None: no fusion model)."""
     from policies.configs import config_from_dict, get_config
 
     fusion = policy_cfg.get("fusion")
@@ -36,7 +37,8 @@ def variant(policy_cfg: dict[str, Any]) -> dict[str, Any] | None:
         return None
     cfg = get_config(fusion, policy_cfg.get("fusion_overrides") or {}) if isinstance(fusion, str) \
         else config_from_dict(fusion)
-    return cfg.to_dict()
+    # a follow branch kept from the target point drives other states
+    return {**cfg.to_dict(), "follow_target": bool(policy_cfg.get("follow_target", True))}
 
 
 def check_dagger_drivers(roots: list[Path], own_policy: dict[str, Any], own_pedal: str = "actor") -> None:

@@ -19,6 +19,7 @@ from policies.rl.networks import Actor, mlp
 
 COMMAND_COLUMNS = tuple(f"command_{c}" for c in COMMANDS)
 ACTOR_BRANCHES = ("none", "command")
+FOLLOW = COMMANDS.index("follow")
 
 
 def command_offset(state_layout: Sequence[str], state_dim: int, encoder_dim: int) -> int:
@@ -32,15 +33,30 @@ def command_offset(state_layout: Sequence[str], state_dim: int, encoder_dim: int
     return encoder_dim - state_dim + found[0]
 
 
+#: the state entries the follow branch does not see with ``policy.follow_target=false``
+TARGET_COLUMNS = ("target_x", "target_y")
+
+
+def hidden_from_follow(state_layout: Sequence[str], state_dim: int, encoder_dim: int) -> tuple[int, ...]:
+    """Where the target point's columns are in the encoder's output (its state is at the end)."""
+    layout = list(state_layout)
+    missing = [c for c in TARGET_COLUMNS if c not in layout]
+    require(not missing, "policy.follow_target", f"false needs the target point in the state (route: target); "
+            f"the state layout {layout} has no {missing[0] if missing else ''!r}")
+    return tuple(encoder_dim - state_dim + layout.index(c) for c in TARGET_COLUMNS)
+
+
 class BranchedActor(Actor):
-    """An :class:`~policies.rl.networks.Actor` with one MLP head per command (``len(COMMANDS)``)."""
+    """An :class:`~policies.rl.networks.Actor` with one MLP head per command (``len(COMMANDS)``);
+    the follow head sees the encoder output's ``follow_hidden`` columns as 0."""
 
     def __init__(self, in_dim: int, action_dim: int, hidden: list[int], activation: str,
-                 log_std_min: float, log_std_max: float, command_at: int) -> None:
+                 log_std_min: float, log_std_max: float, command_at: int, follow_hidden: Sequence[int] = ()) -> None:
         nn.Module.__init__(self)
         self.heads = nn.ModuleList([mlp(in_dim, hidden, 2 * action_dim, activation) for _ in COMMANDS])
         self.log_std_min, self.log_std_max = log_std_min, log_std_max
         self.command_at = int(command_at)
+        self.register_buffer("follow_hidden", torch.as_tensor(list(follow_hidden), dtype=torch.long), persistent=False)
 
     def command(self, h: torch.Tensor) -> torch.Tensor:
         """(B,) index of COMMANDS of each sample."""
@@ -57,5 +73,8 @@ class BranchedActor(Actor):
         for k, head in enumerate(self.heads):
             rows = (command == k).nonzero(as_tuple=True)[0]
             if len(rows):
-                out = out.index_copy(0, rows, head(h[rows]))
+                x = h[rows]
+                if k == FOLLOW and len(self.follow_hidden):
+                    x = x.index_fill(1, self.follow_hidden, 0.0)
+                out = out.index_copy(0, rows, head(x))
         return out

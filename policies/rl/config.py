@@ -110,6 +110,10 @@ class PolicyConfig:
     # the names of the state's entries (filled in from the data or the env when left empty)
     state_layout: tuple[str, ...] = ()
     critic_layer_norm: bool = False  # LayerNorm in the critics' hidden layers (RLPD)
+    # with command branches: False hides the target point from the follow branch. With no junction
+    # within the command's horizon the route has one way to go, and the next plan point (up to 50 m
+    # along a bend) only pulls the car across the inside of the bend
+    follow_target: bool = True
 
     def validate(self, prefix: str = "policy") -> None:
         from policies.configs import config_from_dict, get_config
@@ -118,6 +122,8 @@ class PolicyConfig:
             require(os.path.isfile(self.pretrained), f"{prefix}.pretrained", f"no such file: {self.pretrained!r}")
         require(self.pretrained is not None or not self.pretrained_actor, f"{prefix}.pretrained_actor",
                 "needs policy.pretrained (the BC file to take the actor from)")
+        require(self.follow_target or self.actor_branches == "command", f"{prefix}.follow_target",
+                "false needs policy.actor_branches=command (it hides the target from the follow branch)")
 
         _at_least(prefix, self, 0, "latent_dim")
         require(self.residual_scale >= 0, f"{prefix}.residual_scale", f"must be >= 0 (0 = off), got {self.residual_scale}")

@@ -231,7 +231,7 @@ class SACActorCritic(nn.Module):
                  state_key: str | None = "state", pretrained: str | None = None,
                  pretrained_actor: bool = False, freeze_encoder: bool = False, residual_scale: float = 0.0,
                  actor_branches: str = "none", state_layout: Sequence[str] = (),
-                 critic_layer_norm: bool = False) -> None:
+                 critic_layer_norm: bool = False, follow_target: bool = True) -> None:
         super().__init__()
         actor_hidden_dims = list(actor_hidden_dims or [256, 256])
         critic_hidden_dims = list(critic_hidden_dims or [256, 256])
@@ -241,6 +241,7 @@ class SACActorCritic(nn.Module):
         self.num_actions = num_actions
         self.encoder = ObservationEncoder(obs_spec, fusion, fusion_overrides, latent_dim, state_key)
         d = self.encoder.out_dim
+        self.follow_target = bool(follow_target)
         self.actor = self._actor(obs_spec, num_actions, actor_hidden_dims, activation, log_std_min, log_std_max,
                                  actor_branches, state_layout)
         self.critic = TwinQ(d, num_actions, critic_hidden_dims, activation, critic_layer_norm)
@@ -269,14 +270,16 @@ class SACActorCritic(nn.Module):
         d = self.encoder.out_dim
         if branches == "none":
             return Actor(d, num_actions, hidden, activation, log_std_min, log_std_max)
-        from policies.rl.branched import ACTOR_BRANCHES, BranchedActor, command_offset
+        from policies.rl.branched import ACTOR_BRANCHES, BranchedActor, command_offset, hidden_from_follow
 
         require(branches in ACTOR_BRANCHES, "policy.actor_branches",
                 f"must be one of {', '.join(ACTOR_BRANCHES)}, got {branches!r}")
         key = self.encoder.state_key
         require(key is not None, "policy.actor_branches", "command branches need a state group in the observation")
-        at = command_offset(state_layout, int(math.prod(spec[key][0])), d)
-        return BranchedActor(d, num_actions, hidden, activation, log_std_min, log_std_max, at)
+        state_dim = int(math.prod(spec[key][0]))
+        at = command_offset(state_layout, state_dim, d)
+        hide = () if self.follow_target else hidden_from_follow(state_layout, state_dim, d)
+        return BranchedActor(d, num_actions, hidden, activation, log_std_min, log_std_max, at, hide)
 
     def train(self, mode: bool = True) -> "SACActorCritic":
         """``mode`` for what learns; the target encoder, and a frozen encoder, stay in eval mode.

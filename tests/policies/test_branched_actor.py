@@ -51,6 +51,43 @@ def test_the_layout_must_hold_the_command_one_hot():
         SACActorCritic(SPEC, 2, fusion=None, actor_branches="turns", state_layout=COMMAND_LAYOUT)
 
 
+TARGET_LAYOUT = ["speed", "steering", "acceleration", "target_x", "target_y", "command_follow", "command_left",
+                 "command_straight", "command_right", "junction_distance"]
+
+
+def test_the_follow_branch_can_be_kept_from_the_target_point(tmp_path):
+    torch.manual_seed(0)
+    spec = {"state": ((10,), torch.float32)}
+    kw = dict(fusion=None, actor_hidden_dims=[16], critic_hidden_dims=[16], actor_branches="command",
+              state_layout=TARGET_LAYOUT)
+    blind, sees = SACActorCritic(spec, 2, follow_target=False, **kw), SACActorCritic(spec, 2, **kw)
+    sees.actor.load_state_dict(blind.actor.state_dict())
+    state = torch.zeros(2, 10)
+    state[:, 3:5] = torch.tensor([[20.0, 25.0], [20.0, -25.0]])  # the target far left, then far right
+    for command in range(4):
+        state[:, 5:9] = 0.0
+        state[:, 5 + command] = 1.0
+        h = blind.encoder({"state": state})
+        moved = [not torch.allclose(p.actor.raw(h)[0], p.actor.raw(h)[1]) for p in (blind, sees)]
+        # the follow branch reads no target (both rows alike); every turn branch and the default read it
+        assert moved == [command != 0, True]
+    with pytest.raises(ValueError, match="policy.follow_target: false needs the target point in the state"):
+        SACActorCritic(SPEC, 2, follow_target=False, **{**kw, "state_layout": COMMAND_LAYOUT})
+    from policies.rl.config import PolicyConfig
+
+    with pytest.raises(ValueError, match="policy.follow_target: false needs policy.actor_branches=command"):
+        PolicyConfig(fusion=None, follow_target=False).validate()
+    # a SAC actor started from such a BC actor must hide the target too, or it drives otherwise
+    from policies.rl.bc_file import FORMAT, BCFileError, load_pretrained_into
+
+    path = tmp_path / "bc.pt"
+    torch.save({"format": FORMAT, "policy_config": {"follow_target": False}, "obs_spec": {}, "num_actions": 2,
+                "state_dict": {f"policy.{k}": v for k, v in blind.state_dict().items()}}, path)
+    load_pretrained_into(SACActorCritic(spec, 2, follow_target=False, **kw), path, actor=True)
+    with pytest.raises(BCFileError, match="trained with policy.follow_target=false; set the same"):
+        load_pretrained_into(SACActorCritic(spec, 2, **kw), path, actor=True)
+
+
 def test_bc_trains_a_branched_model_that_a_policy_spec_loads(tmp_path):
     from policies.evaluation import resolve_policy
     from tests.rl.helpers import TINY_FUSION

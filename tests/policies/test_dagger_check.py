@@ -66,3 +66,10 @@ def test_dagger_data_driven_by_the_speed_law_is_refused_for_an_actor_pedal_model
     assert _bc([expert, dagger], tmp_path / "bc_actor", FUSION) == 2
     assert "another model variant" in capsys.readouterr().err
     assert _bc([expert, dagger], tmp_path / "bc_law", FUSION, *law) == 0
+
+
+def test_a_follow_branch_kept_from_the_target_is_another_variant():
+    from policies.pretrain.dagger_check import variant
+
+    assert variant({"fusion": "cpu"}) == variant({"fusion": "cpu", "follow_target": True})
+    assert variant({"fusion": "cpu", "follow_target": False}) != variant({"fusion": "cpu"})
