@@ -76,7 +76,7 @@ class DrivingDataset(Dataset):
         self.random_shift_pad = int(random_shift_pad)
         self.groups: tuple[str, ...] = ()
         obs: dict[str, np.ndarray] = {}
-        actions, labels, noisy, self.metas = [], [], [], []
+        kept: list[dict[str, Any]] = []  # each episode without its frames
         total, at = sum(int(read_meta(p)["steps"]) for p in episodes), 0
         # each episode decoded, copied into arrays allocated once and dropped before the next: the
         # peak is the frames plus one episode (joining decoded episodes needed about 1.6x the frames)
@@ -99,14 +99,13 @@ class DrivingDataset(Dataset):
                                      f"{obs[g].shape[1:]} or its {steps} steps")
                 obs[g][at:at + steps] = frames
             at += steps
-            actions.append(ep["action"])
-            labels.append({"labels": ep["labels"]})
-            noisy.append(ep["noisy"])
-            self.metas.append(ep["meta"])
+            del ep["obs"]  # with the groups not read
+            kept.append(ep)
         self.obs = {g: torch.from_numpy(v) for g, v in obs.items()}
-        self.action = torch.from_numpy(np.concatenate(actions)).float()
-        self.labels = stack_labels(labels)
-        self.noisy = torch.from_numpy(np.concatenate(noisy))
+        self.action = torch.from_numpy(np.concatenate([ep["action"] for ep in kept])).float()
+        self.labels = stack_labels(kept)
+        self.noisy = torch.from_numpy(np.concatenate([ep["noisy"] for ep in kept]))
+        self.metas = [ep["meta"] for ep in kept]
         self.episode_index = torch.cat([torch.full((m["steps"],), i) for i, m in enumerate(self.metas)])
 
     def __len__(self) -> int:

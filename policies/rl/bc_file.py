@@ -44,7 +44,7 @@ def load_pretrained_into(policy: torch.nn.Module, path: str | os.PathLike, actor
     if actor and payload.get("pedal", "actor") != "actor":
         raise BCFileError(f"{path}: drives its pedal by a speed law on its {payload['pedal']} head, which a SAC "
                           "actor has not; load its encoder only (no actor)")
-    trained_with = dict(payload["policy_config"]).get("follow_target", True)
+    trained_with = payload["policy_config"].get("follow_target", True)
     if actor and trained_with != getattr(policy, "follow_target", True):
         raise BCFileError(f"{path}: its actor was trained with policy.follow_target={str(trained_with).lower()}; "
                           "set the same, or load its encoder only")

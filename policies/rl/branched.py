@@ -42,7 +42,7 @@ def hidden_from_follow(state_layout: Sequence[str], state_dim: int, encoder_dim:
     layout = list(state_layout)
     missing = [c for c in TARGET_COLUMNS if c not in layout]
     require(not missing, "policy.follow_target", f"false needs the target point in the state (route: target); "
-            f"the state layout {layout} has no {missing[0] if missing else ''!r}")
+            f"the state layout {layout} has no {', '.join(missing)}")
     return tuple(encoder_dim - state_dim + layout.index(c) for c in TARGET_COLUMNS)
 
 
