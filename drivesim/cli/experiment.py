@@ -24,6 +24,8 @@ from drivesim.cli.program import program_parser
 #: where a checkout keeps its shipped grids: today's layout, then the one before the programs
 #: moved under ``drivesim`` (a grid pinned to an older commit reads its grid file there)
 GRID_DIRS = ("drivesim/experiments/grids", "experiments/grids")
+#: the policies an evaluation drives without a model file
+BASELINE_POLICIES = ("expert", "random")
 
 
 def _status(grid) -> int:
@@ -45,6 +47,22 @@ def _status(grid) -> int:
               f"at {grid.workers} run(s) at once"
     print(f"{grid.name}: " + ", ".join(f"{n} {s}" for s, n in counts.items()) + eta)
     return 0
+
+
+def _absent_model(grid) -> str | None:
+    """The first run left to do whose variant trains nothing and names a model that is not there
+    (a reading of another grid's models before they exist): said before any work starts."""
+    from drivesim.experiments.runner import plan, run_state
+
+    for run in plan(grid):
+        variant = grid.variants[run.variant]
+        spec = variant.policy.format(seed=run.seed, run_dir=run.run_dir, variant=run.variant,
+                                     grid_dir=grid.grid_dir).partition("#")[0]  # '#blind=...' is not the path
+        if variant.steps or spec in BASELINE_POLICIES or run_state(grid, run) not in ("left", "failed"):
+            continue
+        if not Path(spec).exists():
+            return f"variants.{run.variant}.policy: {spec} does not exist, and the variant has no steps to make it"
+    return None
 
 
 def _states(grid) -> list[str]:
@@ -79,6 +97,9 @@ def main(argv: list[str] | None = None) -> int:
             if args.workers < 1:
                 raise ValueError(f"--workers: must be >= 1, got {args.workers}")
             grid.workers = args.workers
+        absent = _absent_model(grid) if args.action == "run" else None
+        if absent:
+            raise ValueError(absent)
     except ValueError as e:
         print(f"drivesim-experiment: error: {e}", file=sys.stderr)
         return 2

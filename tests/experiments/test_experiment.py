@@ -51,6 +51,25 @@ def test_steps_fill_their_placeholders_and_end_with_the_evaluation(tmp_path):
     assert commands[1][0] == "drivesim.cli.eval" and f"bc={run.run_dir}/bc/bc.pt" in commands[1]
 
 
+def test_a_reading_of_models_not_there_yet_is_refused_before_any_work(tmp_path, capsys):
+    """A variant with no steps names another grid's models: a missing one is said in one line, exit 2,
+    before the grid pins or prepares anything; once the files are there the check passes."""
+    from drivesim.cli.experiment import _absent_model, main
+
+    model = tmp_path / "other" / "seed{seed}" / "bc.pt"
+    grid = _grid(tmp_path, {"reading": {"policy": f"{model}#blind=rgb"}, "expert": {"policy": "expert"}})
+    path = tmp_path / "grid.yaml"
+    path.write_text(yaml.safe_dump(grid))
+    assert main(["run", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"variants.reading.policy: {tmp_path}/other/seed1/bc.pt does not exist" in err
+    assert not (tmp_path / "grid").exists()
+    for seed in (1, 2):
+        (tmp_path / "other" / f"seed{seed}").mkdir(parents=True)
+        (tmp_path / "other" / f"seed{seed}" / "bc.pt").touch()
+    assert _absent_model(grid_config(grid)) is None
+
+
 @pytest.mark.slow
 def test_a_crashing_step_is_retried_once_and_reported(tmp_path, capsys):
     from drivesim.cli.experiment import main
