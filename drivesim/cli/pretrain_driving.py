@@ -125,10 +125,14 @@ def check_splits(train_paths: list[Path], val_paths: list[Path]) -> None:
 def check_labels(paths: list[Path], names: tuple[str, ...]) -> None:
     """ValueError naming the first episode that does not record a label the auxiliary heads need
     (one collected before the label existed)."""
+    from drivesim.dataset.path_labels import PATH_LABELS
     from drivesim.dataset.shards import label_names
 
     for path in paths:
         missing = [k for k in names if k not in label_names(path)]
+        if missing and missing[0] in PATH_LABELS:
+            raise ValueError(f"aux_labels: {path} has no {missing[0]!r} (a path label: only episodes the expert "
+                             "drove throughout, with speed and steering in the state, have it); leave it out")
         if missing:
             raise ValueError(f"aux_labels: {path} does not record {missing[0]!r} (collected before the label "
                              "existed); collect it again or leave the label out")

@@ -238,7 +238,8 @@ def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, i
             "terminated": bool(terminated[0]), "collection_seconds": seconds, "weather": _weather(base),
             "traffic_density": cfg.density_of(town, seed),
             "state_layout": base.sensor_cfg.state.layout() if base.sensor_cfg.state.enabled else [],
-            "route_length_m": float(base.route.length[0]), "command_counts": _command_counts(labels)}
+            "route_length_m": float(base.route.length[0]), "command_counts": _command_counts(labels),
+            "vehicle": {"dt": float(base.vehicle_cfg.dt), "wheelbase": float(base.vehicle_cfg.wheelbase)}}
     return {"obs": {k: np.stack([f[k] for f in frames]) for k in frames[0]},
             "arrays": {"action": np.stack(clean).astype(np.float32), "applied_action": np.stack(applied).astype(np.float32),
                        "noisy": np.asarray(noisy, dtype=bool),

@@ -8,7 +8,8 @@ trivially safe: a file either exists complete under its final name or not at all
 Layout of ``<name>.h5``: ``obs/<group>`` (T, ...) per sensor group, ``action`` (T, 2) the
 expert's clean action (the label), ``applied_action`` (T, 2) what was executed (expert or DAgger
 driver, plus noise), ``noisy`` (T,) bool, ``expert_driven`` (T,) bool, ``reward`` (T,), ``labels/<name>`` (T,), and the episode's metadata as
-attributes (task, town, start, seed, steps, route_completion, ...).
+attributes (task, town, start, seed, steps, route_completion, ...). Reading an expert episode
+adds the labels :mod:`drivesim.dataset.path_labels` derives from its recorded state.
 """
 from __future__ import annotations
 
@@ -20,6 +21,8 @@ from typing import Any, Mapping, Sequence
 
 import h5py
 import numpy as np
+
+from drivesim.dataset.path_labels import PATH_LABELS, derivable, path_labels
 
 SUFFIX = ".h5"
 FORMAT = "drivesim-episode-1"
@@ -73,9 +76,10 @@ def read_meta(path: str | os.PathLike) -> dict[str, Any]:
 
 def label_names(path: str | os.PathLike) -> list[str]:
     """The per-step labels an episode shard records (read without decoding them)."""
-    read_meta(path)  # a file that is no shard is named by its error
+    meta = read_meta(path)  # a file that is no shard is named by its error
     with h5py.File(path, "r") as f:
-        return list(f["labels"])
+        derived = list(PATH_LABELS) if derivable(meta) and "state" in f["obs"] else []
+        return list(f["labels"]) + derived
 
 
 def read_episode(path: str | os.PathLike, obs_groups: Sequence[str] | None = None) -> dict[str, Any]:
@@ -89,6 +93,9 @@ def read_episode(path: str | os.PathLike, obs_groups: Sequence[str] | None = Non
         for k in f:
             if k not in ("obs", "labels"):
                 out[k] = f[k][()]
+        if derivable(meta) and "state" in f["obs"]:
+            state = out["obs"]["state"] if "state" in out["obs"] else f["obs"]["state"][()]
+            out["labels"].update(path_labels(state, meta))
     return out
 
 

@@ -15,6 +15,7 @@ import torch
 import torch.nn as nn
 
 from drivesim.dataset.labels import LABELS
+from drivesim.dataset.path_labels import PATH_LABELS
 from drivesim.world.vehicle import VehicleConfig
 from policies.pretrain.speed_control import PEDAL_SOURCES, SPEED_GAIN, TargetSpeedHead, pedal_towards
 from policies.rl.bc_file import FORMAT, BCFileError, read_bc_file
@@ -26,8 +27,9 @@ from scenes.configtools import from_dict
 #: labels the auxiliary heads predict from the sensor feature by default (perception targets)
 AUX_LABELS = ("lateral_error", "heading_error", "junction_distance", "lead_distance", "lead_relative_speed",
               "curvature_ahead")
-#: every label a head may regress (``BCConfig.aux_labels``): the dataset's labels but the command's index
-REGRESSION_LABELS = tuple(k for k in LABELS if k != "command")
+#: every label a head may regress (``BCConfig.aux_labels``): the dataset's labels but the command's
+#: index, and the path ahead its expert episodes give (:mod:`drivesim.dataset.path_labels`)
+REGRESSION_LABELS = tuple(k for k in LABELS if k != "command") + tuple(PATH_LABELS)
 
 
 def spec_from_plain(plain: Mapping[str, Any]) -> ObsSpec:

@@ -17,6 +17,7 @@ import yaml
 from drivesim.dataset import (DatasetConfig, NoiseConfig, ShardError, collect, dataset_config, list_episodes,
                               read_episode, read_meta, write_episode)
 from drivesim.dataset.noise import BurstNoise
+from drivesim.dataset.path_labels import PATH_LABELS, path_lateral
 from drivesim.expert import ExpertConfig, ScriptedExpert
 
 REPO = Path(__file__).resolve().parents[2]
@@ -86,7 +87,9 @@ def test_noisy_steps_carry_the_clean_expert_action(tiny_dataset):
                    max_episode_steps=STEPS)
     obs, _ = env.reset(seed=0)
     expert = ScriptedExpert(env.unwrapped)
+    poses = []
     for t in range(STEPS):
+        poses.append(env.unwrapped.vehicle.state[0, :3].double().numpy().copy())
         assert np.array_equal(obs["rgb"][0].numpy(), ep["obs"]["rgb"][t]), t
         action, target_speed = expert.plan()
         assert np.array_equal(action[0].numpy(), ep["action"][t]), t
@@ -96,7 +99,10 @@ def test_noisy_steps_carry_the_clean_expert_action(tiny_dataset):
     assert ep["obs"]["state"].shape == (STEPS, 8)  # command mode: no waypoints in the state
     assert set(ep["labels"]) == {"lateral_error", "heading_error", "speed", "command", "junction_distance",
                                  "lead_distance", "lead_relative_speed", "curvature_ahead", "light_red",
-                                 "target_speed"}
+                                 "target_speed", *PATH_LABELS}
+    # the path labels derived from the recorded state are the simulator's own path ahead
+    truth = path_lateral(np.stack(poses))
+    assert np.abs(np.stack([ep["labels"][k] for k in PATH_LABELS], 1) - truth).max() < 0.01
     assert np.allclose(ep["labels"]["speed"], ep["obs"]["state"][:, 0])
     # the pedal steers towards the target speed: pedal = gain x (target - speed) wherever it is not saturated
     pedal, speed, target = ep["action"][:, 1], ep["labels"]["speed"], ep["labels"]["target_speed"]

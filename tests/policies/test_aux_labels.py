@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 import torch
 
+from drivesim.dataset.shards import read_episode, write_episode
 from policies.pretrain.driving import DrivingDataset, select_episodes, stack_labels
 from policies.pretrain.driving_model import AUX_LABELS, load_bc_model
 from tests.policies.helpers import synthetic_folder
@@ -45,7 +46,7 @@ def test_the_heads_are_the_configured_labels_and_the_file_loads_with_them(folder
                                "collect it again or leave the label out"),
     ("aux_labels=[command]", "aux_labels: unknown label 'command' (valid: lateral_error, heading_error, speed, "
                              "junction_distance, lead_distance, lead_relative_speed, curvature_ahead, light_red, "
-                             "target_speed)"),
+                             "target_speed, path_lateral_5m, path_lateral_10m, path_lateral_15m, path_lateral_20m)"),
     ("aux_labels=[speed,speed]", "aux_labels: names 'speed' twice"),
 ])
 def test_a_head_the_data_cannot_train_is_refused_before_any_work(folder, tmp_path, capsys, item, message):
@@ -54,6 +55,21 @@ def test_a_head_the_data_cannot_train_is_refused_before_any_work(folder, tmp_pat
     first = sorted((folder / "episodes").glob("*.h5"))[0]
     assert capsys.readouterr().err.strip() == "drivesim-pretrain: error: " + message.format(ep=first)
     assert not (out / "bc.pt").exists()
+
+
+def test_the_path_heads_train_on_expert_episodes_and_a_dagger_episode_is_refused_naming_why(tmp_path, capsys):
+    data = synthetic_folder(tmp_path / "data", [("random:0", seed) for seed in range(3)])
+    assert _bc(data, tmp_path / "path", "aux_labels=[lateral_error,path_lateral_10m]") == 0
+    assert load_bc_model(tmp_path / "path" / "bc.pt")[0].aux_labels == ("lateral_error", "path_lateral_10m")
+    first = sorted((data / "episodes").glob("*.h5"))[0]
+    ep = read_episode(first)
+    write_episode(first, ep["obs"], {k: ep[k] for k in ("action", "applied_action", "noisy", "reward")},
+                  {k: v for k, v in ep["labels"].items() if not k.startswith("path_")},
+                  {**ep["meta"], "driver": "runs/bc.pt", "expert_driven_fraction": 0.5})
+    capsys.readouterr()
+    assert _bc(data, tmp_path / "bad", "aux_labels=[path_lateral_10m]") == 2
+    assert f"aux_labels: {first} has no 'path_lateral_10m' (a path label: only episodes the expert drove " \
+           "throughout" in capsys.readouterr().err
 
 
 def test_mixed_data_keeps_the_labels_every_episode_records(folder):
