@@ -27,6 +27,8 @@ SIGNED_STEER = 0.1  # |expert steering| above it: a frame whose steering sign is
 SIGNED_PEDAL = 0.2  # |expert pedal| above it: a frame whose pedal sign is counted; below -it, braking
 STANDSTILL_SPEED = 0.5  # m/s: below it with the expert's pedal down, a standing start
 TURNS = tuple(COMMANDS.index(c) for c in ("left", "right"))
+#: the path head the probe reads (a bend 15 m ahead: where the expert has begun to steer)
+PATH_PROBED = "path_lateral_15m"
 #: where the magnitude ratios mean something (on straight road both magnitudes are near zero)
 RATIO_SITUATIONS = ("follow, bend", "follow, hard steering", "turn")
 
@@ -69,7 +71,8 @@ def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
     steering, in :data:`RATIO_SITUATIONS`), steer_sign (share of the frames steering harder than
     :data:`SIGNED_STEER` whose sign is the expert's), pedal_sign (the same for the pedal beyond
     :data:`SIGNED_PEDAL`: braking when the expert brakes, pulling away when it does), and per aux
-    label its MAE, with curvature_ratio as steer_ratio for the curvature ahead}."""
+    label its MAE, with curvature_ratio and path_ratio as steer_ratio for the curvature ahead and
+    the path 15 m ahead}."""
     action = ds.action.numpy()
     labels = {k: v.numpy() for k, v in ds.labels.items()}
     predicted, aux = predictions(model, ds)
@@ -89,6 +92,8 @@ def probe(model: DrivingModel, ds: DrivingDataset) -> dict[str, dict[str, Any]]:
                 row[f"{k}_mae"] = float(np.abs(v[mask] - labels[k][mask]).mean())
             if "curvature_ahead" in aux and name in RATIO_SITUATIONS:
                 row["curvature_ratio"] = _ratio(aux["curvature_ahead"][mask], labels["curvature_ahead"][mask])
+            if PATH_PROBED in aux and name in RATIO_SITUATIONS:
+                row["path_ratio"] = _ratio(aux[PATH_PROBED][mask], labels[PATH_PROBED][mask])
         out[name] = row
     return out
 
@@ -100,6 +105,8 @@ COLUMNS = (("frames", "frames", "{}"), ("steer_mae", "steer MAE", "{:.3f}"),
            ("curvature_ahead_mae", "curvature MAE (1/m)", "{:.4f}"),
            ("curvature_ratio", "curvature ratio (predicted / true)", "{:.2f}"),
            ("lateral_error_mae", "lateral MAE (m)", "{:.3f}"), ("heading_error_mae", "heading MAE (rad)", "{:.3f}"),
+           (f"{PATH_PROBED}_mae", "path at 15 m MAE (m)", "{:.2f}"),
+           ("path_ratio", "path at 15 m ratio (predicted / true)", "{:.2f}"),
            ("light_red_mae", "red-light MAE", "{:.2f}"))
 
 

@@ -92,3 +92,30 @@ def test_the_command_probes_own_validation_and_given_data(probed, tmp_path, caps
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--data: 'no-label' is not LABEL=DIR" in err
     assert main([str(root / "episodes" / "ep0.h5"), "--data", f"x={root}"]) == 2
+
+
+def test_the_probe_reads_the_path_head_against_the_derived_path(tmp_path):
+    """An expert episode with speed and steering in its state has the path labels; the probe's path
+    ratio on a bend is the head's mean magnitude over the label's."""
+    from tests.policies.helpers import COMMAND_LAYOUT
+
+    (tmp_path / "episodes").mkdir()
+    ep = synthetic_episode(np.random.default_rng(1), len(SITUATION_OF))
+    ep["labels"]["curvature_ahead"] = np.full(len(SITUATION_OF), 2 * BEND_CURVATURE, np.float32)
+    ep["labels"]["command"] = np.zeros(len(SITUATION_OF), np.int64)
+    ep["obs"]["state"][:, 0] = 5.0  # a steady left-hand circle: speed and wheel angle in the state
+    ep["obs"]["state"][:, 1] = 0.1
+    write_episode(tmp_path / "episodes" / "ep0.h5", ep["obs"], ep["arrays"], ep["labels"],
+                  {"task": "DriveSim-Navigate-v0", "town": "random:2000900", "start": "random", "seed": 0,
+                   "steps": len(SITUATION_OF), "state_layout": COMMAND_LAYOUT})
+    ds = DrivingDataset(select_episodes(tmp_path))
+    torch.manual_seed(0)
+    model = DrivingModel(ds.obs_spec(), PolicyConfig(**TINY_BC_POLICY), aux_labels=("path_lateral_15m",),
+                         label_stats={"path_lateral_15m": (1.0, 2.0)})
+    out = probe(model, ds)
+    _, aux = predictions(model, ds)
+    label = ds.labels["path_lateral_15m"].numpy()
+    assert label[0] > 1.0  # 15 m into a circle of radius 27 m, about 4 m to the left
+    assert out["follow, bend"]["path_ratio"] == pytest.approx(
+        float(np.abs(aux["path_lateral_15m"]).mean() / np.abs(label).mean()), rel=1e-4)
+    assert "path_lateral_15m_mae" in out["all"] and "path_ratio" not in out["all"]
