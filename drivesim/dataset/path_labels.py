@@ -47,17 +47,20 @@ def vehicle_of(meta: Mapping[str, Any]) -> tuple[float, float]:
 
 def ego_poses(speed: np.ndarray, steering: np.ndarray, dt: float, wheelbase: float) -> np.ndarray:
     """(T, 3) ``x, y, yaw`` of the rear axle at each recorded step, from step 0's pose: each step's
-    arc integrated as the vehicle model does (the mean of the two speeds, the later wheel angle)."""
-    v = np.asarray(speed, np.float64)
-    delta = np.asarray(steering, np.float64)
-    dist = 0.5 * (v[:-1] + v[1:]) * dt
-    dyaw = dist * np.tan(delta[1:]) / wheelbase
-    yaw0 = np.concatenate([[0.0], np.cumsum(dyaw)])[:-1]
-    chord = dist * np.sinc(0.5 * dyaw / math.pi)
-    heading = yaw0 + 0.5 * dyaw
+    arc as the vehicle model drives it (:func:`~drivesim.world.vehicle.arc` of the mean of the two
+    speeds at the later wheel angle)."""
+    import torch
+
+    from drivesim.world.vehicle import arc
+
+    v = torch.as_tensor(np.asarray(speed, np.float64))
+    dyaw, chord = arc(0.5 * (v[:-1] + v[1:]) * dt, torch.as_tensor(np.asarray(steering, np.float64))[1:], wheelbase)
+    dyaw, chord = dyaw.numpy(), chord.numpy()
+    yaw = np.concatenate([[0.0], np.cumsum(dyaw)])
+    heading = yaw[:-1] + 0.5 * dyaw
     x = np.concatenate([[0.0], np.cumsum(chord * np.cos(heading))])
     y = np.concatenate([[0.0], np.cumsum(chord * np.sin(heading))])
-    return np.stack([x, y, np.concatenate([[0.0], np.cumsum(dyaw)])], axis=1)
+    return np.stack([x, y, yaw], axis=1)
 
 
 def path_lateral(poses: np.ndarray, distances: Sequence[float] = PATH_DISTANCES) -> np.ndarray:

@@ -70,6 +70,14 @@ def least_braking(pedal: torch.Tensor, speed: torch.Tensor, cfg: VehicleConfig) 
     return torch.where(pedal < 0.0, torch.maximum(pedal, stopping), pedal)
 
 
+def arc(dist: torch.Tensor, steer: torch.Tensor, wheelbase: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(yaw change, chord)`` of the rear axle driving ``dist`` at wheel angle ``steer``: the exact
+    arc, whose chord 2R sin(dyaw/2) = dist * sinc(dyaw/2) lies along the heading at its middle
+    (torch.sinc is sin(pi x) / (pi x), finite at 0: the straight line)."""
+    dyaw = dist * torch.tan(steer) / wheelbase
+    return dyaw, dist * torch.sinc(0.5 * dyaw / math.pi)
+
+
 class VehicleModel:
     """State (B, 6) = [x, y, yaw, speed, steer, accel] on ``device``; :meth:`step` advances
     all envs by ``cfg.dt`` for a (B, 2) action already in [-1, 1]."""
@@ -100,13 +108,9 @@ class VehicleModel:
         v0 = s[:, SPEED]
         v1 = (v0 + accel_cmd * c.dt).clamp(0.0, c.max_speed)
         dist = 0.5 * (v0 + v1) * c.dt  # exact for constant acceleration
-        dyaw = dist * torch.tan(steer) / c.wheelbase
+        dyaw, chord = arc(dist, steer, c.wheelbase)
         yaw0 = s[:, YAW]
-        # Exact arc: chord length 2R sin(dyaw/2) = dist * sinc(dyaw/2) along heading yaw0 + dyaw/2
-        # (torch.sinc is sin(pi x) / (pi x), finite at 0: the straight line)
-        half = 0.5 * dyaw
-        chord = dist * torch.sinc(half / math.pi)
-        heading = yaw0 + half
+        heading = yaw0 + 0.5 * dyaw
         new = torch.stack([
             s[:, X] + chord * torch.cos(heading),
             s[:, Y] + chord * torch.sin(heading),
