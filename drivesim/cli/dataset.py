@@ -6,9 +6,13 @@
     drivesim-render dataset navigate_diverse random_towns=4 --out data/nav  # a shipped config
     drivesim-render dataset navigate_diverse --out /shared/nav --backend ray --address auto
     drivesim-render dataset driver.policy=runs/bc/bc.pt driver.expert_probability=0.3 "seeds=[2,3]" --out data/lk_dagger1
+    drivesim-render dataset driver.policy=runs/bc/bc.pt driver.mixing=takeover driver.expert_probability=0 \
+        driver.takeover.lateral_m=1.0 "seeds=[2,3]" --out data/lk_takeover1
 
 With ``driver.policy`` (a ``bc.pt`` or a SAC checkpoint / run directory) that policy drives,
-mixed per step with the expert, and the expert labels every frame (DAgger): train the next BC
+mixed per step with the expert (or, ``driver.mixing=takeover``, until it strays from the lane,
+speeds past the expert's target or stalls, when the expert takes over for
+``driver.takeover.hold_steps``), and the expert labels every frame (DAgger): train the next BC
 on the old and the new folders together (``drivesim-pretrain --data A B``).
 
 Tasks × towns × starts × seeds episodes, one HDF5 shard each under ``<out>/episodes/``, with

@@ -30,7 +30,20 @@ def dataset_summary(root: str | Path) -> dict[str, Any]:
             "state_layout": metas[0]["state_layout"] if metas else [],
             "commands": dict(sum((Counter(m.get("command_counts", {})) for m in metas), Counter())),
             "weathers": dict(Counter(weather_kind(m.get("weather", "unrecorded")) for m in metas)),
-            "traffic_densities": dict(Counter(_density(m) for m in metas))}
+            "traffic_densities": dict(Counter(_density(m) for m in metas)),
+            "takeovers": _takeovers(metas)}
+
+
+def _takeovers(metas: list[dict[str, Any]]) -> dict[str, float] | None:
+    """Expert takeovers of a ``takeover``-mixed DAgger collection, per km of route driven and by
+    cause (None: no episode was mixed so)."""
+    taken = [m for m in metas if m.get("mixing") == "takeover"]
+    if not taken:
+        return None
+    km = sum(m["route_length_m"] * m["route_completion"] for m in taken) / 1000.0
+    total = sum(m["takeovers"] for m in taken)
+    causes = {k.removeprefix("takeovers_"): sum(m[k] for m in taken) for k in taken[0] if k.startswith("takeovers_")}
+    return {"total": total, "per_km": total / km if km else 0.0, **causes}
 
 
 def _density(meta: dict[str, Any]) -> str:
@@ -82,6 +95,9 @@ def write_card(root: str | Path, wall_seconds: float, new_episodes: list[Path]) 
              f"| frames per command | {_shares(card['commands'])} |",
              f"| episodes per weather | {_shares(card['weathers'])} |",
              f"| episodes per traffic density | {_shares(card.get('traffic_densities', {}))} |",
+             *([f"| expert takeovers | {card['takeovers']['total']} ({card['takeovers']['per_km']:.1f}/km; "
+                + ", ".join(f"{k} {v}" for k, v in card["takeovers"].items() if k not in ("total", "per_km")) + ") |"]
+               if card.get("takeovers") else []),
              *(["| **privileged** | the state holds the route waypoints: data for a privileged baseline |"]
                if any(n.startswith("waypoint") for n in card["state_layout"]) else []), "",
              "Config: `dataset.yaml`. Shard layout: `drivesim/dataset/shards.py`."]

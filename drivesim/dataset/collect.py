@@ -4,9 +4,11 @@ the label, one shard per episode (:mod:`drivesim.dataset.shards`).
 
 With ``driver.policy`` set, a learned policy drives instead and the expert only labels (DAgger,
 Ross et al. 2011): each step the expert's action is executed with ``driver.expert_probability``
-(DAgger's beta), the policy's otherwise, so the data holds the states the policy itself reaches,
-each with the expert's clean action. The policy is loaded by a ``driver_loader`` the caller
-passes (drivesim does not import the learning code).
+(DAgger's beta), the policy's otherwise, or (``driver.mixing: takeover``) the policy drives
+until it strays and the expert takes over for a while (:mod:`drivesim.dataset.mixing`), so the
+data holds the states the policy itself reaches, each with the expert's clean action. The
+policy is loaded by a ``driver_loader`` the caller passes (drivesim does not import the
+learning code).
 
 Parallel over spawned processes (one (task, town, start) cell per task, its env built once);
 resumable: episodes whose shard exists are skipped, so an interrupted collection continues
@@ -26,6 +28,7 @@ import numpy as np
 import yaml
 
 from drivesim.dataset.backends import run_cells
+from drivesim.dataset.mixing import MIXINGS, DriverMixer, TakeoverConfig
 from drivesim.dataset.noise import BurstNoise, NoiseConfig
 from drivesim.dataset.shards import SUFFIX, list_episodes, remove_partial, write_episode
 from scenes.configtools import config_error, deep_update, from_dict, require, to_plain
@@ -46,14 +49,20 @@ DriverLoader = Callable[[str], Callable[[Any, Any], Any]]
 @dataclass
 class DriverConfig:
     """Who drives while the expert labels: the expert itself (``policy`` empty), or a policy file
-    (``drivesim-pretrain``'s ``bc.pt``) mixed per step with the expert (DAgger)."""
+    (``drivesim-pretrain``'s ``bc.pt``) mixed with the expert (DAgger) by ``mixing``: ``step``
+    (the expert executes a step with ``expert_probability``) or ``takeover`` (the expert takes
+    the car when ``takeover``'s conditions call it in, and with ``expert_probability`` outside)."""
 
     policy: str = ""
     expert_probability: float = 0.5  # DAgger's beta: the chance per step that the expert's action is executed
+    mixing: str = "step"
+    takeover: TakeoverConfig = field(default_factory=TakeoverConfig)
 
     def validate(self, prefix: str = "driver") -> None:
         require(0.0 <= self.expert_probability <= 1.0, f"{prefix}.expert_probability",
                 f"must be in [0, 1], got {self.expert_probability}")
+        require(self.mixing in MIXINGS, f"{prefix}.mixing", f"must be one of {', '.join(MIXINGS)}, got {self.mixing!r}")
+        self.takeover.validate(f"{prefix}.takeover")
 
 
 @dataclass
@@ -187,7 +196,7 @@ def _numpy_obs(obs: Any, compact: np.dtype) -> dict[str, np.ndarray]:
 def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, int],
                        driver: Callable[[Any, Any], Any] | None = None) -> dict[str, Any]:
     """One noise-injected episode in ``env`` (num_envs 1), labelled by the expert and driven by it
-    or, per step with ``1 - cfg.driver.expert_probability``, by ``driver``: the arrays of its shard."""
+    or, where ``cfg.driver``'s mixing lets it, by ``driver``: the arrays of its shard."""
     import torch
 
     from drivesim.dataset.labels import step_labels
@@ -197,7 +206,8 @@ def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, i
     base = env.unwrapped
     entropy = [seed, 0 if start == "random" else start, zlib.crc32(f"{task}/{town}".encode())]
     noise = BurstNoise(cfg.noise, np.random.SeedSequence(entropy))
-    mixing = np.random.default_rng(np.random.SeedSequence(entropy + [1]))
+    mixer = DriverMixer(cfg.driver.mixing, cfg.driver.expert_probability, cfg.driver.takeover,
+                        np.random.default_rng(np.random.SeedSequence(entropy + [1])))
     compact = np.dtype(cfg.compact_float)
     t0 = time.time()
     obs, _ = env.reset(seed=seed)
@@ -211,7 +221,7 @@ def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, i
         labels.append({**{k: v[0].cpu().numpy() for k, v in step_labels(base).items()},
                        "target_speed": target_speed[0].float().cpu().numpy()})
         drive = action
-        expert_drives = driver is None or mixing.random() < cfg.driver.expert_probability
+        expert_drives = driver is None or mixer.expert_drives(labels[-1])
         if not expert_drives:
             with torch.no_grad():
                 drive = driver(obs, env).to(action.device, action.dtype).reshape(action.shape)
@@ -239,6 +249,7 @@ def run_expert_episode(env: Any, cfg: DatasetConfig, key: tuple[str, str, int, i
             "traffic_density": cfg.density_of(town, seed),
             "state_layout": base.sensor_cfg.state.layout() if base.sensor_cfg.state.enabled else [],
             "route_length_m": float(base.route.length[0]), "command_counts": _command_counts(labels),
+            **({"mixing": cfg.driver.mixing, **mixer.summary()} if driver is not None else {}),
             "vehicle": {"dt": float(base.vehicle_cfg.dt), "wheelbase": float(base.vehicle_cfg.wheelbase)}}
     return {"obs": {k: np.stack([f[k] for f in frames]) for k in frames[0]},
             "arrays": {"action": np.stack(clean).astype(np.float32), "applied_action": np.stack(applied).astype(np.float32),

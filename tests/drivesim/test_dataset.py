@@ -202,6 +202,32 @@ def test_dagger_collection_labels_the_drivers_states_with_the_expert(tmp_path):
     assert np.abs(ep["action"][~by_expert, 0] - 0.6).mean() > 0.1  # the expert steers against the weave
 
 
+@pytest.mark.slow
+def test_takeover_mixing_lets_the_driver_stray_to_the_threshold_and_the_expert_bring_it_back(tmp_path):
+    """``mixing: takeover`` with beta 0: the weaving driver executes every step it is not taken
+    over, and only at states within the thresholds; the expert drives ``hold_steps`` after each
+    takeover; the shard and the card count them."""
+    takeover = {"lateral_m": 0.4, "heading_rad": 0.2, "hold_steps": 8}
+    cfg = tiny_config(noise={"probability": 0.0}, max_episode_steps=120,
+                      driver={"policy": "weaver", "expert_probability": 0.0, "mixing": "takeover", "takeover": takeover})
+    card = collect(tmp_path, cfg, workers=1, show_progress=False, driver_loader=weaving_driver)
+    ep = read_episode(list_episodes(tmp_path)[0])
+    by_expert, meta = ep["expert_driven"], ep["meta"]
+    assert meta["mixing"] == "takeover" and meta["takeovers"] >= 2, meta
+    assert meta["takeovers"] == sum(meta[f"takeovers_{k}"] for k in ("lateral", "heading", "overspeed", "stall"))
+    assert 0.05 < by_expert.mean() < 0.95
+    driver = ~by_expert
+    assert np.allclose(ep["applied_action"][driver], [0.6, 0.5])
+    assert np.all(np.abs(ep["labels"]["lateral_error"][driver]) <= 0.4)
+    assert np.all(np.abs(ep["labels"]["heading_error"][driver]) <= 0.2)
+    starts = np.flatnonzero(by_expert & ~np.r_[False, by_expert[:-1]])
+    for s in starts:  # every run of expert steps is whole holds (a car still off is taken over again)
+        run = np.argmax(~by_expert[s:]) if not by_expert[s:].all() else len(by_expert) - s
+        assert run % 8 == 0 or s + run == len(by_expert), (s, run)
+    assert card["takeovers"]["total"] == meta["takeovers"]
+    assert "| expert takeovers |" in (tmp_path / "card.md").read_text()
+
+
 def test_dagger_driver_config_is_checked():
     with pytest.raises(ValueError, match="driver.expert_probability"):
         dataset_config({"driver": {"policy": "x.pt", "expert_probability": 1.5}})
