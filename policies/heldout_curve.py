@@ -21,6 +21,8 @@ import yaml
 
 #: a point's cell table, once written, marks it done
 POINT_STEM = "step_{:09d}"
+#: the baselines' cell tables, ``<out>/baselines/<name>.csv``
+BASELINE_DIR = "baselines"
 
 
 @dataclass(frozen=True)
@@ -139,17 +141,36 @@ def point_file(out: Path, run: Run, c: Checkpoint) -> Path:
 def drive_point(run: Run, c: Checkpoint, grid: Grid, out: Path, workers: int, show_progress: bool) -> Path:
     """Drive one checkpoint over the grid and write its tables; the CSV lands last, atomically, so a
     point killed mid-way is driven again on the next call."""
+    return _drive(run.label, str(c.path), grid, point_file(out, run, c), workers, show_progress)
+
+
+def baseline_file(out: Path, name: str) -> Path:
+    return out / BASELINE_DIR / f"{name}.csv"
+
+
+def baseline_names(run: Run) -> list[str]:
+    """The run's ``eval.baselines`` (``drivesim-train``'s default: random and expert)."""
+    return [str(b) for b in (run.config.get("eval") or {}).get("baselines", ())]
+
+
+def drive_baseline(name: str, grid: Grid, out: Path, workers: int, show_progress: bool) -> Path:
+    """Drive a baseline (``expert``, ``random``) once over the grid, its step cap included: the
+    expert's row is the ceiling a run's points can reach on this grid."""
+    return _drive(name, name, grid, baseline_file(out, name), workers, show_progress)
+
+
+def _drive(label: str, spec_text: str, grid: Grid, target: Path, workers: int, show_progress: bool) -> Path:
     from drivesim.evaluation import evaluate_policies, write_tables
     from policies.evaluation import resolve_policy
 
-    spec = resolve_policy(str(c.path), "cpu", grid.seed)
+    spec = resolve_policy(spec_text, "cpu", grid.seed)
     kwargs = {"max_episode_steps": grid.max_episode_steps} if grid.max_episode_steps else {}
-    results = evaluate_policies({run.label: spec}, grid.env_id, list(grid.towns), list(grid.starts), grid.episodes,
+    results = evaluate_policies({label: spec}, grid.env_id, list(grid.towns), list(grid.starts), grid.episodes,
                                 kwargs, grid.seed, show_progress=show_progress, workers=workers)
     expected = len(grid.towns) * len(grid.starts) * grid.episodes
-    if len(results.get(run.label, [])) < expected:
-        raise CurveError(f"{c.path}: drove {len(results.get(run.label, []))} of {expected} episodes (error above)")
-    target = point_file(out, run, c)
+    if len(results.get(label, [])) < expected:
+        raise CurveError(f"{spec_text}: drove {len(results.get(label, []))} of {expected} episodes (error above)")
+    target.parent.mkdir(parents=True, exist_ok=True)
     md, csv = write_tables(results, list(grid.towns), list(grid.starts), target.with_suffix(".partial"))
     os.replace(md, target.with_suffix(".md"))
     os.replace(csv, target)

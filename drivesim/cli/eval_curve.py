@@ -9,7 +9,9 @@ checkpoints at or past every ``--every`` env steps, and its newest; each is driv
 It resumes: a point already tabled is not driven again, so a curve can be driven in chunks while a
 run still trains. Then ``curve.md``, ``curve.csv`` and ``curve.png``: each run's points, and the
 finished runs together ("k of n runs reach --target"); a run short of its budget is drawn dashed
-and never counted. A town the run trained or was selected on is refused (``--allow-seen`` to
+and never counted. The baselines (``--baselines``; default the run's ``eval.baselines``) are driven
+once on the same grid, step cap included, and tabled beside the points: the expert's row is the
+most a point can reach there. A town the run trained or was selected on is refused (``--allow-seen`` to
 drive it anyway, reported so).
 """
 from __future__ import annotations
@@ -19,6 +21,7 @@ import sys
 from pathlib import Path
 
 from drivesim.cli.program import program_parser, start_or_random
+from policies.heldout_curve import BASELINE_DIR
 
 PROG = "drivesim-eval curve"
 
@@ -29,6 +32,8 @@ def _labelled(item: str) -> tuple[str, str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from policies.evaluation import BASELINES
+
     p = program_parser(PROG, __doc__)
     p.add_argument("runs", nargs="+", metavar="RUN", help="a drivesim-train run directory, or label=directory")
     p.add_argument("--every", type=int, default=None, help="env steps between points (default: every checkpoint)")
@@ -38,6 +43,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0, help="traffic seed of each cell's first episode")
     p.add_argument("--max-episode-steps", type=int, default=None, help="default: the run's eval.max_episode_steps")
     p.add_argument("--target", type=float, default=0.8, help="the route completion the summary counts runs reaching")
+    p.add_argument("--baselines", nargs="*", choices=BASELINES, default=None,
+                   help="driven once on the same grid (default: the first run's eval.baselines; none: give it empty)")
     p.add_argument("--workers", type=int, default=1, help="cells run in this many processes (one core each)")
     p.add_argument("--out", required=True, help="folder: the points, curve.md, curve.csv, curve.png, curve.json")
     p.add_argument("--tables-only", action="store_true", help="drive nothing: rewrite the tables from the points")
@@ -54,6 +61,8 @@ def main(argv: list[str] | None = None) -> int:
     labels = [label for label, _ in labelled]
     if len(set(labels)) < len(labels):
         p.error(f"two runs share a label ({', '.join(labels)}); name them label=directory")
+    if BASELINE_DIR in labels:
+        p.error(f"a run may not be labelled {BASELINE_DIR!r} (the baselines' folder); name it label=directory")
     from drivesim.cli.output_paths import require_writable
 
     out = Path(args.out)
@@ -68,6 +77,7 @@ def _run(args: argparse.Namespace, labelled: list[tuple[str, str]], out: Path) -
     from drivesim.evaluation import curve_report
     from drivesim.evaluation.rollout import EvaluationInterrupted, check_env_id, check_grid
     from policies import heldout_curve as hc
+    from policies.evaluation import BASELINES
     from policies.rl.checkpoint import CheckpointError
 
     torch.set_num_threads(1)
@@ -89,13 +99,29 @@ def _run(args: argparse.Namespace, labelled: list[tuple[str, str]], out: Path) -
                     raise hc.CurveError(f"run {label} trained or was selected on {', '.join(towns)} (or records "
                                         "nothing): not held out; --allow-seen to drive them anyway")
         hc.start_record(out, grid, runs)
+        baselines = hc.baseline_names(runs[0]) if args.baselines is None else list(args.baselines)
+        unknown = [b for b in baselines if b not in BASELINES]
+        if unknown:
+            raise hc.CurveError(f"{runs[0].directory}: eval.baselines names {', '.join(unknown)}; "
+                                f"a curve's baselines are {', '.join(BASELINES)}")
     except (ValueError, OSError) as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
+    code = 0
+    for name in baselines if not args.tables_only else []:
+        if hc.baseline_file(out, name).is_file():
+            continue
+        try:
+            print(f"{name}: {hc.drive_baseline(name, grid, out, args.workers, not args.no_progress)}", flush=True)
+        except EvaluationInterrupted:
+            print(f"\n{PROG}: interrupted: the points tabled so far stand; run it again to go on", file=sys.stderr)
+            return 130
+        except ValueError as e:
+            print(f"{PROG}: baseline {name}: {e}", file=sys.stderr)
+            code = 1
     todo = _points_left(runs, args.every, out) if not args.tables_only else []
     print(f"{PROG}: {len(todo)} point(s) to drive on {len(grid.towns)} town(s) x {len(grid.starts)} start(s) x "
           f"{grid.episodes} episode(s); points in {out}", flush=True)
-    code = 0
     for run, c in todo:
         try:
             path = hc.drive_point(run, c, grid, out, args.workers, not args.no_progress)

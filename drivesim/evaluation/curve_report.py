@@ -17,18 +17,28 @@ METRICS = ("route_completion", "driving_score", "collision_free", "success")
 _STEP = re.compile(r"^step_(\d+)\.csv$")
 
 
+def _episode_means(path: Path) -> dict[str, float | int]:
+    """``episodes`` and the episode means of :data:`METRICS` of one cell table."""
+    cells = pd.read_csv(path)
+    n = cells["episodes"].sum()
+    return {"episodes": int(n), **{k: float((cells[k] * cells["episodes"]).sum() / max(n, 1)) for k in METRICS}}
+
+
 def run_points(folder: Path) -> pd.DataFrame:
     """One row per point of a run: ``env_steps``, ``episodes`` and the episode means of :data:`METRICS`."""
     rows = []
     for path in sorted(Path(folder).glob("step_*.csv")):
         m = _STEP.match(path.name)
-        if not m:
-            continue
-        cells = pd.read_csv(path)
-        n = cells["episodes"].sum()
-        rows.append({"env_steps": int(m.group(1)), "episodes": int(n),
-                     **{k: float((cells[k] * cells["episodes"]).sum() / max(n, 1)) for k in METRICS}})
+        if m:
+            rows.append({"env_steps": int(m.group(1)), **_episode_means(path)})
     return pd.DataFrame(rows, columns=["env_steps", "episodes", *METRICS])
+
+
+def baseline_rows(out: Path) -> pd.DataFrame:
+    """One row per baseline driven on the curve's grid (``<out>/baselines/<name>.csv``)."""
+    rows = [{"baseline": path.stem, **_episode_means(path)}
+            for path in sorted((Path(out) / "baselines").glob("*.csv"))]
+    return pd.DataFrame(rows, columns=["baseline", "episodes", *METRICS])
 
 
 def curve_frame(out: Path, finished: Mapping[str, bool]) -> pd.DataFrame:
@@ -67,9 +77,25 @@ def _pct(x: float) -> str:
     return f"{x:.1%}"
 
 
-def markdown(frame: pd.DataFrame, grid_text: str, target: float, budgets: Mapping[str, str]) -> str:
-    """Per run its points; then the finished runs together; unfinished runs named as such."""
-    lines = [f"# Held-out learning curve\n\n{grid_text}\n", "## Each run's points\n",
+def markdown(frame: pd.DataFrame, grid_text: str, target: float, budgets: Mapping[str, str],
+             baselines: pd.DataFrame | None = None) -> str:
+    """The baselines on the same grid; per run its points; then the finished runs together;
+    unfinished runs named as such."""
+    lines = [f"# Held-out learning curve\n\n{grid_text}\n"]
+    if baselines is not None and not baselines.empty:
+        lines += ["## Baselines on the same grid\n",
+                  "The same towns, starts, traffic seeds and step cap: what the expert completes here is the most",
+                  "a run's points can reach.\n",
+                  "| baseline | episodes | route completion | driving score | collision-free | success |",
+                  "|---|---:|---:|---:|---:|---:|",
+                  *(f"| {r.baseline} | {r.episodes} | {_pct(r.route_completion)} | {r.driving_score:.3f} | "
+                    f"{_pct(r.collision_free)} | {_pct(r.success)} |" for _, r in baselines.iterrows())]
+        expert = baselines[baselines["baseline"] == "expert"]
+        if not expert.empty and float(expert["route_completion"].iloc[0]) < target:
+            lines += ["", f"**The expert completes {_pct(float(expert['route_completion'].iloc[0]))} here, below the "
+                      f"{target:.0%} target**: the grid (its step cap, most likely) bounds every run below it."]
+        lines.append("")
+    lines += ["## Each run's points\n",
              "| run | env steps | episodes | route completion | driving score | collision-free | success |",
              "|---|---:|---:|---:|---:|---:|---:|"]
     for _, r in frame.sort_values(["run", "env_steps"], kind="stable").iterrows():
@@ -95,9 +121,9 @@ def markdown(frame: pd.DataFrame, grid_text: str, target: float, budgets: Mappin
     return "\n".join(lines) + "\n"
 
 
-def plot(frame: pd.DataFrame, path: Path, target: float, title: str) -> Path:
+def plot(frame: pd.DataFrame, path: Path, target: float, title: str, baselines: pd.DataFrame | None = None) -> Path:
     """Route completion and driving score against env steps: a line per run (dashed: unfinished),
-    the finished runs' mean in black."""
+    the finished runs' mean in black, each baseline a horizontal line."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -113,6 +139,9 @@ def plot(frame: pd.DataFrame, path: Path, target: float, title: str) -> Path:
         summary = across_runs(frame, metric, target)
         if not summary.empty:
             ax.plot(summary["env_steps"], summary["mean"], color="black", lw=2, label="mean (finished)")
+        for _, b in (baselines if baselines is not None else pd.DataFrame()).iterrows():
+            ax.axhline(b[metric], color="tab:green" if b.baseline == "expert" else "tab:red", lw=1.0, ls="-.",
+                       label=f"{b.baseline} (same grid)")
         if metric == "route_completion":
             ax.axhline(target, color="grey", lw=0.8, ls=":")
         ax.set_xlabel("env steps")
@@ -130,14 +159,16 @@ def plot(frame: pd.DataFrame, path: Path, target: float, title: str) -> Path:
 def write_curve(out: Path, finished: Mapping[str, bool], grid_text: str, target: float,
                 budgets: Mapping[str, str]) -> tuple[Path, Path, Path | None]:
     """``curve.csv`` (every run), ``<run>/curve.csv`` (each run's, the shape a grid's ``curve:``
-    reads), ``curve.md`` and ``curve.png`` (None without points)."""
+    reads), ``curve.md`` and ``curve.png`` (None without points), with the baselines driven
+    into ``<out>/baselines/``."""
     frame = curve_frame(out, finished)
     frame.to_csv(out / "curve.csv", index=False)
     for label in finished:
         part = frame[frame["run"] == label].sort_values("env_steps")
         if (out / label).is_dir():
             part.to_csv(out / label / "curve.csv", index=False)
+    baselines = baseline_rows(out)
     md = out / "curve.md"
-    md.write_text(markdown(frame, grid_text, target, budgets))
-    png = plot(frame, out / "curve.png", target, grid_text) if not frame.empty else None
+    md.write_text(markdown(frame, grid_text, target, budgets, baselines))
+    png = plot(frame, out / "curve.png", target, grid_text, baselines) if not frame.empty else None
     return out / "curve.csv", md, png

@@ -43,6 +43,7 @@ def _fake_run(root: Path, name: str, trained_towns: list[str], steps: list[int],
 @pytest.mark.parametrize("argv, message", [
     (["--every", "0"], "--every must be >= 1"),
     (["--target", "1.5"], "--target must be in (0, 1]"),
+    (["--baselines", "bogus"], "--baselines: invalid choice: 'bogus'"),
 ])
 def test_bad_options_are_refused_in_one_line(tmp_path, capsys, argv, message):
     run = _fake_run(tmp_path, "r", ["random:0"], [10], 10)
@@ -73,6 +74,13 @@ def test_two_runs_with_one_name_need_labels(tmp_path, capsys):
     assert "two runs share a label" in capsys.readouterr().err
 
 
+def test_a_run_labelled_like_the_baselines_folder_is_refused(tmp_path, capsys):
+    run = _fake_run(tmp_path, "r", ["random:0"], [10], 10)
+    with pytest.raises(SystemExit) as stop:
+        eval_cli.main(["curve", f"baselines={run}", "--out", str(tmp_path / "o")])
+    assert stop.value.code == 2 and "may not be labelled 'baselines'" in capsys.readouterr().err
+
+
 def _point(folder: Path, steps: int, completions: list[float]) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     pd.DataFrame({"policy": "p", "town": "t", "start": range(1, len(completions) + 1), "episodes": 1,
@@ -95,6 +103,24 @@ def test_the_summary_counts_finished_runs_only_at_their_shared_steps(tmp_path):
     assert "| 20 | 2 | 80.0% | 70.0% | 90.0% | 1 of 2 |" in md
 
 
+def test_the_baselines_sit_beside_the_points_and_an_expert_below_target_is_called_out(tmp_path):
+    """The expert's row on the curve's own grid is the ceiling: when a step cap keeps it below the
+    target, the report says so (no run could reach the target there)."""
+    _point(tmp_path / "s0", 10, [0.2, 0.4])
+    (tmp_path / "baselines").mkdir()
+    for name, completions in (("expert", [0.7, 0.78]), ("random", [0.0, 0.1])):
+        _point(tmp_path / "tmp", 0, completions)
+        (tmp_path / "tmp" / "step_000000000.csv").rename(tmp_path / "baselines" / f"{name}.csv")
+    csv, md, png = curve_report.write_curve(tmp_path, {"s0": False}, "grid", 0.8, {"s0": "at 10 of 40 iterations"})
+    text = md.read_text()
+    assert "## Baselines on the same grid" in text and "| expert | 2 | 74.0% | 0.740 |" in text
+    assert "| random | 2 | 5.0% |" in text
+    assert "The expert completes 74.0% here, below the 80% target" in text
+    assert png is not None and png.stat().st_size > 1000
+    assert "below the" not in curve_report.markdown(curve_report.curve_frame(tmp_path, {"s0": False}), "grid", 0.7,
+                                                   {}, curve_report.baseline_rows(tmp_path))
+
+
 @pytest.mark.slow
 def test_a_tiny_run_driven_point_by_point_and_resumed(tmp_path, capsys):
     from drivesim.cli import train
@@ -108,17 +134,22 @@ def test_a_tiny_run_driven_point_by_point_and_resumed(tmp_path, capsys):
     assert train.main([str(tmp_path / "tiny.yaml"), "--run-dir", str(run), "--no-progress"]) == 0
     capsys.readouterr()
     # --every 8: the checkpoints at 8 and the newest (12) are the points; 4 is not
-    assert eval_cli.main(["curve", f"s0={run}", "--every", "8", "--out", str(out), "--no-progress"]) == 0
+    assert eval_cli.main(["curve", f"s0={run}", "--every", "8", "--baselines", "random", "--out", str(out),
+                          "--no-progress"]) == 0
     printed = capsys.readouterr().out
     assert "2 point(s) to drive on 1 town(s) x 1 start(s) x 1 episode(s)" in printed
+    random_row = out / "baselines" / "random.csv"
+    assert random_row.is_file() and "| random | 1 |" in (out / "curve.md").read_text()
+    driven_at = random_row.stat().st_mtime_ns
     assert sorted(p.name for p in (out / "s0").glob("step_*.csv")) == ["step_000000008.csv", "step_000000012.csv"]
     frame = pd.read_csv(out / "curve.csv")
     assert frame["env_steps"].tolist() == [8, 12] and frame["finished"].all() and (frame["episodes"] == 1).all()
     assert frame["route_completion"].between(0, 1).all()
     assert (out / "s0" / "curve.csv").is_file() and (out / "curve.png").stat().st_size > 1000
-    # again: nothing left to drive, the same tables
-    assert eval_cli.main(["curve", f"s0={run}", "--every", "8", "--out", str(out), "--no-progress"]) == 0
-    assert "0 point(s) to drive" in capsys.readouterr().out
+    # again: nothing left to drive (the baseline neither), the same tables
+    assert eval_cli.main(["curve", f"s0={run}", "--every", "8", "--baselines", "random", "--out", str(out),
+                          "--no-progress"]) == 0
+    assert "0 point(s) to drive" in capsys.readouterr().out and random_row.stat().st_mtime_ns == driven_at
     assert pd.read_csv(out / "curve.csv").equals(frame)
     # another grid in the same --out is refused, naming it
     assert eval_cli.main(["curve", f"s0={run}", "--towns", "Town03", "--out", str(out)]) == 2

@@ -69,5 +69,8 @@ eval:
   towns: ["random:2000000", "random:2000001", "random:2000002", "random:2000003"]  # validation split
   starts: [1, 2, 3, 4]
   episodes: 1
-  max_episode_steps: 1000
+  # LaneKeep's own truncation: training episodes stop at 1000 steps (more resets per env step), but
+  # the held-out routes are longer than the expert drives in 1000, so a shorter cap would bound
+  # route completion below the target for every policy (the curve's expert row shows the ceiling)
+  max_episode_steps: 3000
   baselines: [random, expert]
