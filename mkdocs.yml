@@ -96,6 +96,7 @@ nav:
       - Table 8 (Follow): results/table8_follow.md
       - Held-out benchmark: results/benchmark_suite.md
       - Driving unseen towns, pilots: results/heldout_driver_pilots.md
+      - SAC over a frozen encoder, references: results/sac_frozen_references.md
       - Navigate, expert and random: results/navigate_expert_random.md
       - Expert and random, LaneKeep and Follow: results/expert_random_tasks.md
       - Archive (superseded): results/archive/index.md
