@@ -160,8 +160,10 @@ def test_the_shipped_grids_load_and_their_steps_parse(tmp_path):
                 elif command[0] == "drivesim.cli.train":
                     items = [f"train.policy.pretrained={made}" if a.startswith("train.policy.pretrained=") else a
                              for a in items if not a.startswith("train.prior_data.paths=")]
+                    # the prior data is made on the way: none stands in, and with it no mix of it
                     build_config(resolve_config_path(command[1]), [*items, "train.prior_data.paths=[]",
-                                                                    "train.prior_data.critic_updates=0"])
+                                                                    "train.prior_data.critic_updates=0",
+                                                                    "train.prior_data.mix=0"])
 
 
 def test_prepare_steps_run_once_before_the_runs_and_stop_the_grid_when_they_fail(tmp_path):
