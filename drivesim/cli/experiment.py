@@ -7,11 +7,15 @@ and write its tables: intervals where the seeds allow them, paired tests, proven
     drivesim-experiment run GRID.yaml --backend ray --address auto   # each run a Ray task
     drivesim-experiment status GRID.yaml               # done / running / left / failed, ETA
     drivesim-experiment report GRID.yaml --out runs/reports   # runs/reports/<grid name>.md, ...
+    drivesim-experiment rebuild GRID.yaml --at-pin     # make lost models again, checked against the ledger
 
 GRID is a YAML file or a shipped grid's name (``drivesim/experiments/grids``); see
 ``drivesim/experiments/config.py`` for its keys. A killed grid continues where it stopped when run
 again: finished steps are never redone, a failed step is retried (``retries``), and a run that
 still fails is reported with its log while the others go on (the next ``run`` tries it again).
+``rebuild`` (``--runs variant/seed<k> ...``, default every recorded run) runs a finished run's
+training steps again where its run directory was lost, on the pinned code, and fails unless each
+model its evaluation read comes out with the digest the ledger recorded.
 """
 from __future__ import annotations
 
@@ -65,6 +69,55 @@ def _absent_model(grid) -> str | None:
     return None
 
 
+def _pinned_grid(grid, grid_arg: str):
+    """The pinned commit's worktree and the grid as that commit ships it (a shipped grid's file
+    may have changed since), keeping the workers asked for here."""
+    from drivesim.experiments.config import load_grid
+    from drivesim.experiments.provenance import pinned_checkout
+
+    code_dir = pinned_checkout(grid.results_dir, Path("runs/code"))
+    if not Path(grid_arg).is_file():
+        workers = grid.workers
+        grid = load_grid(next(p for p in (code_dir / d / f"{grid.name}.yaml" for d in GRID_DIRS) if p.is_file()))
+        grid.workers = workers
+    return code_dir, grid
+
+
+def _rebuild(grid, args) -> int:
+    """``rebuild``: each chosen run's models made again and checked against the ledger's digests."""
+    from drivesim.experiments.provenance import ProvenanceError, code_state, read_pin, same_code
+    from drivesim.experiments.rebuild import rebuild_run, to_rebuild
+    from drivesim.experiments.runner import STOP, output_dirs, stop
+
+    try:
+        runs = to_rebuild(grid, args.runs)
+        code_dir = None
+        if args.at_pin:
+            code_dir, grid = _pinned_grid(grid, args.grid)
+        elif not args.allow_other_code:
+            pinned = read_pin(grid.results_dir)
+            if pinned is None or not same_code(pinned, code_state(output_dirs(grid), None)):
+                raise ProvenanceError(f"{grid.name}: this checkout is not the grid's pinned code; pass --at-pin "
+                                      "(the digests can only match on the code that made them)")
+    except (ValueError, RuntimeError) as e:
+        print(f"drivesim-experiment: error: {e}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGTERM, lambda signum, frame: stop(signum))
+    bad = 0
+    for run in runs:
+        if STOP.is_set():
+            break
+        result = rebuild_run(grid, run, code_dir=code_dir)
+        detail = "".join(f"; {p}: {now or 'missing'}, recorded {want}" for p, (now, want) in result.differing.items())
+        print(f"  {run.label:<40} {result.state}{detail}")
+        bad += not result.ok
+    if STOP.is_set():
+        print(f"{grid.name}: rebuild stopped by SIGTERM; run it again to go on", file=sys.stderr)
+        return 128 + signal.SIGTERM
+    print(f"{grid.name}: {len(runs) - bad} of {len(runs)} run(s) hold the models the ledger recorded")
+    return 1 if bad else 0
+
+
 def _states(grid) -> list[str]:
     from drivesim.experiments.runner import plan, run_state
 
@@ -74,7 +127,7 @@ def _states(grid) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     p = program_parser("drivesim-experiment", __doc__)
-    p.add_argument("action", choices=["run", "status", "report"])
+    p.add_argument("action", choices=["run", "status", "report", "rebuild"])
     p.add_argument("grid", help="a grid YAML or the name of a shipped one")
     p.add_argument("--backend", choices=["local", "ray"], default="local")
     p.add_argument("--address", default=None, help="Ray cluster address (e.g. auto); default: a local Ray")
@@ -86,8 +139,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--allow-other-code", action="store_true",
                    help="run: on other code than the grid is pinned to (the report flags those runs)")
     p.add_argument("--at-pin", action="store_true",
-                   help="run: the steps run the code of the grid's pinned commit (a worktree under runs/code/), "
+                   help="run, rebuild: the steps run the code of the grid's pinned commit (a worktree under runs/code/), "
                         "so a grid goes on from a later checkout; its run directories and ledger stay here")
+    p.add_argument("--runs", nargs="+", default=None, metavar="VARIANT/SEEDK",
+                   help="rebuild: these runs only (default: every run the ledger holds)")
     args = p.parse_args(argv)
     from drivesim.experiments.config import load_grid
 
@@ -105,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.action == "status":
         return _status(grid)
+    if args.action == "rebuild":
+        return _rebuild(grid, args)
     if args.action == "report":
         from drivesim.experiments.report import write_report
 
@@ -116,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.out is None and Path("README.md").is_file() and quote_in_readme(Path("README.md"), grid.name, path):
             print("README.md: its headline quote updated")
         return 0
-    from drivesim.experiments.provenance import ProvenanceError, code_state, pin, pinned_checkout
+    from drivesim.experiments.provenance import ProvenanceError, code_state, pin
     from drivesim.experiments.runner import STOP, LocalBackend, RayBackend, output_dirs, run_grid, stop
     from drivesim.cli.run_lock import lock_or_exit
 
@@ -125,12 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if any(s in ("left", "failed") for s in _states(grid)):  # the pin is checked before any work
             if args.at_pin:  # the pinned commit's code and, for a shipped grid, its grid file
-                code_dir = pinned_checkout(grid.results_dir, Path("runs/code"))
-                if not Path(args.grid).is_file():
-                    workers = grid.workers
-                    grid = load_grid(next(p for p in (code_dir / d / f"{grid.name}.yaml" for d in GRID_DIRS)
-                                          if p.is_file()))
-                    grid.workers = workers
+                code_dir, grid = _pinned_grid(grid, args.grid)
             pin(grid.results_dir, code_state(output_dirs(grid), code_dir), args.allow_dirty, args.allow_other_code)
         backend = RayBackend(args.address) if args.backend == "ray" else LocalBackend(grid.workers)
     except RuntimeError as e:

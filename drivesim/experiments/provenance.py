@@ -166,6 +166,15 @@ def _candidates(arg: str) -> list[str]:
     return [value]
 
 
+def _is_path(p: Path) -> bool:
+    """Whether ``p`` names a file or directory; a value no file can be named (an inline JSON
+    override longer than a file name may be) is not one."""
+    try:
+        return p.exists()
+    except OSError:
+        return False
+
+
 def input_digests(command: Sequence[str], skip: Sequence[str] = ()) -> dict[str, str]:
     """``{path: digest}`` of every existing file or directory an argument of ``command`` names
     (its data and models: the files it reads; ``skip``: arguments to leave out, e.g. outputs)."""
@@ -175,7 +184,7 @@ def input_digests(command: Sequence[str], skip: Sequence[str] = ()) -> dict[str,
             continue
         for value in _candidates(arg):
             p = Path(value)
-            if value and not value.startswith("-") and p.exists():
+            if value and not value.startswith("-") and _is_path(p):
                 digest = path_digest(p)
                 if digest is not None:
                     out[value] = digest
