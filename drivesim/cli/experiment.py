@@ -108,8 +108,11 @@ def _rebuild(grid, args) -> int:
         if STOP.is_set():
             break
         result = rebuild_run(grid, run, code_dir=code_dir)
-        detail = "".join(f"; {p}: {now or 'missing'}, recorded {want}" for p, (now, want) in result.differing.items())
-        print(f"  {run.label:<40} {result.state}{detail}")
+        detail = "".join(f"; {p}: {(now or 'missing')[:16]}, recorded {want[:16]}"
+                         for p, (now, want) in result.differing.items())
+        where = f"; its evaluation differs at {len(result.table_changes)} cell(s): " + "; ".join(result.table_changes) \
+            if result.table_changes else ""
+        print(f"  {run.label:<40} {result.state}{detail}{where}")
         bad += not result.ok
     if STOP.is_set():
         print(f"{grid.name}: rebuild stopped by SIGTERM; run it again to go on", file=sys.stderr)

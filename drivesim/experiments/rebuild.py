@@ -10,6 +10,7 @@ rebuild then fails, and a grid reading that model would read one nobody evaluate
 """
 from __future__ import annotations
 
+import csv
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,6 +32,8 @@ class Rebuilt:
     run: Run
     state: str
     differing: dict[str, tuple[str | None, str]]
+    #: where the evaluation driven again differs from the ledger's: one line per cell
+    table_changes: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -85,8 +88,32 @@ def rebuild_run(grid: GridConfig, run: Run, log: Callable[[str], None] = print,
                                 runner.output_dirs(grid), code_dir=code_dir)
     if failure is not None:
         return Rebuilt(run, "stopped" if failure.get("stopped") else "failed", differing)
-    same = runner.eval_csv(d).read_bytes() == (ledger.entry_dir(grid, run) / ledger.EVAL_FILE).read_bytes()
-    return Rebuilt(run, "repeats" if same else "differs", differing)
+    changes = table_changes(ledger.entry_dir(grid, run) / ledger.EVAL_FILE, runner.eval_csv(d))
+    return Rebuilt(run, "differs" if changes else "repeats", differing, tuple(changes))
+
+
+SCORES = ("driving_score", "route_completion")
+
+
+def table_changes(recorded: Path, again: Path) -> list[str]:
+    """The cells (``town start``) whose row in ``again`` is not the ``recorded`` one, each with the
+    change of its scores; [] when the two tables are the same row for row."""
+    def rows(path: Path) -> dict[tuple[str, str], dict[str, str]]:
+        with open(path, newline="") as f:
+            return {(r["town"], r["start"]): r for r in csv.DictReader(f)}
+
+    before, after = rows(recorded), rows(again)
+    changes = []
+    for cell in sorted(set(before) | set(after)):
+        b, a = before.get(cell), after.get(cell)
+        if a == b:
+            continue
+        if a is None or b is None:
+            changes.append(f"{' '.join(cell)}: {'missing' if a is None else 'not recorded'}")
+            continue
+        deltas = [f"{k} {float(a[k]) - float(b[k]):+.4f}" for k in SCORES if k in a and k in b]
+        changes.append(f"{' '.join(cell)}: " + (", ".join(deltas) or "other columns"))
+    return changes
 
 
 def to_rebuild(grid: GridConfig, labels: list[str] | None = None) -> list[Run]:

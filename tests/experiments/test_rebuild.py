@@ -5,6 +5,7 @@ import json
 import shutil
 from pathlib import Path
 
+import pandas as pd
 import pytest
 import yaml
 
@@ -71,12 +72,14 @@ def test_a_model_made_otherwise_is_said_and_fails_the_rebuild(finished, capsys, 
     held["inputs"][-1][model] = "0" * 64  # as if the ledger's model had been made by other code ...
     entry.write_text(json.dumps(held))
     table = ledger.entry_dir(grid, run) / ledger.EVAL_FILE
-    driven = table.read_text()
-    assert "\nbc,Town02,1,1," in driven
-    table.write_text(driven.replace("\nbc,Town02,1,1,", "\nbc,Town02,1,1,9"))  # ... and driven otherwise
+    rows = pd.read_csv(table)
+    assert len(rows) == 1
+    rows["route_completion"] += 0.25  # ... and driven otherwise
+    rows.to_csv(table, index=False)
     result = rebuild_run(grid, run, log=lambda _: None)
     assert result.state == "differs" and not result.ok
     assert result.differing == {model: (file_digest(Path(model)), "0" * 64)}
+    assert result.table_changes == ("Town02 1: driving_score +0.0000, route_completion -0.2500",)
     monkeypatch.chdir(root)
     assert main(["rebuild", str(root / "grid.yaml"), "--runs", "bc/seed7"]) == 2
     err = capsys.readouterr().err
