@@ -73,7 +73,7 @@ def rebuild_run(grid: GridConfig, run: Run, log: Callable[[str], None] = print,
     d.mkdir(parents=True, exist_ok=True)
     for i in range(len(training)):  # a marker left from the lost or a differing make is not trusted
         (d / f"step{i}.done").unlink(missing_ok=True)
-    failure = runner._run_steps(d, training, grid.retries, run.label, log, runner.output_dirs(grid),
+    failure = runner.run_steps(d, training, grid.retries, run.label, log, runner.output_dirs(grid),
                                 code_dir=code_dir)
     if failure is not None:
         return Rebuilt(run, "stopped" if failure.get("stopped") else "failed", {})
@@ -84,7 +84,7 @@ def rebuild_run(grid: GridConfig, run: Run, log: Callable[[str], None] = print,
     evaluation = len(training)
     (d / f"step{evaluation}.done").unlink(missing_ok=True)
     shutil.rmtree(d / runner.EVAL_DIR, ignore_errors=True)  # a table of another model is no evidence
-    failure = runner._run_steps(d, runner.step_commands(grid, run), grid.retries, run.label, log,
+    failure = runner.run_steps(d, runner.step_commands(grid, run), grid.retries, run.label, log,
                                 runner.output_dirs(grid), code_dir=code_dir)
     if failure is not None:
         return Rebuilt(run, "stopped" if failure.get("stopped") else "failed", differing)

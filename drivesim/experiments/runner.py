@@ -121,7 +121,7 @@ def run_seconds(grid: GridConfig, run: Run) -> float:
     return float(sum(step_seconds(grid, run)))
 
 
-def _run_steps(d: Path, commands: Sequence[Sequence[str]], retries: int, label: str,
+def run_steps(d: Path, commands: Sequence[Sequence[str]], retries: int, label: str,
                log: Callable[[str], None], outputs_dirs: Sequence[Path] = (),
                check: Callable[[Sequence[str]], str | None] | None = None, code_dir: Path | None = None
                ) -> dict | None:
@@ -286,7 +286,7 @@ def execute(grid: GridConfig, run: Run, log: Callable[[str], None] = print, code
     (d / "failed.json").unlink(missing_ok=True)  # a rerun of the grid retries a failed run
     (d / "running.json").write_text(json.dumps({"pid": os.getpid(), "started": time.time()}))
     try:
-        failure = _run_steps(d, step_commands(grid, run), grid.retries, run.label, log, output_dirs(grid),
+        failure = run_steps(d, step_commands(grid, run), grid.retries, run.label, log, output_dirs(grid),
                              _data_check(grid, run), code_dir)
         if failure is not None and failure.get("stopped"):
             return "stopped"
@@ -323,7 +323,7 @@ def prepare(grid: GridConfig, log: Callable[[str], None] = print, code_dir: Path
     d.mkdir(parents=True, exist_ok=True)
     commands = prepare_commands(grid)
     ran = not all(step_done(d, i, c) for i, c in enumerate(commands))
-    failure = _run_steps(d, commands, grid.retries, "prepare", log, output_dirs(grid), code_dir=code_dir)
+    failure = run_steps(d, commands, grid.retries, "prepare", log, output_dirs(grid), code_dir=code_dir)
     if failure is not None and failure.get("stopped"):
         return
     if failure is not None:
