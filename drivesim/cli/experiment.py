@@ -15,7 +15,7 @@ again: finished steps are never redone, a failed step is retried (``retries``), 
 still fails is reported with its log while the others go on (the next ``run`` tries it again).
 ``rebuild`` (``--runs variant/seed<k> ...``, default every recorded run) runs a finished run's
 training steps again where its run directory was lost, on the pinned code, and fails unless each
-model its evaluation read comes out with the digest the ledger recorded.
+model its evaluation read comes out with the recorded bytes or drives the ledger's table again.
 """
 from __future__ import annotations
 

@@ -23,12 +23,11 @@ EVAL = {"env_id": "DriveSim-LaneKeep-v0", "towns": ["Town02"], "starts": [1], "t
 def finished(tmp_path_factory):
     """A one-run grid (a two-update BC of synthetic frames, then its evaluation), run to the end."""
     from drivesim.cli.bench_bc_memory import synthetic_dataset
-    from tests.rl.helpers import TINY_FUSION
+    from tests.rl.helpers import TINY_FUSION_64
 
     root = tmp_path_factory.mktemp("rebuild")
     synthetic_dataset(root / "data", episodes=2, steps=24)
-    fusion = {**TINY_FUSION, "vit": {**TINY_FUSION["vit"], "image_size": 64},
-              "densenet": {**TINY_FUSION["densenet"], "image_size": 64}}
+    fusion = TINY_FUSION_64
     step = ["drivesim-pretrain", "--dataset", "drivesim", "--data", str(root / "data"), "--out", "{run_dir}/bc",
             "--threads", "1", "max_updates=2", "val_fraction=0", "seed={seed}", "policy.latent_dim=16",
             "policy.fusion_overrides=" + json.dumps(fusion).replace("{", "{{").replace("}", "}}")]  # not placeholders

@@ -17,6 +17,9 @@ TINY_FUSION = {
                   "global_mlp": [32], "head": [], "dropout": 0.0, "out_dim": 32},
     "radarnet": {"point_mlp": [16, 32], "out_dim": 32},
     "scp": {"k": 16}, "rta": {"dim": 32}}
+#: the tiny model at the 64 px of a synthetic dataset (``synthetic_dataset``)
+TINY_FUSION_64 = {**TINY_FUSION, "vit": {**TINY_FUSION["vit"], "image_size": 64},
+                  "densenet": {**TINY_FUSION["densenet"], "image_size": 64}}
 
 
 

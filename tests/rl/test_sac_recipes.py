@@ -22,12 +22,11 @@ def bc_file(tmp_path_factory):
     """A tiny command-branched BC model of 64 px sensors (two synthetic episodes, 2 updates)."""
     from drivesim.cli.bench_bc_memory import synthetic_dataset
     from drivesim.cli.pretrain_driving import main
-    from tests.rl.helpers import TINY_FUSION
+    from tests.rl.helpers import TINY_FUSION_64
 
     root = tmp_path_factory.mktemp("recipe_bc")
     synthetic_dataset(root / "data", episodes=2, steps=24)
-    fusion = {**TINY_FUSION, "vit": {**TINY_FUSION["vit"], "image_size": 64},
-              "densenet": {**TINY_FUSION["densenet"], "image_size": 64}}
+    fusion = TINY_FUSION_64
     assert main(["--data", str(root / "data"), "--out", str(root / "bc"), "max_updates=2", "val_fraction=0",
                  "policy.actor_branches=command", "policy.latent_dim=16",
                  "policy.fusion_overrides=" + json.dumps(fusion)]) == 0
